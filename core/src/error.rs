@@ -1,0 +1,57 @@
+//! Error types of the core library. Every fallible entry point returns [`Error`]; callers on
+//! the robot turn any error into a stop command.
+
+use thiserror::Error;
+
+/// A configuration value that failed validation, naming its TOML key.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("invalid configuration `{key}`: {message}")]
+pub struct ConfigError {
+    /// Dotted TOML key, e.g. `ttc.tau_ttc_s`.
+    pub key: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl ConfigError {
+    /// Builds an error for `key`.
+    pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Errors of the core library.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Error {
+    /// A depth frame that cannot be used (size mismatch, bad intrinsics, bad time stamp).
+    #[error("invalid depth frame: {0}")]
+    InvalidFrame(String),
+    /// Candidate trajectories that cannot be planned on (none, ragged, empty, non-finite).
+    #[error("invalid candidates: {0}")]
+    InvalidCandidates(String),
+    /// An obstacle point that is not finite.
+    #[error("invalid obstacle point {index}: ({x}, {y})")]
+    InvalidObstacle {
+        /// Index of the point in the input.
+        index: usize,
+        /// Its x coordinate.
+        x: f64,
+        /// Its y coordinate.
+        y: f64,
+    },
+    /// The KD-tree over the obstacle points could not be built.
+    #[error("obstacle index could not be built: {0}")]
+    ObstacleIndex(String),
+    /// A goal direction that is not finite.
+    #[error("invalid goal direction ({0}, {1})")]
+    InvalidGoalDirection(f64, f64),
+    /// Configuration that failed validation.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// TOML that does not parse into the configuration schema.
+    #[error("configuration does not parse: {0}")]
+    ConfigParse(String),
+}

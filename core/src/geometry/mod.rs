@@ -1,0 +1,17 @@
+//! Local geometric representation from depth (paper section 3.2, "Depth Back-Projection" and
+//! "TTC-Based Risk Estimation").
+//!
+//! - [`frame`]: depth frames (u16 millimetres, 0 = invalid), pinhole intrinsics, camera mount.
+//! - [`backproject`]: pixels -> robot-frame ground-plane obstacle points P_t.
+//! - [`obstacles`]: P_t indexed by a kiddo KD-tree for nearest-point queries.
+//! - [`ttc`]: region deciles, approach speed, TTC, emergency mode and side suppression.
+
+pub mod backproject;
+pub mod frame;
+pub mod obstacles;
+pub mod ttc;
+
+pub use backproject::{BackProjectionConfig, RobotPoint, back_project, back_project_pixel};
+pub use frame::{CameraMount, DepthFrame, Intrinsics};
+pub use obstacles::{Nearest, ObstacleSet};
+pub use ttc::{RegionDepths, RiskEstimate, TtcConfig, TtcEstimator};

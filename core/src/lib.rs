@@ -1,0 +1,25 @@
+//! # semgeonav-core
+//!
+//! Pure logic of SemGeoNav's geometric planning module (section 3.2 of the paper): depth
+//! back-projection into a 2D obstacle set indexed by a KD-tree, TTC-based risk estimation
+//! with emergency mode and side suppression, gradient-based refinement of the semantic
+//! candidates under the five-term cost, argmin selection, temporal smoothing with increment
+//! limits, and the waypoint -> (v, w) controller bounded by 0.4 m/s and 0.8 rad/s.
+//!
+//! The crate does no I/O: frames, time stamps, candidates and configuration come in as
+//! arguments, so the same code runs on the robot, in the simulator and in tests.
+//!
+//! Entry point: [`planner::Planner`], configured by [`config::Config`] (TOML, see
+//! [`config`] for every key and its default).
+
+pub mod config;
+pub mod control;
+pub mod error;
+pub mod geometry;
+pub mod planner;
+
+pub use config::{Config, Mode};
+pub use error::{ConfigError, Error};
+
+/// A 2D vector in the robot base frame: x forward, y left, metres.
+pub type Vec2 = nalgebra::Vector2<f64>;

@@ -1,0 +1,269 @@
+//! The robot footprint and the clearance profile delta_i of a trajectory (paper eq. 14):
+//! `delta_i = min_{b in B(q_i)} min_{p in P_t} ||b - p||`, with B(q_i) the sampled body points
+//! of the footprint placed at waypoint q_i along the local heading.
+//!
+//! The heading at q_i is the direction of `q_{i+1} - q_{i-1}` (central difference, with
+//! q_0 = the robot's current position, the origin), and `q_M - q_{M-1}` at the last waypoint.
+//! When that difference vanishes the previous heading is kept (0 at the origin).
+//!
+//! Gradients: with b* and p* the closest body/obstacle pair and `n = (b* - p*) / delta`,
+//! `d delta / d q_i = n` (translation) and, through the heading theta,
+//! `d delta / d theta = n . R'(theta) o*` with `d theta / d d = (-d_y, d_x) / |d|^2`, which
+//! lands on the two waypoints that define the heading. The nearest obstacle point is
+//! piecewise constant, so the gradient is exact almost everywhere.
+//!
+//! # Configuration (`[cost.footprint]`)
+//! | key | default | why |
+//! |---|---|---|
+//! | `length_m` | 0.70 | Go2 body length with head |
+//! | `width_m` | 0.31 | Go2 body width at the hips |
+//! | `samples_length` | 5 | points along each long side: 0.175 m spacing |
+//! | `samples_width` | 3 | points along each short side: 0.155 m spacing |
+
+use serde::{Deserialize, Serialize};
+
+use crate::Vec2;
+use crate::error::ConfigError;
+use crate::geometry::ObstacleSet;
+
+/// Footprint settings (TOML section `[cost.footprint]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FootprintConfig {
+    /// Rectangle length along the heading, metres.
+    pub length_m: f64,
+    /// Rectangle width, metres.
+    pub width_m: f64,
+    /// Sample points along each long side (corners included), at least 2.
+    pub samples_length: usize,
+    /// Sample points along each short side (corners included), at least 2.
+    pub samples_width: usize,
+}
+
+impl Default for FootprintConfig {
+    fn default() -> Self {
+        Self {
+            length_m: 0.70,
+            width_m: 0.31,
+            samples_length: 5,
+            samples_width: 3,
+        }
+    }
+}
+
+impl FootprintConfig {
+    /// Checks sizes and sample counts.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let k = |n: &str| format!("cost.footprint.{n}");
+        for (n, v) in [("length_m", self.length_m), ("width_m", self.width_m)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::new(k(n), "must be finite and non-negative"));
+            }
+        }
+        for (n, v) in [
+            ("samples_length", self.samples_length),
+            ("samples_width", self.samples_width),
+        ] {
+            if !(2..=64).contains(&v) {
+                return Err(ConfigError::new(k(n), "must be between 2 and 64"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Sampled body points B of the footprint, in the body frame (x along the heading).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Footprint {
+    offsets: Vec<Vec2>,
+    radius: f64,
+}
+
+impl Footprint {
+    /// Perimeter samples of the `length x width` rectangle centred on the waypoint.
+    pub fn new(cfg: &FootprintConfig) -> Self {
+        let hl = cfg.length_m / 2.0;
+        let hw = cfg.width_m / 2.0;
+        let nl = cfg.samples_length.max(2);
+        let nw = cfg.samples_width.max(2);
+        let mut offsets = Vec::new();
+        let mut push = |p: Vec2| {
+            if !offsets.iter().any(|q: &Vec2| (q - p).norm() < 1e-12) {
+                offsets.push(p);
+            }
+        };
+        for i in 0..nl {
+            let x = -hl + cfg.length_m * i as f64 / (nl - 1) as f64;
+            push(Vec2::new(x, hw));
+            push(Vec2::new(x, -hw));
+        }
+        for j in 0..nw {
+            let y = -hw + cfg.width_m * j as f64 / (nw - 1) as f64;
+            push(Vec2::new(hl, y));
+            push(Vec2::new(-hl, y));
+        }
+        let radius = offsets.iter().map(|o| o.norm()).fold(0.0, f64::max);
+        Self { offsets, radius }
+    }
+
+    /// Body-frame sample points.
+    pub fn offsets(&self) -> &[Vec2] {
+        &self.offsets
+    }
+
+    /// Largest distance of a sample from the centre, metres.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+}
+
+/// delta_i of one waypoint and its gradient with respect to the waypoints it depends on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WaypointClearance {
+    /// delta_i, metres (infinite when there are no obstacles). When the profile was built
+    /// with a cutoff and delta_i is beyond it, this is a lower bound that is at least the
+    /// cutoff, and the gradient is zero.
+    pub delta: f64,
+    /// Gradient entries `(waypoint index, d delta / d q_index)`; unused slots are `None`.
+    pub grad: [Option<(usize, Vec2)>; 3],
+}
+
+/// Headings of every waypoint (see the module docs).
+pub fn headings(q: &[Vec2]) -> Vec<(f64, Vec2)> {
+    let m = q.len();
+    let mut out = Vec::with_capacity(m);
+    let mut last = 0.0;
+    for i in 0..m {
+        let prev = if i == 0 { Vec2::zeros() } else { q[i - 1] };
+        let d = if i + 1 < m { q[i + 1] - prev } else { q[i] - prev };
+        if d.norm_squared() > 1e-18 {
+            last = d.y.atan2(d.x);
+        }
+        out.push((last, d));
+    }
+    out
+}
+
+/// The clearance profile of `q` against `obstacles`.
+///
+/// `cutoff`: a waypoint whose centre is farther than `cutoff + radius` from every obstacle
+/// gets a lower bound (>= cutoff) and zero gradient without querying each body point; pass
+/// `f64::INFINITY` for exact values everywhere.
+pub fn clearance_profile(
+    q: &[Vec2],
+    footprint: &Footprint,
+    obstacles: &ObstacleSet,
+    cutoff: f64,
+) -> Vec<WaypointClearance> {
+    let m = q.len();
+    let heads = headings(q);
+    let mut out = Vec::with_capacity(m);
+    for i in 0..m {
+        let none = WaypointClearance {
+            delta: f64::INFINITY,
+            grad: [None; 3],
+        };
+        let Some(center) = obstacles.nearest(&q[i]) else {
+            out.push(none);
+            continue;
+        };
+        let lower = center.distance - footprint.radius;
+        if lower >= cutoff {
+            out.push(WaypointClearance {
+                delta: lower,
+                grad: [None; 3],
+            });
+            continue;
+        }
+        let (theta, d) = heads[i];
+        let (s, c) = theta.sin_cos();
+        let mut best = (f64::INFINITY, Vec2::zeros(), Vec2::zeros(), Vec2::zeros());
+        for o in footprint.offsets() {
+            let b = q[i] + Vec2::new(c * o.x - s * o.y, s * o.x + c * o.y);
+            if let Some(n) = obstacles.nearest(&b)
+                && n.distance < best.0
+            {
+                best = (n.distance, b, n.point, *o);
+            }
+        }
+        let (delta, b, p, o) = best;
+        if !delta.is_finite() {
+            out.push(none);
+            continue;
+        }
+        let normal = if delta > 1e-12 {
+            (b - p) / delta
+        } else {
+            Vec2::zeros()
+        };
+        let mut grad = [Some((i, normal)), None, None];
+        let dd2 = d.norm_squared();
+        if dd2 > 1e-18 {
+            // d R(theta) o / d theta
+            let dr = Vec2::new(-s * o.x - c * o.y, c * o.x - s * o.y);
+            let g_theta = normal.dot(&dr);
+            let dtheta_dd = Vec2::new(-d.y, d.x) / dd2;
+            let g = dtheta_dd * g_theta;
+            let (plus, minus) = if i + 1 < m {
+                (Some(i + 1), i.checked_sub(1))
+            } else {
+                (Some(i), i.checked_sub(1))
+            };
+            if let Some(pi) = plus {
+                if pi == i {
+                    grad[0] = Some((i, normal + g));
+                } else {
+                    grad[1] = Some((pi, g));
+                }
+            }
+            if let Some(mi) = minus {
+                grad[2] = Some((mi, -g));
+            }
+        }
+        out.push(WaypointClearance { delta, grad });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_footprint_samples_the_perimeter() {
+        let f = Footprint::new(&FootprintConfig::default());
+        // 5 per long side x 2 + 1 interior point per short side x 2 = 12.
+        assert_eq!(f.offsets().len(), 12);
+        assert!((f.radius() - (0.35f64.powi(2) + 0.155f64.powi(2)).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn delta_of_known_layout() {
+        // One waypoint heading +x at (1, 0): footprint corners at x = 1.35, y = +-0.155.
+        // Obstacle at (2, 0): nearest body point is the front mid point (1.35, 0) -> 0.65.
+        let f = Footprint::new(&FootprintConfig::default());
+        let obs = ObstacleSet::new(vec![[2.0, 0.0]]).unwrap();
+        let p = clearance_profile(&[Vec2::new(1.0, 0.0)], &f, &obs, f64::INFINITY);
+        assert!((p[0].delta - 0.65).abs() < 1e-12);
+        // Obstacle beside the robot at (1.0, 0.5): side mid point (1, 0.155) -> 0.345.
+        let obs = ObstacleSet::new(vec![[1.0, 0.5]]).unwrap();
+        let p = clearance_profile(&[Vec2::new(1.0, 0.0)], &f, &obs, f64::INFINITY);
+        assert!((p[0].delta - 0.345).abs() < 1e-12);
+        // Cutoff: centre distance 0.5 - radius 0.3827 = 0.117 < 0.25 -> exact path.
+        let p2 = clearance_profile(&[Vec2::new(1.0, 0.0)], &f, &obs, 0.25);
+        assert_eq!(p, p2);
+        // Far obstacle with a small cutoff -> lower bound, no gradient.
+        let p3 = clearance_profile(&[Vec2::new(-3.0, 0.0)], &f, &obs, 0.25);
+        assert!(p3[0].delta >= 0.25 && p3[0].grad.iter().all(Option::is_none));
+    }
+
+    #[test]
+    fn headings_use_central_differences_from_the_origin() {
+        let q = [Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)];
+        let h = headings(&q);
+        // i=0: q1 - origin = (1, 1) -> pi/4; i=1: q2 - q0 = (0, 1) -> pi/2; i=2: zero -> keep.
+        assert!((h[0].0 - std::f64::consts::FRAC_PI_4).abs() < 1e-12);
+        assert!((h[1].0 - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((h[2].0 - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+}
