@@ -160,11 +160,17 @@ mod tests {
         assert!((c.w - (-0.1f64).atan() / 0.25).abs() < 1e-12);
         assert!((c.w + 0.398_674_609_964_648).abs() < 1e-9);
         // Far waypoint: v clipped to 0.4.
-        assert_eq!(pd_control(Vec2::new(1.0, 0.0), &cfg), Command { v: 0.4, w: 0.0 });
+        assert_eq!(
+            pd_control(Vec2::new(1.0, 0.0), &cfg),
+            Command { v: 0.4, w: 0.0 }
+        );
         // Behind: v clipped to 0.
         assert_eq!(pd_control(Vec2::new(-0.1, 0.0), &cfg).v, 0.0);
         // dx = 0: turn in place toward dy, none when dy = 0.
-        assert_eq!(pd_control(Vec2::new(0.0, -0.3), &cfg), Command { v: 0.0, w: -0.8 });
+        assert_eq!(
+            pd_control(Vec2::new(0.0, -0.3), &cfg),
+            Command { v: 0.0, w: -0.8 }
+        );
         assert_eq!(pd_control(Vec2::new(0.0, 0.0), &cfg), Command::STOP);
     }
 
@@ -178,7 +184,16 @@ mod tests {
         ] {
             assert_eq!(pd_control(w, &cfg), Command::STOP);
         }
-        assert_eq!(bound(Command { v: f64::NAN, w: 0.3 }, &cfg), Command::STOP);
+        assert_eq!(
+            bound(
+                Command {
+                    v: f64::NAN,
+                    w: 0.3
+                },
+                &cfg
+            ),
+            Command::STOP
+        );
     }
 
     #[test]

@@ -255,8 +255,7 @@ mod tests {
             height: 2,
             ..Intrinsics::default()
         };
-        let f = DepthFrame::new(vec![1, 2, 3, 4, 5, 6], intr, CameraMount::default(), 0.0)
-            .unwrap();
+        let f = DepthFrame::new(vec![1, 2, 3, 4, 5, 6], intr, CameraMount::default(), 0.0).unwrap();
         assert_eq!(f.at(2, 0), 3);
         assert_eq!(f.at(0, 1), 4);
         assert_eq!(f.at(3, 0), 0);

@@ -136,7 +136,11 @@ mod tests {
             })
             .collect();
         let s = ObstacleSet::new(pts.clone()).unwrap();
-        for q in [Vec2::new(0.0, 0.0), Vec2::new(2.5, -1.0), Vec2::new(-4.0, 3.0)] {
+        for q in [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(2.5, -1.0),
+            Vec2::new(-4.0, 3.0),
+        ] {
             let brute = pts
                 .iter()
                 .map(|p| ((p[0] - q.x).powi(2) + (p[1] - q.y).powi(2)).sqrt())

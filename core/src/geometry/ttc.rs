@@ -159,8 +159,8 @@ pub fn quantile(values: &mut [f64], q: f64) -> Option<f64> {
     if values.is_empty() {
         return None;
     }
-    let idx = ((q.clamp(0.0, 1.0) * (values.len() - 1) as f64).floor() as usize)
-        .min(values.len() - 1);
+    let idx =
+        ((q.clamp(0.0, 1.0) * (values.len() - 1) as f64).floor() as usize).min(values.len() - 1);
     let (_, v, _) = values.select_nth_unstable_by(idx, f64::total_cmp);
     Some(*v)
 }
@@ -219,7 +219,10 @@ impl TtcEstimator {
         for v in (r0.div_ceil(stride) * stride..r1).step_by(stride) {
             let row = &depth[v * w..(v + 1) * w];
             for (i, &(a, b)) in regions.iter().enumerate() {
-                for &mm in row[a.div_ceil(stride) * stride..b.max(a)].iter().step_by(stride) {
+                for &mm in row[a.div_ceil(stride) * stride..b.max(a)]
+                    .iter()
+                    .step_by(stride)
+                {
                     if let Some(z) = rows.obstacle_depth(v, mm) {
                         self.scratch[i].push(z);
                     }
@@ -230,11 +233,7 @@ impl TtcEstimator {
         let q = cfg.quantile;
         let [c, l, r] = &mut self.scratch;
         let stat = |s: &mut Vec<f64>| {
-            if s.len() >= min {
-                quantile(s, q)
-            } else {
-                None
-            }
+            if s.len() >= min { quantile(s, q) } else { None }
         };
         RegionDepths {
             center: stat(c),

@@ -136,7 +136,12 @@ mod tests {
     fn force_of_known_layout() {
         let cfg = ApfConfig::default();
         // No obstacles: unit attraction toward the goal.
-        let f = apf_force(Vec2::zeros(), Vec2::new(3.0, 4.0), &ObstacleSet::empty(), &cfg);
+        let f = apf_force(
+            Vec2::zeros(),
+            Vec2::new(3.0, 4.0),
+            &ObstacleSet::empty(),
+            &cfg,
+        );
         assert!((f - Vec2::new(0.6, 0.8)).norm() < 1e-12);
         // One obstacle 0.655 m ahead: rho = 0.5, repulsion = 0.05 (2 - 1) / 0.25 = 0.2 backward.
         let obs = ObstacleSet::new(vec![[0.655, 0.0]]).unwrap();
@@ -150,7 +155,10 @@ mod tests {
         let obs = ObstacleSet::new(vec![[1.0, 0.1]]).unwrap();
         let path = apf_trajectory(Vec2::new(2.0, 0.0), 20, 0.1, &obs, &cfg);
         assert_eq!(path.len(), 20);
-        assert!(path.iter().all(|p| (p - Vec2::new(1.0, 0.1)).norm() > 0.155));
+        assert!(
+            path.iter()
+                .all(|p| (p - Vec2::new(1.0, 0.1)).norm() > 0.155)
+        );
         // A wall across the path: local minimum, the robot cannot get through.
         let wall: Vec<[f64; 2]> = (-20..=20).map(|i| [1.0, i as f64 * 0.05]).collect();
         let obs = ObstacleSet::new(wall).unwrap();

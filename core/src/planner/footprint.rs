@@ -6,6 +6,12 @@
 //! q_0 = the robot's current position, the origin), and `q_M - q_{M-1}` at the last waypoint.
 //! When that difference vanishes the previous heading is kept (0 at the origin).
 //!
+//! Beyond the paper: an obstacle point *inside* the footprint rectangle has no useful
+//! distance to the perimeter samples (the nearest sample would pull the body further over
+//! it), so delta_i is extended to a signed distance: `delta_i = -(depth of the deepest point
+//! inside the rectangle)`, the distance from that point to the rectangle's nearest side.
+//! Outside the rectangle delta_i is exactly the paper's sampled-point distance.
+//!
 //! Gradients: with b* and p* the closest body/obstacle pair and `n = (b* - p*) / delta`,
 //! `d delta / d q_i = n` (translation) and, through the heading theta,
 //! `d delta / d theta = n . R'(theta) o*` with `d theta / d d = (-d_y, d_x) / |d|^2`, which
@@ -77,6 +83,8 @@ impl FootprintConfig {
 pub struct Footprint {
     offsets: Vec<Vec2>,
     radius: f64,
+    half_length: f64,
+    half_width: f64,
 }
 
 impl Footprint {
@@ -103,7 +111,12 @@ impl Footprint {
             push(Vec2::new(-hl, y));
         }
         let radius = offsets.iter().map(|o| o.norm()).fold(0.0, f64::max);
-        Self { offsets, radius }
+        Self {
+            offsets,
+            radius,
+            half_length: hl,
+            half_width: hw,
+        }
     }
 
     /// Body-frame sample points.
@@ -135,7 +148,11 @@ pub fn headings(q: &[Vec2]) -> Vec<(f64, Vec2)> {
     let mut last = 0.0;
     for i in 0..m {
         let prev = if i == 0 { Vec2::zeros() } else { q[i - 1] };
-        let d = if i + 1 < m { q[i + 1] - prev } else { q[i] - prev };
+        let d = if i + 1 < m {
+            q[i + 1] - prev
+        } else {
+            q[i] - prev
+        };
         if d.norm_squared() > 1e-18 {
             last = d.y.atan2(d.x);
         }
@@ -177,31 +194,42 @@ pub fn clearance_profile(
         }
         let (theta, d) = heads[i];
         let (s, c) = theta.sin_cos();
-        let mut best = (f64::INFINITY, Vec2::zeros(), Vec2::zeros(), Vec2::zeros());
-        for o in footprint.offsets() {
-            let b = q[i] + Vec2::new(c * o.x - s * o.y, s * o.x + c * o.y);
-            if let Some(n) = obstacles.nearest(&b)
-                && n.distance < best.0
-            {
-                best = (n.distance, b, n.point, *o);
-            }
-        }
-        let (delta, b, p, o) = best;
-        if !delta.is_finite() {
-            out.push(none);
-            continue;
-        }
-        let normal = if delta > 1e-12 {
-            (b - p) / delta
+        // (delta, d delta / d q_i, d delta / d theta)
+        let inside = if center.distance < footprint.radius {
+            deepest_inside(q[i], s, c, footprint, obstacles)
         } else {
-            Vec2::zeros()
+            None
+        };
+        let (delta, normal, g_theta) = match inside {
+            Some(v) => v,
+            None => {
+                let mut best = (f64::INFINITY, Vec2::zeros(), Vec2::zeros(), Vec2::zeros());
+                for o in footprint.offsets() {
+                    let b = q[i] + Vec2::new(c * o.x - s * o.y, s * o.x + c * o.y);
+                    if let Some(n) = obstacles.nearest(&b)
+                        && n.distance < best.0
+                    {
+                        best = (n.distance, b, n.point, *o);
+                    }
+                }
+                let (delta, b, p, o) = best;
+                if !delta.is_finite() {
+                    out.push(none);
+                    continue;
+                }
+                let normal = if delta > 1e-12 {
+                    (b - p) / delta
+                } else {
+                    Vec2::zeros()
+                };
+                // d R(theta) o / d theta
+                let dr = Vec2::new(-s * o.x - c * o.y, c * o.x - s * o.y);
+                (delta, normal, normal.dot(&dr))
+            }
         };
         let mut grad = [Some((i, normal)), None, None];
         let dd2 = d.norm_squared();
         if dd2 > 1e-18 {
-            // d R(theta) o / d theta
-            let dr = Vec2::new(-s * o.x - c * o.y, c * o.x - s * o.y);
-            let g_theta = normal.dot(&dr);
             let dtheta_dd = Vec2::new(-d.y, d.x) / dd2;
             let g = dtheta_dd * g_theta;
             let (plus, minus) = if i + 1 < m {
@@ -223,6 +251,39 @@ pub fn clearance_profile(
         out.push(WaypointClearance { delta, grad });
     }
     out
+}
+
+/// The deepest obstacle point inside the footprint at `center` with heading (sin, cos)
+/// `(s, c)`: `(delta < 0, d delta / d center, d delta / d theta)`.
+fn deepest_inside(
+    center: Vec2,
+    s: f64,
+    c: f64,
+    footprint: &Footprint,
+    obstacles: &ObstacleSet,
+) -> Option<(f64, Vec2, f64)> {
+    let (hl, hw) = (footprint.half_length, footprint.half_width);
+    let mut best: Option<(f64, Vec2, f64)> = None;
+    for p in obstacles.within(&center, footprint.radius) {
+        let d = p - center;
+        let lx = c * d.x + s * d.y;
+        let ly = -s * d.x + c * d.y;
+        if lx.abs() >= hl || ly.abs() >= hw {
+            continue;
+        }
+        let (sx, sy) = (lx.signum(), ly.signum());
+        let cand = if hw - ly.abs() <= hl - lx.abs() {
+            // Nearest side is a long side: delta = |ly| - hw.
+            (ly.abs() - hw, sy * Vec2::new(s, -c), -sy * lx)
+        } else {
+            // Nearest side is the front or the back: delta = |lx| - hl.
+            (lx.abs() - hl, sx * Vec2::new(-c, -s), sx * ly)
+        };
+        if best.is_none_or(|b| cand.0 < b.0) {
+            best = Some(cand);
+        }
+    }
+    best
 }
 
 #[cfg(test)]
@@ -258,8 +319,28 @@ mod tests {
     }
 
     #[test]
+    fn obstacle_inside_the_footprint_gives_negative_delta_pushing_it_out() {
+        // Waypoint (1, 0) heading +x, point at (1.1, -0.1): 0.055 m from the right side,
+        // 0.25 m from the front -> delta = -0.055; moving the robot left (+y) takes the point
+        // out through the right side: d delta / d q = (0, 1) by translation. With one waypoint
+        // the heading is that of q itself, d theta / d q_y = 1 / |q| = 1, and
+        // d delta / d theta = -sign(ly) lx = 0.1: in all (0, 1.1).
+        let f = Footprint::new(&FootprintConfig::default());
+        let obs = ObstacleSet::new(vec![[1.1, -0.1]]).unwrap();
+        let p = clearance_profile(&[Vec2::new(1.0, 0.0)], &f, &obs, f64::INFINITY);
+        assert!((p[0].delta + 0.055).abs() < 1e-12, "{p:?}");
+        let (i, g) = p[0].grad[0].unwrap();
+        assert_eq!(i, 0);
+        assert!((g - Vec2::new(0.0, 1.1)).norm() < 1e-12, "{g:?}");
+    }
+
+    #[test]
     fn headings_use_central_differences_from_the_origin() {
-        let q = [Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)];
+        let q = [
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(1.0, 1.0),
+        ];
         let h = headings(&q);
         // i=0: q1 - origin = (1, 1) -> pi/4; i=1: q2 - q0 = (0, 1) -> pi/2; i=2: zero -> keep.
         assert!((h[0].0 - std::f64::consts::FRAC_PI_4).abs() < 1e-12);

@@ -90,7 +90,9 @@ pub fn validate_candidates(candidates: &[Trajectory]) -> Result<usize, Error> {
         .ok_or_else(|| Error::InvalidCandidates("no candidates".into()))?;
     let m = first.len();
     if m == 0 {
-        return Err(Error::InvalidCandidates("candidate 0 has no waypoints".into()));
+        return Err(Error::InvalidCandidates(
+            "candidate 0 has no waypoints".into(),
+        ));
     }
     for (i, c) in candidates.iter().enumerate() {
         if c.len() != m {
@@ -179,7 +181,13 @@ impl Planner {
     ) -> Result<PlanOutput, Error> {
         validate_candidates(candidates)?;
         let (obstacles, risk) = self.perceive(frame)?;
-        self.plan_on(&obstacles, risk, frame.stamp_s(), candidates, goal_direction)
+        self.plan_on(
+            &obstacles,
+            risk,
+            frame.stamp_s(),
+            candidates,
+            goal_direction,
+        )
     }
 
     /// Plans on an already built obstacle set and risk estimate at time `stamp_s`.
@@ -247,13 +255,7 @@ impl Planner {
                     .windows(2)
                     .map(|w| (w[1] - w[0]).norm())
                     .sum();
-                let path = apf::apf_trajectory(
-                    c[m - 1],
-                    m,
-                    length / m as f64,
-                    obstacles,
-                    &cfg.apf,
-                );
+                let path = apf::apf_trajectory(c[m - 1], m, length / m as f64, obstacles, &cfg.apf);
                 (0, path)
             }
             Mode::Full | Mode::Gradient | Mode::Ttc => {

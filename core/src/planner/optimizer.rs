@@ -67,7 +67,10 @@ impl OptimizerConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let k = |n: &str| format!("optimizer.{n}");
         if self.max_iterations > 1000 {
-            return Err(ConfigError::new(k("max_iterations"), "must be at most 1000"));
+            return Err(ConfigError::new(
+                k("max_iterations"),
+                "must be at most 1000",
+            ));
         }
         if self.memory == 0 || self.memory > 50 {
             return Err(ConfigError::new(k("memory"), "must be between 1 and 50"));
@@ -168,7 +171,7 @@ pub fn minimize(
         }
         d.iter_mut().for_each(|v| *v = -*v);
         let mut slope = dot(&g, &d);
-        if !(slope < 0.0) || !slope.is_finite() {
+        if slope >= 0.0 || !slope.is_finite() {
             history.clear();
             for (di, gi) in d.iter_mut().zip(&g) {
                 *di = -gi;
@@ -267,9 +270,11 @@ mod tests {
 
     #[test]
     fn non_finite_objective_leaves_the_input() {
-        let r = minimize(&[Vec2::new(1.0, 1.0)], &OptimizerConfig::default(), |_, _| {
-            f64::NAN
-        });
+        let r = minimize(
+            &[Vec2::new(1.0, 1.0)],
+            &OptimizerConfig::default(),
+            |_, _| f64::NAN,
+        );
         assert_eq!(r.trajectory, vec![Vec2::new(1.0, 1.0)]);
         assert_eq!(r.iterations, 0);
     }

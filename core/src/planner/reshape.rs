@@ -46,7 +46,10 @@ impl ReshapeConfig {
             ("side_scale", self.side_scale),
         ] {
             if !(0.0..=1.0).contains(&v) {
-                return Err(ConfigError::new(format!("reshape.{n}"), "must be in [0, 1]"));
+                return Err(ConfigError::new(
+                    format!("reshape.{n}"),
+                    "must be in [0, 1]",
+                ));
             }
         }
         Ok(())
@@ -76,7 +79,11 @@ mod tests {
 
     #[test]
     fn emergency_and_side_suppression_scale_the_right_components() {
-        let c = [Vec2::new(0.4, 0.2), Vec2::new(0.8, -0.3), Vec2::new(-0.1, 0.1)];
+        let c = [
+            Vec2::new(0.4, 0.2),
+            Vec2::new(0.8, -0.3),
+            Vec2::new(-0.1, 0.1),
+        ];
         let cfg = ReshapeConfig {
             emergency_forward_scale: 0.25,
             side_scale: 0.5,

@@ -60,7 +60,10 @@ impl SmoothingConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         for (n, v) in [("beta", self.beta), ("emergency_beta", self.emergency_beta)] {
             if !(0.0..1.0).contains(&v) {
-                return Err(ConfigError::new(format!("smoothing.{n}"), "must be in [0, 1)"));
+                return Err(ConfigError::new(
+                    format!("smoothing.{n}"),
+                    "must be in [0, 1)",
+                ));
             }
         }
         for (n, v) in [
@@ -133,7 +136,9 @@ impl Smoother {
         let out = match self.command {
             None => cmd,
             Some(prev) => Command {
-                v: cmd.v.clamp(prev.v - cfg.max_dv_down, prev.v + cfg.max_dv_up),
+                v: cmd
+                    .v
+                    .clamp(prev.v - cfg.max_dv_down, prev.v + cfg.max_dv_up),
                 w: cmd.w.clamp(prev.w - cfg.max_dw, prev.w + cfg.max_dw),
             },
         };
@@ -159,9 +164,18 @@ mod tests {
         };
         let mut s = Smoother::default();
         // First sample passes; then 0.5 * 1 + 0.5 * 3 = 2; then 0.5 * 2 + 0.5 * 0 = 1.
-        assert_eq!(s.smooth_waypoint(Vec2::new(1.0, 0.0), false, 0.0, &cfg), Vec2::new(1.0, 0.0));
-        assert_eq!(s.smooth_waypoint(Vec2::new(3.0, 2.0), false, 0.1, &cfg), Vec2::new(2.0, 1.0));
-        assert_eq!(s.smooth_waypoint(Vec2::new(0.0, 0.0), false, 0.2, &cfg), Vec2::new(1.0, 0.5));
+        assert_eq!(
+            s.smooth_waypoint(Vec2::new(1.0, 0.0), false, 0.0, &cfg),
+            Vec2::new(1.0, 0.0)
+        );
+        assert_eq!(
+            s.smooth_waypoint(Vec2::new(3.0, 2.0), false, 0.1, &cfg),
+            Vec2::new(2.0, 1.0)
+        );
+        assert_eq!(
+            s.smooth_waypoint(Vec2::new(0.0, 0.0), false, 0.2, &cfg),
+            Vec2::new(1.0, 0.5)
+        );
     }
 
     #[test]

@@ -122,7 +122,7 @@ impl Default for ClearanceConfig {
 }
 
 /// All cost terms (TOML section `[cost]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CostConfig {
     /// J_c.
@@ -137,19 +137,6 @@ pub struct CostConfig {
     pub clearance: ClearanceConfig,
     /// B(q_i).
     pub footprint: FootprintConfig,
-}
-
-impl Default for CostConfig {
-    fn default() -> Self {
-        Self {
-            collision: CollisionConfig::default(),
-            smoothness: SmoothnessConfig::default(),
-            deviation: DeviationConfig::default(),
-            progress: ProgressConfig::default(),
-            clearance: ClearanceConfig::default(),
-            footprint: FootprintConfig::default(),
-        }
-    }
 }
 
 impl CostConfig {
@@ -363,12 +350,24 @@ mod tests {
     fn each_term_gradient_matches_finite_differences() {
         let fp = Footprint::new(&FootprintConfig::default());
         // Obstacles near the path so collision and clearance are active.
-        let obs = ObstacleSet::new(vec![[1.03, 0.47], [1.61, -0.31], [2.2, 0.52], [0.4, -0.6]])
-            .unwrap();
+        let obs = ObstacleSet::new(vec![
+            [1.03, 0.47],
+            [1.61, -0.31],
+            [2.2, 0.52],
+            [0.4, -0.6],
+            [1.56, 0.17],
+        ])
+        .unwrap();
         let q = trajectory();
         let q0: Vec<Vec2> = q.iter().map(|p| p + Vec2::new(0.05, -0.07)).collect();
         let goal = Vec2::new(0.8, 0.6);
-        for term in ["collision", "smoothness", "deviation", "progress", "clearance"] {
+        for term in [
+            "collision",
+            "smoothness",
+            "deviation",
+            "progress",
+            "clearance",
+        ] {
             let cfg = only(term);
             let obj = Objective {
                 config: &cfg,
@@ -390,7 +389,12 @@ mod tests {
             progress_enabled: true,
         };
         finite_difference_check(&obj, &q);
-        assert!(obj.breakdown(&q).collision > 0.0, "collision must be active");
+        let b = obj.breakdown(&q);
+        assert!(b.collision > 0.0, "collision must be active");
+        assert!(
+            b.min_clearance_m < 0.0,
+            "a point must sit inside the footprint"
+        );
     }
 
     #[test]
