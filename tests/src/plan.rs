@@ -1,0 +1,310 @@
+//! `semgeonav-hil plan`: the geometric planner on a depth PNG and candidate trajectories.
+//!
+//! ```text
+//! semgeonav-hil plan --depth FILE.png [--prev-depth FILE.png --dt SECONDS]
+//!     --candidates FILE.json [--intrinsics fx,fy,cx,cy] [--config FILE.toml]
+//!     [--mode MODE] [--goal-direction x,y] [--json]
+//! ```
+//!
+//! Depth: 16-bit grayscale PNG in millimetres (0 = invalid), the size of the configured
+//! camera (`[camera.intrinsics]`, default 640x480). Candidates: a JSON array of N arrays of
+//! M `[x, y]` pairs, metres, robot frame (x forward, y left). With `--prev-depth` and `--dt`
+//! the previous frame seeds the TTC estimator, so the output has a time to contact.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use serde_json::{Value, json};
+
+use semgeonav_core::geometry::{DepthFrame, Intrinsics};
+use semgeonav_core::planner::{PlanOutput, Planner, Trajectory, validate_candidates};
+use semgeonav_core::{Config, Mode, Vec2};
+
+/// Arguments of `plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Depth image: 16-bit grayscale PNG, millimetres.
+    #[arg(long, value_name = "FILE.png")]
+    depth: PathBuf,
+    /// Previous depth image, for TTC.
+    #[arg(long, value_name = "FILE.png", requires = "dt")]
+    prev_depth: Option<PathBuf>,
+    /// Seconds between the previous and the current depth image.
+    #[arg(long, value_name = "SECONDS", requires = "prev_depth")]
+    dt: Option<f64>,
+    /// Candidate trajectories: JSON array of N arrays of M [x, y] pairs, metres.
+    #[arg(long, value_name = "FILE.json")]
+    candidates: PathBuf,
+    /// Camera intrinsics fx,fy,cx,cy in pixels (default: the configured camera).
+    #[arg(long, value_name = "fx,fy,cx,cy")]
+    intrinsics: Option<String>,
+    /// Planner configuration (TOML); missing keys take their defaults.
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
+    /// Planner mode: full, gradient, ttc, apf or raw (overrides the configuration).
+    #[arg(long)]
+    mode: Option<String>,
+    /// Goal direction x,y in the robot frame (default: the candidates' consensus).
+    #[arg(long, value_name = "x,y")]
+    goal_direction: Option<String>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_floats<const N: usize>(text: &str, what: &str) -> Result<[f64; N]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        bail!("{what} needs {N} comma-separated numbers, got `{text}`");
+    }
+    let mut out = [0.0; N];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        let v: f64 = p
+            .parse()
+            .with_context(|| format!("{what}: `{p}` is not a number"))?;
+        if !v.is_finite() {
+            bail!("{what}: `{p}` is not finite");
+        }
+        *o = v;
+    }
+    Ok(out)
+}
+
+/// Reads a 16-bit grayscale PNG as millimetres; returns (width, height, pixels).
+pub fn read_depth_png(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
+    let file = fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::IDENTITY);
+    let mut reader = decoder
+        .read_info()
+        .with_context(|| format!("{} is not a readable PNG", path.display()))?;
+    let info = reader.info();
+    let (w, h) = (info.width, info.height);
+    if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
+        bail!(
+            "{}: depth must be a 16-bit grayscale PNG in millimetres, got {:?} {}-bit",
+            path.display(),
+            info.color_type,
+            info.bit_depth as u8
+        );
+    }
+    let size = reader
+        .output_buffer_size()
+        .with_context(|| format!("{}: image too large", path.display()))?;
+    let mut buf = vec![0u8; size];
+    let frame = reader
+        .next_frame(&mut buf)
+        .with_context(|| format!("{}: corrupt PNG data", path.display()))?;
+    let bytes = &buf[..frame.buffer_size()];
+    let pixels: Vec<u16> = bytes
+        .chunks_exact(2)
+        .map(|b| u16::from_be_bytes([b[0], b[1]]))
+        .collect();
+    if pixels.len() != w as usize * h as usize {
+        bail!("{}: unexpected PNG row layout", path.display());
+    }
+    Ok((w, h, pixels))
+}
+
+fn load_frame(path: &Path, intr: &Intrinsics, cfg: &Config, stamp_s: f64) -> Result<DepthFrame> {
+    let (w, h, pixels) = read_depth_png(path)?;
+    if (w, h) != (intr.width, intr.height) {
+        bail!(
+            "{}: image is {w}x{h} but the intrinsics are for {}x{} (set [camera.intrinsics] \
+             width/height in the configuration)",
+            path.display(),
+            intr.width,
+            intr.height
+        );
+    }
+    DepthFrame::new(pixels, *intr, cfg.camera.mount, stamp_s)
+        .with_context(|| format!("{}", path.display()))
+}
+
+/// Reads candidates: a JSON array of N arrays of M [x, y] pairs.
+pub fn read_candidates(path: &Path) -> Result<Vec<Trajectory>> {
+    let text =
+        fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let raw: Vec<Vec<[f64; 2]>> = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: malformed candidates (expected [[[x, y], ...], ...])",
+            path.display()
+        )
+    })?;
+    let cands: Vec<Trajectory> = raw
+        .into_iter()
+        .map(|c| c.into_iter().map(|[x, y]| Vec2::new(x, y)).collect())
+        .collect();
+    validate_candidates(&cands).with_context(|| format!("{}", path.display()))?;
+    Ok(cands)
+}
+
+fn finite_or_null(v: f64) -> Value {
+    if v.is_finite() { json!(v) } else { Value::Null }
+}
+
+fn points(t: &[Vec2]) -> Value {
+    Value::Array(t.iter().map(|p| json!([p.x, p.y])).collect())
+}
+
+/// The `--json` document.
+pub fn to_json(out: &PlanOutput) -> Value {
+    let r = &out.risk;
+    json!({
+        "mode": out.mode.name(),
+        "command": { "v": out.command.v, "w": out.command.w },
+        "risk": {
+            "ttc_s": r.ttc_s,
+            "approach_speed_mps": r.approach_speed_mps,
+            "center_m": r.depths.center,
+            "left_m": r.depths.left,
+            "right_m": r.depths.right,
+            "emergency": r.emergency,
+            "ttc_triggered": r.ttc_triggered,
+            "distance_triggered": r.distance_triggered,
+            "suppress_left": r.suppress_left,
+            "suppress_right": r.suppress_right,
+        },
+        "emergency_applied": out.emergency,
+        "candidates": out.candidates.iter().map(|c| json!({
+            "index": c.index,
+            "cost": finite_or_null(c.cost.total),
+            "initial_cost": finite_or_null(c.initial_cost),
+            "collision": c.cost.collision,
+            "smoothness": c.cost.smoothness,
+            "deviation": c.cost.deviation,
+            "progress": c.cost.progress,
+            "clearance": c.cost.clearance,
+            "min_clearance_m": finite_or_null(c.cost.min_clearance_m),
+            "iterations": c.iterations,
+            "refined": points(&c.refined),
+        })).collect::<Vec<_>>(),
+        "selected": out.selected,
+        "trajectory": points(&out.trajectory),
+        "waypoint": [out.waypoint.x, out.waypoint.y],
+        "smoothed_waypoint": [out.smoothed_waypoint.x, out.smoothed_waypoint.y],
+        "goal_direction": [out.goal_direction.x, out.goal_direction.y],
+        "obstacle_points": out.obstacle_points,
+    })
+}
+
+fn opt_m(v: Option<f64>) -> String {
+    v.map_or_else(|| "--".to_string(), |z| format!("{z:.2}"))
+}
+
+/// The readable table.
+pub fn to_table(out: &PlanOutput) -> String {
+    use std::fmt::Write;
+    let r = &out.risk;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "mode {}  obstacle points {}  emergency {}",
+        out.mode,
+        out.obstacle_points,
+        if out.emergency { "YES" } else { "no" }
+    );
+    let _ = writeln!(
+        s,
+        "risk: TTC {} s  centre {} m  left {} m  right {} m  suppress left {} right {}",
+        opt_m(r.ttc_s),
+        opt_m(r.depths.center),
+        opt_m(r.depths.left),
+        opt_m(r.depths.right),
+        r.suppress_left,
+        r.suppress_right
+    );
+    let _ = writeln!(
+        s,
+        "  {:>3} {:>10} {:>10} {:>9} {:>9} {:>8} {:>8} {:>9} {:>5}",
+        "idx", "C", "J_c", "J_s", "J_d", "R_p", "R_c", "clear_m", "iter"
+    );
+    for c in &out.candidates {
+        let mark = if c.index == out.selected { '*' } else { ' ' };
+        let _ = writeln!(
+            s,
+            "{mark} {:>3} {:>10.4} {:>10.6} {:>9.5} {:>9.5} {:>8.3} {:>8.3} {:>9} {:>5}",
+            c.index,
+            c.cost.total,
+            c.cost.collision,
+            c.cost.smoothness,
+            c.cost.deviation,
+            c.cost.progress,
+            c.cost.clearance,
+            if c.cost.min_clearance_m.is_finite() {
+                format!("{:.3}", c.cost.min_clearance_m)
+            } else {
+                "inf".into()
+            },
+            c.iterations
+        );
+    }
+    let _ = writeln!(
+        s,
+        "selected {}  waypoint ({:.3}, {:.3})  smoothed ({:.3}, {:.3})",
+        out.selected,
+        out.waypoint.x,
+        out.waypoint.y,
+        out.smoothed_waypoint.x,
+        out.smoothed_waypoint.y
+    );
+    let _ = write!(
+        s,
+        "command: v = {:.3} m/s, w = {:.3} rad/s",
+        out.command.v, out.command.w
+    );
+    s
+}
+
+/// Runs `plan`.
+pub fn run(args: &PlanArgs) -> Result<()> {
+    let mut cfg = match &args.config {
+        Some(path) => {
+            let text = fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            Config::from_toml_str(&text).with_context(|| format!("{}", path.display()))?
+        }
+        None => Config::default(),
+    };
+    if let Some(m) = &args.mode {
+        cfg.mode = m.parse::<Mode>()?;
+    }
+    let mut intr = cfg.camera.intrinsics;
+    if let Some(text) = &args.intrinsics {
+        let [fx, fy, cx, cy] = parse_floats::<4>(text, "--intrinsics")?;
+        intr = Intrinsics {
+            fx,
+            fy,
+            cx,
+            cy,
+            ..intr
+        };
+        intr.validate("--intrinsics")?;
+    }
+    let goal = args
+        .goal_direction
+        .as_deref()
+        .map(|t| parse_floats::<2>(t, "--goal-direction").map(|[x, y]| Vec2::new(x, y)))
+        .transpose()?;
+    let candidates = read_candidates(&args.candidates)?;
+    let mut planner = Planner::new(cfg.clone())?;
+    let mut stamp = 0.0;
+    if let (Some(prev), Some(dt)) = (&args.prev_depth, args.dt) {
+        if !(dt.is_finite() && dt > 0.0) {
+            bail!("--dt must be a positive number of seconds, got {dt}");
+        }
+        let frame = load_frame(prev, &intr, &cfg, 0.0)?;
+        planner.perceive(&frame)?;
+        stamp = dt;
+    }
+    let frame = load_frame(&args.depth, &intr, &cfg, stamp)?;
+    let out = planner.plan(&frame, &candidates, goal)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&to_json(&out))?);
+    } else {
+        println!("{}", to_table(&out));
+    }
+    Ok(())
+}
