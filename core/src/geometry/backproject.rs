@@ -162,16 +162,15 @@ pub fn back_project_pixel(
     }
 }
 
-/// Per-row factors of the back-projection, so the per-pixel work is two multiplications:
-/// `x = forward + z * forward_per_z[v]` and `h = height + z * height_per_z[v]`.
+/// Per-row factors of the back-projection, so the per-pixel work is one integer range
+/// check: row `v` holds an obstacle sample exactly when its depth in millimetres lies in
+/// `[lo_mm[v], hi_mm[v]]` (the range limits intersected with the depths at which that row's
+/// ray is inside the height band). Then `x = forward + z * forward_per_z[v]`.
 #[derive(Debug, Clone)]
 pub(crate) struct RowGeometry {
     forward_per_z: Vec<f64>,
-    height_per_z: Vec<f64>,
-    min_z_mm: u16,
-    max_z_mm: u16,
-    min_dh: f64,
-    max_dh: f64,
+    lo_mm: Vec<u16>,
+    hi_mm: Vec<u16>,
     lateral_per_z_u: f64,
 }
 
@@ -181,33 +180,55 @@ impl RowGeometry {
         let mount = frame.mount();
         let (s, c) = mount.pitch_rad.sin_cos();
         let rows = intr.height as usize;
+        let min_dh = cfg.min_height_m - mount.height_m;
+        let max_dh = cfg.max_height_m - mount.height_m;
         let mut forward_per_z = Vec::with_capacity(rows);
-        let mut height_per_z = Vec::with_capacity(rows);
+        let mut lo_mm = Vec::with_capacity(rows);
+        let mut hi_mm = Vec::with_capacity(rows);
         for v in 0..rows {
             let a = -(v as f64 - intr.cy) / intr.fy;
             forward_per_z.push(c + a * s);
-            height_per_z.push(-s + a * c);
+            // Height above the camera is z * k; keep min_dh <= z k <= max_dh.
+            let k = -s + a * c;
+            let (mut z0, mut z1) = (cfg.min_range_m, cfg.max_range_m);
+            if k > 0.0 {
+                z0 = z0.max(min_dh / k);
+                z1 = z1.min(max_dh / k);
+            } else if k < 0.0 {
+                z0 = z0.max(max_dh / k);
+                z1 = z1.min(min_dh / k);
+            } else if !(min_dh <= 0.0 && 0.0 <= max_dh) {
+                z1 = -1.0;
+            }
+            let lo = (z0 * 1000.0).ceil().clamp(1.0, 65535.0);
+            let hi = (z1 * 1000.0).floor();
+            if hi < lo {
+                // Empty: lo > hi never matches.
+                lo_mm.push(u16::MAX);
+                hi_mm.push(0);
+            } else {
+                lo_mm.push(lo as u16);
+                hi_mm.push(hi.min(65535.0) as u16);
+            }
         }
         Self {
             forward_per_z,
-            height_per_z,
-            min_z_mm: (cfg.min_range_m * 1000.0).ceil().clamp(1.0, 65535.0) as u16,
-            max_z_mm: (cfg.max_range_m * 1000.0).floor().clamp(1.0, 65535.0) as u16,
-            min_dh: cfg.min_height_m - mount.height_m,
-            max_dh: cfg.max_height_m - mount.height_m,
+            lo_mm,
+            hi_mm,
             lateral_per_z_u: 1.0 / intr.fx,
         }
     }
 
-    /// Depth in metres when pixel row `v` with depth `mm` is a valid obstacle sample.
+    /// Whether row `v` can hold an obstacle sample at all.
     #[inline]
-    pub(crate) fn obstacle_depth(&self, v: usize, mm: u16) -> Option<f64> {
-        if mm < self.min_z_mm || mm > self.max_z_mm {
-            return None;
-        }
-        let z = f64::from(mm) * 0.001;
-        let dh = z * self.height_per_z[v];
-        (dh >= self.min_dh && dh <= self.max_dh).then_some(z)
+    pub(crate) fn row_active(&self, v: usize) -> bool {
+        self.lo_mm[v] <= self.hi_mm[v]
+    }
+
+    /// Whether depth `mm` in row `v` is a valid obstacle sample.
+    #[inline]
+    pub(crate) fn is_obstacle(&self, v: usize, mm: u16) -> bool {
+        mm >= self.lo_mm[v] && mm <= self.hi_mm[v]
     }
 
     #[inline]
@@ -231,30 +252,37 @@ pub fn back_project(frame: &DepthFrame, cfg: &BackProjectionConfig) -> Vec<[f64;
     let height = frame.height() as usize;
     let stride = cfg.stride.max(1) as usize;
     let band = cfg.column_band_px.max(1) as usize;
-    let n_bins = (((cfg.max_range_m - cfg.min_range_m) / cfg.bin_m).ceil() as usize).max(1) + 1;
+    let min_mm = (cfg.min_range_m * 1000.0).ceil().clamp(1.0, 65535.0) as u32;
+    let bin_mm = ((cfg.bin_m * 1000.0).round() as u32).max(1);
+    let max_mm = (cfg.max_range_m * 1000.0).floor().clamp(1.0, 65535.0) as u32;
+    let n_bins = (max_mm.saturating_sub(min_mm) / bin_mm) as usize + 2;
+    let active: Vec<usize> = (0..height)
+        .step_by(stride)
+        .filter(|&v| rows.row_active(v))
+        .collect();
     let mut counts = vec![0u32; n_bins];
     // Nearest sample per bin: (depth mm, u, v).
     let mut best = vec![(u16::MAX, 0u32, 0u32); n_bins];
     let depth = frame.depth_mm();
-    let min_mm = f64::from(rows.min_z_mm);
-    let bin_mm = cfg.bin_m * 1000.0;
+    let gap_mm = cfg.layer_gap_m * 1000.0;
     let mut points = Vec::new();
 
     let mut u0 = 0;
     while u0 < width {
         let u1 = (u0 + band).min(width);
+        // Keep the sampling grid global (multiples of the stride), not per band.
+        let first = u0.div_ceil(stride) * stride;
         counts.fill(0);
         let mut any = false;
-        for v in (0..height).step_by(stride) {
+        for &v in &active {
             let row = &depth[v * width..(v + 1) * width];
-            // Keep the sampling grid global (multiples of the stride), not per band.
-            let first = u0.div_ceil(stride) * stride;
             for u in (first..u1).step_by(stride) {
                 let mm = row[u];
-                if rows.obstacle_depth(v, mm).is_none() {
+                if !rows.is_obstacle(v, mm) {
                     continue;
                 }
-                let bin = (((f64::from(mm) - min_mm) / bin_mm) as usize).min(n_bins - 1);
+                let bin = ((u32::from(mm) - min_mm.min(u32::from(mm))) / bin_mm) as usize;
+                let bin = bin.min(n_bins - 1);
                 if counts[bin] == 0 || mm < best[bin].0 {
                     best[bin] = (mm, u as u32, v as u32);
                 }
@@ -280,7 +308,7 @@ pub fn back_project(frame: &DepthFrame, cfg: &BackProjectionConfig) -> Vec<[f64;
                 if kept >= cfg.points_per_band {
                     break;
                 }
-                next_allowed_mm = f64::from(mm) + cfg.layer_gap_m * 1000.0;
+                next_allowed_mm = f64::from(mm) + gap_mm;
             }
         }
         u0 = u1;

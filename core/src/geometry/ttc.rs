@@ -217,14 +217,17 @@ impl TtcEstimator {
         }
         let depth = frame.depth_mm();
         for v in (r0.div_ceil(stride) * stride..r1).step_by(stride) {
+            if !rows.row_active(v) {
+                continue;
+            }
             let row = &depth[v * w..(v + 1) * w];
             for (i, &(a, b)) in regions.iter().enumerate() {
                 for &mm in row[a.div_ceil(stride) * stride..b.max(a)]
                     .iter()
                     .step_by(stride)
                 {
-                    if let Some(z) = rows.obstacle_depth(v, mm) {
-                        self.scratch[i].push(z);
+                    if rows.is_obstacle(v, mm) {
+                        self.scratch[i].push(f64::from(mm) * 0.001);
                     }
                 }
             }

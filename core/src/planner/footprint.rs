@@ -163,9 +163,14 @@ pub fn headings(q: &[Vec2]) -> Vec<(f64, Vec2)> {
 
 /// The clearance profile of `q` against `obstacles`.
 ///
-/// `cutoff`: a waypoint whose centre is farther than `cutoff + radius` from every obstacle
-/// gets a lower bound (>= cutoff) and zero gradient without querying each body point; pass
-/// `f64::INFINITY` for exact values everywhere.
+/// `cutoff`: a waypoint with no obstacle point within `cutoff + radius` of its centre gets
+/// `delta = cutoff` (a lower bound) and zero gradient; no enabled term changes past the
+/// cutoff, so the cost is exact. Pass `f64::INFINITY` for exact values everywhere.
+///
+/// Every obstacle point that can be nearest to a body point lies within `r + radius` of the
+/// centre (`r` = cutoff) or within `r0 + 2 radius` (`r0` = the centre's nearest distance),
+/// so one radius query per waypoint and a brute-force pass over its few points give
+/// delta_i exactly.
 pub fn clearance_profile(
     q: &[Vec2],
     footprint: &Footprint,
@@ -175,19 +180,26 @@ pub fn clearance_profile(
     let m = q.len();
     let heads = headings(q);
     let mut out = Vec::with_capacity(m);
+    let mut body = Vec::with_capacity(footprint.offsets.len());
     for i in 0..m {
-        let none = WaypointClearance {
-            delta: f64::INFINITY,
-            grad: [None; 3],
+        let radius = if cutoff.is_finite() {
+            cutoff + footprint.radius
+        } else {
+            match obstacles.nearest(&q[i]) {
+                Some(n) => n.distance + 2.0 * footprint.radius,
+                None => {
+                    out.push(WaypointClearance {
+                        delta: f64::INFINITY,
+                        grad: [None; 3],
+                    });
+                    continue;
+                }
+            }
         };
-        let Some(center) = obstacles.nearest(&q[i]) else {
-            out.push(none);
-            continue;
-        };
-        let lower = center.distance - footprint.radius;
-        if lower >= cutoff {
+        let near = obstacles.within(&q[i], radius);
+        if near.is_empty() {
             out.push(WaypointClearance {
-                delta: lower,
+                delta: cutoff,
                 grad: [None; 3],
             });
             continue;
@@ -195,28 +207,27 @@ pub fn clearance_profile(
         let (theta, d) = heads[i];
         let (s, c) = theta.sin_cos();
         // (delta, d delta / d q_i, d delta / d theta)
-        let inside = if center.distance < footprint.radius {
-            deepest_inside(q[i], s, c, footprint, obstacles)
-        } else {
-            None
-        };
-        let (delta, normal, g_theta) = match inside {
+        let (delta, normal, g_theta) = match deepest_inside(q[i], s, c, footprint, &near) {
             Some(v) => v,
             None => {
+                body.clear();
+                body.extend(
+                    footprint
+                        .offsets
+                        .iter()
+                        .map(|o| (q[i] + Vec2::new(c * o.x - s * o.y, s * o.x + c * o.y), *o)),
+                );
                 let mut best = (f64::INFINITY, Vec2::zeros(), Vec2::zeros(), Vec2::zeros());
-                for o in footprint.offsets() {
-                    let b = q[i] + Vec2::new(c * o.x - s * o.y, s * o.x + c * o.y);
-                    if let Some(n) = obstacles.nearest(&b)
-                        && n.distance < best.0
-                    {
-                        best = (n.distance, b, n.point, *o);
+                for p in &near {
+                    for (b, o) in &body {
+                        let d2 = (b - p).norm_squared();
+                        if d2 < best.0 {
+                            best = (d2, *b, *p, *o);
+                        }
                     }
                 }
-                let (delta, b, p, o) = best;
-                if !delta.is_finite() {
-                    out.push(none);
-                    continue;
-                }
+                let (d2, b, p, o) = best;
+                let delta = d2.sqrt();
                 let normal = if delta > 1e-12 {
                     (b - p) / delta
                 } else {
@@ -230,19 +241,13 @@ pub fn clearance_profile(
         let mut grad = [Some((i, normal)), None, None];
         let dd2 = d.norm_squared();
         if dd2 > 1e-18 {
-            let dtheta_dd = Vec2::new(-d.y, d.x) / dd2;
-            let g = dtheta_dd * g_theta;
-            let (plus, minus) = if i + 1 < m {
-                (Some(i + 1), i.checked_sub(1))
+            // theta is the direction of d = q[plus] - q[minus] (minus = the origin at i = 0).
+            let g = Vec2::new(-d.y, d.x) / dd2 * g_theta;
+            let minus = i.checked_sub(1);
+            if i + 1 < m {
+                grad[1] = Some((i + 1, g));
             } else {
-                (Some(i), i.checked_sub(1))
-            };
-            if let Some(pi) = plus {
-                if pi == i {
-                    grad[0] = Some((i, normal + g));
-                } else {
-                    grad[1] = Some((pi, g));
-                }
+                grad[0] = Some((i, normal + g));
             }
             if let Some(mi) = minus {
                 grad[2] = Some((mi, -g));
@@ -253,18 +258,18 @@ pub fn clearance_profile(
     out
 }
 
-/// The deepest obstacle point inside the footprint at `center` with heading (sin, cos)
+/// The deepest of `points` inside the footprint at `center` with heading (sin, cos)
 /// `(s, c)`: `(delta < 0, d delta / d center, d delta / d theta)`.
 fn deepest_inside(
     center: Vec2,
     s: f64,
     c: f64,
     footprint: &Footprint,
-    obstacles: &ObstacleSet,
+    points: &[Vec2],
 ) -> Option<(f64, Vec2, f64)> {
     let (hl, hw) = (footprint.half_length, footprint.half_width);
     let mut best: Option<(f64, Vec2, f64)> = None;
-    for p in obstacles.within(&center, footprint.radius) {
+    for p in points {
         let d = p - center;
         let lx = c * d.x + s * d.y;
         let ly = -s * d.x + c * d.y;
@@ -313,9 +318,28 @@ mod tests {
         // Cutoff: centre distance 0.5 - radius 0.3827 = 0.117 < 0.25 -> exact path.
         let p2 = clearance_profile(&[Vec2::new(1.0, 0.0)], &f, &obs, 0.25);
         assert_eq!(p, p2);
-        // Far obstacle with a small cutoff -> lower bound, no gradient.
+        // Far obstacle with a small cutoff -> the cutoff as lower bound, no gradient.
         let p3 = clearance_profile(&[Vec2::new(-3.0, 0.0)], &f, &obs, 0.25);
-        assert!(p3[0].delta >= 0.25 && p3[0].grad.iter().all(Option::is_none));
+        assert_eq!(p3[0].delta, 0.25);
+        assert!(p3[0].grad.iter().all(Option::is_none));
+        // Exact mode agrees with brute force over every body point.
+        let pts = [[1.2, 0.4], [0.7, -0.3], [1.9, 0.05]];
+        let obs = ObstacleSet::new(pts.to_vec()).unwrap();
+        for q in [
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.2, 0.9),
+            Vec2::new(2.5, -0.7),
+        ] {
+            let got = clearance_profile(&[q], &f, &obs, f64::INFINITY)[0].delta;
+            let (s, c) = q.y.atan2(q.x).sin_cos();
+            let want = f
+                .offsets()
+                .iter()
+                .map(|o| q + Vec2::new(c * o.x - s * o.y, s * o.x + c * o.y))
+                .flat_map(|b| pts.iter().map(move |p| (b - Vec2::new(p[0], p[1])).norm()))
+                .fold(f64::INFINITY, f64::min);
+            assert!((got - want).abs() < 1e-12, "{q:?}: {got} vs {want}");
+        }
     }
 
     #[test]
