@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Builds the offline tools and runs the geometric planner on the example frames: a box
+# closing in at 1 m/s (TTC 1.1 s, emergency), then the same scene from a standstill.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/semgeonav/target}"
+bash scripts/setup.sh
+cargo build --release --locked -p semgeonav-hil
+hil="$CARGO_TARGET_DIR/release/semgeonav-hil"
+echo "== approaching the box (two frames 0.1 s apart)"
+"$hil" plan --depth examples/box_1100mm.png --prev-depth examples/box_1200mm.png --dt 0.1 \
+    --candidates examples/candidates.json
+echo
+echo "== standing 1.2 m before the box"
+"$hil" plan --depth examples/box_1200mm.png --candidates examples/candidates.json "$@"

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs what building and testing SemGeoNav needs on a fresh Debian machine that has
+# only the Rust toolchain, gcc and Python: system packages (through apt-get, as root) and
+# the Rust components. Safe to run again; does nothing when everything is present.
+set -euo pipefail
+
+need=()
+command -v ip >/dev/null 2>&1 || need+=(iproute2)
+command -v unshare >/dev/null 2>&1 || need+=(util-linux)
+command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+
+if [ ${#need[@]} -gt 0 ]; then
+    if [ "$(id -u)" -ne 0 ]; then
+        echo "setup: missing Debian packages: ${need[*]} (run as root or install them)" >&2
+        exit 1
+    fi
+    echo "setup: installing ${need[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+
+if command -v rustup >/dev/null 2>&1; then
+    for component in rustfmt clippy; do
+        rustup component list --installed 2>/dev/null | grep -q "^${component}" \
+            || rustup component add "$component"
+    done
+fi

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# The whole test suite. Set-up, formatting, lints and the build run first (cargo needs the
+# registry); the tests then run offline inside a private network namespace with multicast
+# on loopback, so no test can reach any address but its own loopback.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/semgeonav/target}"
+
+bash scripts/setup.sh
+
+echo "== fmt"
+cargo fmt --all -- --check
+echo "== clippy"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "== build"
+cargo test --workspace --all-targets --locked --no-run
+
+echo "== tests (private network namespace)"
+exec unshare --net -- bash -c '
+    set -euo pipefail
+    ip link set lo up
+    ip link set lo multicast on
+    ip route add 224.0.0.0/4 dev lo
+    cargo test --workspace --all-targets --locked --offline
+'
