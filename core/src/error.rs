@@ -21,6 +21,32 @@ impl ConfigError {
             message: message.into(),
         }
     }
+
+    /// Fails on the first `(name, value)` that is not finite and `>= 0`; the key is
+    /// `section.name`.
+    pub(crate) fn require_non_negative(section: &str, values: &[(&str, f64)]) -> Result<(), Self> {
+        Self::require(section, values, |v| v >= 0.0, "finite and non-negative")
+    }
+
+    /// Fails on the first `(name, value)` that is not finite and `> 0`.
+    pub(crate) fn require_positive(section: &str, values: &[(&str, f64)]) -> Result<(), Self> {
+        Self::require(section, values, |v| v > 0.0, "finite and positive")
+    }
+
+    fn require(
+        section: &str,
+        values: &[(&str, f64)],
+        ok: impl Fn(f64) -> bool,
+        what: &str,
+    ) -> Result<(), Self> {
+        match values.iter().find(|(_, v)| !(v.is_finite() && ok(*v))) {
+            Some((name, v)) => Err(Self::new(
+                format!("{section}.{name}"),
+                format!("must be {what}, got {v}"),
+            )),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Errors of the core library.

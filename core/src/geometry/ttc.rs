@@ -100,19 +100,15 @@ impl TtcConfig {
         if self.min_samples == 0 {
             return Err(ConfigError::new(k("min_samples"), "must be at least 1"));
         }
-        for (name, v) in [
-            ("tau_ttc_s", self.tau_ttc_s),
-            ("d_safe_m", self.d_safe_m),
-            ("d_side_m", self.d_side_m),
-            ("max_dt_s", self.max_dt_s),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError::new(
-                    k(name),
-                    format!("must be finite and non-negative, got {v}"),
-                ));
-            }
-        }
+        ConfigError::require_non_negative(
+            "ttc",
+            &[
+                ("tau_ttc_s", self.tau_ttc_s),
+                ("d_safe_m", self.d_safe_m),
+                ("d_side_m", self.d_side_m),
+                ("max_dt_s", self.max_dt_s),
+            ],
+        )?;
         if !frac(self.speed_filter) {
             return Err(ConfigError::new(k("speed_filter"), "must be in (0, 1]"));
         }

@@ -60,27 +60,21 @@ impl Default for ApfConfig {
 impl ApfConfig {
     /// Checks every value is finite and positive where it must be.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        for (n, v) in [
-            ("attractive_gain", self.attractive_gain),
-            ("repulsive_gain", self.repulsive_gain),
-            ("body_radius_m", self.body_radius_m),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError::new(
-                    format!("apf.{n}"),
-                    "must be finite and non-negative",
-                ));
-            }
-        }
-        for (n, v) in [
-            ("influence_m", self.influence_m),
-            ("min_distance_m", self.min_distance_m),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ConfigError::new(format!("apf.{n}"), "must be positive"));
-            }
-        }
-        Ok(())
+        ConfigError::require_non_negative(
+            "apf",
+            &[
+                ("attractive_gain", self.attractive_gain),
+                ("repulsive_gain", self.repulsive_gain),
+                ("body_radius_m", self.body_radius_m),
+            ],
+        )?;
+        ConfigError::require_positive(
+            "apf",
+            &[
+                ("influence_m", self.influence_m),
+                ("min_distance_m", self.min_distance_m),
+            ],
+        )
     }
 }
 

@@ -61,11 +61,10 @@ impl FootprintConfig {
     /// Checks sizes and sample counts.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let k = |n: &str| format!("cost.footprint.{n}");
-        for (n, v) in [("length_m", self.length_m), ("width_m", self.width_m)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError::new(k(n), "must be finite and non-negative"));
-            }
-        }
+        ConfigError::require_non_negative(
+            "cost.footprint",
+            &[("length_m", self.length_m), ("width_m", self.width_m)],
+        )?;
         for (n, v) in [
             ("samples_length", self.samples_length),
             ("samples_width", self.samples_width),

@@ -75,24 +75,20 @@ impl OptimizerConfig {
         if self.memory == 0 || self.memory > 50 {
             return Err(ConfigError::new(k("memory"), "must be between 1 and 50"));
         }
-        if !(self.max_step_m.is_finite() && self.max_step_m > 0.0) {
-            return Err(ConfigError::new(k("max_step_m"), "must be positive"));
-        }
+        ConfigError::require_positive("optimizer", &[("max_step_m", self.max_step_m)])?;
         if !(self.armijo_c1 > 0.0 && self.armijo_c1 < 1.0) {
             return Err(ConfigError::new(k("armijo_c1"), "must be in (0, 1)"));
         }
         if !(self.backtrack > 0.0 && self.backtrack < 1.0) {
             return Err(ConfigError::new(k("backtrack"), "must be in (0, 1)"));
         }
-        for (n, v) in [
-            ("gradient_tolerance", self.gradient_tolerance),
-            ("cost_tolerance", self.cost_tolerance),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError::new(k(n), "must be finite and non-negative"));
-            }
-        }
-        Ok(())
+        ConfigError::require_non_negative(
+            "optimizer",
+            &[
+                ("gradient_tolerance", self.gradient_tolerance),
+                ("cost_tolerance", self.cost_tolerance),
+            ],
+        )
     }
 }
 

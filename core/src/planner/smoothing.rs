@@ -66,20 +66,15 @@ impl SmoothingConfig {
                 ));
             }
         }
-        for (n, v) in [
-            ("emergency_hold_s", self.emergency_hold_s),
-            ("max_dv_up", self.max_dv_up),
-            ("max_dv_down", self.max_dv_down),
-            ("max_dw", self.max_dw),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError::new(
-                    format!("smoothing.{n}"),
-                    "must be finite and non-negative",
-                ));
-            }
-        }
-        Ok(())
+        ConfigError::require_non_negative(
+            "smoothing",
+            &[
+                ("emergency_hold_s", self.emergency_hold_s),
+                ("max_dv_up", self.max_dv_up),
+                ("max_dv_down", self.max_dv_down),
+                ("max_dw", self.max_dw),
+            ],
+        )
     }
 }
 

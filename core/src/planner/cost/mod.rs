@@ -142,22 +142,18 @@ pub struct CostConfig {
 impl CostConfig {
     /// Checks weights and distances; names the offending key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        for (key, v) in [
-            ("cost.collision.weight", self.collision.weight),
-            ("cost.collision.d_s_m", self.collision.d_s_m),
-            ("cost.smoothness.weight", self.smoothness.weight),
-            ("cost.deviation.weight", self.deviation.weight),
-            ("cost.progress.weight", self.progress.weight),
-            ("cost.clearance.weight", self.clearance.weight),
-            ("cost.clearance.cap_m", self.clearance.cap_m),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ConfigError::new(
-                    key,
-                    format!("must be finite and non-negative, got {v}"),
-                ));
-            }
-        }
+        ConfigError::require_non_negative(
+            "cost",
+            &[
+                ("collision.weight", self.collision.weight),
+                ("collision.d_s_m", self.collision.d_s_m),
+                ("smoothness.weight", self.smoothness.weight),
+                ("deviation.weight", self.deviation.weight),
+                ("progress.weight", self.progress.weight),
+                ("clearance.weight", self.clearance.weight),
+                ("clearance.cap_m", self.clearance.cap_m),
+            ],
+        )?;
         self.footprint.validate()
     }
 
