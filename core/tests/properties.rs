@@ -87,4 +87,32 @@ proptest! {
         prop_assert!(after <= before, "before {before}, after {after}");
         prop_assert!((after - r.cost).abs() <= 1e-9 * (1.0 + after.abs()));
     }
+
+    #[test]
+    fn any_valid_geometry_configuration_is_safe(
+        cands in candidates(),
+        (depth, stamp) in small_frame(),
+        stride in 1u32..9,
+        band in 1u32..9,
+        center in 0.001..1.0f64,
+        side in 0.001..0.5f64,
+        rows in (0.0..0.5f64, 0.5..1.0f64),
+        per_band in 1u32..4,
+        support in 1u32..6,
+    ) {
+        let mut cfg = Config::default();
+        cfg.backprojection.stride = stride;
+        cfg.backprojection.column_band_px = band;
+        cfg.backprojection.points_per_band = per_band;
+        cfg.backprojection.min_support = support;
+        cfg.ttc.center_width = center;
+        cfg.ttc.side_width = side;
+        cfg.ttc.row_band = [rows.0, rows.1];
+        let intr = Intrinsics { width: 48, height: 36, fx: 29.0, fy: 29.0, cx: 24.0, cy: 18.0 };
+        let frame = DepthFrame::new(depth, intr, CameraMount::default(), stamp).unwrap();
+        let mut planner = Planner::new(cfg).unwrap();
+        let out = planner.plan(&frame, &cands, None).unwrap();
+        prop_assert!((0.0..=0.4).contains(&out.command.v));
+        prop_assert!(out.command.w.abs() <= 0.8);
+    }
 }

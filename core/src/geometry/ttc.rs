@@ -218,10 +218,9 @@ impl TtcEstimator {
             }
             let row = &depth[v * w..(v + 1) * w];
             for (i, &(a, b)) in regions.iter().enumerate() {
-                for &mm in row[a.div_ceil(stride) * stride..b.max(a)]
-                    .iter()
-                    .step_by(stride)
-                {
+                let end = b.max(a);
+                let start = (a.div_ceil(stride) * stride).min(end);
+                for &mm in row[start..end].iter().step_by(stride) {
                     if rows.is_obstacle(v, mm) {
                         self.scratch[i].push(f64::from(mm) * 0.001);
                     }
@@ -390,6 +389,22 @@ mod tests {
             },
         );
         assert!(!r.emergency && r.suppress_left && !r.suppress_right);
+    }
+
+    #[test]
+    fn narrow_regions_with_a_coarse_stride_do_not_panic() {
+        let cfg = TtcConfig {
+            center_width: 0.001,
+            side_width: 0.001,
+            ..TtcConfig::default()
+        };
+        let bp = BackProjectionConfig {
+            stride: 7,
+            ..BackProjectionConfig::default()
+        };
+        let mut est = TtcEstimator::new(cfg);
+        let d = est.region_depths(&frame(|_, _| 1000, 0.0), &bp);
+        assert_eq!(d.center, None);
     }
 
     #[test]
