@@ -17,30 +17,30 @@ fn scratch() -> PathBuf {
     dir
 }
 
-fn write_png16(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> u16) {
+fn write_png(path: &Path, w: u32, h: u32, depth: png::BitDepth, data: &[u8]) {
     let file = std::fs::File::create(path).unwrap();
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
     enc.set_color(png::ColorType::Grayscale);
-    enc.set_depth(png::BitDepth::Sixteen);
-    let mut writer = enc.write_header().unwrap();
-    let mut data = Vec::with_capacity((w * h * 2) as usize);
-    for v in 0..h {
-        for u in 0..w {
-            data.extend_from_slice(&f(u, v).to_be_bytes());
-        }
-    }
-    writer.write_image_data(&data).unwrap();
+    enc.set_depth(depth);
+    enc.write_header().unwrap().write_image_data(data).unwrap();
+}
+
+fn write_png16(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> u16) {
+    let data: Vec<u8> = (0..h)
+        .flat_map(|v| (0..w).map(move |u| (u, v)))
+        .flat_map(|(u, v)| f(u, v).to_be_bytes())
+        .collect();
+    write_png(path, w, h, png::BitDepth::Sixteen, &data);
 }
 
 fn write_png8(path: &Path, w: u32, h: u32) {
-    let file = std::fs::File::create(path).unwrap();
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
-    enc.set_color(png::ColorType::Grayscale);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut writer = enc.write_header().unwrap();
-    writer
-        .write_image_data(&vec![7u8; (w * h) as usize])
-        .unwrap();
+    write_png(
+        path,
+        w,
+        h,
+        png::BitDepth::Eight,
+        &vec![7u8; (w * h) as usize],
+    );
 }
 
 /// A 0.6 m wide box face `depth_mm` ahead (rows 200..400 of the default 640x480 camera).
