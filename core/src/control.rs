@@ -9,8 +9,11 @@
 //! v clipped to [0, max_v], w to [-max_w, max_w]
 //! ```
 //!
-//! As upstream, `atan(dy / dx)` (not `atan2`) is used, so a waypoint behind the robot turns
-//! it the "short" way and v is clipped to 0. The bounds never exceed the paper's
+//! One deliberate change: the turn-in-place branch is taken for every `dx < eps`, not only
+//! `|dx| < eps`. Upstream's `atan(dy / dx)` flips the turn direction for a waypoint just
+//! behind the robot (dx = -0.003 m, dy > 0 turns right at full rate), which made the command
+//! chatter between +max_w and -max_w when emergency mode holds waypoints at x = 0 and
+//! refinement nudges them back. Waypoints ahead are controlled exactly as upstream. The bounds never exceed the paper's
 //! 0.4 m/s and 0.8 rad/s ([`HARD_MAX_V`], [`HARD_MAX_W`]), whatever the configuration, and a
 //! NaN or infinite waypoint gives (0, 0).
 //!
@@ -130,7 +133,7 @@ pub fn pd_control(waypoint: Vec2, cfg: &ControlConfig) -> Command {
     if !(dx.is_finite() && dy.is_finite()) {
         return Command::STOP;
     }
-    let raw = if dx.abs() < cfg.eps {
+    let raw = if dx < cfg.eps {
         Command {
             v: 0.0,
             w: sign(dy) * std::f64::consts::PI / (2.0 * cfg.dt_s),
@@ -164,8 +167,13 @@ mod tests {
             pd_control(Vec2::new(1.0, 0.0), &cfg),
             Command { v: 0.4, w: 0.0 }
         );
-        // Behind: v clipped to 0.
+        // Behind: v = 0 and a turn toward the waypoint's side (upstream would turn away).
         assert_eq!(pd_control(Vec2::new(-0.1, 0.0), &cfg).v, 0.0);
+        assert_eq!(
+            pd_control(Vec2::new(-0.003, 0.2), &cfg),
+            Command { v: 0.0, w: 0.8 }
+        );
+        assert_eq!(pd_control(Vec2::new(-0.003, -0.2), &cfg).w, -0.8);
         // dx = 0: turn in place toward dy, none when dy = 0.
         assert_eq!(
             pd_control(Vec2::new(0.0, -0.3), &cfg),

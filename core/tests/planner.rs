@@ -228,3 +228,75 @@ fn bad_candidates_are_errors_not_panics() {
         .is_err()
     );
 }
+
+#[test]
+fn emergency_turn_does_not_flip_toward_a_blocked_side() {
+    // A wall 0.35 m ahead on the right half only: emergency, right side suppressed; the
+    // candidates turn left. Refinement nudging waypoints behind the robot must not flip
+    // the turn to the right.
+    let left: Vec<Vec2> = (1..=8)
+        .map(|i| Vec2::new(0.2 * i as f64, 0.08 * i as f64))
+        .collect();
+    let mut p = planner(Mode::Full);
+    for step in 0..10 {
+        let f = render(
+            &[Face {
+                depth_m: 0.35,
+                y0: -2.0,
+                y1: 0.05,
+                top_m: 1.0,
+            }],
+            step as f64 / 30.0,
+        );
+        let out = p.plan(&f, std::slice::from_ref(&left), None).unwrap();
+        assert!(out.emergency);
+        assert_eq!(out.command.v, 0.0);
+        assert!(out.command.w >= 0.0, "step {step}: {:?}", out.command);
+    }
+}
+
+#[test]
+fn an_obstacle_nearer_than_the_range_limit_still_stops_the_robot() {
+    let wall = |d: f64, t: f64| {
+        render(
+            &[Face {
+                depth_m: d,
+                y0: -2.0,
+                y1: 2.0,
+                top_m: 1.0,
+            }],
+            t,
+        )
+    };
+    let cands = vec![straight(8, 0.25)];
+    // A fresh planner facing a wall 0.19 m away.
+    let out = planner(Mode::Full)
+        .plan(&wall(0.19, 0.0), &cands, None)
+        .unwrap();
+    assert!(out.emergency);
+    assert_eq!(out.command.v, 0.0);
+    // Near, then the camera goes blind (no depth at all): still stopped.
+    let mut p = planner(Mode::Full);
+    p.plan(&wall(0.4, 0.0), &cands, None).unwrap();
+    for i in 1..10 {
+        let blind = render(&[], i as f64 / 30.0);
+        let blank = semgeonav_core::geometry::DepthFrame::new(
+            vec![0; blind.depth_mm().len()],
+            *blind.intrinsics(),
+            *blind.mount(),
+            blind.stamp_s(),
+        )
+        .unwrap();
+        let out = p.plan(&blank, &cands, None).unwrap();
+        assert!(out.risk.blind && out.emergency);
+        assert_eq!(out.command.v, 0.0);
+    }
+}
+
+#[test]
+fn increments_are_limited_from_a_standing_start() {
+    let out = planner(Mode::Full)
+        .plan(&render(&[], 0.0), &[straight(8, 0.25)], None)
+        .unwrap();
+    assert!(out.command.v <= 0.04 + 1e-12, "{:?}", out.command);
+}

@@ -31,7 +31,7 @@ pub struct PlanArgs {
     /// Previous depth image, for TTC.
     #[arg(long, value_name = "FILE.png", requires = "dt")]
     prev_depth: Option<PathBuf>,
-    /// Seconds between the previous and the current depth image.
+    /// Seconds between the previous and the current depth image (at most ttc.max_dt_s).
     #[arg(long, value_name = "SECONDS", requires = "prev_depth")]
     dt: Option<f64>,
     /// Candidate trajectories: JSON array of N arrays of M [x, y] pairs, metres.
@@ -294,6 +294,13 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     if let (Some(prev), Some(dt)) = (&args.prev_depth, args.dt) {
         if !(dt.is_finite() && dt > 0.0) {
             bail!("--dt must be a positive number of seconds, got {dt}");
+        }
+        if dt > cfg.ttc.max_dt_s {
+            bail!(
+                "--dt {dt} s is longer than ttc.max_dt_s = {} s: frames that far apart give no \
+                 approach speed",
+                cfg.ttc.max_dt_s
+            );
         }
         let frame = load_frame(prev, &intr, &cfg, 0.0)?;
         planner.perceive(&frame)?;

@@ -252,4 +252,7 @@ fn bad_input_gives_one_line_errors() {
     let mut v = p(&good, &cands);
     v.extend(["--prev-depth".into(), s(&good).into(), "--dt=-1".into()]);
     call(v, "--dt");
+    let mut v = p(&good, &cands);
+    v.extend(["--prev-depth".into(), s(&good).into(), "--dt=2".into()]);
+    call(v, "ttc.max_dt_s");
 }

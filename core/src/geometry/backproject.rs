@@ -171,6 +171,8 @@ pub(crate) struct RowGeometry {
     forward_per_z: Vec<f64>,
     lo_mm: Vec<u16>,
     hi_mm: Vec<u16>,
+    near_lo_mm: Vec<u16>,
+    near_hi_mm: Vec<u16>,
     lateral_per_z_u: f64,
 }
 
@@ -185,38 +187,55 @@ impl RowGeometry {
         let mut forward_per_z = Vec::with_capacity(rows);
         let mut lo_mm = Vec::with_capacity(rows);
         let mut hi_mm = Vec::with_capacity(rows);
+        let mut near_lo_mm = Vec::with_capacity(rows);
+        let mut near_hi_mm = Vec::with_capacity(rows);
+        // [z0, z1] in metres -> inclusive millimetre bounds; empty as (MAX, 0).
+        let to_mm = |z0: f64, z1: f64| {
+            let lo = (z0 * 1000.0).ceil().clamp(1.0, 65535.0);
+            let hi = (z1 * 1000.0).floor();
+            if hi < lo {
+                (u16::MAX, 0)
+            } else {
+                (lo as u16, hi.min(65535.0) as u16)
+            }
+        };
         for v in 0..rows {
             let a = -(v as f64 - intr.cy) / intr.fy;
             forward_per_z.push(c + a * s);
             // Height above the camera is z * k; keep min_dh <= z k <= max_dh.
             let k = -s + a * c;
-            let (mut z0, mut z1) = (cfg.min_range_m, cfg.max_range_m);
+            let (mut z0, mut z1) = (0.0, f64::INFINITY);
             if k > 0.0 {
-                z0 = z0.max(min_dh / k);
-                z1 = z1.min(max_dh / k);
+                z0 = min_dh / k;
+                z1 = max_dh / k;
             } else if k < 0.0 {
-                z0 = z0.max(max_dh / k);
-                z1 = z1.min(min_dh / k);
+                z0 = max_dh / k;
+                z1 = min_dh / k;
             } else if !(min_dh <= 0.0 && 0.0 <= max_dh) {
                 z1 = -1.0;
             }
-            let lo = (z0 * 1000.0).ceil().clamp(1.0, 65535.0);
-            let hi = (z1 * 1000.0).floor();
-            if hi < lo {
-                // Empty: lo > hi never matches.
-                lo_mm.push(u16::MAX);
-                hi_mm.push(0);
-            } else {
-                lo_mm.push(lo as u16);
-                hi_mm.push(hi.min(65535.0) as u16);
-            }
+            let (lo, hi) = to_mm(z0.max(cfg.min_range_m), z1.min(cfg.max_range_m));
+            lo_mm.push(lo);
+            hi_mm.push(hi);
+            let (nlo, nhi) = to_mm(z0.max(0.0), z1.min(cfg.min_range_m - 0.001));
+            near_lo_mm.push(nlo);
+            near_hi_mm.push(nhi);
         }
         Self {
             forward_per_z,
             lo_mm,
             hi_mm,
+            near_lo_mm,
+            near_hi_mm,
             lateral_per_z_u: 1.0 / intr.fx,
         }
+    }
+
+    /// Whether depth `mm` in row `v` is inside the height band but nearer than the range
+    /// limit: too near to plan around, never to be ignored.
+    #[inline]
+    pub(crate) fn is_near_obstacle(&self, v: usize, mm: u16) -> bool {
+        mm >= self.near_lo_mm[v] && mm <= self.near_hi_mm[v]
     }
 
     /// Whether row `v` can hold an obstacle sample at all.

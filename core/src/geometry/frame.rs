@@ -55,10 +55,10 @@ impl Intrinsics {
             ));
         }
         for (name, value) in [("fx", self.fx), ("fy", self.fy)] {
-            if !(value.is_finite() && value > 0.0) {
+            if !(value.is_finite() && value >= 1.0) {
                 return Err(ConfigError::new(
                     format!("{key}.{name}"),
-                    format!("focal length must be positive and finite, got {value}"),
+                    format!("focal length must be finite and at least 1 px, got {value}"),
                 ));
             }
         }

@@ -26,6 +26,14 @@
 //! | `d_side_m` | 0.60 | at the side regions' 23-40 deg bearings, 0.6 m depth is 0.25-0.5 m lateral: half width 0.155 m + d_s 0.25 m |
 //! | `speed_filter` | 0.3 | weight of the newest approach-speed sample (EMA); time constant about 3 frames at 30 Hz |
 //! | `max_dt_s` | 0.5 | frames further apart than this (or out of order) reset the speed estimate |
+//! | `blind_fraction` | 0.8 | centre region this empty (depth 0) while ... |
+//! | `blind_latch_m` | 1.0 | ... the last centre depth was nearer than this: emergency (blind) |
+//!
+//! Too-near readings (inside the height band, nearer than the back-projection's
+//! `min_range_m`) count as centre and side samples: an obstacle that close must stop the
+//! robot, not vanish. A stereo camera returns no depth at all below its minimum range, so an
+//! obstacle that was near and then fills the view leaves the centre region empty: that is
+//! the blind latch. Open space never looks like it, because the floor stays valid.
 
 use serde::{Deserialize, Serialize};
 
@@ -57,6 +65,10 @@ pub struct TtcConfig {
     pub speed_filter: f64,
     /// Largest frame interval used for the approach speed, seconds.
     pub max_dt_s: f64,
+    /// Invalid fraction of the centre region that counts as blind, (0, 1].
+    pub blind_fraction: f64,
+    /// Blindness is an emergency when the last centre depth was below this, metres.
+    pub blind_latch_m: f64,
 }
 
 impl Default for TtcConfig {
@@ -72,6 +84,8 @@ impl Default for TtcConfig {
             d_side_m: 0.60,
             speed_filter: 0.3,
             max_dt_s: 0.5,
+            blind_fraction: 0.8,
+            blind_latch_m: 1.0,
         }
     }
 }
@@ -107,8 +121,12 @@ impl TtcConfig {
                 ("d_safe_m", self.d_safe_m),
                 ("d_side_m", self.d_side_m),
                 ("max_dt_s", self.max_dt_s),
+                ("blind_latch_m", self.blind_latch_m),
             ],
         )?;
+        if !frac(self.blind_fraction) {
+            return Err(ConfigError::new(k("blind_fraction"), "must be in (0, 1]"));
+        }
         if !frac(self.speed_filter) {
             return Err(ConfigError::new(k("speed_filter"), "must be in (0, 1]"));
         }
@@ -126,6 +144,8 @@ pub struct RegionDepths {
     pub left: Option<f64>,
     /// Right region (image columns at large u; robot -y).
     pub right: Option<f64>,
+    /// Fraction of the centre region's sampled pixels with no depth (0).
+    pub center_invalid_fraction: f64,
 }
 
 /// The risk estimate for one frame.
@@ -147,6 +167,8 @@ pub struct RiskEstimate {
     pub suppress_left: bool,
     /// Right free space below d_side: suppress motion to the right.
     pub suppress_right: bool,
+    /// The centre went blind right after an obstacle was near (an emergency).
+    pub blind: bool,
 }
 
 /// First-quantile statistic: the value at sorted index `floor(q * (n - 1))` (nearest rank,
@@ -168,6 +190,7 @@ pub struct TtcEstimator {
     config: TtcConfig,
     previous: Option<(f64, f64)>,
     speed: Option<f64>,
+    last_center: Option<f64>,
     scratch: [Vec<f64>; 3],
 }
 
@@ -178,6 +201,7 @@ impl TtcEstimator {
             config,
             previous: None,
             speed: None,
+            last_center: None,
             scratch: [Vec::new(), Vec::new(), Vec::new()],
         }
     }
@@ -191,6 +215,7 @@ impl TtcEstimator {
     pub fn reset(&mut self) {
         self.previous = None;
         self.speed = None;
+        self.last_center = None;
     }
 
     /// Region depths of `frame`, using `bp`'s range limits, height band and stride to decide
@@ -212,16 +237,18 @@ impl TtcEstimator {
             s.clear();
         }
         let depth = frame.depth_mm();
+        let (mut center_pixels, mut center_invalid) = (0usize, 0usize);
         for v in (r0.div_ceil(stride) * stride..r1).step_by(stride) {
-            if !rows.row_active(v) {
-                continue;
-            }
             let row = &depth[v * w..(v + 1) * w];
             for (i, &(a, b)) in regions.iter().enumerate() {
                 let end = b.max(a);
                 let start = (a.div_ceil(stride) * stride).min(end);
                 for &mm in row[start..end].iter().step_by(stride) {
-                    if rows.is_obstacle(v, mm) {
+                    if i == 0 {
+                        center_pixels += 1;
+                        center_invalid += usize::from(mm == 0);
+                    }
+                    if rows.is_obstacle(v, mm) || rows.is_near_obstacle(v, mm) {
                         self.scratch[i].push(f64::from(mm) * 0.001);
                     }
                 }
@@ -237,6 +264,11 @@ impl TtcEstimator {
             center: stat(c),
             left: stat(l),
             right: stat(r),
+            center_invalid_fraction: if center_pixels == 0 {
+                0.0
+            } else {
+                center_invalid as f64 / center_pixels as f64
+            },
         }
     }
 
@@ -250,6 +282,24 @@ impl TtcEstimator {
     /// emergency mode and side suppression.
     pub fn assess(&mut self, stamp_s: f64, depths: RegionDepths) -> RiskEstimate {
         let cfg = &self.config;
+        let blind = depths.center.is_none()
+            && depths.center_invalid_fraction >= cfg.blind_fraction
+            && self.last_center.is_some_and(|z| z < cfg.blind_latch_m);
+        if blind {
+            // Keep the history: the obstacle is still there, only unseen.
+            return RiskEstimate {
+                depths,
+                approach_speed_mps: self.speed,
+                ttc_s: None,
+                ttc_triggered: false,
+                distance_triggered: false,
+                emergency: true,
+                suppress_left: depths.left.is_some_and(|z| z < cfg.d_side_m),
+                suppress_right: depths.right.is_some_and(|z| z < cfg.d_side_m),
+                blind: true,
+            };
+        }
+        self.last_center = depths.center;
         let mut speed = None;
         if let (Some((t_prev, z_prev)), Some(z)) = (self.previous, depths.center) {
             let dt = stamp_s - t_prev;
@@ -279,6 +329,7 @@ impl TtcEstimator {
             emergency: ttc_triggered || distance_triggered,
             suppress_left: depths.left.is_some_and(|z| z < cfg.d_side_m),
             suppress_right: depths.right.is_some_and(|z| z < cfg.d_side_m),
+            blind: false,
         }
     }
 }
@@ -386,9 +437,29 @@ mod tests {
                 center: None,
                 left: Some(0.59),
                 right: Some(0.61),
+                ..Default::default()
             },
         );
         assert!(!r.emergency && r.suppress_left && !r.suppress_right);
+    }
+
+    #[test]
+    fn too_near_readings_trigger_and_blindness_after_near_latches() {
+        let bp = BackProjectionConfig::default();
+        let mut est = TtcEstimator::new(TtcConfig::default());
+        // A wall at 0.15 m: below min_range_m, still an emergency.
+        let r = est.update(&frame(|_, _| 150, 0.0), &bp);
+        assert_eq!(r.depths.center, Some(0.15));
+        assert!(r.distance_triggered && r.emergency && !r.blind);
+        // Then the camera returns nothing: blind, still an emergency.
+        let r = est.update(&frame(|_, _| 0, 0.1), &bp);
+        assert!(r.blind && r.emergency, "{r:?}");
+        assert!((r.depths.center_invalid_fraction - 1.0).abs() < 1e-12);
+        // Far from everything, an empty view is not blindness.
+        let mut est = TtcEstimator::new(TtcConfig::default());
+        est.update(&frame(|_, _| 3000, 0.0), &bp);
+        let r = est.update(&frame(|_, _| 0, 0.1), &bp);
+        assert!(!r.blind && !r.emergency);
     }
 
     #[test]
@@ -423,6 +494,8 @@ mod tests {
         );
         let mut est = TtcEstimator::new(TtcConfig::default());
         let d = est.region_depths(&f, &BackProjectionConfig::default());
-        assert_eq!(d, RegionDepths::default());
+        assert_eq!((d.center, d.left, d.right), (None, None, None));
+        // The upper half has no return, the floor half is valid: not blind.
+        assert!(d.center_invalid_fraction < TtcConfig::default().blind_fraction);
     }
 }

@@ -82,6 +82,11 @@ pub struct PlanOutput {
     pub obstacle_points: usize,
 }
 
+/// A non-finite cost ranks last.
+fn finite_or_inf(c: f64) -> f64 {
+    if c.is_finite() { c } else { f64::INFINITY }
+}
+
 /// Checks that there is at least one candidate, all have the same non-zero length, and every
 /// coordinate is finite and within [`MAX_CANDIDATE_COORDINATE_M`].
 pub fn validate_candidates(candidates: &[Trajectory]) -> Result<usize, Error> {
@@ -261,13 +266,20 @@ impl Planner {
             Mode::Full | Mode::Gradient | Mode::Ttc => {
                 let best = reports
                     .iter()
-                    .min_by(|a, b| a.cost.total.total_cmp(&b.cost.total))
+                    .min_by(|a, b| {
+                        finite_or_inf(a.cost.total).total_cmp(&finite_or_inf(b.cost.total))
+                    })
                     .map_or(0, |r| r.index);
                 (best, reports[best].refined.clone())
             }
         };
 
-        let waypoint = trajectory[cfg.control.waypoint_index.min(m - 1)];
+        let k = cfg.control.waypoint_index.min(m - 1);
+        let mut waypoint = trajectory[k];
+        if emergency && let Some(r) = reports.get(selected) {
+            // Refinement may move waypoints but never back into forward motion.
+            waypoint.x = waypoint.x.min(r.reshaped[k].x);
+        }
         let (smoothed_waypoint, command) = if mode.uses_smoothing() {
             let s = self
                 .smoother

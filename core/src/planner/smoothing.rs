@@ -78,12 +78,23 @@ impl SmoothingConfig {
     }
 }
 
-/// State of the smoothing filter and the increment limiter.
-#[derive(Debug, Clone, PartialEq, Default)]
+/// State of the smoothing filter and the increment limiter. A new or reset smoother limits
+/// increments from a standing start (the previous command is taken as (0, 0)).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Smoother {
     waypoint: Option<Vec2>,
     command: Option<Command>,
     emergency_until: Option<f64>,
+}
+
+impl Default for Smoother {
+    fn default() -> Self {
+        Self {
+            waypoint: None,
+            command: Some(Command::STOP),
+            emergency_until: None,
+        }
+    }
 }
 
 impl Smoother {
@@ -198,6 +209,10 @@ mod tests {
     fn increments_are_limited_but_braking_is_not() {
         let cfg = SmoothingConfig::default();
         let mut s = Smoother::default();
+        // From a standing start, too.
+        let c = s.limit_increments(Command { v: 0.4, w: 0.8 }, &cfg);
+        assert!((c.v - 0.04).abs() < 1e-12 && (c.w - 0.1).abs() < 1e-12);
+        s.reset();
         s.limit_increments(Command { v: 0.0, w: 0.0 }, &cfg);
         let c = s.limit_increments(Command { v: 0.4, w: -0.8 }, &cfg);
         assert!((c.v - 0.04).abs() < 1e-12 && (c.w + 0.1).abs() < 1e-12);

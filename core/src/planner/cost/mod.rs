@@ -37,6 +37,9 @@ use crate::Vec2;
 use crate::error::ConfigError;
 use crate::geometry::ObstacleSet;
 
+/// Largest accepted term weight: keeps every weighted sum far from overflow.
+pub const MAX_WEIGHT: f64 = 1e9;
+
 /// Defines the settings struct of a term that has only an enable flag and a weight.
 macro_rules! weighted_term {
     ($(#[$doc:meta])* $name:ident, $weight:expr) => {
@@ -142,6 +145,20 @@ pub struct CostConfig {
 impl CostConfig {
     /// Checks weights and distances; names the offending key.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        for (name, w) in [
+            ("collision.weight", self.collision.weight),
+            ("smoothness.weight", self.smoothness.weight),
+            ("deviation.weight", self.deviation.weight),
+            ("progress.weight", self.progress.weight),
+            ("clearance.weight", self.clearance.weight),
+        ] {
+            if w > MAX_WEIGHT {
+                return Err(ConfigError::new(
+                    format!("cost.{name}"),
+                    format!("must be at most {MAX_WEIGHT:e}"),
+                ));
+            }
+        }
         ConfigError::require_non_negative(
             "cost",
             &[
@@ -238,7 +255,7 @@ impl Objective<'_> {
         self.config.progress.enabled && self.progress_enabled
     }
 
-    /// C(q); when `grad` is given it is overwritten with dC/dq.
+    /// C(q); when `grad` is given (and as long as `q`) it is overwritten with dC/dq.
     pub fn evaluate(&self, q: &[Vec2], grad: Option<&mut [Vec2]>) -> f64 {
         let profile = self.profile(q, false);
         let cfg = self.config;
@@ -258,7 +275,7 @@ impl Objective<'_> {
         if cfg.clearance.enabled {
             total -= cfg.clearance.weight * clearance_reward(&profile, cfg.clearance.cap_m);
         }
-        if let Some(grad) = grad {
+        if let Some(grad) = grad.filter(|g| g.len() == q.len()) {
             grad.iter_mut().for_each(|g| *g = Vec2::zeros());
             if cfg.collision.enabled {
                 collision_gradient(&profile, cfg.collision.d_s_m, cfg.collision.weight, grad);

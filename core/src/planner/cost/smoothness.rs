@@ -15,6 +15,9 @@ pub fn smoothness_cost(q: &[Vec2]) -> f64 {
 
 /// Adds `scale * dJ_s/dq` to `grad`.
 pub fn smoothness_gradient(q: &[Vec2], scale: f64, grad: &mut [Vec2]) {
+    if grad.len() < q.len() {
+        return;
+    }
     for i in 1..q.len().saturating_sub(1) {
         let e = q[i + 1] - 2.0 * q[i] + q[i - 1];
         grad[i + 1] += 2.0 * scale * e;
