@@ -6,6 +6,16 @@
 //!
 //! - [`world`]: rooms, obstacles, textures, ray casting, collision and clearance.
 //! - [`render`]: depth (u16 mm, noise, dropouts) and RGB frames from the robot's camera.
+//! - [`robot`]: unicycle kinematics with limits, response lag and the Move timeout.
+//! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
+//! - [`candidates`]: the candidate-source trait and the goal-knowing oracle.
+//! - [`eval`]: closed-loop episodes, batch evaluation, the paper's tables.
+//! - [`plot`]: top-down PNG maps of trials.
 
+pub mod candidates;
+pub mod eval;
+pub mod plot;
 pub mod render;
+pub mod robot;
+pub mod scenario;
 pub mod world;

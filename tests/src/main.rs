@@ -1,7 +1,9 @@
 //! `semgeonav-hil`: offline tools that exercise the SemGeoNav stack without a robot.
 //!
 //! - `plan`: runs the geometric planner on a depth PNG and a JSON file of candidates.
+//! - `eval`: closed-loop evaluation of the planner modes in the paper's scenarios.
 
+mod eval_cli;
 mod plan;
 
 use std::process::ExitCode;
@@ -20,12 +22,15 @@ struct Cli {
 enum Command {
     /// Run the geometric planner on one depth frame and a set of candidate trajectories.
     Plan(plan::PlanArgs),
+    /// Closed-loop evaluation in simulation (the paper's Tables 1-4).
+    Eval(eval_cli::EvalArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => plan::run(&args),
+        Command::Eval(args) => eval_cli::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

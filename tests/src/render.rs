@@ -80,7 +80,7 @@ pub struct RgbImage {
     pub data: Vec<u8>,
 }
 
-const NOISE_TABLE: usize = 1 << 16;
+const NOISE_TABLE: usize = 1 << 18;
 
 /// Renders depth and RGB frames of one world.
 #[derive(Debug, Clone)]
@@ -176,26 +176,91 @@ impl Renderer {
         }
     }
 
+    /// Depth of one image column in metres (0 = no return), given the column's sorted hits
+    /// and the floor depth of every row (`floor[v]`, 0 above the horizon).
+    ///
+    /// Works on row ranges instead of pixels: a face at depth s with height H is visible in
+    /// rows `cy - fy (H - h) / s <= v < cy + fy h / s` (below its top edge, above the point
+    /// where the floor comes first), the top of an obstacle lower than the camera in rows
+    /// `cy + fy (h - H) / s_out <= v < cy + fy (h - H) / s_in`; the nearest surface claims a
+    /// row first, and the remaining rows see the floor.
+    fn depth_column(hits: &[Hit], intr: &Intrinsics, h_cam: f64, floor: &[f32], col: &mut [f32]) {
+        let rows = col.len();
+        col.fill(f32::NAN);
+        let row_at = |x: f64| -> usize { x.ceil().clamp(0.0, rows as f64) as usize };
+        for hit in hits {
+            let s = hit.s_in;
+            if s <= 0.0 {
+                continue;
+            }
+            let top = row_at(intr.cy - intr.fy * (hit.height - h_cam) / s);
+            let bottom = row_at(intr.cy + intr.fy * h_cam / s);
+            for z in &mut col[top..bottom.max(top)] {
+                if z.is_nan() {
+                    *z = s as f32;
+                }
+            }
+            if hit.height < h_cam && hit.s_out > s {
+                let k = intr.fy * (h_cam - hit.height);
+                let first = row_at(intr.cy + k / hit.s_out);
+                for v in first..top.min(rows) {
+                    let dv = v as f64 - intr.cy;
+                    if dv > 0.0 && col[v].is_nan() {
+                        col[v] = (k / dv) as f32;
+                    }
+                }
+            }
+        }
+        for (z, f) in col.iter_mut().zip(floor) {
+            if z.is_nan() {
+                *z = *f;
+            }
+        }
+    }
+
+    /// Floor depth per depth-image row (0 where the row is at or above the horizon).
+    fn floor_depths(&self) -> Vec<f32> {
+        let intr = self.config.depth;
+        let h_cam = self.config.mount.height_m;
+        (0..intr.height)
+            .map(|v| {
+                let dv = f64::from(v) - intr.cy;
+                if dv > 0.0 {
+                    (h_cam * intr.fy / dv) as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
     /// Noise-free depth in metres of every pixel (0 = no return).
     pub fn depth_exact(&mut self, world: &World, pose: &Pose2) -> Vec<f64> {
         let intr = self.config.depth;
-        let (o, f, left) = self.camera(pose);
-        let h_cam = self.config.mount.height_m;
         let (w, h) = (intr.width as usize, intr.height as usize);
         let mut out = vec![0.0; w * h];
-        for u in 0..w {
-            let l = -(u as f64 - intr.cx) / intr.fx;
-            self.cast(world, o, f + l * left);
-            for v in 0..h {
-                let a = -(v as f64 - intr.cy) / intr.fy;
-                let s = match Self::surface(&self.hits, h_cam, a) {
-                    Surface::Face { s, .. } | Surface::Top { s, .. } | Surface::Floor { s } => s,
-                    Surface::Sky => 0.0,
-                };
-                out[v * w + u] = if s <= self.config.max_range_m { s } else { 0.0 };
+        let max = self.config.max_range_m;
+        self.for_each_column(world, pose, |u, col| {
+            for (v, z) in col.iter().enumerate() {
+                let z = f64::from(*z);
+                out[v * w + u] = if z <= max { z } else { 0.0 };
             }
-        }
+        });
         out
+    }
+
+    fn for_each_column(&mut self, world: &World, pose: &Pose2, mut f: impl FnMut(usize, &[f32])) {
+        let intr = self.config.depth;
+        let (o, fwd, left) = self.camera(pose);
+        let h_cam = self.config.mount.height_m;
+        let floor = self.floor_depths();
+        let mut col = vec![0.0f32; intr.height as usize];
+        for u in 0..intr.width as usize {
+            let l = -(u as f64 - intr.cx) / intr.fx;
+            self.cast(world, o, fwd + l * left);
+            Self::depth_column(&self.hits, &intr, h_cam, &floor, &mut col);
+            f(u, &col);
+        }
     }
 
     /// A depth frame (u16 millimetres with noise and dropouts) at `pose`, stamped `stamp_s`.
@@ -205,26 +270,31 @@ impl Renderer {
         pose: &Pose2,
         stamp_s: f64,
     ) -> anyhow::Result<DepthFrame> {
-        let exact = self.depth_exact(world, pose);
+        let intr = self.config.depth;
+        let (w, h) = (intr.width as usize, intr.height as usize);
         let offset = self.rng.random_range(0..NOISE_TABLE);
-        let k = self.config.noise_per_m2;
+        let k = self.config.noise_per_m2 as f32;
         let p = self.config.dropout as f32;
-        let mut mm = Vec::with_capacity(exact.len());
-        for (i, z) in exact.into_iter().enumerate() {
-            let j = (offset + i * 7919) & (NOISE_TABLE - 1);
-            if z <= 0.0 || self.uniforms[j] < p {
-                mm.push(0);
-                continue;
+        let max = self.config.max_range_m as f32;
+        let mut mm = vec![0u16; w * h];
+        let normals = std::mem::take(&mut self.normals);
+        let uniforms = std::mem::take(&mut self.uniforms);
+        self.for_each_column(world, pose, |u, col| {
+            // Noise drawn sequentially from the tables (column-major), cache-friendly.
+            let base = (offset + u * h) & (NOISE_TABLE - 1);
+            let run = (NOISE_TABLE - base).min(h);
+            let idx = (base..base + run).chain(0..h - run);
+            for ((v, &z), j) in col.iter().enumerate().zip(idx) {
+                if z > 0.0 && z <= max && uniforms[j] >= p {
+                    let noisy = z + k * z * z * normals[j];
+                    // Saturating float-to-int cast: negative or NaN -> 0, large -> 65535.
+                    mm[v * w + u] = (noisy * 1000.0 + 0.5) as u16;
+                }
             }
-            let noisy = z + k * z * z * f64::from(self.normals[j]);
-            mm.push((noisy * 1000.0).round().clamp(0.0, 65535.0) as u16);
-        }
-        Ok(DepthFrame::new(
-            mm,
-            self.config.depth,
-            self.config.mount,
-            stamp_s,
-        )?)
+        });
+        self.normals = normals;
+        self.uniforms = uniforms;
+        Ok(DepthFrame::new(mm, intr, self.config.mount, stamp_s)?)
     }
 
     /// An RGB image at `pose`: textured faces with Lambert shading, a checkered floor and a
@@ -307,16 +377,17 @@ mod tests {
         let w = room("");
         let mut r = Renderer::new(RenderConfig::default(), 1).unwrap();
         let d = r.depth_exact(&w, &Pose2::new(0.0, 0.0, 0.0));
+        // Depth is rendered in f32: 1e-5 m is far below the 1 mm quantization.
         // Camera at x = 0.3; far wall at x = 6: depth 5.7 m at the centre pixel.
         let c = d[240 * 640 + 320];
-        assert!((c - 5.7).abs() < 1e-9, "{c}");
+        assert!((c - 5.7).abs() < 1e-5, "{c}");
         // Column 0 looks left at l = 320/385: the ray meets the side wall y = 3 at
         // s = 3 / (320 / 385) = 3.609 < 5.7.
         let s = d[200 * 640];
-        assert!((s - 3.0 * 385.0 / 320.0).abs() < 1e-9, "{s}");
+        assert!((s - 3.0 * 385.0 / 320.0).abs() < 1e-5, "{s}");
         // Bottom row sees the floor at 0.38 * 385 / 239.
         let f = d[479 * 640 + 320];
-        assert!((f - 0.38 * 385.0 / 239.0).abs() < 1e-9, "{f}");
+        assert!((f - 0.38 * 385.0 / 239.0).abs() < 1e-5, "{f}");
     }
 
     #[test]

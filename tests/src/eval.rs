@@ -1,0 +1,422 @@
+//! Closed-loop evaluation: episodes in simulated time at the camera rate through the same
+//! core planner API the bridge uses, and the paper's tables (per-trial success indicator and
+//! time, average time of the successful trials, success rate).
+//!
+//! One episode: every camera period (1/30 s) the renderer makes a depth frame at the robot's
+//! pose; every semantic period (1/4 s, NoMaD's model loop) the candidate source proposes new
+//! candidates; between ticks the latest candidates are moved by odometry into the current
+//! robot frame; the planner turns frame + candidates into a command; the robot integrates it
+//! in two substeps. The episode ends on reaching the goal (centre within the tolerance),
+//! on a collision (footprint overlapping an obstacle or wall), or at the time limit.
+//!
+//! # Configuration (`EvalConfig`)
+//! | key | default | why |
+//! |---|---|---|
+//! | `camera_hz` | 30 | the depth stream rate |
+//! | `semantic_hz` | 4 | NoMaD's model loop |
+//! | `goal_tolerance_m` | 0.5 | reached when the robot centre is this close to the goal |
+//! | `time_limit_s` | 60 | twice the paper's ~30 s runs |
+//! | `substeps` | 2 | robot integration steps per camera frame |
+
+use anyhow::{Context, Result};
+use semgeonav_core::control::Command;
+use semgeonav_core::geometry::{Pose2, reframe};
+use semgeonav_core::planner::{Planner, Trajectory};
+use semgeonav_core::{Config, Mode};
+use serde::{Deserialize, Serialize};
+
+use crate::candidates::{CandidateSource, Observation, OracleConfig, OracleSource};
+use crate::render::{RenderConfig, Renderer};
+use crate::robot::{Robot, RobotConfig};
+use crate::scenario::Scenario;
+use crate::world::World;
+
+/// Evaluation settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EvalConfig {
+    /// Depth frame rate, Hz.
+    pub camera_hz: f64,
+    /// Candidate rate, Hz.
+    pub semantic_hz: f64,
+    /// Goal tolerance, metres.
+    pub goal_tolerance_m: f64,
+    /// Time limit, seconds.
+    pub time_limit_s: f64,
+    /// Robot substeps per frame.
+    pub substeps: usize,
+    /// Renderer.
+    pub render: RenderConfig,
+    /// Robot.
+    pub robot: RobotConfig,
+    /// Oracle candidates.
+    pub oracle: OracleConfig,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            camera_hz: 30.0,
+            semantic_hz: 4.0,
+            goal_tolerance_m: 0.5,
+            time_limit_s: 60.0,
+            substeps: 2,
+            render: RenderConfig::default(),
+            robot: RobotConfig::default(),
+            oracle: OracleConfig::default(),
+        }
+    }
+}
+
+/// One trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialResult {
+    /// Seed of the world, the noise and the candidates.
+    pub seed: u64,
+    /// Reached the goal without collision within the time limit.
+    pub success: bool,
+    /// Time to the goal (successful trials), seconds.
+    pub time_s: Option<f64>,
+    /// Ended by a collision.
+    pub collided: bool,
+    /// Ended by the time limit.
+    pub timed_out: bool,
+    /// Smallest footprint-to-obstacle-or-wall distance, metres.
+    pub min_clearance_m: f64,
+    /// Distance walked, metres.
+    pub path_length_m: f64,
+    /// Frames on which the planner returned an error (a stop command was sent instead).
+    pub planner_errors: usize,
+    /// Simulated seconds.
+    pub simulated_s: f64,
+    /// Robot poses, one per frame.
+    #[serde(skip)]
+    pub path: Vec<Pose2>,
+    /// The world of the trial.
+    #[serde(skip)]
+    pub world: Option<World>,
+}
+
+/// Runs one episode of `world` with the planner in `planner_config`'s mode.
+pub fn run_episode(
+    world: &World,
+    planner_config: &Config,
+    source: &mut dyn CandidateSource,
+    seed: u64,
+    cfg: &EvalConfig,
+) -> Result<TrialResult> {
+    let mut renderer = Renderer::new(cfg.render.clone(), seed ^ 0xde97_4000)?;
+    let mut planner = Planner::new(planner_config.clone())?;
+    let mut robot = Robot::new(cfg.robot.clone(), world.start);
+    source.reset(seed);
+    let goal_image = source.needs_rgb().then(|| renderer.rgb(world, &world.goal));
+    let frame_dt = 1.0 / cfg.camera_hz;
+    let semantic_dt = 1.0 / cfg.semantic_hz;
+    let substeps = cfg.substeps.max(1);
+    let mut next_semantic = 0.0;
+    let mut candidates: Option<(Vec<Trajectory>, Pose2)> = None;
+    let mut result = TrialResult {
+        seed,
+        success: false,
+        time_s: None,
+        collided: false,
+        timed_out: false,
+        min_clearance_m: world.clearance(&robot.footprint()),
+        path_length_m: 0.0,
+        planner_errors: 0,
+        simulated_s: 0.0,
+        path: vec![robot.pose()],
+        world: Some(world.clone()),
+    };
+    loop {
+        let t = robot.time();
+        let pose = robot.pose();
+        if (pose.position() - world.goal.position()).norm() <= cfg.goal_tolerance_m {
+            result.success = true;
+            result.time_s = Some(t);
+            break;
+        }
+        if t >= cfg.time_limit_s {
+            result.timed_out = true;
+            break;
+        }
+        if t + 1e-9 >= next_semantic {
+            let rgb = source.needs_rgb().then(|| renderer.rgb(world, &pose));
+            let obs = Observation {
+                time_s: t,
+                pose,
+                goal: world.goal,
+                rgb: rgb.as_ref(),
+                goal_image: goal_image.as_ref(),
+            };
+            candidates = Some((source.propose(&obs)?, pose));
+            next_semantic += semantic_dt;
+        }
+        let frame = renderer.depth(world, &pose, t)?;
+        let command = match &candidates {
+            Some((cands, at)) => {
+                let current: Vec<Trajectory> =
+                    cands.iter().map(|c| reframe(c, at, &pose)).collect();
+                match planner.plan(&frame, &current, None) {
+                    Ok(out) => out.command,
+                    Err(_) => {
+                        result.planner_errors += 1;
+                        planner.reset();
+                        Command::STOP
+                    }
+                }
+            }
+            None => Command::STOP,
+        };
+        robot.command(command);
+        for _ in 0..substeps {
+            robot.step(frame_dt / substeps as f64);
+            if world.collides(&robot.footprint()) {
+                result.collided = true;
+                break;
+            }
+        }
+        result.min_clearance_m = result
+            .min_clearance_m
+            .min(world.clearance(&robot.footprint()));
+        result.path.push(robot.pose());
+        if result.collided {
+            break;
+        }
+    }
+    result.path_length_m = robot.odometer_m();
+    result.simulated_s = robot.time();
+    Ok(result)
+}
+
+/// Where candidates come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CandidateKind {
+    /// [`OracleSource`].
+    Oracle,
+}
+
+/// The summary of one method in one scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method (planner mode).
+    pub method: String,
+    /// Number of trials.
+    pub trials_run: usize,
+    /// Fraction of successful trials.
+    pub success_rate: f64,
+    /// Mean time of the successful trials, seconds.
+    pub mean_time_s: Option<f64>,
+    /// Trials ended by a collision.
+    pub collisions: usize,
+    /// Trials ended by the time limit.
+    pub timeouts: usize,
+    /// Every trial.
+    pub trials: Vec<TrialResult>,
+}
+
+impl MethodSummary {
+    /// Summarizes `trials`.
+    pub fn new(scenario: &str, method: Mode, trials: Vec<TrialResult>) -> Self {
+        let ok: Vec<f64> = trials.iter().filter_map(|t| t.time_s).collect();
+        Self {
+            scenario: scenario.to_string(),
+            method: method.name().to_string(),
+            trials_run: trials.len(),
+            success_rate: if trials.is_empty() {
+                0.0
+            } else {
+                trials.iter().filter(|t| t.success).count() as f64 / trials.len() as f64
+            },
+            mean_time_s: (!ok.is_empty()).then(|| ok.iter().sum::<f64>() / ok.len() as f64),
+            collisions: trials.iter().filter(|t| t.collided).count(),
+            timeouts: trials.iter().filter(|t| t.timed_out).count(),
+            trials,
+        }
+    }
+
+    /// The `--json` object.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "scenario": self.scenario,
+            "method": self.method,
+            "trials": self.trials.iter().map(|t| serde_json::json!({
+                "seed": t.seed,
+                "success": t.success,
+                "time_s": t.time_s,
+                "collided": t.collided,
+                "timed_out": t.timed_out,
+                "min_clearance_m": t.min_clearance_m,
+                "path_length_m": t.path_length_m,
+                "planner_errors": t.planner_errors,
+            })).collect::<Vec<_>>(),
+            "trial_count": self.trials_run,
+            "success_rate": self.success_rate,
+            "mean_time_s": self.mean_time_s,
+            "collisions": self.collisions,
+            "timeouts": self.timeouts,
+        })
+    }
+}
+
+/// One trial of `method` in `scenario` with seed `seed`.
+pub fn run_trial(
+    scenario: &Scenario,
+    method: Mode,
+    kind: CandidateKind,
+    planner_config: &Config,
+    seed: u64,
+    cfg: &EvalConfig,
+) -> Result<TrialResult> {
+    let world = scenario
+        .world(seed)
+        .with_context(|| format!("scenario {scenario}, seed {seed}"))?;
+    let mut source = match kind {
+        CandidateKind::Oracle => OracleSource::new(cfg.oracle.clone(), seed),
+    };
+    run_episode(
+        &world,
+        &planner_config.clone().with_mode(method),
+        &mut source,
+        seed,
+        cfg,
+    )
+}
+
+/// Trials `seed, seed + 1, ...` of every method, on `workers` threads; `progress` is called
+/// after each finished trial. Results are in trial order whatever the thread count.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate(
+    scenario: &Scenario,
+    methods: &[Mode],
+    kind: CandidateKind,
+    planner_config: &Config,
+    trials: usize,
+    seed: u64,
+    workers: usize,
+    cfg: &EvalConfig,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<MethodSummary>> {
+    let jobs: Vec<(usize, Mode, u64)> = methods
+        .iter()
+        .enumerate()
+        .flat_map(|(mi, &m)| (0..trials).map(move |i| (mi, m, seed + i as u64)))
+        .collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<std::sync::Mutex<Option<Result<TrialResult>>>> =
+        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|s| {
+        for _ in 0..workers.max(1) {
+            s.spawn(|| {
+                loop {
+                    let j = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(&(_, method, trial_seed)) = jobs.get(j) else {
+                        break;
+                    };
+                    let r = run_trial(scenario, method, kind, planner_config, trial_seed, cfg);
+                    if let Ok(mut slot) = results[j].lock() {
+                        *slot = Some(r);
+                    }
+                    progress();
+                }
+            });
+        }
+    });
+    let mut per_method: Vec<Vec<TrialResult>> = methods.iter().map(|_| Vec::new()).collect();
+    for ((mi, _, _), slot) in jobs.iter().zip(results) {
+        let r = slot
+            .into_inner()
+            .map_err(|_| anyhow::anyhow!("a trial worker panicked"))?
+            .ok_or_else(|| anyhow::anyhow!("a trial did not run"))??;
+        per_method[*mi].push(r);
+    }
+    let name = scenario.to_string();
+    Ok(methods
+        .iter()
+        .zip(per_method)
+        .map(|(m, t)| MethodSummary::new(&name, *m, t))
+        .collect())
+}
+
+fn paper_name(m: &str) -> &str {
+    match m {
+        "full" => "SemGeoNav (full)",
+        "gradient" => "Gradient-Only",
+        "ttc" => "TTC-Only",
+        "apf" => "APF-Only",
+        "raw" => "NoMaD (raw)",
+        other => other,
+    }
+}
+
+/// The paper's table layout: one SI/Time column pair per method, a row per trial, then the
+/// average time of the successful trials and the success rate.
+pub fn table(summaries: &[MethodSummary]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let width = 18;
+    let _ = write!(s, "{:<18}", "");
+    for m in summaries {
+        let _ = write!(s, "| {:^w$}", paper_name(&m.method), w = width);
+    }
+    let _ = writeln!(s);
+    let _ = write!(s, "{:<18}", "Sequence");
+    for _ in summaries {
+        let _ = write!(s, "| {:>4} {:>8}{:>5}", "SI", "Time", "");
+    }
+    let _ = writeln!(s);
+    let rows = summaries.iter().map(|m| m.trials.len()).max().unwrap_or(0);
+    for i in 0..rows {
+        let _ = write!(s, "{:<18}", i + 1);
+        for m in summaries {
+            match m.trials.get(i) {
+                Some(t) => {
+                    let time = t.time_s.map_or("-".to_string(), |x| format!("{x:.2}"));
+                    let why = if t.collided {
+                        " (c)"
+                    } else if t.timed_out {
+                        " (t)"
+                    } else {
+                        ""
+                    };
+                    let _ = write!(s, "| {:>4} {:>8}{:<5}", u8::from(t.success), time, why);
+                }
+                None => {
+                    let _ = write!(s, "| {:>18}", "");
+                }
+            }
+        }
+        let _ = writeln!(s);
+    }
+    let _ = write!(s, "{:<18}", "Average time");
+    for m in summaries {
+        let v = m
+            .mean_time_s
+            .map_or("--".to_string(), |x| format!("{x:.2}"));
+        let _ = write!(s, "| {v:^w$}", w = width);
+    }
+    let _ = writeln!(s);
+    let _ = write!(s, "{:<18}", "SR (success rate)");
+    for m in summaries {
+        let _ = write!(
+            s,
+            "| {:^w$}",
+            format!("{:.0}%", 100.0 * m.success_rate),
+            w = width
+        );
+    }
+    let _ = writeln!(s);
+    let _ = write!(s, "{:<18}", "Collisions/timeout");
+    for m in summaries {
+        let _ = write!(
+            s,
+            "| {:^w$}",
+            format!("{} / {}", m.collisions, m.timeouts),
+            w = width
+        );
+    }
+    let _ = writeln!(s);
+    s
+}

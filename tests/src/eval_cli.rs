@@ -1,0 +1,139 @@
+//! `semgeonav-hil eval`: closed-loop evaluation of the planner modes in the paper's
+//! scenarios.
+//!
+//! ```text
+//! semgeonav-hil eval --scenario free|single|multi|FILE.toml
+//!     --method full|gradient|ttc|apf|raw|all --trials N --seed S
+//!     [--candidates oracle|model] [--config FILE.toml] [--workers K] [--json] [--plot DIR]
+//! ```
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use semgeonav_core::{Config, Mode};
+
+use semgeonav_hil::eval::{CandidateKind, EvalConfig, evaluate, table};
+use semgeonav_hil::plot;
+use semgeonav_hil::scenario::Scenario;
+
+/// Arguments of `eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// free, single, multi, or a world file (TOML).
+    #[arg(long)]
+    scenario: String,
+    /// Planner mode, or `all` for every mode side by side.
+    #[arg(long, default_value = "all")]
+    method: String,
+    /// Trials per method (seeds S, S+1, ...).
+    #[arg(long, default_value_t = 10)]
+    trials: usize,
+    /// First seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Candidate source: oracle (goal-knowing sampler) or model (the learned policy).
+    #[arg(long, default_value = "oracle")]
+    candidates: String,
+    /// Planner configuration (TOML); the mode comes from --method.
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
+    /// Worker threads (trials run in parallel; results do not depend on it).
+    #[arg(long, default_value_t = 1)]
+    workers: usize,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write a PNG map per trial and an overview figure into this directory.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+}
+
+/// Runs `eval`.
+pub fn run(args: &EvalArgs) -> Result<()> {
+    let methods: Vec<Mode> = if args.method == "all" {
+        Mode::ALL.to_vec()
+    } else {
+        vec![args.method.parse::<Mode>()?]
+    };
+    let kind = match args.candidates.as_str() {
+        "oracle" => CandidateKind::Oracle,
+        "model" => bail!(
+            "--candidates model needs the learned semantic module, which this build does not have yet; use --candidates oracle"
+        ),
+        other => bail!("unknown candidate source `{other}`; expected oracle or model"),
+    };
+    if args.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    let planner = match &args.config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read {}", p.display()))?;
+            Config::from_toml_str(&text).with_context(|| format!("{}", p.display()))?
+        }
+        None => Config::default(),
+    };
+    let scenario: Scenario = args.scenario.parse()?;
+    // Fail early on a bad world file, with its own message.
+    scenario.world(args.seed)?;
+    let cfg = EvalConfig::default();
+    let total = (methods.len() * args.trials) as u64;
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} trials  {elapsed_precise} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let started = Instant::now();
+    let summaries = evaluate(
+        &scenario,
+        &methods,
+        kind,
+        &planner,
+        args.trials,
+        args.seed,
+        args.workers,
+        &cfg,
+        &|| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let simulated: f64 = summaries
+        .iter()
+        .flat_map(|s| &s.trials)
+        .map(|t| t.simulated_s)
+        .sum();
+    eprintln!(
+        "simulated {simulated:.0} s in {wall:.1} s on {} worker(s): {:.0}x real time per worker",
+        args.workers.max(1),
+        simulated / wall.max(1e-9) / args.workers.max(1) as f64
+    );
+    if let Some(dir) = &args.plot {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let tag = scenario.to_string().replace(['/', '\\', '.'], "_");
+        for s in &summaries {
+            for (i, t) in s.trials.iter().enumerate() {
+                plot::trial_map(&dir.join(format!("{tag}_{}_{:03}.png", s.method, i + 1)), t)?;
+            }
+        }
+        plot::overview(&dir.join(format!("{tag}_overview.png")), &summaries, 10)?;
+    }
+    if args.json {
+        let v: Vec<serde_json::Value> = summaries.iter().map(|s| s.to_json()).collect();
+        let out = if v.len() == 1 {
+            v.into_iter().next().unwrap_or_default()
+        } else {
+            serde_json::Value::Array(v)
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "scenario {scenario}, {} trials per method, seeds {}..",
+            args.trials, args.seed
+        );
+        print!("{}", table(&summaries));
+    }
+    Ok(())
+}
