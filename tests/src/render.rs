@@ -94,8 +94,8 @@ pub struct Renderer {
 
 /// What a pixel sees.
 enum Surface {
-    /// A vertical face of obstacle/wall `hit` at depth `s` and height `h`.
-    Face { hit: Hit, s: f64, h: f64 },
+    /// A vertical face of obstacle/wall `hit` at height `h`.
+    Face { hit: Hit, h: f64 },
     /// The top of an obstacle at depth `s`.
     Top { what: usize, s: f64 },
     /// The floor at depth `s`.
@@ -153,11 +153,7 @@ impl Renderer {
             }
             let h = h_cam + hit.s_in * a;
             if h <= hit.height {
-                return Surface::Face {
-                    hit: *hit,
-                    s: hit.s_in,
-                    h,
-                };
+                return Surface::Face { hit: *hit, h };
             }
             if a < 0.0 {
                 let s_top = (hit.height - h_cam) / a;
@@ -203,10 +199,11 @@ impl Renderer {
             if hit.height < h_cam && hit.s_out > s {
                 let k = intr.fy * (h_cam - hit.height);
                 let first = row_at(intr.cy + k / hit.s_out);
-                for v in first..top.min(rows) {
+                let end = top.min(rows).max(first);
+                for (v, z) in col.iter_mut().enumerate().take(end).skip(first) {
                     let dv = v as f64 - intr.cy;
-                    if dv > 0.0 && col[v].is_nan() {
-                        col[v] = (k / dv) as f32;
+                    if dv > 0.0 && z.is_nan() {
+                        *z = (k / dv) as f32;
                     }
                 }
             }

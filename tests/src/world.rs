@@ -532,7 +532,7 @@ impl World {
                     let r = o
                         .radius
                         .ok_or_else(|| err(&k("radius"), "a cylinder needs radius".into()))?;
-                    if !(finite(&k("radius"), r)? > 0.0) {
+                    if finite(&k("radius"), r)? <= 0.0 {
                         return Err(err(&k("radius"), "must be positive".into()));
                     }
                     Shape::Cylinder { center, radius: r }
