@@ -67,7 +67,7 @@ fn benches(c: &mut Criterion) {
     });
     let obstacles = ObstacleSet::new(points.clone()).unwrap();
     let mut planner = Planner::new(Config::default()).unwrap();
-    let (_, risk) = planner.perceive(&frame).unwrap();
+    let (_, risk) = planner.perceive(&frame, None).unwrap();
     c.bench_function("refine_and_select_8x8", |b| {
         b.iter(|| {
             planner

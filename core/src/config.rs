@@ -8,6 +8,7 @@
 //! [camera.intrinsics]      # geometry::frame::Intrinsics
 //! [camera.mount]           # geometry::frame::CameraMount
 //! [backprojection]         # geometry::backproject
+//! [memory]                 # geometry::memory
 //! [ttc]                    # geometry::ttc
 //! [reshape]                # planner::reshape
 //! [cost.collision]         # planner::cost (and [cost.smoothness], [cost.deviation],
@@ -34,7 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::ControlConfig;
 use crate::error::{ConfigError, Error};
-use crate::geometry::{BackProjectionConfig, CameraMount, Intrinsics, TtcConfig};
+use crate::geometry::{BackProjectionConfig, CameraMount, Intrinsics, MemoryConfig, TtcConfig};
 use crate::planner::apf::ApfConfig;
 use crate::planner::cost::CostConfig;
 use crate::planner::optimizer::OptimizerConfig;
@@ -131,6 +132,8 @@ pub struct Config {
     pub camera: CameraConfig,
     /// Back-projection and reduction.
     pub backprojection: BackProjectionConfig,
+    /// Short-term obstacle memory.
+    pub memory: MemoryConfig,
     /// TTC estimator.
     pub ttc: TtcConfig,
     /// TTC reshaping.
@@ -165,6 +168,7 @@ impl Config {
         self.camera.intrinsics.validate("camera.intrinsics")?;
         self.camera.mount.validate("camera.mount")?;
         self.backprojection.validate()?;
+        self.memory.validate()?;
         self.ttc.validate()?;
         self.reshape.validate()?;
         self.cost.validate()?;

@@ -157,7 +157,7 @@ pub fn run_episode(
             Some((cands, at)) => {
                 let current: Vec<Trajectory> =
                     cands.iter().map(|c| reframe(c, at, &pose)).collect();
-                match planner.plan(&frame, &current, None) {
+                match planner.plan_with_pose(&frame, &pose, &current, None) {
                     Ok(out) => out.command,
                     Err(_) => {
                         result.planner_errors += 1;

@@ -303,7 +303,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             );
         }
         let frame = load_frame(prev, &intr, &cfg, 0.0)?;
-        planner.perceive(&frame)?;
+        planner.perceive(&frame, None)?;
         stamp = dt;
     }
     let frame = load_frame(&args.depth, &intr, &cfg, stamp)?;

@@ -3,18 +3,21 @@
 //!
 //! - [`frame`]: depth frames (u16 millimetres, 0 = invalid), pinhole intrinsics, camera mount.
 //! - [`backproject`]: pixels -> robot-frame ground-plane obstacle points P_t.
+//! - [`memory`]: short-term obstacle memory in the odometry frame (beyond the paper).
 //! - [`obstacles`]: P_t indexed by a kiddo KD-tree for nearest-point queries.
 //! - [`pose`]: planar poses and moving robot-frame points between poses.
 //! - [`ttc`]: region deciles, approach speed, TTC, emergency mode and side suppression.
 
 pub mod backproject;
 pub mod frame;
+pub mod memory;
 pub mod obstacles;
 pub mod pose;
 pub mod ttc;
 
 pub use backproject::{BackProjectionConfig, RobotPoint, back_project, back_project_pixel};
 pub use frame::{CameraMount, DepthFrame, Intrinsics};
+pub use memory::{MemoryConfig, ObstacleMemory, View};
 pub use obstacles::{Nearest, ObstacleSet};
 pub use pose::{Pose2, reframe, wrap_angle};
 pub use ttc::{RegionDepths, RiskEstimate, TtcConfig, TtcEstimator};

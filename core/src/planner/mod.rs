@@ -26,7 +26,9 @@ use crate::Vec2;
 use crate::config::{Config, Mode};
 use crate::control::{Command, bound, pd_control};
 use crate::error::Error;
-use crate::geometry::{DepthFrame, ObstacleSet, RiskEstimate, TtcEstimator, back_project};
+use crate::geometry::{
+    DepthFrame, ObstacleMemory, ObstacleSet, Pose2, RiskEstimate, TtcEstimator, View, back_project,
+};
 use cost::{CostBreakdown, Objective};
 use footprint::Footprint;
 use optimizer::minimize;
@@ -144,6 +146,7 @@ pub struct Planner {
     footprint: Footprint,
     ttc: TtcEstimator,
     smoother: Smoother,
+    memory: ObstacleMemory,
 }
 
 impl Planner {
@@ -154,6 +157,7 @@ impl Planner {
             footprint: Footprint::new(&config.cost.footprint),
             ttc: TtcEstimator::new(config.ttc.clone()),
             smoother: Smoother::default(),
+            memory: ObstacleMemory::default(),
             config,
         })
     }
@@ -167,11 +171,32 @@ impl Planner {
     pub fn reset(&mut self) {
         self.ttc.reset();
         self.smoother.reset();
+        self.memory.clear();
     }
 
-    /// Back-projects `frame` into P_t and updates the TTC estimate.
-    pub fn perceive(&mut self, frame: &DepthFrame) -> Result<(ObstacleSet, RiskEstimate), Error> {
-        let obstacles = ObstacleSet::new(back_project(frame, &self.config.backprojection))?;
+    /// Back-projects `frame` into P_t and updates the TTC estimate. With the robot's
+    /// odometry pose at the frame's time, P_t also holds the remembered obstacle points of
+    /// recent frames (see [`crate::geometry::memory`]).
+    pub fn perceive(
+        &mut self,
+        frame: &DepthFrame,
+        pose: Option<&Pose2>,
+    ) -> Result<(ObstacleSet, RiskEstimate), Error> {
+        let mut points = back_project(frame, &self.config.backprojection);
+        if let Some(pose) = pose.filter(|p| p.is_finite() && self.config.memory.enabled) {
+            let bp = &self.config.backprojection;
+            let view = View::new(
+                frame.intrinsics(),
+                frame.mount(),
+                bp.min_range_m,
+                bp.max_range_m,
+            );
+            let remembered =
+                self.memory
+                    .update(&self.config.memory, &view, frame.stamp_s(), pose, &points);
+            points.extend(remembered);
+        }
+        let obstacles = ObstacleSet::new(points)?;
         let risk = self.ttc.update(frame, &self.config.backprojection);
         Ok((obstacles, risk))
     }
@@ -185,7 +210,27 @@ impl Planner {
         goal_direction: Option<Vec2>,
     ) -> Result<PlanOutput, Error> {
         validate_candidates(candidates)?;
-        let (obstacles, risk) = self.perceive(frame)?;
+        let (obstacles, risk) = self.perceive(frame, None)?;
+        self.plan_on(
+            &obstacles,
+            risk,
+            frame.stamp_s(),
+            candidates,
+            goal_direction,
+        )
+    }
+
+    /// [`Planner::plan`] with the robot's odometry pose at the frame's time, which enables
+    /// the short-term obstacle memory.
+    pub fn plan_with_pose(
+        &mut self,
+        frame: &DepthFrame,
+        pose: &Pose2,
+        candidates: &[Trajectory],
+        goal_direction: Option<Vec2>,
+    ) -> Result<PlanOutput, Error> {
+        validate_candidates(candidates)?;
+        let (obstacles, risk) = self.perceive(frame, Some(pose))?;
         self.plan_on(
             &obstacles,
             risk,
