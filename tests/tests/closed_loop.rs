@@ -1,0 +1,136 @@
+//! Short closed-loop episodes of every scenario, determinism, and the `eval` CLI.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::process::Command;
+
+use semgeonav_core::{Config, Mode};
+use semgeonav_hil::eval::{CandidateKind, EvalConfig, run_trial};
+use semgeonav_hil::scenario::Scenario;
+
+fn trial(s: Scenario, mode: Mode, seed: u64) -> semgeonav_hil::eval::TrialResult {
+    run_trial(
+        &s,
+        mode,
+        CandidateKind::Oracle,
+        &Config::default(),
+        seed,
+        &EvalConfig::default(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn full_method_reaches_the_goal_in_every_scenario() {
+    for s in [Scenario::Free, Scenario::Single, Scenario::Multi] {
+        let t = trial(s.clone(), Mode::Full, 1);
+        assert!(t.success, "{s}: {t:?}");
+        assert!(!t.collided);
+        let time = t.time_s.unwrap();
+        assert!(time > 20.0 && time < 60.0, "{s}: {time}");
+        assert!(t.path_length_m > 10.0);
+        assert!(t.min_clearance_m > 0.0);
+    }
+}
+
+#[test]
+fn nomad_baseline_drives_into_the_single_obstacle() {
+    // The oracle's candidates ignore obstacles and the obstacle sits on the line.
+    let t = trial(Scenario::Single, Mode::Raw, 1);
+    assert!(t.collided && !t.success, "{t:?}");
+}
+
+#[test]
+fn same_seed_same_result() {
+    let a = trial(Scenario::Multi, Mode::Full, 4);
+    let b = trial(Scenario::Multi, Mode::Full, 4);
+    assert_eq!(a, b);
+    let c = trial(Scenario::Multi, Mode::Full, 5);
+    assert_ne!(a.path, c.path);
+}
+
+fn hil(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn eval_cli_json_table_plots_and_errors() {
+    let dir = std::env::temp_dir().join(format!("semgeonav-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let world = dir.join("w.toml");
+    std::fs::write(
+        &world,
+        "name = \"short\"\n[start]\nx = 0.0\ny = 0.0\n[goal]\nx = 4.0\ny = 0.0\n\
+         [bounds]\nmin = [-1.0, -2.0]\nmax = [5.5, 2.0]\n\
+         [[obstacle]]\nkind = \"cylinder\"\ncenter = [2.0, 0.1]\nradius = 0.25\nheight = 0.8\n",
+    )
+    .unwrap();
+    let plots = dir.join("plots");
+    let (code, out, err) = hil(&[
+        "eval",
+        "--scenario",
+        world.to_str().unwrap(),
+        "--method",
+        "full",
+        "--trials",
+        "2",
+        "--seed",
+        "3",
+        "--json",
+        "--plot",
+        plots.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["method"], "full");
+    assert_eq!(v["trials"].as_array().unwrap().len(), 2);
+    assert_eq!(v["success_rate"], 1.0, "{v}");
+    for key in [
+        "seed",
+        "success",
+        "time_s",
+        "collided",
+        "min_clearance_m",
+        "path_length_m",
+    ] {
+        assert!(v["trials"][0].get(key).is_some(), "missing {key}");
+    }
+    for key in ["mean_time_s", "collisions", "timeouts", "scenario"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    let pngs: Vec<_> = std::fs::read_dir(&plots).unwrap().collect();
+    assert_eq!(pngs.len(), 3, "two trial maps and an overview");
+    // The paper's table layout for two methods.
+    let (code, out, err) = hil(&[
+        "eval",
+        "--scenario",
+        world.to_str().unwrap(),
+        "--method",
+        "all",
+        "--trials",
+        "1",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("SR (success rate)") && out.contains("TTC-Only"),
+        "{out}"
+    );
+    // Errors.
+    std::fs::write(dir.join("bad.toml"), "name = \"x\"\n").unwrap();
+    let (code, _, err) = hil(&["eval", "--scenario", dir.join("bad.toml").to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("bad.toml") && err.contains("start"), "{err}");
+    let (code, _, err) = hil(&["eval", "--scenario", "free", "--candidates", "model"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("model"), "{err}");
+    let (code, _, err) = hil(&["eval", "--scenario", "free", "--method", "fast"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("fast"), "{err}");
+}
