@@ -4,7 +4,8 @@
 //! ```text
 //! semgeonav-hil eval --scenario free|single|multi|FILE.toml
 //!     --method full|gradient|ttc|apf|raw|all --trials N --seed S
-//!     [--candidates oracle|model] [--config FILE.toml] [--workers K] [--json] [--plot DIR]
+//!     [--candidates oracle|model] [--config FILE.toml] [--goal-tolerance M]
+//!     [--time-limit S] [--workers K] [--json] [--plot DIR]
 //! ```
 
 use std::path::PathBuf;
@@ -40,6 +41,12 @@ pub struct EvalArgs {
     /// Planner configuration (TOML); the mode comes from --method.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
+    /// Goal tolerance: reached when the robot centre is this close, metres.
+    #[arg(long, default_value_t = 0.5)]
+    goal_tolerance: f64,
+    /// Time limit per trial, seconds.
+    #[arg(long, default_value_t = 60.0)]
+    time_limit: f64,
     /// Worker threads (trials run in parallel; results do not depend on it).
     #[arg(long, default_value_t = 1)]
     workers: usize,
@@ -79,7 +86,17 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let scenario: Scenario = args.scenario.parse()?;
     // Fail early on a bad world file, with its own message.
     scenario.world(args.seed)?;
-    let cfg = EvalConfig::default();
+    if !(args.goal_tolerance.is_finite() && args.goal_tolerance > 0.0) {
+        bail!("--goal-tolerance must be a positive number of metres");
+    }
+    if !(args.time_limit.is_finite() && args.time_limit > 0.0) {
+        bail!("--time-limit must be a positive number of seconds");
+    }
+    let cfg = EvalConfig {
+        goal_tolerance_m: args.goal_tolerance,
+        time_limit_s: args.time_limit,
+        ..EvalConfig::default()
+    };
     let total = (methods.len() * args.trials) as u64;
     let bar = ProgressBar::new(total);
     bar.set_style(

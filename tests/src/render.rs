@@ -276,17 +276,35 @@ impl Renderer {
         let mut mm = vec![0u16; w * h];
         let normals = std::mem::take(&mut self.normals);
         let uniforms = std::mem::take(&mut self.uniforms);
+        // Columns arrive one by one; a block of BLOCK columns is collected column-major and
+        // written out row by row, so the row-major image is written a cache line at a time.
+        const BLOCK: usize = 32;
+        let mut block = vec![0u16; BLOCK * h];
+        let flush = |mm: &mut [u16], block: &[u16], u0: usize, n: usize| {
+            for v in 0..h {
+                let row = &mut mm[v * w + u0..v * w + u0 + n];
+                for (k, px) in row.iter_mut().enumerate() {
+                    *px = block[k * h + v];
+                }
+            }
+        };
         self.for_each_column(world, pose, |u, col| {
             // Noise drawn sequentially from the tables (column-major), cache-friendly.
-            let base = (offset + u * h) & (NOISE_TABLE - 1);
-            let run = (NOISE_TABLE - base).min(h);
-            let idx = (base..base + run).chain(0..h - run);
-            for ((v, &z), j) in col.iter().enumerate().zip(idx) {
-                if z > 0.0 && z <= max && uniforms[j] >= p {
+            let base = offset + u * h;
+            let out = &mut block[(u % BLOCK) * h..(u % BLOCK + 1) * h];
+            for (v, (o, &z)) in out.iter_mut().zip(col).enumerate() {
+                let j = (base + v) & (NOISE_TABLE - 1);
+                *o = if z > 0.0 && z <= max && uniforms[j] >= p {
                     let noisy = z + k * z * z * normals[j];
                     // Saturating float-to-int cast: negative or NaN -> 0, large -> 65535.
-                    mm[v * w + u] = (noisy * 1000.0 + 0.5) as u16;
-                }
+                    (noisy * 1000.0 + 0.5) as u16
+                } else {
+                    0
+                };
+            }
+            if u % BLOCK == BLOCK - 1 || u + 1 == w {
+                let u0 = u - u % BLOCK;
+                flush(&mut mm, &block, u0, u - u0 + 1);
             }
         });
         self.normals = normals;
@@ -311,7 +329,7 @@ impl Renderer {
                 let a = -(v as f64 - intr.cy) / intr.fy;
                 let (color, shade) = match Self::surface(&self.hits, h_cam, a) {
                     Surface::Face { hit, h, .. } => {
-                        let tex = texture_of(world, hit.what);
+                        let tex = texture_at(world, hit.what, hit.surface);
                         let lambert = 0.55 + 0.45 * hit.normal.dot(&light).abs();
                         (tex.color(hit.surface, h), lambert)
                     }
@@ -347,9 +365,21 @@ impl Renderer {
 }
 
 fn texture_of(world: &World, what: usize) -> Texture {
+    texture_at(world, what, 0.0)
+}
+
+/// Obstacles have one texture; walls change texture every 1.5 m panel, so views along a wall
+/// differ (landmarks for a learned policy).
+fn texture_at(world: &World, what: usize, surface: f64) -> Texture {
     match world.obstacles.get(what) {
         Some(o) => o.texture,
-        None => World::wall_texture(usize::MAX - what),
+        None => {
+            let wall = usize::MAX - what;
+            let panel = (surface / 1.5).floor().rem_euclid(64.0) as usize;
+            let mut t = World::wall_texture(wall);
+            t.base = Texture::for_index(7 + 3 * wall + 5 * panel).base;
+            t
+        }
     }
 }
 

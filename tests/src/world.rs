@@ -709,6 +709,18 @@ height = 1.0
 "#;
 
     #[test]
+    fn shipped_example_world_loads() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../examples/worlds/example.toml"
+        );
+        let w = World::load(Path::new(path)).unwrap();
+        assert_eq!(w.obstacles.len(), 2);
+        assert_eq!(w.obstacles[0].texture.base, [200, 60, 40]);
+        assert_eq!(w.obstacles[0].texture.pattern, Pattern::Stripes);
+    }
+
+    #[test]
     fn example_loads() {
         let w = World::from_toml_str(EXAMPLE, "example.toml").unwrap();
         assert_eq!(w.obstacles.len(), 2);
