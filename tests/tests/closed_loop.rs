@@ -1,8 +1,9 @@
 //! Short closed-loop episodes of every scenario, determinism, and the `eval` CLI.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::process::Command;
+mod common;
 
+use common::hil;
 use semgeonav_core::{Config, Mode};
 use semgeonav_hil::eval::{CandidateKind, EvalConfig, run_trial};
 use semgeonav_hil::scenario::Scenario;
@@ -46,18 +47,6 @@ fn same_seed_same_result() {
     assert_eq!(a, b);
     let c = trial(Scenario::Multi, Mode::Full, 5);
     assert_ne!(a.path, c.path);
-}
-
-fn hil(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

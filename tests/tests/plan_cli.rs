@@ -2,8 +2,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
+
+mod common;
+
+use common::hil as run;
 
 static COUNTER: AtomicUsize = AtomicUsize::new(0);
 
@@ -57,18 +60,6 @@ fn box_ahead(depth_mm: u16) -> impl Fn(u32, u32) -> u16 {
 
 const CANDIDATES: &str = "[[[0.25,0],[0.5,0],[0.75,0],[1.0,0],[1.25,0],[1.5,0],[1.75,0],[2.0,0]],\
 [[0.25,0.3],[0.5,0.6],[0.75,0.9],[1.0,0.9],[1.25,0.9],[1.5,0.9],[1.75,0.9],[2.0,0.9]]]";
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

@@ -209,15 +209,7 @@ impl Planner {
         candidates: &[Trajectory],
         goal_direction: Option<Vec2>,
     ) -> Result<PlanOutput, Error> {
-        validate_candidates(candidates)?;
-        let (obstacles, risk) = self.perceive(frame, None)?;
-        self.plan_on(
-            &obstacles,
-            risk,
-            frame.stamp_s(),
-            candidates,
-            goal_direction,
-        )
+        self.plan_frame(frame, None, candidates, goal_direction)
     }
 
     /// [`Planner::plan`] with the robot's odometry pose at the frame's time, which enables
@@ -229,8 +221,18 @@ impl Planner {
         candidates: &[Trajectory],
         goal_direction: Option<Vec2>,
     ) -> Result<PlanOutput, Error> {
+        self.plan_frame(frame, Some(pose), candidates, goal_direction)
+    }
+
+    fn plan_frame(
+        &mut self,
+        frame: &DepthFrame,
+        pose: Option<&Pose2>,
+        candidates: &[Trajectory],
+        goal_direction: Option<Vec2>,
+    ) -> Result<PlanOutput, Error> {
         validate_candidates(candidates)?;
-        let (obstacles, risk) = self.perceive(frame, Some(pose))?;
+        let (obstacles, risk) = self.perceive(frame, pose)?;
         self.plan_on(
             &obstacles,
             risk,
