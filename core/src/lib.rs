@@ -6,6 +6,9 @@
 //! candidates under the five-term cost, argmin selection, temporal smoothing with increment
 //! limits, and the waypoint -> (v, w) controller bounded by 0.4 m/s and 0.8 rad/s.
 //!
+//! It also holds the model-independent parts of the semantic module (section 3.1): the DDPM
+//! schedule and sampler, NoMaD's action decoding and image preprocessing ([`semantic`]).
+//!
 //! The crate does no I/O: frames, time stamps, candidates and configuration come in as
 //! arguments, so the same code runs on the robot, in the simulator and in tests.
 //!
@@ -17,6 +20,7 @@ pub mod control;
 pub mod error;
 pub mod geometry;
 pub mod planner;
+pub mod semantic;
 
 pub use config::{Config, Mode};
 pub use error::{ConfigError, Error};

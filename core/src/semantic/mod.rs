@@ -1,0 +1,29 @@
+//! The semantic reasoning module's model-independent parts (paper section 3.1): the DDPM
+//! schedule and reverse process, NoMaD's action decoding, image preprocessing and the
+//! observation context queue. The ONNX graphs that compute the context and the noise run
+//! behind [`sampler::NoisePredictor`].
+//!
+//! - [`schedule`]: `squaredcos_cap_v2` constants and one reverse step.
+//! - [`sampler`]: the K-step loop over N batched samples and the action decoding.
+//! - [`preprocess`]: RGB -> model input (crop, resize, ImageNet normalization) and the
+//!   context queue.
+
+pub mod preprocess;
+pub mod sampler;
+pub mod schedule;
+
+use thiserror::Error;
+
+/// Errors of the semantic module.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SemanticError {
+    /// A tensor or image of the wrong size.
+    #[error("shape mismatch: {0}")]
+    Shape(String),
+    /// NaN or infinity where a finite value is required.
+    #[error("non-finite values in {0}")]
+    NonFinite(&'static str),
+    /// The model failed to run.
+    #[error("model error: {0}")]
+    Model(String),
+}
