@@ -3,11 +3,13 @@
 //! observation context queue. The ONNX graphs that compute the context and the noise run
 //! behind [`sampler::NoisePredictor`].
 //!
+//! - [`model_config`]: `model.toml`, the contract of a model directory.
 //! - [`schedule`]: `squaredcos_cap_v2` constants and one reverse step.
 //! - [`sampler`]: the K-step loop over N batched samples and the action decoding.
 //! - [`preprocess`]: RGB -> model input (crop, resize, ImageNet normalization) and the
 //!   context queue.
 
+pub mod model_config;
 pub mod preprocess;
 pub mod sampler;
 pub mod schedule;
