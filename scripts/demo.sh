@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Builds the offline tools and runs the geometric planner on the example frames: a box
-# closing in at 1 m/s (TTC 1.1 s, emergency), then the same scene from a standstill.
+# Builds the offline tools, runs the geometric planner on the example frames (a box
+# closing in at 1 m/s: TTC 1.1 s, emergency; then the same scene from a standstill), and
+# drives the simulated Go2 through one multi-obstacle episode with every method, writing
+# top-down maps to target/demo-plots.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/semgeonav/target}"
@@ -12,4 +14,7 @@ echo "== approaching the box (two frames 0.1 s apart)"
     --candidates examples/candidates.json
 echo
 echo "== standing 1.2 m before the box"
-"$hil" plan --depth examples/box_1200mm.png --candidates examples/candidates.json "$@"
+"$hil" plan --depth examples/box_1200mm.png --candidates examples/candidates.json
+echo
+echo "== closed loop: one multi-obstacle episode per method (maps in $CARGO_TARGET_DIR/demo-plots)"
+"$hil" eval --scenario multi --method all --trials 1 --seed 1000 --plot "$CARGO_TARGET_DIR/demo-plots"
