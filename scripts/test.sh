@@ -15,6 +15,13 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== build"
 cargo test --workspace --all-targets --locked --no-run
 
+echo "== model code (Python)"
+if python3 -c "import torch, efficientnet_pytorch" >/dev/null 2>&1; then
+    (cd models/training && python3 -m pytest -q)
+else
+    echo "PyTorch not installed: skipping models/training (pip install -r models/training/requirements.txt)"
+fi
+
 echo "== tests (private network namespace)"
 exec unshare --net -- bash -c '
     set -euo pipefail
