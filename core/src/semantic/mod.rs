@@ -4,6 +4,8 @@
 //! behind [`sampler::NoisePredictor`].
 //!
 //! - [`model_config`]: `model.toml`, the contract of a model directory.
+//! - [`runtime`]: the ONNX graphs on tract (both layouts), the context, distance and
+//!   candidates.
 //! - [`schedule`]: `squaredcos_cap_v2` constants and one reverse step.
 //! - [`sampler`]: the K-step loop over N batched samples and the action decoding.
 //! - [`preprocess`]: RGB -> model input (crop, resize, ImageNet normalization) and the
@@ -11,6 +13,7 @@
 
 pub mod model_config;
 pub mod preprocess;
+pub mod runtime;
 pub mod sampler;
 pub mod schedule;
 

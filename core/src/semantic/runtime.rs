@@ -1,0 +1,388 @@
+//! The NoMaD graphs on tract: loading with name, type and shape checks, the context
+//! (either layout), the distance head, and the noise network as a [`NoisePredictor`].
+//!
+//! Graphs come in as bytes (the caller reads the model directory), so this module does no
+//! file I/O. Batch sizes are fixed at load time: 1 for the encoders, N (the candidate count)
+//! for the noise network, so tract can optimize every graph for its concrete shapes.
+//!
+//! With the `split` layout each camera frame is encoded once by `obs_encoder.onnx`; the last
+//! P + 1 encodings are kept and only the goal encoder and the fusion run per cycle.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use tract_onnx::prelude::*;
+
+use super::SemanticError;
+use super::model_config::{Layout, ModelConfig};
+use super::sampler::{NoisePredictor, NoiseSource, decode_actions, sample};
+use super::schedule::DdpmSchedule;
+use crate::planner::Trajectory;
+
+fn model_err(graph: &str, e: impl std::fmt::Display) -> SemanticError {
+    SemanticError::Model(format!("{graph}: {e}"))
+}
+
+/// One optimized graph with its expected input names.
+#[derive(Debug, Clone)]
+pub struct Graph {
+    name: String,
+    plan: Arc<TypedRunnableModel>,
+}
+
+/// The element type and shape of one graph input.
+#[derive(Debug, Clone)]
+pub struct InputSpec {
+    /// ONNX input name.
+    pub name: &'static str,
+    /// f32 or i64.
+    pub datum: DatumType,
+    /// Concrete shape.
+    pub shape: Vec<usize>,
+}
+
+impl Graph {
+    /// Loads ONNX `bytes`, checks that the inputs are exactly `inputs` (names in order),
+    /// fixes their types and shapes, and optimizes.
+    pub fn load(name: &str, bytes: &[u8], inputs: &[InputSpec]) -> Result<Self, SemanticError> {
+        let mut model = tract_onnx::onnx()
+            .model_for_read(&mut &bytes[..])
+            .map_err(|e| model_err(name, format!("not a readable ONNX graph: {e}")))?;
+        let outlets = model
+            .input_outlets()
+            .map_err(|e| model_err(name, e))?
+            .to_vec();
+        let names: Vec<String> = outlets
+            .iter()
+            .map(|o| model.node(o.node).name.clone())
+            .collect();
+        let want: Vec<&str> = inputs.iter().map(|i| i.name).collect();
+        if names != want {
+            return Err(model_err(
+                name,
+                format!("inputs are {names:?}, the model contract expects {want:?}"),
+            ));
+        }
+        for (i, spec) in inputs.iter().enumerate() {
+            model
+                .set_input_fact(i, InferenceFact::dt_shape(spec.datum, spec.shape.clone()))
+                .map_err(|e| model_err(name, e))?;
+        }
+        let plan = model
+            .into_optimized()
+            .and_then(|m| m.into_runnable())
+            .map_err(|e| {
+                model_err(
+                    name,
+                    format!(
+                        "does not fit the inputs {:?}: {e}",
+                        inputs
+                            .iter()
+                            .map(|i| (i.name, &i.shape))
+                            .collect::<Vec<_>>()
+                    ),
+                )
+            })?;
+        Ok(Self {
+            name: name.to_string(),
+            plan,
+        })
+    }
+
+    /// Runs the graph and returns its first output as f32 values.
+    pub fn run(&self, inputs: TVec<TValue>) -> Result<Vec<f32>, SemanticError> {
+        let out = self
+            .plan
+            .run(inputs)
+            .map_err(|e| model_err(&self.name, e))?;
+        let first = out
+            .first()
+            .ok_or_else(|| model_err(&self.name, "no output"))?;
+        let view = first
+            .to_plain_array_view::<f32>()
+            .map_err(|e| model_err(&self.name, format!("output is not f32: {e}")))?;
+        let v: Vec<f32> = view.iter().copied().collect();
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(SemanticError::NonFinite("model output"));
+        }
+        Ok(v)
+    }
+}
+
+fn f32_tensor(shape: &[usize], data: &[f32]) -> Result<TValue, SemanticError> {
+    Tensor::from_shape(shape, data)
+        .map(|t| t.into())
+        .map_err(|e| SemanticError::Shape(e.to_string()))
+}
+
+fn i64_tensor(shape: &[usize], data: &[i64]) -> Result<TValue, SemanticError> {
+    Tensor::from_shape(shape, data)
+        .map(|t| t.into())
+        .map_err(|e| SemanticError::Shape(e.to_string()))
+}
+
+enum Encoders {
+    Nomad3 {
+        encoder: Graph,
+    },
+    Split {
+        obs: Graph,
+        goal: Graph,
+        fusion: Graph,
+        cache: VecDeque<Vec<f32>>,
+    },
+}
+
+/// A loaded model directory: config, encoders, noise net and distance head.
+pub struct NomadModel {
+    config: ModelConfig,
+    schedule: DdpmSchedule,
+    encoders: Encoders,
+    noise: Graph,
+    distance: Graph,
+    samples: usize,
+}
+
+impl std::fmt::Debug for NomadModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NomadModel")
+            .field("config", &self.config)
+            .field("samples", &self.samples)
+            .finish()
+    }
+}
+
+impl NomadModel {
+    /// Loads a model from its `model.toml` text and a reader of its graph files by name,
+    /// for `samples` candidates per cycle.
+    pub fn load(
+        model_toml: &str,
+        mut read: impl FnMut(&str) -> Result<Vec<u8>, SemanticError>,
+        samples: usize,
+    ) -> Result<Self, SemanticError> {
+        let config = ModelConfig::from_toml_str(model_toml)
+            .map_err(|e| SemanticError::Model(format!("model.toml: {e}")))?;
+        if samples == 0 || samples > 256 {
+            return Err(SemanticError::Shape("samples must be 1-256".into()));
+        }
+        let schedule = config
+            .schedule()
+            .map_err(|e| SemanticError::Model(format!("model.toml: {e}")))?;
+        let [w, h] = config.image_size;
+        let d = config.encoding_size;
+        let p1 = config.context_size + 1;
+        let t = config.trajectory_length;
+        let f = DatumType::F32;
+        let spec = |name, datum, shape: &[usize]| InputSpec {
+            name,
+            datum,
+            shape: shape.to_vec(),
+        };
+        let encoders = match config.layout {
+            Layout::Nomad3 => Encoders::Nomad3 {
+                encoder: Graph::load(
+                    "encoder.onnx",
+                    &read("encoder.onnx")?,
+                    &[
+                        spec("obs_img", f, &[1, 3 * p1, h, w]),
+                        spec("goal_img", f, &[1, 3, h, w]),
+                        spec("input_goal_mask", DatumType::I64, &[1]),
+                    ],
+                )?,
+            },
+            Layout::Split => Encoders::Split {
+                obs: Graph::load(
+                    "obs_encoder.onnx",
+                    &read("obs_encoder.onnx")?,
+                    &[spec("frame", f, &[1, 3, h, w])],
+                )?,
+                goal: Graph::load(
+                    "goal_encoder.onnx",
+                    &read("goal_encoder.onnx")?,
+                    &[
+                        spec("current_img", f, &[1, 3, h, w]),
+                        spec("goal_img", f, &[1, 3, h, w]),
+                    ],
+                )?,
+                fusion: Graph::load(
+                    "fusion.onnx",
+                    &read("fusion.onnx")?,
+                    &[
+                        spec("obs_tokens", f, &[1, p1, d]),
+                        spec("goal_token", f, &[1, d]),
+                        spec("input_goal_mask", DatumType::I64, &[1]),
+                    ],
+                )?,
+                cache: VecDeque::new(),
+            },
+        };
+        let noise = Graph::load(
+            "noise_pred.onnx",
+            &read("noise_pred.onnx")?,
+            &[
+                spec("sample", f, &[samples, t, 2]),
+                spec("timestep", DatumType::I64, &[samples]),
+                spec("global_cond", f, &[samples, d]),
+            ],
+        )?;
+        let distance = Graph::load(
+            "distance.onnx",
+            &read("distance.onnx")?,
+            &[spec("obsgoal_cond", f, &[1, d])],
+        )?;
+        Ok(Self {
+            config,
+            schedule,
+            encoders,
+            noise,
+            distance,
+            samples,
+        })
+    }
+
+    /// The model's `model.toml`.
+    pub fn config(&self) -> &ModelConfig {
+        &self.config
+    }
+
+    /// Context c_t from the stacked observation frames [3 (P + 1), H, W] (oldest first) and
+    /// the goal image [3, H, W], both preprocessed. The goal is always used (mask 0).
+    pub fn context(&mut self, obs: &[f32], goal: &[f32]) -> Result<Vec<f32>, SemanticError> {
+        let [w, h] = self.config.image_size;
+        let p1 = self.config.context_size + 1;
+        let frame = 3 * h * w;
+        if obs.len() != p1 * frame || goal.len() != frame {
+            return Err(SemanticError::Shape(format!(
+                "observation {} and goal {} values, expected {} and {frame}",
+                obs.len(),
+                goal.len(),
+                p1 * frame
+            )));
+        }
+        let ctx = match &mut self.encoders {
+            Encoders::Nomad3 { encoder } => encoder.run(tvec!(
+                f32_tensor(&[1, 3 * p1, h, w], obs)?,
+                f32_tensor(&[1, 3, h, w], goal)?,
+                i64_tensor(&[1], &[0])?
+            ))?,
+            Encoders::Split {
+                obs: obs_graph,
+                goal: goal_graph,
+                fusion,
+                cache,
+            } => {
+                let current = &obs[(p1 - 1) * frame..];
+                let goal_token = goal_graph.run(tvec!(
+                    f32_tensor(&[1, 3, h, w], current)?,
+                    f32_tensor(&[1, 3, h, w], goal)?
+                ))?;
+                let tokens = split_tokens(obs_graph, cache, obs, p1, [h, w])?;
+                fusion.run(tvec!(
+                    f32_tensor(&[1, p1, self.config.encoding_size], &tokens)?,
+                    f32_tensor(&[1, self.config.encoding_size], &goal_token)?,
+                    i64_tensor(&[1], &[0])?
+                ))?
+            }
+        };
+        if ctx.len() != self.config.encoding_size {
+            return Err(SemanticError::Shape(format!(
+                "context has {} values, model.toml says encoding_size = {}",
+                ctx.len(),
+                self.config.encoding_size
+            )));
+        }
+        Ok(ctx)
+    }
+
+    /// The temporal distance to the goal predicted from the context.
+    pub fn distance(&self, context: &[f32]) -> Result<f32, SemanticError> {
+        let d = self.config.encoding_size;
+        let out = self.distance.run(tvec!(f32_tensor(&[1, d], context)?))?;
+        out.first()
+            .copied()
+            .ok_or_else(|| model_err("distance.onnx", "empty output"))
+    }
+
+    /// N candidates in metres after the K-step reverse process.
+    pub fn candidates(
+        &mut self,
+        context: &[f32],
+        noise: &mut dyn NoiseSource,
+    ) -> Result<Vec<Trajectory>, SemanticError> {
+        let normalized = self.normalized_actions(context, noise)?;
+        decode_actions(
+            &normalized,
+            self.samples,
+            self.config.trajectory_length,
+            &self.config.action_stats,
+            self.config.waypoint_spacing_m,
+        )
+    }
+
+    /// The reverse process alone: normalized deltas [N, T, 2].
+    pub fn normalized_actions(
+        &mut self,
+        context: &[f32],
+        noise: &mut dyn NoiseSource,
+    ) -> Result<Vec<f32>, SemanticError> {
+        let schedule = self.schedule.clone();
+        let (n, t) = (self.samples, self.config.trajectory_length);
+        sample(self, &schedule, context, n, t, noise)
+    }
+}
+
+/// Per-frame encodings of the observation stack, reusing the cached ones: when the newest
+/// P frames of the previous call are the oldest P of this one, only the current frame is
+/// encoded.
+fn split_tokens(
+    graph: &Graph,
+    cache: &mut VecDeque<Vec<f32>>,
+    obs: &[f32],
+    p1: usize,
+    [h, w]: [usize; 2],
+) -> Result<Vec<f32>, SemanticError> {
+    let frame = 3 * h * w;
+    // The cache holds (frame pixels, encoding) pairs flattened: pixels first.
+    let frames: Vec<&[f32]> = obs.chunks_exact(frame).collect();
+    let mut out = Vec::new();
+    let mut fresh = VecDeque::with_capacity(p1);
+    for f in &frames {
+        let hit = cache.iter().find(|c| &c[..frame] == *f);
+        let enc = match hit {
+            Some(c) => c[frame..].to_vec(),
+            None => graph.run(tvec!(f32_tensor(&[1, 3, h, w], f)?))?,
+        };
+        out.extend_from_slice(&enc);
+        let mut entry = f.to_vec();
+        entry.extend_from_slice(&enc);
+        fresh.push_back(entry);
+    }
+    *cache = fresh;
+    Ok(out)
+}
+
+impl NoisePredictor for NomadModel {
+    fn predict(
+        &mut self,
+        sample: &[f32],
+        n: usize,
+        timestep: i64,
+        context: &[f32],
+    ) -> Result<Vec<f32>, SemanticError> {
+        let t = self.config.trajectory_length;
+        let d = self.config.encoding_size;
+        if n != self.samples || context.len() != d {
+            return Err(SemanticError::Shape(format!(
+                "{n} samples with a {}-value context; the model was loaded for {} samples and D = {d}",
+                context.len(),
+                self.samples
+            )));
+        }
+        let cond: Vec<f32> = context.iter().copied().cycle().take(n * d).collect();
+        self.noise.run(tvec!(
+            f32_tensor(&[n, t, 2], sample)?,
+            i64_tensor(&[n], &vec![timestep; n])?,
+            f32_tensor(&[n, d], &cond)?
+        ))
+    }
+}
