@@ -101,7 +101,9 @@ fn tract_matches_pytorch_on_both_layouts() {
             .map(|(a, b)| (a - f64::from(*b)).abs())
             .fold(0.0, f64::max);
         assert!(m_err < 2e-3, "{layout}: candidates differ by {m_err} m");
-        eprintln!("{layout}: |tract - torch| context {ctx_err:.1e}, actions {a_err:.1e}, candidates {m_err:.1e} m");
+        eprintln!(
+            "{layout}: |tract - torch| context {ctx_err:.1e}, actions {a_err:.1e}, candidates {m_err:.1e} m"
+        );
     }
 }
 

@@ -190,10 +190,12 @@ pub fn run_episode(
 }
 
 /// Where candidates come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum CandidateKind {
     /// [`OracleSource`].
     Oracle,
+    /// The learned policy in this model directory ([`crate::model_source::ModelSource`]).
+    Model(std::path::PathBuf),
 }
 
 /// The summary of one method in one scenario.
@@ -265,7 +267,7 @@ impl MethodSummary {
 pub fn run_trial(
     scenario: &Scenario,
     method: Mode,
-    kind: CandidateKind,
+    kind: &CandidateKind,
     planner_config: &Config,
     seed: u64,
     cfg: &EvalConfig,
@@ -273,13 +275,16 @@ pub fn run_trial(
     let world = scenario
         .world(seed)
         .with_context(|| format!("scenario {scenario}, seed {seed}"))?;
-    let mut source = match kind {
-        CandidateKind::Oracle => OracleSource::new(cfg.oracle.clone(), seed),
+    let mut source: Box<dyn CandidateSource> = match kind {
+        CandidateKind::Oracle => Box::new(OracleSource::new(cfg.oracle.clone(), seed)),
+        CandidateKind::Model(dir) => Box::new(crate::model_source::ModelSource::new(
+            crate::model_source::load_model_dir(dir, cfg.oracle.samples)?,
+        )),
     };
     run_episode(
         &world,
         &planner_config.clone().with_mode(method),
-        &mut source,
+        source.as_mut(),
         seed,
         cfg,
     )
@@ -291,7 +296,7 @@ pub fn run_trial(
 pub fn evaluate(
     scenario: &Scenario,
     methods: &[Mode],
-    kind: CandidateKind,
+    kind: &CandidateKind,
     planner_config: &Config,
     trials: usize,
     seed: u64,
@@ -315,7 +320,7 @@ pub fn evaluate(
                     let Some(&(_, method, trial_seed)) = jobs.get(j) else {
                         break;
                     };
-                    let r = run_trial(scenario, method, kind, planner_config, trial_seed, cfg);
+                    let r = run_trial(scenario, method, &kind, planner_config, trial_seed, cfg);
                     if let Ok(mut slot) = results[j].lock() {
                         *slot = Some(r);
                     }

@@ -4,7 +4,7 @@
 //! ```text
 //! semgeonav-hil eval --scenario free|single|multi|FILE.toml
 //!     --method full|gradient|ttc|apf|raw|all --trials N --seed S
-//!     [--candidates oracle|model] [--config FILE.toml] [--goal-tolerance M]
+//!     [--candidates oracle|model [--model DIR]] [--config FILE.toml] [--goal-tolerance M]
 //!     [--time-limit S] [--workers K] [--json] [--plot DIR]
 //! ```
 
@@ -38,6 +38,9 @@ pub struct EvalArgs {
     /// Candidate source: oracle (goal-knowing sampler) or model (the learned policy).
     #[arg(long, default_value = "oracle")]
     candidates: String,
+    /// Model directory for --candidates model.
+    #[arg(long, value_name = "DIR")]
+    model: Option<PathBuf>,
     /// Planner configuration (TOML); the mode comes from --method.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
@@ -67,9 +70,15 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     };
     let kind = match args.candidates.as_str() {
         "oracle" => CandidateKind::Oracle,
-        "model" => bail!(
-            "--candidates model needs the learned semantic module, which this build does not have yet; use --candidates oracle"
-        ),
+        "model" => {
+            let dir = args
+                .model
+                .clone()
+                .context("--candidates model needs --model DIR (a model directory)")?;
+            // Fail early with the loader's own message.
+            semgeonav_hil::model_source::load_model_dir(&dir, 8)?;
+            CandidateKind::Model(dir)
+        }
         other => bail!("unknown candidate source `{other}`; expected oracle or model"),
     };
     if args.trials == 0 {
@@ -107,7 +116,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let summaries = evaluate(
         &scenario,
         &methods,
-        kind,
+        &kind,
         &planner,
         args.trials,
         args.seed,

@@ -9,11 +9,13 @@
 //! - [`robot`]: unicycle kinematics with limits, response lag and the Move timeout.
 //! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
 //! - [`candidates`]: the candidate-source trait and the goal-knowing oracle.
+//! - [`model_source`]: model directories on disk and the learned policy as a source.
 //! - [`eval`]: closed-loop episodes, batch evaluation, the paper's tables.
 //! - [`plot`]: top-down PNG maps of trials.
 
 pub mod candidates;
 pub mod eval;
+pub mod model_source;
 pub mod plot;
 pub mod render;
 pub mod robot;

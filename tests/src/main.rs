@@ -2,8 +2,10 @@
 //!
 //! - `plan`: runs the geometric planner on a depth PNG and a JSON file of candidates.
 //! - `eval`: closed-loop evaluation of the planner modes in the paper's scenarios.
+//! - `infer`, `bench-model`: the semantic module (ONNX graphs on tract) on its own.
 
 mod eval_cli;
+mod model_cli;
 mod plan;
 
 use std::process::ExitCode;
@@ -24,6 +26,10 @@ enum Command {
     Plan(plan::PlanArgs),
     /// Closed-loop evaluation in simulation (the paper's Tables 1-4).
     Eval(eval_cli::EvalArgs),
+    /// Candidates and distance from a model directory for given images.
+    Infer(model_cli::InferArgs),
+    /// Per-stage latency of a model directory.
+    BenchModel(model_cli::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +37,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Plan(args) => plan::run(&args),
         Command::Eval(args) => eval_cli::run(&args),
+        Command::Infer(args) => model_cli::infer(&args),
+        Command::BenchModel(args) => model_cli::bench(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

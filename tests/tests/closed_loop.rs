@@ -12,7 +12,7 @@ fn trial(s: Scenario, mode: Mode, seed: u64) -> semgeonav_hil::eval::TrialResult
     run_trial(
         &s,
         mode,
-        CandidateKind::Oracle,
+        &CandidateKind::Oracle,
         &Config::default(),
         seed,
         &EvalConfig::default(),
@@ -118,7 +118,18 @@ fn eval_cli_json_table_plots_and_errors() {
     assert!(err.contains("bad.toml") && err.contains("start"), "{err}");
     let (code, _, err) = hil(&["eval", "--scenario", "free", "--candidates", "model"]);
     assert_ne!(code, 0);
-    assert!(err.contains("model"), "{err}");
+    assert!(err.contains("--model DIR"), "{err}");
+    let (code, _, err) = hil(&[
+        "eval",
+        "--scenario",
+        "free",
+        "--candidates",
+        "model",
+        "--model",
+        "/nonexistent",
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("does not exist"), "{err}");
     let (code, _, err) = hil(&["eval", "--scenario", "free", "--method", "fast"]);
     assert_ne!(code, 0);
     assert!(err.contains("fast"), "{err}");

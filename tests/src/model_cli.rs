@@ -1,0 +1,206 @@
+//! `semgeonav-hil infer` and `semgeonav-hil bench-model`: the semantic module on its own.
+//!
+//! ```text
+//! semgeonav-hil infer --model DIR --obs IMG [IMG ...] --goal IMG [--samples N] [--seed S] [--json]
+//! semgeonav-hil bench-model --model DIR [--samples N] [--runs R] [--json]
+//! ```
+//!
+//! `--obs` takes the context frames oldest first (P + 1 of them; fewer are padded with the
+//! oldest, as at start-up). Images are 8-bit RGB or RGBA PNGs of any size.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use semgeonav_core::semantic::sampler::SeededNoise;
+use serde_json::json;
+
+use semgeonav_hil::model_source::{load_model_dir, model_input};
+use semgeonav_hil::render::RgbImage;
+
+/// Arguments of `infer`.
+#[derive(Debug, Args)]
+pub struct InferArgs {
+    /// Model directory (model.toml + ONNX graphs).
+    #[arg(long, value_name = "DIR")]
+    model: PathBuf,
+    /// Observation frames, oldest first.
+    #[arg(long, value_name = "IMG", num_args = 1.., required = true)]
+    obs: Vec<PathBuf>,
+    /// Goal image.
+    #[arg(long, value_name = "IMG")]
+    goal: PathBuf,
+    /// Candidates to sample.
+    #[arg(long, default_value_t = 8)]
+    samples: usize,
+    /// Noise seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `bench-model`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Model directory (model.toml + ONNX graphs).
+    #[arg(long, value_name = "DIR")]
+    model: PathBuf,
+    /// Candidates per cycle.
+    #[arg(long, default_value_t = 8)]
+    samples: usize,
+    /// Timed runs per stage (medians are reported), at least 20.
+    #[arg(long, default_value_t = 20)]
+    runs: usize,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Reads an 8-bit RGB or RGBA PNG.
+pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = decoder
+        .read_info()
+        .with_context(|| format!("{} is not a readable PNG", path.display()))?;
+    let size = reader
+        .output_buffer_size()
+        .with_context(|| format!("{}: image too large", path.display()))?;
+    let mut buf = vec![0u8; size];
+    let info = reader
+        .next_frame(&mut buf)
+        .with_context(|| format!("{}: corrupt PNG data", path.display()))?;
+    let (w, h) = (info.width, info.height);
+    let px = w as usize * h as usize;
+    let data: Vec<u8> = match info.color_type {
+        png::ColorType::Rgb => buf[..px * 3].to_vec(),
+        png::ColorType::Rgba => buf[..px * 4]
+            .chunks_exact(4)
+            .flat_map(|c| [c[0], c[1], c[2]])
+            .collect(),
+        png::ColorType::Grayscale => buf[..px].iter().flat_map(|&g| [g, g, g]).collect(),
+        other => bail!("{}: unsupported PNG colour type {other:?}", path.display()),
+    };
+    Ok(RgbImage {
+        width: w,
+        height: h,
+        data,
+    })
+}
+
+fn ms(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1000.0
+}
+
+/// Runs `infer`.
+pub fn infer(args: &InferArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let mut model = load_model_dir(&args.model, args.samples)?;
+    let load_ms = ms(t0.elapsed());
+    let cfg = model.config().clone();
+    let p1 = cfg.context_size + 1;
+    if args.obs.len() > p1 {
+        bail!(
+            "--obs takes at most {p1} frames (context_size + 1), got {}",
+            args.obs.len()
+        );
+    }
+    let mut frames = Vec::with_capacity(p1);
+    for path in &args.obs {
+        frames.push(model_input(&model, &read_rgb_png(path)?)?);
+    }
+    while frames.len() < p1 {
+        frames.insert(0, frames[0].clone());
+    }
+    let goal = model_input(&model, &read_rgb_png(&args.goal)?)?;
+    let stacked: Vec<f32> = frames.concat();
+    let t1 = Instant::now();
+    let ctx = model.context(&stacked, &goal)?;
+    let context_ms = ms(t1.elapsed());
+    let t2 = Instant::now();
+    let cands = model.candidates(&ctx, &mut SeededNoise::new(args.seed))?;
+    let diffusion_ms = ms(t2.elapsed());
+    let distance = model.distance(&ctx)?;
+    if args.json {
+        let v = json!({
+            "candidates": cands.iter().map(|c| c.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+            "distance": distance,
+            "timing_ms": { "load": load_ms, "context": context_ms, "diffusion": diffusion_ms, "cycle": context_ms + diffusion_ms },
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "distance {distance:.3}   context {context_ms:.1} ms   diffusion {diffusion_ms:.1} ms"
+        );
+        for (i, c) in cands.iter().enumerate() {
+            let pts: Vec<String> = c
+                .iter()
+                .map(|p| format!("({:.2}, {:.2})", p.x, p.y))
+                .collect();
+            println!("{i}: {}", pts.join(" "));
+        }
+    }
+    Ok(())
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs `bench-model`: medians over `runs` of the context, one diffusion step, and the
+/// whole cycle (a new frame -> N candidates after K steps), single-threaded.
+pub fn bench(args: &BenchArgs) -> Result<()> {
+    if args.runs < 20 {
+        bail!("--runs must be at least 20");
+    }
+    let mut model = load_model_dir(&args.model, args.samples)?;
+    let cfg = model.config().clone();
+    let [w, h] = cfg.image_size;
+    let p1 = cfg.context_size + 1;
+    let frame = 3 * w * h;
+    let mut noise = SeededNoise::new(1);
+    let pseudo = |k: usize, n: usize| -> Vec<f32> {
+        (0..n)
+            .map(|i| (((i * 7919 + k * 104_729) % 1000) as f32 / 500.0) - 1.0)
+            .collect()
+    };
+    let goal = pseudo(0, frame);
+    // Warm-up.
+    let ctx = model.context(&pseudo(1, p1 * frame), &goal)?;
+    model.candidates(&ctx, &mut noise)?;
+    let (mut enc, mut cycle) = (Vec::new(), Vec::new());
+    for r in 0..args.runs {
+        // A new frame each run: the oldest drops out, the stack shifts (the split layout's
+        // cache keeps P of the P + 1 encodings).
+        let stack: Vec<f32> = (0..p1).flat_map(|k| pseudo(r + k + 2, frame)).collect();
+        let t = Instant::now();
+        let ctx = model.context(&stack, &goal)?;
+        let e = ms(t.elapsed());
+        model.candidates(&ctx, &mut noise)?;
+        enc.push(e);
+        cycle.push(ms(t.elapsed()));
+    }
+    let steps = cfg.diffusion.train_steps;
+    let (enc_ms, cycle_ms) = (median(enc), median(cycle));
+    let step_ms = (cycle_ms - enc_ms) / steps as f64;
+    if args.json {
+        let v = json!({
+            "encoder_ms": enc_ms, "step_ms": step_ms, "cycle_ms": cycle_ms,
+            "threads": 1, "samples": args.samples, "steps": steps,
+            "layout": format!("{:?}", cfg.layout).to_lowercase(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{:?} layout, {} samples, {steps} steps, 1 thread: encoder {enc_ms:.1} ms, one step {step_ms:.2} ms, cycle {cycle_ms:.1} ms (medians of {})",
+            cfg.layout, args.samples, args.runs
+        );
+    }
+    Ok(())
+}
