@@ -320,7 +320,7 @@ pub fn evaluate(
                     let Some(&(_, method, trial_seed)) = jobs.get(j) else {
                         break;
                     };
-                    let r = run_trial(scenario, method, &kind, planner_config, trial_seed, cfg);
+                    let r = run_trial(scenario, method, kind, planner_config, trial_seed, cfg);
                     if let Ok(mut slot) = results[j].lock() {
                         *slot = Some(r);
                     }

@@ -85,7 +85,7 @@ impl CandidateSource for ModelSource {
     fn reset(&mut self, seed: u64) {
         self.queue.clear();
         self.goal = None;
-        self.noise = SeededNoise::new(seed ^ 0x6d0d_e1);
+        self.noise = SeededNoise::new(seed ^ 0x006d_0de1);
     }
 
     fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>> {
