@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! semgeonav-hil infer --model DIR --obs IMG [IMG ...] --goal IMG [--samples N] [--seed S] [--json]
-//! semgeonav-hil bench-model --model DIR [--samples N] [--runs R] [--json]
+//! semgeonav-hil bench-model --model DIR [--threads K] [--samples N] [--runs R] [--json]
 //! ```
 //!
 //! `--obs` takes the context frames oldest first (P + 1 of them; fewer are padded with the
@@ -37,6 +37,9 @@ pub struct InferArgs {
     /// Noise seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Threads for the graphs' matrix products.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -51,6 +54,9 @@ pub struct BenchArgs {
     /// Candidates per cycle.
     #[arg(long, default_value_t = 8)]
     samples: usize,
+    /// Threads for the graphs' matrix products.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// Timed runs per stage (medians are reported), at least 20.
     #[arg(long, default_value_t = 20)]
     runs: usize,
@@ -101,6 +107,7 @@ fn ms(d: std::time::Duration) -> f64 {
 pub fn infer(args: &InferArgs) -> Result<()> {
     let t0 = Instant::now();
     let mut model = load_model_dir(&args.model, args.samples)?;
+    model.set_threads(args.threads)?;
     let load_ms = ms(t0.elapsed());
     let cfg = model.config().clone();
     let p1 = cfg.context_size + 1;
@@ -154,12 +161,13 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Runs `bench-model`: medians over `runs` of the context, one diffusion step, and the
-/// whole cycle (a new frame -> N candidates after K steps), single-threaded.
+/// whole cycle (a new frame -> N candidates after K steps).
 pub fn bench(args: &BenchArgs) -> Result<()> {
     if args.runs < 20 {
         bail!("--runs must be at least 20");
     }
     let mut model = load_model_dir(&args.model, args.samples)?;
+    model.set_threads(args.threads)?;
     let cfg = model.config().clone();
     let [w, h] = cfg.image_size;
     let p1 = cfg.context_size + 1;
@@ -192,14 +200,14 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     if args.json {
         let v = json!({
             "encoder_ms": enc_ms, "step_ms": step_ms, "cycle_ms": cycle_ms,
-            "threads": 1, "samples": args.samples, "steps": steps,
+            "threads": args.threads, "samples": args.samples, "steps": steps,
             "layout": format!("{:?}", cfg.layout).to_lowercase(),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{:?} layout, {} samples, {steps} steps, 1 thread: encoder {enc_ms:.1} ms, one step {step_ms:.2} ms, cycle {cycle_ms:.1} ms (medians of {})",
-            cfg.layout, args.samples, args.runs
+            "{:?} layout, {} samples, {steps} steps, {} thread(s): encoder {enc_ms:.1} ms, one step {step_ms:.2} ms, cycle {cycle_ms:.1} ms (medians of {})",
+            cfg.layout, args.samples, args.threads, args.runs
         );
     }
     Ok(())

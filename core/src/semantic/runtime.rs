@@ -11,6 +11,7 @@
 use std::collections::VecDeque;
 use std::sync::Arc;
 
+use tract_linalg::multithread::{Executor, multithread_tract_scope};
 use tract_onnx::prelude::*;
 
 use super::SemanticError;
@@ -89,11 +90,13 @@ impl Graph {
         })
     }
 
-    /// Runs the graph and returns its first output as f32 values.
-    pub fn run(&self, inputs: TVec<TValue>) -> Result<Vec<f32>, SemanticError> {
-        let out = self
-            .plan
-            .run(inputs)
+    /// Runs the graph on `executor` and returns its first output as f32 values.
+    pub fn run_on(
+        &self,
+        executor: &Executor,
+        inputs: TVec<TValue>,
+    ) -> Result<Vec<f32>, SemanticError> {
+        let out = multithread_tract_scope(executor.clone(), || self.plan.run(inputs))
             .map_err(|e| model_err(&self.name, e))?;
         let first = out
             .first()
@@ -141,6 +144,8 @@ pub struct NomadModel {
     noise: Graph,
     distance: Graph,
     samples: usize,
+    executor: Executor,
+    threads: usize,
 }
 
 impl std::fmt::Debug for NomadModel {
@@ -237,7 +242,35 @@ impl NomadModel {
             noise,
             distance,
             samples,
+            executor: Executor::SingleThread,
+            threads: 1,
         })
+    }
+
+    /// Runs the graphs' matrix products on `threads` threads (1 = single-threaded).
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), SemanticError> {
+        if threads == 0 || threads > 256 {
+            return Err(SemanticError::Model("threads must be 1-256".into()));
+        }
+        self.executor = if threads == 1 {
+            Executor::SingleThread
+        } else {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .thread_name(|i| format!("semgeonav-tract-{i}"))
+                .num_threads(threads)
+                .build()
+                .map_err(|e| {
+                    SemanticError::Model(format!("cannot start {threads} threads: {e}"))
+                })?;
+            Executor::MultiThread(Arc::new(pool))
+        };
+        self.threads = threads;
+        Ok(())
+    }
+
+    /// Threads used by the graphs.
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 
     /// The model's `model.toml`.
@@ -260,11 +293,14 @@ impl NomadModel {
             )));
         }
         let ctx = match &mut self.encoders {
-            Encoders::Nomad3 { encoder } => encoder.run(tvec!(
-                f32_tensor(&[1, 3 * p1, h, w], obs)?,
-                f32_tensor(&[1, 3, h, w], goal)?,
-                i64_tensor(&[1], &[0])?
-            ))?,
+            Encoders::Nomad3 { encoder } => encoder.run_on(
+                &self.executor,
+                tvec!(
+                    f32_tensor(&[1, 3 * p1, h, w], obs)?,
+                    f32_tensor(&[1, 3, h, w], goal)?,
+                    i64_tensor(&[1], &[0])?
+                ),
+            )?,
             Encoders::Split {
                 obs: obs_graph,
                 goal: goal_graph,
@@ -272,16 +308,22 @@ impl NomadModel {
                 cache,
             } => {
                 let current = &obs[(p1 - 1) * frame..];
-                let goal_token = goal_graph.run(tvec!(
-                    f32_tensor(&[1, 3, h, w], current)?,
-                    f32_tensor(&[1, 3, h, w], goal)?
-                ))?;
-                let tokens = split_tokens(obs_graph, cache, obs, p1, [h, w])?;
-                fusion.run(tvec!(
-                    f32_tensor(&[1, p1, self.config.encoding_size], &tokens)?,
-                    f32_tensor(&[1, self.config.encoding_size], &goal_token)?,
-                    i64_tensor(&[1], &[0])?
-                ))?
+                let goal_token = goal_graph.run_on(
+                    &self.executor,
+                    tvec!(
+                        f32_tensor(&[1, 3, h, w], current)?,
+                        f32_tensor(&[1, 3, h, w], goal)?
+                    ),
+                )?;
+                let tokens = split_tokens(obs_graph, &self.executor, cache, obs, p1, [h, w])?;
+                fusion.run_on(
+                    &self.executor,
+                    tvec!(
+                        f32_tensor(&[1, p1, self.config.encoding_size], &tokens)?,
+                        f32_tensor(&[1, self.config.encoding_size], &goal_token)?,
+                        i64_tensor(&[1], &[0])?
+                    ),
+                )?
             }
         };
         if ctx.len() != self.config.encoding_size {
@@ -297,7 +339,9 @@ impl NomadModel {
     /// The temporal distance to the goal predicted from the context.
     pub fn distance(&self, context: &[f32]) -> Result<f32, SemanticError> {
         let d = self.config.encoding_size;
-        let out = self.distance.run(tvec!(f32_tensor(&[1, d], context)?))?;
+        let out = self
+            .distance
+            .run_on(&self.executor, tvec!(f32_tensor(&[1, d], context)?))?;
         out.first()
             .copied()
             .ok_or_else(|| model_err("distance.onnx", "empty output"))
@@ -336,6 +380,7 @@ impl NomadModel {
 /// encoded.
 fn split_tokens(
     graph: &Graph,
+    executor: &Executor,
     cache: &mut VecDeque<Vec<f32>>,
     obs: &[f32],
     p1: usize,
@@ -350,7 +395,7 @@ fn split_tokens(
         let hit = cache.iter().find(|c| &c[..frame] == *f);
         let enc = match hit {
             Some(c) => c[frame..].to_vec(),
-            None => graph.run(tvec!(f32_tensor(&[1, 3, h, w], f)?))?,
+            None => graph.run_on(executor, tvec!(f32_tensor(&[1, 3, h, w], f)?))?,
         };
         out.extend_from_slice(&enc);
         let mut entry = f.to_vec();
@@ -379,10 +424,13 @@ impl NoisePredictor for NomadModel {
             )));
         }
         let cond: Vec<f32> = context.iter().copied().cycle().take(n * d).collect();
-        self.noise.run(tvec!(
-            f32_tensor(&[n, t, 2], sample)?,
-            i64_tensor(&[n], &vec![timestep; n])?,
-            f32_tensor(&[n, d], &cond)?
-        ))
+        self.noise.run_on(
+            &self.executor,
+            tvec!(
+                f32_tensor(&[n, t, 2], sample)?,
+                i64_tensor(&[n], &vec![timestep; n])?,
+                f32_tensor(&[n, d], &cond)?
+            ),
+        )
     }
 }
