@@ -7,6 +7,7 @@
 mod eval_cli;
 mod model_cli;
 mod plan;
+mod png_io;
 
 use std::process::ExitCode;
 

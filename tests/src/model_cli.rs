@@ -11,7 +11,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
 use semgeonav_core::semantic::sampler::SeededNoise;
 use serde_json::json;
@@ -67,20 +67,10 @@ pub struct BenchArgs {
 
 /// Reads an 8-bit RGB or RGBA PNG.
 pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
-    let file =
-        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
-    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-    let mut reader = decoder
-        .read_info()
-        .with_context(|| format!("{} is not a readable PNG", path.display()))?;
-    let size = reader
-        .output_buffer_size()
-        .with_context(|| format!("{}: image too large", path.display()))?;
-    let mut buf = vec![0u8; size];
-    let info = reader
-        .next_frame(&mut buf)
-        .with_context(|| format!("{}: corrupt PNG data", path.display()))?;
+    let (info, buf) = crate::png_io::decode_png(
+        path,
+        png::Transformations::EXPAND | png::Transformations::STRIP_16,
+    )?;
     let (w, h) = (info.width, info.height);
     let px = w as usize * h as usize;
     let data: Vec<u8> = match info.color_type {

@@ -74,13 +74,7 @@ fn parse_floats<const N: usize>(text: &str, what: &str) -> Result<[f64; N]> {
 
 /// Reads a 16-bit grayscale PNG as millimetres; returns (width, height, pixels).
 pub fn read_depth_png(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
-    let file = fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
-    decoder.set_transformations(png::Transformations::IDENTITY);
-    let mut reader = decoder
-        .read_info()
-        .with_context(|| format!("{} is not a readable PNG", path.display()))?;
-    let info = reader.info();
+    let (info, bytes) = crate::png_io::decode_png(path, png::Transformations::IDENTITY)?;
     let (w, h) = (info.width, info.height);
     if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
         bail!(
@@ -90,14 +84,6 @@ pub fn read_depth_png(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
             info.bit_depth as u8
         );
     }
-    let size = reader
-        .output_buffer_size()
-        .with_context(|| format!("{}: image too large", path.display()))?;
-    let mut buf = vec![0u8; size];
-    let frame = reader
-        .next_frame(&mut buf)
-        .with_context(|| format!("{}: corrupt PNG data", path.display()))?;
-    let bytes = &buf[..frame.buffer_size()];
     let pixels: Vec<u16> = bytes
         .chunks_exact(2)
         .map(|b| u16::from_be_bytes([b[0], b[1]]))
