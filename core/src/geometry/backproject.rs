@@ -171,8 +171,8 @@ pub(crate) struct RowGeometry {
     forward_per_z: Vec<f64>,
     lo_mm: Vec<u16>,
     hi_mm: Vec<u16>,
-    near_lo_mm: Vec<u16>,
-    near_hi_mm: Vec<u16>,
+    risk_lo_mm: Vec<u16>,
+    risk_hi_mm: Vec<u16>,
     lateral_per_z_u: f64,
 }
 
@@ -187,8 +187,8 @@ impl RowGeometry {
         let mut forward_per_z = Vec::with_capacity(rows);
         let mut lo_mm = Vec::with_capacity(rows);
         let mut hi_mm = Vec::with_capacity(rows);
-        let mut near_lo_mm = Vec::with_capacity(rows);
-        let mut near_hi_mm = Vec::with_capacity(rows);
+        let mut risk_lo_mm = Vec::with_capacity(rows);
+        let mut risk_hi_mm = Vec::with_capacity(rows);
         // [z0, z1] in metres -> inclusive millimetre bounds; empty as (MAX, 0).
         let to_mm = |z0: f64, z1: f64| {
             let lo = (z0 * 1000.0).ceil().clamp(1.0, 65535.0);
@@ -217,25 +217,18 @@ impl RowGeometry {
             let (lo, hi) = to_mm(z0.max(cfg.min_range_m), z1.min(cfg.max_range_m));
             lo_mm.push(lo);
             hi_mm.push(hi);
-            let (nlo, nhi) = to_mm(z0.max(0.0), z1.min(cfg.min_range_m - 0.001));
-            near_lo_mm.push(nlo);
-            near_hi_mm.push(nhi);
+            let (rlo, rhi) = to_mm(z0.max(0.0), z1.min(cfg.max_range_m));
+            risk_lo_mm.push(rlo);
+            risk_hi_mm.push(rhi);
         }
         Self {
             forward_per_z,
             lo_mm,
             hi_mm,
-            near_lo_mm,
-            near_hi_mm,
+            risk_lo_mm,
+            risk_hi_mm,
             lateral_per_z_u: 1.0 / intr.fx,
         }
-    }
-
-    /// Whether depth `mm` in row `v` is inside the height band but nearer than the range
-    /// limit: too near to plan around, never to be ignored.
-    #[inline]
-    pub(crate) fn is_near_obstacle(&self, v: usize, mm: u16) -> bool {
-        mm >= self.near_lo_mm[v] && mm <= self.near_hi_mm[v]
     }
 
     /// Whether row `v` can hold an obstacle sample at all.
@@ -248,6 +241,14 @@ impl RowGeometry {
     #[inline]
     pub(crate) fn is_obstacle(&self, v: usize, mm: u16) -> bool {
         mm >= self.lo_mm[v] && mm <= self.hi_mm[v]
+    }
+
+    /// Whether depth `mm` in row `v` is a TTC risk sample: inside the height band at any
+    /// depth up to the far range limit, including readings nearer than `min_range_m` (too
+    /// near to plan around, never to be ignored).
+    #[inline]
+    pub(crate) fn is_risk_sample(&self, v: usize, mm: u16) -> bool {
+        mm >= self.risk_lo_mm[v] && mm <= self.risk_hi_mm[v]
     }
 
     #[inline]

@@ -248,7 +248,7 @@ impl TtcEstimator {
                         center_pixels += 1;
                         center_invalid += usize::from(mm == 0);
                     }
-                    if rows.is_obstacle(v, mm) || rows.is_near_obstacle(v, mm) {
+                    if rows.is_risk_sample(v, mm) {
                         self.scratch[i].push(f64::from(mm) * 0.001);
                     }
                 }
