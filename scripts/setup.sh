@@ -26,3 +26,15 @@ if command -v rustup >/dev/null 2>&1; then
             || rustup component add "$component"
     done
 fi
+
+# Python for the format and interop tests: a virtual environment outside the clone with
+# small wheels only (no PyTorch; model training has its own requirements file).
+venv="${SEMGEONAV_VENV:-$HOME/.cache/semgeonav/venv}"
+if [ ! -x "$venv/bin/python" ]; then
+    echo "setup: creating $venv"
+    python3 -m venv "$venv"
+fi
+if ! "$venv/bin/python" -c "import numpy, PIL" >/dev/null 2>&1; then
+    echo "setup: installing the Python test requirements"
+    "$venv/bin/python" -m pip install -q -r scripts/python-test-requirements.txt
+fi

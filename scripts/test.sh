@@ -15,6 +15,11 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "== build"
 cargo test --workspace --all-targets --locked --no-run
 
+echo "== dataset format (Python)"
+venv="${SEMGEONAV_VENV:-$HOME/.cache/semgeonav/venv}"
+SEMGEONAV_HIL="$CARGO_TARGET_DIR/debug/semgeonav-hil" \
+    "$venv/bin/python" -m unittest discover -s tests/python -v
+
 echo "== model code (Python)"
 if python3 -c "import torch, efficientnet_pytorch" >/dev/null 2>&1; then
     (cd models/training && python3 -m pytest -q)

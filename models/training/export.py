@@ -1,6 +1,6 @@
 """Exports NoMaD to ONNX model directories for the Rust runtime (tract).
 
-    python export.py --out DIR [--checkpoint nomad.pth] [--config full|small|tiny]
+    python export.py --out DIR [--checkpoint nomad.pth] [--config full|small|sim|tiny]
                      [--layout nomad3|split|both] [--image-size 96]
 
 Without --checkpoint the weights are random (for timing). With one, the official
@@ -27,6 +27,8 @@ def config_named(name: str) -> NoMaDConfig:
         return NoMaDConfig()
     if name == "small":
         return NoMaDConfig.small()
+    if name == "sim":
+        return NoMaDConfig.sim()
     if name == "tiny":
         return NoMaDConfig(
             encoding_size=32,
@@ -109,14 +111,20 @@ def export(module, args, path, inputs, outputs, dynamic):
     )
 
 
-def model_toml(cfg: NoMaDConfig, layout: str, image_size: int) -> str:
+def model_toml(
+    cfg: NoMaDConfig,
+    layout: str,
+    image_size: int,
+    context_spacing: int = 1,
+    waypoint_spacing_m: float = 0.05,
+) -> str:
     return f"""layout = "{layout}"
 image_size = [{image_size}, {image_size}]
 context_size = {cfg.context_size}
-context_spacing = 1
+context_spacing = {context_spacing}
 trajectory_length = {cfg.trajectory_length}
 encoding_size = {cfg.encoding_size}
-waypoint_spacing_m = 0.05
+waypoint_spacing_m = {waypoint_spacing_m}
 
 [action_stats]
 min = [-2.5, -4.0]
@@ -135,7 +143,17 @@ variance = "fixed_small"
 """
 
 
-def export_dir(model: NoMaD, out: pathlib.Path, layout: str, image_size: int) -> None:
+def export_dir(
+    model: NoMaD,
+    out: pathlib.Path,
+    layout: str,
+    image_size: int,
+    context_spacing: int = 1,
+    waypoint_spacing_m: float = 0.05,
+) -> None:
+    """Writes the graphs of `layout` and model.toml. `context_spacing` (frames between
+    context frames) and `waypoint_spacing_m` (metres per unit of the unnormalized actions)
+    describe the data the model was trained on; the defaults are the released model's."""
     cfg = model.cfg
     out.mkdir(parents=True, exist_ok=True)
     h = w = image_size
@@ -194,14 +212,16 @@ def export_dir(model: NoMaD, out: pathlib.Path, layout: str, image_size: int) ->
             ["dist"],
             {"obsgoal_cond": b, "dist": b},
         )
-    (out / "model.toml").write_text(model_toml(cfg, layout, image_size))
+    (out / "model.toml").write_text(
+        model_toml(cfg, layout, image_size, context_spacing, waypoint_spacing_m)
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, type=pathlib.Path)
     ap.add_argument("--checkpoint", type=pathlib.Path)
-    ap.add_argument("--config", default="full", choices=["full", "small", "tiny"])
+    ap.add_argument("--config", default="full", choices=["full", "small", "sim", "tiny"])
     ap.add_argument("--layout", default="both", choices=["nomad3", "split", "both"])
     ap.add_argument("--image-size", type=int, default=96)
     ap.add_argument("--seed", type=int, default=0)

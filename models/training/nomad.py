@@ -58,6 +58,20 @@ class NoMaDConfig:
             step_embed_dim=64,
         )
 
+    @staticmethod
+    def sim() -> "NoMaDConfig":
+        """The simulator model (`models/sim-nomad`): a compact encoder sized to train on two
+        CPU cores in about two hours; same graph interface as the released model."""
+        return NoMaDConfig(
+            encoding_size=128,
+            mha_heads=4,
+            mha_layers=2,
+            encoder="compact",
+            compact_channels=(32, 64, 128, 256),
+            down_dims=(32, 64, 128),
+            step_embed_dim=64,
+        )
+
 
 def replace_bn_with_gn(root: nn.Module, features_per_group: int = 16) -> nn.Module:
     """Replaces every BatchNorm2d with GroupNorm(C // features_per_group, C), in place."""

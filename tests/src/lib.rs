@@ -10,10 +10,14 @@
 //! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
 //! - [`candidates`]: the candidate-source trait and the goal-knowing oracle.
 //! - [`model_source`]: model directories on disk and the learned policy as a source.
+//! - [`dataset`]: the visualnav-transformer trajectory writer (JPEG frames + pickle).
+//! - [`datagen`]: expert trajectories in randomized worlds for training.
 //! - [`eval`]: closed-loop episodes, batch evaluation, the paper's tables.
 //! - [`plot`]: top-down PNG maps of trials.
 
 pub mod candidates;
+pub mod datagen;
+pub mod dataset;
 pub mod eval;
 pub mod model_source;
 pub mod plot;

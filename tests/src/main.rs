@@ -2,8 +2,10 @@
 //!
 //! - `plan`: runs the geometric planner on a depth PNG and a JSON file of candidates.
 //! - `eval`: closed-loop evaluation of the planner modes in the paper's scenarios.
+//! - `datagen`: expert trajectories for training, in the visualnav-transformer format.
 //! - `infer`, `bench-model`: the semantic module (ONNX graphs on tract) on its own.
 
+mod datagen_cli;
 mod eval_cli;
 mod model_cli;
 mod plan;
@@ -27,6 +29,8 @@ enum Command {
     Plan(plan::PlanArgs),
     /// Closed-loop evaluation in simulation (the paper's Tables 1-4).
     Eval(eval_cli::EvalArgs),
+    /// Expert trajectories in randomized worlds, for training the semantic module.
+    Datagen(datagen_cli::DatagenArgs),
     /// Candidates and distance from a model directory for given images.
     Infer(model_cli::InferArgs),
     /// Per-stage latency of a model directory.
@@ -38,6 +42,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Plan(args) => plan::run(&args),
         Command::Eval(args) => eval_cli::run(&args),
+        Command::Datagen(args) => datagen_cli::run(&args),
         Command::Infer(args) => model_cli::infer(&args),
         Command::BenchModel(args) => model_cli::bench(&args),
     };

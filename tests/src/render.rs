@@ -47,6 +47,10 @@ pub struct RenderConfig {
     pub dropout: f64,
     /// Largest depth returned, metres.
     pub max_range_m: f64,
+    /// RGB exposure: every colour is scaled by this.
+    pub brightness: f64,
+    /// Direction of the light in the horizontal plane, radians from +x.
+    pub light_azimuth_rad: f64,
 }
 
 impl Default for RenderConfig {
@@ -65,6 +69,8 @@ impl Default for RenderConfig {
             noise_per_m2: 0.002,
             dropout: 0.01,
             max_range_m: 10.0,
+            brightness: 1.0,
+            light_azimuth_rad: 0.8_f64.atan2(0.6),
         }
     }
 }
@@ -320,7 +326,15 @@ impl Renderer {
         let h_cam = self.config.mount.height_m;
         let (w, h) = (intr.width as usize, intr.height as usize);
         let mut data = vec![0u8; w * h * 3];
-        let light = Vec2::new(0.6, 0.8);
+        let light = Vec2::new(
+            self.config.light_azimuth_rad.cos(),
+            self.config.light_azimuth_rad.sin(),
+        );
+        let brightness = if self.config.brightness.is_finite() {
+            self.config.brightness.max(0.0)
+        } else {
+            1.0
+        };
         for u in 0..w {
             let l = -(u as f64 - intr.cx) / intr.fx;
             let d = f + l * left;
@@ -352,7 +366,7 @@ impl Renderer {
                 };
                 let px = &mut data[(v * w + u) * 3..(v * w + u) * 3 + 3];
                 for (dst, c) in px.iter_mut().zip(color) {
-                    *dst = (f64::from(c) * shade).clamp(0.0, 255.0) as u8;
+                    *dst = (f64::from(c) * shade * brightness).clamp(0.0, 255.0) as u8;
                 }
             }
         }
@@ -377,7 +391,7 @@ fn texture_at(world: &World, what: usize, surface: f64) -> Texture {
             let wall = usize::MAX - what;
             let panel = (surface / 1.5).floor().rem_euclid(64.0) as usize;
             let mut t = World::wall_texture(wall);
-            t.base = Texture::for_index(7 + 3 * wall + 5 * panel).base;
+            t.base = Texture::for_index(7 + 3 * wall + 5 * panel + 13 * world.palette).base;
             t
         }
     }

@@ -73,10 +73,11 @@ fn room(name: &str) -> World {
         bounds_max: Vec2::new(13.0, 4.0),
         wall_height: 2.0,
         obstacles: Vec::new(),
+        palette: 0,
     }
 }
 
-fn random_obstacle(rng: &mut Pcg64Mcg, center: Vec2, index: usize) -> Obstacle {
+pub(crate) fn random_obstacle(rng: &mut Pcg64Mcg, center: Vec2, index: usize) -> Obstacle {
     let height = rng.random_range(0.5..1.2);
     let shape = if rng.random_bool(0.5) {
         Shape::Box {

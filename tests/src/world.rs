@@ -4,6 +4,7 @@
 //! ```toml
 //! name = "example"
 //! wall_height = 2.0                 # optional, metres (default 2.0)
+//! palette = 0                       # optional, wall panel colours (default 0)
 //! [start]
 //! x = 0.0
 //! y = 0.0
@@ -392,6 +393,10 @@ pub struct World {
     pub wall_height: f64,
     /// Obstacles.
     pub obstacles: Vec<Obstacle>,
+    /// Wall palette: 0 is the evaluation rooms' look; others recolour the wall panels
+    /// (training data varies it).
+    #[serde(default)]
+    pub palette: usize,
 }
 
 /// Footprint used to check that start and goal are free: the Go2's 0.70 x 0.31 m.
@@ -437,6 +442,7 @@ struct WorldFile {
     goal: PoseFile,
     bounds: BoundsFile,
     wall_height: Option<f64>,
+    palette: Option<usize>,
     #[serde(default)]
     obstacle: Vec<ObstacleFile>,
 }
@@ -565,6 +571,7 @@ impl World {
             bounds_max: bmax,
             wall_height,
             obstacles,
+            palette: raw.palette.unwrap_or(0),
         };
         world.check_free(file)?;
         Ok(world)
