@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Builds the offline tools, runs the geometric planner on the example frames (a box
 # closing in at 1 m/s: TTC 1.1 s, emergency; then the same scene from a standstill), and
-# drives the simulated Go2 through one multi-obstacle episode with every method, writing
-# top-down maps to target/demo-plots.
+# drives the simulated Go2 to the goal image through one multi-obstacle episode with every
+# method, candidates from the shipped simulator model (models/sim-nomad), writing top-down
+# maps to target/demo-plots.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/semgeonav/target}"
@@ -17,4 +18,11 @@ echo "== standing 1.2 m before the box"
 "$hil" plan --depth examples/box_1200mm.png --candidates examples/candidates.json
 echo
 echo "== closed loop: one multi-obstacle episode per method (maps in $CARGO_TARGET_DIR/demo-plots)"
-"$hil" eval --scenario multi --method all --trials 1 --seed 1000 --plot "$CARGO_TARGET_DIR/demo-plots"
+if [ -f models/sim-nomad/model.toml ]; then
+    echo "candidates: the learned policy in models/sim-nomad, conditioned on the goal image"
+    "$hil" eval --scenario multi --method all --trials 1 --seed 1000 \
+        --candidates model --model models/sim-nomad --plot "$CARGO_TARGET_DIR/demo-plots"
+else
+    echo "candidates: the goal-knowing oracle (models/sim-nomad is missing)"
+    "$hil" eval --scenario multi --method all --trials 1 --seed 1000 --plot "$CARGO_TARGET_DIR/demo-plots"
+fi

@@ -22,7 +22,7 @@ SEMGEONAV_HIL="$CARGO_TARGET_DIR/debug/semgeonav-hil" \
 
 echo "== model code (Python)"
 if python3 -c "import torch, efficientnet_pytorch" >/dev/null 2>&1; then
-    (cd models/training && python3 -m pytest -q)
+    (cd models/training && SEMGEONAV_HIL="$CARGO_TARGET_DIR/debug/semgeonav-hil" python3 -m pytest -q)
 else
     echo "PyTorch not installed: skipping models/training (pip install -r models/training/requirements.txt)"
 fi

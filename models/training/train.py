@@ -2,6 +2,8 @@
 
     python train.py --data DIR --out RUN_DIR [--config sim] [--steps N] [--max-minutes M]
                     [--batch 128] [--image-size 64] [--threads 2] [--export MODEL_DIR]
+                    [--resume]
+    python train.py --out RUN_DIR --export MODEL_DIR --export-only   # from RUN_DIR/last.pt
 
 Objective (the paper's L_sem): epsilon-prediction DDPM loss on normalized waypoint deltas
 plus lambda_d times the MSE of the temporal distance head. The goal mask is off: every
@@ -141,13 +143,14 @@ class Dataset:
             ctx_idx.append([base + c for c in ctx])
             left = (self.lengths[k] - 1 - t) // a.waypoint_spacing
             d = int(self.rng.integers(0, min(a.max_dist, left) + 1))
-            if d == 0:
+            if d == 0 and len(self.lengths) > 1:
                 k2 = int(self.rng.integers(0, len(self.lengths) - 1))
                 k2 += k2 >= k
                 goal_idx.append(self.offsets[k2] + int(self.rng.integers(0, self.lengths[k2])))
                 dist.append(a.max_dist)
                 amask.append(0.0)
             else:
+                d = max(d, min(1, left))  # one trajectory: no negatives to draw
                 goal_idx.append(base + t + d * a.waypoint_spacing)
                 dist.append(d)
                 amask.append(float(a.min_action_dist < d <= a.max_dist))
@@ -226,9 +229,32 @@ def plot_losses(rows: list[dict], path: pathlib.Path) -> None:
     plt.close(fig)
 
 
+def export_ema(ema: NoMaD, out: pathlib.Path, image_size: int, context_spacing: int, waypoint_spacing_m: float) -> None:
+    torch.backends.mha.set_fastpath_enabled(False)
+    export_dir(
+        ema.eval(),
+        out,
+        "split",
+        image_size,
+        context_spacing=context_spacing,
+        waypoint_spacing_m=waypoint_spacing_m,
+    )
+
+
+def export_checkpoint(path: pathlib.Path, out: pathlib.Path | None) -> None:
+    if out is None:
+        raise SystemExit("--export-only needs --export MODEL_DIR")
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    a = ck["args"]
+    ema = NoMaD(config_named(a["config"]))
+    ema.load_state_dict(ck["ema"])
+    export_ema(ema, out, a["image_size"], a["context_spacing"], a["metric_spacing"] * a["waypoint_spacing"])
+    print(f"exported the EMA weights of {path} (step {ck['step']}) to {out}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--data", required=True, type=pathlib.Path)
+    ap.add_argument("--data", type=pathlib.Path, help="dataset folder (semgeonav-hil datagen)")
     ap.add_argument("--out", required=True, type=pathlib.Path, help="run folder (checkpoints, curves)")
     ap.add_argument("--export", type=pathlib.Path, help="model directory to export the EMA weights to")
     ap.add_argument("--config", default="sim", choices=["full", "small", "sim", "tiny"])
@@ -253,7 +279,13 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--resume", action="store_true", help="continue from RUN_DIR/last.pt")
+    ap.add_argument("--export-only", action="store_true", help="export RUN_DIR/last.pt's EMA weights and exit")
     args = ap.parse_args()
+    if args.export_only:
+        export_checkpoint(args.out / "last.pt", args.export)
+        return
+    if args.data is None:
+        raise SystemExit("--data is required for training")
 
     from tqdm import tqdm
 
@@ -375,15 +407,7 @@ def main() -> None:
     save()
     print(f"saved {last} at step {step}")
     if args.export:
-        torch.backends.mha.set_fastpath_enabled(False)
-        export_dir(
-            ema,
-            args.export,
-            "split",
-            args.image_size,
-            context_spacing=args.context_spacing,
-            waypoint_spacing_m=args.metric_spacing * args.waypoint_spacing,
-        )
+        export_ema(ema, args.export, args.image_size, args.context_spacing, args.metric_spacing * args.waypoint_spacing)
         print(f"exported the EMA weights to {args.export}")
 
 

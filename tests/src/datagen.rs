@@ -711,6 +711,28 @@ mod tests {
     }
 
     #[test]
+    fn dataset_does_not_depend_on_the_worker_count_and_is_never_overwritten() {
+        let root = std::env::temp_dir().join(format!("semgeonav-gen-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let cfg = DatagenConfig::default();
+        let a = generate(&root.join("a"), 3, 40, 1, &cfg, &|| ()).unwrap();
+        let b = generate(&root.join("b"), 3, 40, 2, &cfg, &|| ()).unwrap();
+        assert_eq!(a.trajectories, b.trajectories);
+        for t in &a.trajectories {
+            let pa = std::fs::read(root.join("a").join(&t.name).join("traj_data.pkl")).unwrap();
+            let pb = std::fs::read(root.join("b").join(&t.name).join("traj_data.pkl")).unwrap();
+            assert_eq!(pa, pb);
+        }
+        let dirs = std::fs::read_dir(root.join("b"))
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().path().is_dir())
+            .count();
+        assert_eq!(dirs, 3, "no extra trajectories left behind");
+        assert!(generate(&root.join("a"), 3, 40, 1, &cfg, &|| ()).is_err());
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
     fn expert_reaches_the_goal_and_records_at_4_hz() {
         let cfg = DatagenConfig::default();
         let mut done = 0;

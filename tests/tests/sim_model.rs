@@ -1,0 +1,42 @@
+//! The shipped simulator model (`models/sim-nomad`) drives the closed loop: a short `free`
+//! episode with the learned policy's candidates and the full planner reaches the goal within
+//! the time limit. This is the learned model's end-to-end check in CI (the tiny fixture
+//! model in `model_cli.rs` only checks the plumbing).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::PathBuf;
+
+use semgeonav_core::{Config, Mode};
+use semgeonav_hil::eval::{CandidateKind, EvalConfig, run_trial};
+use semgeonav_hil::scenario::Scenario;
+
+fn shipped_model() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad")
+}
+
+#[test]
+fn shipped_model_reaches_the_goal_in_free() {
+    let dir = shipped_model();
+    assert!(
+        dir.join("model.toml").is_file(),
+        "{} is missing: the shipped model is part of the repository",
+        dir.display()
+    );
+    let cfg = EvalConfig::default();
+    let t = run_trial(
+        &Scenario::Free,
+        Mode::Full,
+        &CandidateKind::Model(dir),
+        &Config::default(),
+        1000,
+        &cfg,
+    )
+    .unwrap();
+    assert!(t.success, "{t:?}");
+    assert!(!t.collided && t.planner_errors == 0);
+    let time = t.time_s.unwrap();
+    assert!(time < cfg.time_limit_s, "{time}");
+    // 11 m at no more than 0.4 m/s takes at least 27.5 s; the model's path is not a detour.
+    assert!(time >= 27.0, "{time}");
+    assert!(t.path_length_m < 16.0, "{}", t.path_length_m);
+}
