@@ -259,7 +259,7 @@ def main() -> None:
     ap.add_argument("--export", type=pathlib.Path, help="model directory to export the EMA weights to")
     ap.add_argument("--config", default="sim", choices=["full", "small", "sim", "tiny"])
     ap.add_argument("--image-size", type=int, default=64)
-    ap.add_argument("--steps", type=int, default=6000)
+    ap.add_argument("--steps", type=int, default=7000)
     ap.add_argument("--max-minutes", type=float, default=115.0, help="stop (and save) after this long")
     ap.add_argument("--batch", type=int, default=128)
     ap.add_argument("--lr", type=float, default=3e-4)
