@@ -36,7 +36,8 @@ fn shipped_model_reaches_the_goal_in_free() {
     assert!(!t.collided && t.planner_errors == 0);
     let time = t.time_s.unwrap();
     assert!(time < cfg.time_limit_s, "{time}");
-    // 11 m at no more than 0.4 m/s takes at least 27.5 s; the model's path is not a detour.
-    assert!(time >= 27.0, "{time}");
+    // The goal is 11 m ahead with a 0.5 m tolerance: 10.5 m at no more than 0.4 m/s takes
+    // at least 26.25 s. The model's path is no detour either.
+    assert!(time >= 26.25, "{time}");
     assert!(t.path_length_m < 16.0, "{}", t.path_length_m);
 }
