@@ -311,6 +311,14 @@ impl CostField {
         field
     }
 
+    /// Cells within `r` cells of cell `k` along both axes (`k` included), row by row.
+    fn cells_around(&self, k: usize, r: usize) -> impl Iterator<Item = usize> + '_ {
+        let (i, j) = (k % self.nx, k / self.nx);
+        let cols = i.saturating_sub(r)..=(i + r).min(self.nx - 1);
+        (j.saturating_sub(r)..=(j + r).min(self.ny - 1))
+            .flat_map(move |b| cols.clone().map(move |a| b * self.nx + a))
+    }
+
     fn cell(&self, p: Vec2) -> Option<usize> {
         let i = ((p.x - self.min.x) / self.res).floor();
         let j = ((p.y - self.min.y) / self.res).floor();
@@ -332,40 +340,19 @@ impl CostField {
     pub fn lookahead(&self, p: Vec2, lookahead: f64) -> Option<Vec2> {
         let mut k = self.cell(p)?;
         if !self.cost[k].is_finite() {
-            // Start from the cheapest reachable neighbour cell within 0.3 m.
-            let r = 3i64;
-            let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
-            let mut best: Option<usize> = None;
-            for dj in -r..=r {
-                for di in -r..=r {
-                    let (a, b) = (i + di, j + dj);
-                    if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.ny as i64 {
-                        continue;
-                    }
-                    let n = b as usize * self.nx + a as usize;
-                    if self.cost[n].is_finite() && best.is_none_or(|m| self.cost[n] < self.cost[m])
-                    {
-                        best = Some(n);
-                    }
-                }
-            }
-            k = best?;
+            // Start from the cheapest reachable cell within 0.3 m (the first of equals).
+            k = self
+                .cells_around(k, 3)
+                .filter(|&n| self.cost[n].is_finite())
+                .min_by(|&a, &b| self.cost[a].total_cmp(&self.cost[b]))?;
         }
         let mut walked = 0.0;
         let mut at = self.center(k);
         while walked < lookahead && self.cost[k] > 0.0 {
-            let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
             let mut next = k;
-            for dj in -1..=1 {
-                for di in -1..=1 {
-                    let (a, b) = (i + di, j + dj);
-                    if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.ny as i64 {
-                        continue;
-                    }
-                    let n = b as usize * self.nx + a as usize;
-                    if self.cost[n] < self.cost[next] {
-                        next = n;
-                    }
+            for n in self.cells_around(k, 1) {
+                if self.cost[n] < self.cost[next] {
+                    next = n;
                 }
             }
             if next == k {
