@@ -18,11 +18,12 @@ echo "== standing 1.2 m before the box"
 "$hil" plan --depth examples/box_1200mm.png --candidates examples/candidates.json
 echo
 echo "== closed loop: one multi-obstacle episode per method (maps in $CARGO_TARGET_DIR/demo-plots)"
+candidates=()
 if [ -f models/sim-nomad/model.toml ]; then
     echo "candidates: the learned policy in models/sim-nomad, conditioned on the goal image"
-    "$hil" eval --scenario multi --method all --trials 1 --seed 1000 \
-        --candidates model --model models/sim-nomad --plot "$CARGO_TARGET_DIR/demo-plots"
+    candidates=(--candidates model --model models/sim-nomad)
 else
     echo "candidates: the goal-knowing oracle (models/sim-nomad is missing)"
-    "$hil" eval --scenario multi --method all --trials 1 --seed 1000 --plot "$CARGO_TARGET_DIR/demo-plots"
 fi
+"$hil" eval --scenario multi --method all --trials 1 --seed 1000 "${candidates[@]}" \
+    --plot "$CARGO_TARGET_DIR/demo-plots"

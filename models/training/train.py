@@ -103,17 +103,16 @@ class Dataset:
 
         self.args = args
         self.rng = rng
-        self.frames, self.pos, self.yaw, self.offsets = [], [], [], []
+        frames, self.pos, self.yaw, self.offsets = [], [], [], []
         total = 0
         for name in tqdm(names, desc=f"loading {len(names)} trajectories", leave=False):
             x, p, y = load_trajectory(root / name, args.image_size)
-            self.frames.append(x)
+            frames.append(x)
             self.pos.append(p)
             self.yaw.append(y)
             self.offsets.append(total)
             total += len(p)
-        self.images = torch.cat(self.frames)  # [N, 3, S, S] uint8
-        self.frames = None
+        self.images = torch.cat(frames)  # [N, 3, S, S] uint8
         self.lengths = np.array([len(p) for p in self.pos])
         self.index = np.concatenate(
             [np.stack([np.full(n, k), np.arange(n)], 1) for k, n in enumerate(self.lengths)]

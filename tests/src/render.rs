@@ -111,7 +111,8 @@ enum Surface {
 }
 
 impl Renderer {
-    /// A renderer whose noise is drawn from `seed`. Fails for a pitched camera.
+    /// A renderer whose noise is drawn from `seed`. Fails for a pitched camera, invalid
+    /// intrinsics, a negative or non-finite brightness or a non-finite light direction.
     pub fn new(config: RenderConfig, seed: u64) -> anyhow::Result<Self> {
         if config.mount.pitch_rad != 0.0 {
             anyhow::bail!("the simulator renders level cameras only (mount.pitch_rad = 0)");
@@ -119,6 +120,12 @@ impl Renderer {
         config.depth.validate("render.depth")?;
         config.rgb.validate("render.rgb")?;
         config.mount.validate("render.mount")?;
+        if !(config.brightness.is_finite() && config.brightness >= 0.0) {
+            anyhow::bail!("render.brightness must be finite and >= 0");
+        }
+        if !config.light_azimuth_rad.is_finite() {
+            anyhow::bail!("render.light_azimuth_rad must be finite");
+        }
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let normals = (0..NOISE_TABLE)
             .map(|_| StandardNormal.sample(&mut rng))
@@ -330,11 +337,7 @@ impl Renderer {
             self.config.light_azimuth_rad.cos(),
             self.config.light_azimuth_rad.sin(),
         );
-        let brightness = if self.config.brightness.is_finite() {
-            self.config.brightness.max(0.0)
-        } else {
-            1.0
-        };
+        let brightness = self.config.brightness;
         for u in 0..w {
             let l = -(u as f64 - intr.cx) / intr.fx;
             let d = f + l * left;
@@ -401,6 +404,19 @@ fn texture_at(world: &World, what: usize, surface: f64) -> Texture {
 mod tests {
     use super::*;
     use semgeonav_core::geometry::back_project_pixel;
+
+    #[test]
+    fn bad_lighting_is_rejected_when_the_renderer_is_made() {
+        for (brightness, azimuth) in [(f64::NAN, 0.0), (-0.1, 0.0), (1.0, f64::INFINITY)] {
+            let cfg = RenderConfig {
+                brightness,
+                light_azimuth_rad: azimuth,
+                ..RenderConfig::default()
+            };
+            assert!(Renderer::new(cfg, 0).is_err());
+        }
+        assert!(Renderer::new(RenderConfig::default(), 0).is_ok());
+    }
 
     fn room(extra: &str) -> World {
         World::from_toml_str(
