@@ -58,6 +58,11 @@ pub trait CandidateSource {
     fn reset(&mut self, seed: u64);
     /// Candidates in the robot frame at `obs.pose`.
     fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>>;
+    /// The predicted temporal distance to the goal at the last proposal, if the source
+    /// predicts one.
+    fn goal_distance(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Oracle settings.

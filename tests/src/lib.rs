@@ -10,6 +10,8 @@
 //! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
 //! - [`candidates`]: the candidate-source trait and the goal-knowing oracle.
 //! - [`model_source`]: model directories on disk and the learned policy as a source.
+//! - [`plan`]: the offline planner on a depth PNG (`semgeonav-hil plan`, `semgeonav-bridge plan`).
+//! - [`png_io`]: PNG decoding for the command-line tools.
 //! - [`dataset`]: the visualnav-transformer trajectory writer (JPEG frames + pickle).
 //! - [`datagen`]: expert trajectories in randomized worlds for training.
 //! - [`eval`]: closed-loop episodes, batch evaluation, the paper's tables.
@@ -20,7 +22,9 @@ pub mod datagen;
 pub mod dataset;
 pub mod eval;
 pub mod model_source;
+pub mod plan;
 pub mod plot;
+pub mod png_io;
 pub mod render;
 pub mod robot;
 pub mod scenario;

@@ -8,12 +8,11 @@
 mod datagen_cli;
 mod eval_cli;
 mod model_cli;
-mod plan;
-mod png_io;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use semgeonav_hil::plan;
 
 /// SemGeoNav offline tools.
 #[derive(Debug, Parser)]

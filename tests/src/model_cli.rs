@@ -67,7 +67,7 @@ pub struct BenchArgs {
 
 /// Reads an 8-bit RGB or RGBA PNG.
 pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
-    let (info, buf) = crate::png_io::decode_png(
+    let (info, buf) = semgeonav_hil::png_io::decode_png(
         path,
         png::Transformations::EXPAND | png::Transformations::STRIP_16,
     )?;

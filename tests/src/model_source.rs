@@ -57,6 +57,7 @@ pub struct ModelSource {
     queue: ContextQueue,
     goal: Option<Vec<f32>>,
     noise: SeededNoise,
+    distance: Option<f64>,
 }
 
 impl ModelSource {
@@ -69,6 +70,7 @@ impl ModelSource {
             queue,
             goal: None,
             noise: SeededNoise::new(0),
+            distance: None,
         }
     }
 }
@@ -85,6 +87,7 @@ impl CandidateSource for ModelSource {
     fn reset(&mut self, seed: u64) {
         self.queue.clear();
         self.goal = None;
+        self.distance = None;
         self.noise = SeededNoise::new(seed ^ 0x006d_0de1);
     }
 
@@ -105,6 +108,11 @@ impl CandidateSource for ModelSource {
         let stacked = self.queue.stacked().context("context queue not full")?;
         let goal = self.goal.as_deref().unwrap_or_default();
         let ctx = self.model.context(&stacked, goal)?;
+        self.distance = Some(f64::from(self.model.distance(&ctx)?));
         Ok(self.model.candidates(&ctx, &mut self.noise)?)
+    }
+
+    fn goal_distance(&self) -> Option<f64> {
+        self.distance
     }
 }

@@ -1,0 +1,435 @@
+//! The bridge's configuration: one TOML file, every key documented in
+//! `bridge/config/default.toml`, validated on load with messages that name the key.
+//!
+//! | section | what |
+//! |---|---|
+//! | `[lcm]` | provider URL and channel names |
+//! | `[lcm.limits]` | largest accepted payload per input stream, bytes |
+//! | `[runtime]` | command and telemetry rates, operator start |
+//! | `[safety]` | stream deadlines and the planner-error latch |
+//! | `[semantic]` | candidate source (model directory, samples, rate, threads, seed) |
+//! | `[planner]` | the geometric module: `semgeonav_core::Config` (mode, TTC, cost terms, ...) |
+//!
+//! A missing key takes its default; an unknown key is an error.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A configuration that failed to load, naming the offending key where there is one.
+#[derive(Debug, Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read configuration {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Not TOML, a wrong type, or an unknown key (the message names it).
+    #[error("invalid configuration: {0}")]
+    Parse(String),
+    /// A value out of range.
+    #[error("invalid configuration `{key}`: {message}")]
+    Invalid {
+        /// Dotted key, e.g. `safety.depth_timeout_s`.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl ConfigError {
+    fn invalid(key: &str, message: impl Into<String>) -> Self {
+        Self::Invalid {
+            key: key.to_owned(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The whole file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BridgeConfig {
+    /// LCM provider and channels.
+    pub lcm: LcmConfig,
+    /// Loop rates.
+    pub runtime: RuntimeConfig,
+    /// Safety monitor.
+    pub safety: SafetyConfig,
+    /// Semantic module.
+    pub semantic: SemanticConfig,
+    /// Geometric module.
+    pub planner: semgeonav_core::Config,
+}
+
+/// `[lcm]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LcmConfig {
+    /// liblcm provider URL: `udpm://group:port?ttl=0...` or `memq://` (in-process).
+    pub url: String,
+    /// Channel names.
+    pub channels: Channels,
+    /// Payload limits.
+    pub limits: Limits,
+}
+
+impl Default for LcmConfig {
+    fn default() -> Self {
+        Self {
+            url: "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304".into(),
+            channels: Channels::default(),
+            limits: Limits::default(),
+        }
+    }
+}
+
+/// `[lcm.channels]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Channels {
+    /// Depth frames in (`depth_image_t`).
+    pub depth: String,
+    /// Colour frames in (`rgb_image_t`).
+    pub rgb: String,
+    /// Odometry in (`robot_state_t`).
+    pub state: String,
+    /// Goal images in (`goal_selection_t`).
+    pub goal: String,
+    /// Operator commands in (`operator_command_t`).
+    pub operator: String,
+    /// Velocity commands out (`velocity_command_t`).
+    pub command: String,
+    /// Telemetry out (`telemetry_t`).
+    pub telemetry: String,
+}
+
+impl Default for Channels {
+    fn default() -> Self {
+        Self {
+            depth: "SEMGEONAV_DEPTH".into(),
+            rgb: "SEMGEONAV_RGB".into(),
+            state: "SEMGEONAV_STATE".into(),
+            goal: "SEMGEONAV_GOAL".into(),
+            operator: "SEMGEONAV_OPERATOR".into(),
+            command: "SEMGEONAV_COMMAND".into(),
+            telemetry: "SEMGEONAV_TELEMETRY".into(),
+        }
+    }
+}
+
+impl Channels {
+    /// `(key, name)` of every channel.
+    pub fn all(&self) -> [(&'static str, &str); 7] {
+        [
+            ("depth", &self.depth),
+            ("rgb", &self.rgb),
+            ("state", &self.state),
+            ("goal", &self.goal),
+            ("operator", &self.operator),
+            ("command", &self.command),
+            ("telemetry", &self.telemetry),
+        ]
+    }
+
+    /// The same channels with `prefix` in front of every name.
+    pub fn with_prefix(&self, prefix: &str) -> Self {
+        let p = |s: &str| format!("{prefix}{s}");
+        Self {
+            depth: p(&self.depth),
+            rgb: p(&self.rgb),
+            state: p(&self.state),
+            goal: p(&self.goal),
+            operator: p(&self.operator),
+            command: p(&self.command),
+            telemetry: p(&self.telemetry),
+        }
+    }
+}
+
+/// `[lcm.limits]`: payloads above these are counted as malformed and dropped undecoded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Limits {
+    /// Depth frame, bytes (1280 x 720 Z16 is 1.8 MB).
+    pub depth_bytes: usize,
+    /// Colour frame, bytes.
+    pub rgb_bytes: usize,
+    /// Goal selection, bytes.
+    pub goal_bytes: usize,
+    /// Robot state and operator commands, bytes.
+    pub small_bytes: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            depth_bytes: 4 << 20,
+            rgb_bytes: 4 << 20,
+            goal_bytes: 4 << 20,
+            small_bytes: 4096,
+        }
+    }
+}
+
+/// `[runtime]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RuntimeConfig {
+    /// Velocity commands are re-sent at this rate while running, Hz (20-50).
+    pub command_hz: f64,
+    /// Telemetry rate, Hz (telemetry also goes out on every stop change).
+    pub telemetry_hz: f64,
+    /// Wait for the operator's START before the first motion (false: start at once).
+    pub require_start: bool,
+    /// Explicit stop commands sent on exit.
+    pub exit_stop_repeats: u32,
+}
+
+impl Default for RuntimeConfig {
+    fn default() -> Self {
+        Self {
+            command_hz: 30.0,
+            telemetry_hz: 10.0,
+            require_start: true,
+            exit_stop_repeats: 5,
+        }
+    }
+}
+
+/// `[safety]`: deadlines after which the robot is stopped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SafetyConfig {
+    /// Depth older than this stops the robot, seconds.
+    pub depth_timeout_s: f64,
+    /// Candidates older than this stop the robot, seconds.
+    pub candidates_timeout_s: f64,
+    /// Robot state older than this stops the robot, seconds.
+    pub state_timeout_s: f64,
+    /// This many planner errors in a row latch a stop until the operator's START.
+    pub planner_error_latch: u32,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        Self {
+            depth_timeout_s: 0.2,
+            candidates_timeout_s: 1.0,
+            state_timeout_s: 0.5,
+            planner_error_latch: 10,
+        }
+    }
+}
+
+/// Where candidates come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SourceKind {
+    /// The learned policy in `semantic.model_dir`.
+    #[default]
+    Model,
+    /// The simulator's goal-knowing oracle (only in `semgeonav-bridge sim`).
+    Oracle,
+}
+
+/// `[semantic]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SemanticConfig {
+    /// `model` or `oracle`.
+    pub source: SourceKind,
+    /// Model directory (`model.toml` + ONNX graphs); relative paths are taken from the
+    /// configuration file's folder.
+    pub model_dir: PathBuf,
+    /// N candidates per cycle.
+    pub samples: usize,
+    /// Semantic cycles per second at most: the context queue is filled at this rate, which
+    /// must match the frame rate the model was trained on (4 Hz for NoMaD data).
+    pub rate_hz: f64,
+    /// tract threads for the model.
+    pub threads: usize,
+    /// Seed of the diffusion noise.
+    pub seed: u64,
+}
+
+impl Default for SemanticConfig {
+    fn default() -> Self {
+        Self {
+            source: SourceKind::Model,
+            model_dir: PathBuf::from("../../models/sim-nomad"),
+            samples: 8,
+            rate_hz: 4.0,
+            threads: 1,
+            seed: 0,
+        }
+    }
+}
+
+/// LCM's channel-name limit.
+pub const MAX_CHANNEL_LEN: usize = 63;
+
+impl BridgeConfig {
+    /// Parses and validates TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let cfg: Self = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reads, parses and validates `path`; a relative `semantic.model_dir` is resolved
+    /// against the file's folder.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        let mut cfg = Self::from_toml_str(&text)?;
+        if cfg.semantic.model_dir.is_relative() {
+            let base = path.parent().unwrap_or(Path::new("."));
+            cfg.semantic.model_dir = base.join(&cfg.semantic.model_dir);
+        }
+        Ok(cfg)
+    }
+
+    /// Checks every value; the error names the first offending key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let url = &self.lcm.url;
+        if !(url.starts_with("udpm://") || url.starts_with("memq://")) {
+            return Err(ConfigError::invalid(
+                "lcm.url",
+                format!("must be a udpm:// or memq:// URL, got {url:?}"),
+            ));
+        }
+        let mut seen: Vec<&str> = Vec::new();
+        for (key, name) in self.lcm.channels.all() {
+            let key = format!("lcm.channels.{key}");
+            if name.is_empty() || name.len() > MAX_CHANNEL_LEN {
+                return Err(ConfigError::invalid(
+                    &key,
+                    format!("channel names have 1 to {MAX_CHANNEL_LEN} characters"),
+                ));
+            }
+            if name.contains('\0') {
+                return Err(ConfigError::invalid(&key, "channel name contains NUL"));
+            }
+            if seen.contains(&name) {
+                return Err(ConfigError::invalid(
+                    &key,
+                    format!("channel {name:?} is used twice"),
+                ));
+            }
+            seen.push(name);
+        }
+        let limits = &self.lcm.limits;
+        for (key, value) in [
+            ("depth_bytes", limits.depth_bytes),
+            ("rgb_bytes", limits.rgb_bytes),
+            ("goal_bytes", limits.goal_bytes),
+            ("small_bytes", limits.small_bytes),
+        ] {
+            if !(64..=(64 << 20)).contains(&value) {
+                return Err(ConfigError::invalid(
+                    &format!("lcm.limits.{key}"),
+                    format!("must be within 64 B and 64 MiB, got {value}"),
+                ));
+            }
+        }
+        let rt = &self.runtime;
+        if !(20.0..=50.0).contains(&rt.command_hz) {
+            return Err(ConfigError::invalid(
+                "runtime.command_hz",
+                format!("must be within 20 and 50 Hz, got {}", rt.command_hz),
+            ));
+        }
+        if !(rt.telemetry_hz > 0.0 && rt.telemetry_hz <= 100.0) {
+            return Err(ConfigError::invalid(
+                "runtime.telemetry_hz",
+                format!("must be within (0, 100] Hz, got {}", rt.telemetry_hz),
+            ));
+        }
+        for (key, value) in [
+            ("depth_timeout_s", self.safety.depth_timeout_s),
+            ("candidates_timeout_s", self.safety.candidates_timeout_s),
+            ("state_timeout_s", self.safety.state_timeout_s),
+        ] {
+            if !(value > 0.0 && value <= 10.0) {
+                return Err(ConfigError::invalid(
+                    &format!("safety.{key}"),
+                    format!("must be within (0, 10] s, got {value}"),
+                ));
+            }
+        }
+        if self.safety.planner_error_latch == 0 {
+            return Err(ConfigError::invalid(
+                "safety.planner_error_latch",
+                "must be at least 1",
+            ));
+        }
+        let sem = &self.semantic;
+        if !(1..=64).contains(&sem.samples) {
+            return Err(ConfigError::invalid(
+                "semantic.samples",
+                format!("must be within 1 and 64, got {}", sem.samples),
+            ));
+        }
+        if !(sem.rate_hz > 0.0 && sem.rate_hz <= 30.0) {
+            return Err(ConfigError::invalid(
+                "semantic.rate_hz",
+                format!("must be within (0, 30] Hz, got {}", sem.rate_hz),
+            ));
+        }
+        if !(1..=16).contains(&sem.threads) {
+            return Err(ConfigError::invalid(
+                "semantic.threads",
+                format!("must be within 1 and 16, got {}", sem.threads),
+            ));
+        }
+        self.planner.validate().map_err(|e| ConfigError::Invalid {
+            key: format!("planner.{}", e.key),
+            message: e.message,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_default_file_is_the_default_configuration() {
+        let text = include_str!("../config/default.toml");
+        let cfg = BridgeConfig::from_toml_str(text).unwrap();
+        assert_eq!(cfg, BridgeConfig::default());
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let err = BridgeConfig::from_toml_str("[safety]\ndepth_timeout_s = -1\n").unwrap_err();
+        assert!(err.to_string().contains("safety.depth_timeout_s"), "{err}");
+        let err = BridgeConfig::from_toml_str("[runtime]\ncommand_hz = 100\n").unwrap_err();
+        assert!(err.to_string().contains("runtime.command_hz"), "{err}");
+        let err = BridgeConfig::from_toml_str("[safety]\ndepth_timeout = 1\n").unwrap_err();
+        assert!(err.to_string().contains("depth_timeout"), "{err}");
+        let err = BridgeConfig::from_toml_str("[planner.ttc]\ntau_ttc_s = -1\n").unwrap_err();
+        assert!(err.to_string().contains("planner.ttc.tau_ttc_s"), "{err}");
+        let err =
+            BridgeConfig::from_toml_str("[lcm.channels]\nrgb = \"SEMGEONAV_DEPTH\"\n").unwrap_err();
+        assert!(err.to_string().contains("lcm.channels.rgb"), "{err}");
+        let err = BridgeConfig::from_toml_str("[lcm]\nurl = \"tcp://x\"\n").unwrap_err();
+        assert!(err.to_string().contains("lcm.url"), "{err}");
+    }
+
+    #[test]
+    fn prefixed_channels_stay_distinct() {
+        let c = Channels::default().with_prefix("T1_");
+        assert_eq!(c.depth, "T1_SEMGEONAV_DEPTH");
+        let mut cfg = BridgeConfig::default();
+        cfg.lcm.channels = c;
+        cfg.validate().unwrap();
+    }
+}

@@ -1,0 +1,297 @@
+//! Wire messages to the core's and the simulator's types and back, with every check a
+//! stream from a real camera or robot needs: sizes that agree, finite numbers, decodable
+//! JPEG. A message that fails here counts as malformed and never reaches the planner.
+
+use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
+use semgeonav_hil::render::RgbImage;
+use thiserror::Error;
+
+use crate::msgs;
+
+/// Largest image side accepted, pixels.
+pub const MAX_SIDE: i32 = 4096;
+
+/// A decoded message whose content is unusable.
+#[derive(Debug, Error, PartialEq)]
+pub enum InputError {
+    /// Width or height out of range.
+    #[error("image size {width}x{height} is out of range (1..={MAX_SIDE})")]
+    Size {
+        /// Width.
+        width: i32,
+        /// Height.
+        height: i32,
+    },
+    /// The payload does not match the size.
+    #[error("{what}: {got} bytes for {width}x{height}, expected {expected}")]
+    Payload {
+        /// Which message.
+        what: &'static str,
+        /// Width.
+        width: i32,
+        /// Height.
+        height: i32,
+        /// Bytes expected.
+        expected: usize,
+        /// Bytes received.
+        got: usize,
+    },
+    /// Intrinsics, mount or pose values that are not usable.
+    #[error("{0}")]
+    Invalid(String),
+    /// An unknown encoding or an undecodable JPEG.
+    #[error("{0}")]
+    Encoding(String),
+}
+
+fn check_size(width: i32, height: i32) -> Result<(usize, usize), InputError> {
+    if !(1..=MAX_SIDE).contains(&width) || !(1..=MAX_SIDE).contains(&height) {
+        return Err(InputError::Size { width, height });
+    }
+    Ok((width as usize, height as usize))
+}
+
+/// Seconds from LCM microseconds.
+pub fn utime_to_s(utime: i64) -> f64 {
+    utime as f64 * 1e-6
+}
+
+/// A depth frame for the planner.
+pub fn depth_frame(m: &msgs::DepthImage) -> Result<DepthFrame, InputError> {
+    let (w, h) = check_size(m.width, m.height)?;
+    let expected = w * h * 2;
+    if m.data.len() != expected {
+        return Err(InputError::Payload {
+            what: "depth",
+            width: m.width,
+            height: m.height,
+            expected,
+            got: m.data.len(),
+        });
+    }
+    let depth: Vec<u16> = m
+        .data
+        .chunks_exact(2)
+        .map(|b| u16::from_le_bytes([b[0], b[1]]))
+        .collect();
+    let intrinsics = Intrinsics {
+        width: w as u32,
+        height: h as u32,
+        fx: m.fx,
+        fy: m.fy,
+        cx: m.cx,
+        cy: m.cy,
+    };
+    let mount = CameraMount {
+        forward_m: m.mount_forward_m,
+        lateral_m: m.mount_lateral_m,
+        height_m: m.mount_height_m,
+        pitch_rad: m.mount_pitch_rad,
+    };
+    DepthFrame::new(depth, intrinsics, mount, utime_to_s(m.utime))
+        .map_err(|e| InputError::Invalid(e.to_string()))
+}
+
+/// The wire form of a depth frame.
+pub fn depth_message(frame: &DepthFrame, utime: i64, seq: i64) -> msgs::DepthImage {
+    let i = frame.intrinsics();
+    let mount = frame.mount();
+    let mut data = Vec::with_capacity(frame.depth_mm().len() * 2);
+    for d in frame.depth_mm() {
+        data.extend_from_slice(&d.to_le_bytes());
+    }
+    msgs::DepthImage {
+        utime,
+        seq,
+        width: i.width as i32,
+        height: i.height as i32,
+        fx: i.fx,
+        fy: i.fy,
+        cx: i.cx,
+        cy: i.cy,
+        mount_forward_m: mount.forward_m,
+        mount_lateral_m: mount.lateral_m,
+        mount_height_m: mount.height_m,
+        mount_pitch_rad: mount.pitch_rad,
+        data,
+    }
+}
+
+/// An RGB image for the semantic module (RGB8 copied, JPEG decoded).
+pub fn rgb_image(m: &msgs::RgbImage) -> Result<RgbImage, InputError> {
+    let (w, h) = check_size(m.width, m.height)?;
+    let expected = w * h * 3;
+    let data = match m.encoding {
+        msgs::RgbImage::ENCODING_RGB8 => m.data.clone(),
+        msgs::RgbImage::ENCODING_JPEG => decode_jpeg(&m.data, w, h)?,
+        other => {
+            return Err(InputError::Encoding(format!(
+                "unknown RGB encoding {other} (0 = RGB8, 1 = JPEG)"
+            )));
+        }
+    };
+    if data.len() != expected {
+        return Err(InputError::Payload {
+            what: "rgb",
+            width: m.width,
+            height: m.height,
+            expected,
+            got: data.len(),
+        });
+    }
+    Ok(RgbImage {
+        width: w as u32,
+        height: h as u32,
+        data,
+    })
+}
+
+fn decode_jpeg(bytes: &[u8], w: usize, h: usize) -> Result<Vec<u8>, InputError> {
+    let mut dec = jpeg_decoder::Decoder::new(bytes);
+    let pixels = dec
+        .decode()
+        .map_err(|e| InputError::Encoding(format!("JPEG: {e}")))?;
+    let info = dec
+        .info()
+        .ok_or_else(|| InputError::Encoding("JPEG without a frame header".into()))?;
+    if usize::from(info.width) != w || usize::from(info.height) != h {
+        return Err(InputError::Encoding(format!(
+            "JPEG is {}x{}, the message says {w}x{h}",
+            info.width, info.height
+        )));
+    }
+    match info.pixel_format {
+        jpeg_decoder::PixelFormat::RGB24 => Ok(pixels),
+        jpeg_decoder::PixelFormat::L8 => Ok(pixels.iter().flat_map(|&g| [g, g, g]).collect()),
+        other => Err(InputError::Encoding(format!(
+            "JPEG pixel format {other:?} is not RGB or grey"
+        ))),
+    }
+}
+
+/// The wire form of an RGB image (raw RGB8).
+pub fn rgb_message(img: &RgbImage, utime: i64, seq: i64) -> msgs::RgbImage {
+    msgs::RgbImage {
+        utime,
+        seq,
+        width: img.width as i32,
+        height: img.height as i32,
+        encoding: msgs::RgbImage::ENCODING_RGB8,
+        data: img.data.clone(),
+    }
+}
+
+/// The odometry pose of a robot state.
+pub fn pose(m: &msgs::RobotState) -> Result<Pose2, InputError> {
+    let p = Pose2::new(m.x, m.y, m.yaw);
+    let finite = [m.vx, m.vy, m.yaw_rate].iter().all(|v| v.is_finite());
+    if !p.is_finite() || !finite {
+        return Err(InputError::Invalid(format!(
+            "robot state with non-finite values: pose ({}, {}, {}), velocity ({}, {}, {})",
+            m.x, m.y, m.yaw, m.vx, m.vy, m.yaw_rate
+        )));
+    }
+    Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn depth_msg(w: i32, h: i32) -> msgs::DepthImage {
+        let frame = DepthFrame::new(
+            (0..(w * h) as u16).map(|i| i * 7).collect(),
+            Intrinsics {
+                width: w as u32,
+                height: h as u32,
+                fx: 100.0,
+                fy: 100.0,
+                cx: 2.0,
+                cy: 1.5,
+            },
+            CameraMount::default(),
+            1.5,
+        )
+        .unwrap();
+        depth_message(&frame, 1_500_000, 3)
+    }
+
+    #[test]
+    fn depth_round_trips_little_endian_millimetres() {
+        let m = depth_msg(4, 3);
+        assert_eq!(&m.data[..4], &[0, 0, 7, 0]);
+        let f = depth_frame(&m).unwrap();
+        assert_eq!(f.at(1, 0), 7);
+        assert_eq!(f.at(3, 2), 77);
+        assert_eq!(f.stamp_s(), 1.5);
+    }
+
+    #[test]
+    fn bad_depth_is_rejected_with_a_reason() {
+        let mut m = depth_msg(4, 3);
+        m.data.pop();
+        assert!(matches!(depth_frame(&m), Err(InputError::Payload { .. })));
+        let mut m = depth_msg(4, 3);
+        m.width = -4;
+        assert!(matches!(depth_frame(&m), Err(InputError::Size { .. })));
+        let mut m = depth_msg(4, 3);
+        m.fx = f64::NAN;
+        assert!(matches!(depth_frame(&m), Err(InputError::Invalid(_))));
+    }
+
+    #[test]
+    fn rgb_checks_size_and_encoding() {
+        let img = RgbImage {
+            width: 2,
+            height: 2,
+            data: vec![9; 12],
+        };
+        let m = rgb_message(&img, 0, 0);
+        assert_eq!(rgb_image(&m).unwrap(), img);
+        let mut bad = m.clone();
+        bad.encoding = 7;
+        assert!(matches!(rgb_image(&bad), Err(InputError::Encoding(_))));
+        let mut bad = m.clone();
+        bad.height = 3;
+        assert!(matches!(rgb_image(&bad), Err(InputError::Payload { .. })));
+        let mut bad = m;
+        bad.encoding = msgs::RgbImage::ENCODING_JPEG;
+        assert!(matches!(rgb_image(&bad), Err(InputError::Encoding(_))));
+    }
+
+    #[test]
+    fn jpeg_frames_decode_to_rgb() {
+        let (w, h) = (16u16, 8u16);
+        let pixels: Vec<u8> = (0..w as usize * h as usize)
+            .flat_map(|_| [200u8, 40, 40])
+            .collect();
+        let mut jpeg = Vec::new();
+        jpeg_encoder::Encoder::new(&mut jpeg, 95)
+            .encode(&pixels, w, h, jpeg_encoder::ColorType::Rgb)
+            .unwrap();
+        let m = msgs::RgbImage {
+            width: i32::from(w),
+            height: i32::from(h),
+            encoding: msgs::RgbImage::ENCODING_JPEG,
+            data: jpeg,
+            ..Default::default()
+        };
+        let img = rgb_image(&m).unwrap();
+        assert_eq!(img.data.len(), 16 * 8 * 3);
+        assert!(
+            img.data[0] > 180 && img.data[1] < 70,
+            "{:?}",
+            &img.data[..3]
+        );
+    }
+
+    #[test]
+    fn non_finite_states_are_rejected() {
+        let m = msgs::RobotState {
+            yaw: f64::NAN,
+            ..Default::default()
+        };
+        assert!(pose(&m).is_err());
+        assert!(pose(&msgs::RobotState::default()).is_ok());
+    }
+}

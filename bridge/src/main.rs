@@ -1,0 +1,516 @@
+//! `semgeonav-bridge`: the on-robot process.
+//!
+//! ```text
+//! semgeonav-bridge run --config FILE          the runtime against live LCM streams
+//! semgeonav-bridge sim [--scenario S] [--world FILE] [--seed N] [--config FILE]
+//!                                             the runtime driving the simulated robot
+//! semgeonav-bridge sim-robot --config FILE [--scenario S] [--seed N]
+//!                                             the simulated robot and cameras alone
+//! semgeonav-bridge check-config FILE [--print] validate a configuration
+//! semgeonav-bridge plan ...                   the offline planner on a depth PNG
+//! ```
+//!
+//! Logs go to stderr through `tracing` (`RUST_LOG` filters them); under systemd
+//! (`$JOURNAL_STREAM` set) without timestamps or colours, since journald adds its own.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use semgeonav_bridge::config::{BridgeConfig, SourceKind};
+use semgeonav_bridge::msgs::Telemetry;
+use semgeonav_bridge::notify::Notifier;
+use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime};
+use semgeonav_bridge::safety::reason;
+use semgeonav_bridge::sim::{self, SimConfig, SimOutcome};
+use semgeonav_bridge::transport::lcm::{LcmBus, URL_ENV};
+use semgeonav_core::Mode;
+use semgeonav_hil::candidates::{CandidateSource, OracleSource};
+use semgeonav_hil::model_source::{ModelSource, load_model_dir};
+use semgeonav_hil::scenario::Scenario;
+use semgeonav_hil::world::World;
+
+/// SemGeoNav navigation bridge.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the bridge against live LCM streams (on the robot).
+    Run {
+        /// Configuration file.
+        #[arg(long, value_name = "FILE")]
+        config: PathBuf,
+    },
+    /// Run the bridge with the built-in simulator as robot and cameras (in-process LCM).
+    Sim(SimArgs),
+    /// Serve the simulated robot and cameras over LCM (for hardware-in-the-loop tests).
+    SimRobot(SimRobotArgs),
+    /// Validate a configuration file.
+    CheckConfig {
+        /// Configuration file.
+        file: PathBuf,
+        /// Print the effective configuration, every key included.
+        #[arg(long)]
+        print: bool,
+    },
+    /// The geometric planner on a depth PNG and candidate trajectories.
+    Plan(semgeonav_hil::plan::PlanArgs),
+}
+
+#[derive(Debug, Args)]
+struct WorldArgs {
+    /// Scenario: free, single, multi.
+    #[arg(long, default_value = "multi")]
+    scenario: String,
+    /// A world file instead of a generated scenario.
+    #[arg(long, value_name = "FILE", conflicts_with = "scenario")]
+    world: Option<PathBuf>,
+    /// Seed of the world and the sensor noise.
+    #[arg(long, default_value_t = 1000)]
+    seed: u64,
+    /// Time limit, seconds.
+    #[arg(long, default_value_t = 60.0)]
+    time_limit: f64,
+}
+
+#[derive(Debug, Args)]
+struct SimArgs {
+    #[command(flatten)]
+    world: WorldArgs,
+    /// Configuration file (default: bridge/config/default.toml as shipped).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Planner mode (overrides the configuration).
+    #[arg(long)]
+    mode: Option<String>,
+    /// Use the simulator's oracle candidates even when the model is present.
+    #[arg(long)]
+    oracle: bool,
+    /// Print the final summary as JSON.
+    #[arg(long)]
+    json: bool,
+    /// No live status line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Debug, Args)]
+struct SimRobotArgs {
+    #[command(flatten)]
+    world: WorldArgs,
+    /// Configuration file (its LCM URL and channels are used).
+    #[arg(long, value_name = "FILE")]
+    config: PathBuf,
+    /// Fault injection: stop the depth stream after this many seconds.
+    #[arg(long, value_name = "SECONDS")]
+    depth_stop_after: Option<f64>,
+    /// Fault injection: publish malformed packets at this time, seconds.
+    #[arg(long, value_name = "SECONDS")]
+    inject_malformed_at: Option<f64>,
+    /// Do not send the goal image.
+    #[arg(long)]
+    no_goal: bool,
+    /// Depth frame rate, Hz.
+    #[arg(long, default_value_t = 30.0)]
+    camera_hz: f64,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    // The simulation's status line and summary say what the log would.
+    init_logging(if matches!(cli.command, Command::Sim(_)) {
+        "warn"
+    } else {
+        "info"
+    });
+    match dispatch(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            eprintln!("semgeonav-bridge: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn init_logging(default_level: &str) {
+    use tracing_subscriber::EnvFilter;
+    let filter =
+        EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default_level));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    if std::env::var_os("JOURNAL_STREAM").is_some() {
+        builder.without_time().with_ansi(false).init();
+    } else {
+        builder.init();
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Run { config } => {
+            let cfg = BridgeConfig::load(&config)?;
+            run(cfg)
+        }
+        Command::Sim(args) => sim_main(args),
+        Command::SimRobot(args) => sim_robot(args),
+        Command::CheckConfig { file, print } => {
+            let cfg = BridgeConfig::load(&file)?;
+            if print {
+                print!(
+                    "{}",
+                    toml::to_string(&cfg).context("printing the configuration")?
+                );
+            } else {
+                println!("{}: ok", file.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Plan(args) => {
+            semgeonav_hil::plan::run(&args)?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Makes liblcm use `url` in this process.
+///
+/// The `lcm` crate opens liblcm's default provider, which liblcm reads from
+/// `LCM_DEFAULT_URL`; this is the one place the process changes its environment.
+#[allow(unsafe_code)]
+fn set_lcm_url(url: &str) {
+    if std::env::var(URL_ENV).ok().as_deref() == Some(url) {
+        return;
+    }
+    // SAFETY: called from `main`'s thread before the runtime, the bus or any other thread
+    // is started (logging writes synchronously and starts none), so no thread can read
+    // the environment concurrently.
+    unsafe { std::env::set_var(URL_ENV, url) };
+}
+
+fn shutdown_flag() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&flag))
+            .with_context(|| format!("cannot handle signal {sig}"))?;
+    }
+    Ok(flag)
+}
+
+fn model_source(cfg: &BridgeConfig) -> Result<Box<dyn CandidateSource + Send>> {
+    let dir = &cfg.semantic.model_dir;
+    let mut model = load_model_dir(dir, cfg.semantic.samples)
+        .with_context(|| format!("semantic.model_dir = {}", dir.display()))?;
+    model
+        .set_threads(cfg.semantic.threads)
+        .context("semantic.threads")?;
+    tracing::info!(model = %dir.display(), "semantic module: learned model");
+    Ok(Box::new(ModelSource::new(model)))
+}
+
+fn run(cfg: BridgeConfig) -> Result<ExitCode> {
+    if cfg.semantic.source == SourceKind::Oracle {
+        bail!(
+            "semantic.source = \"oracle\" needs the simulator's world: use `semgeonav-bridge sim`"
+        );
+    }
+    set_lcm_url(&cfg.lcm.url);
+    let shutdown = shutdown_flag()?;
+    let source = model_source(&cfg)?;
+    let runtime = Runtime::new(cfg.clone(), source, None)?;
+    let bus = LcmBus::start(Some(&cfg.lcm.url), runtime.subscriptions()).context("opening LCM")?;
+    let notifier = Notifier::from_env().map(|n| Arc::new(Mutex::new(n)));
+    let hooks = Hooks {
+        on_ready: notifier
+            .clone()
+            .map(|n| Box::new(move || lock(&n).ready()) as Box<dyn FnMut() + Send>),
+        on_tick: notifier
+            .clone()
+            .map(|n| Box::new(move || lock(&n).watchdog()) as Box<dyn FnMut() + Send>),
+        on_telemetry: None,
+    };
+    let result = runtime.run(bus.publisher(), shutdown, hooks);
+    if let Some(n) = &notifier {
+        lock(n).stopping();
+    }
+    bus.shutdown();
+    let summary = result?;
+    tracing::info!(
+        frames = summary.frames_planned,
+        commands = summary.commands,
+        p50_ms = summary.latency_p50_ms,
+        p99_ms = summary.latency_p99_ms,
+        "bridge stopped"
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn world_of(args: &WorldArgs) -> Result<World> {
+    let scenario: Scenario = match &args.world {
+        Some(path) => Scenario::File(path.clone()),
+        None => args.scenario.parse()?,
+    };
+    scenario
+        .world(args.seed)
+        .with_context(|| format!("scenario {scenario}, seed {}", args.seed))
+}
+
+/// The shipped default configuration, with the model directory taken from this source tree.
+fn shipped_config() -> Result<BridgeConfig> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/default.toml");
+    Ok(BridgeConfig::load(&path)?)
+}
+
+fn sim_main(args: SimArgs) -> Result<ExitCode> {
+    let mut cfg = match &args.config {
+        Some(path) => BridgeConfig::load(path)?,
+        None => shipped_config()?,
+    };
+    if let Some(mode) = &args.mode {
+        cfg.planner.mode = mode
+            .parse::<Mode>()
+            .map_err(|e| anyhow::anyhow!("--mode: {e}"))?;
+    }
+    // One process: the in-process provider, no network at all; the simulated operator
+    // starts at once.
+    cfg.lcm.url = "memq://".into();
+    cfg.runtime.require_start = false;
+    let world = world_of(&args.world)?;
+    set_lcm_url(&cfg.lcm.url);
+    let shutdown = shutdown_flag()?;
+
+    let use_model = !args.oracle
+        && cfg.semantic.source == SourceKind::Model
+        && cfg.semantic.model_dir.join("model.toml").is_file();
+    let (source, oracle_goal): (Box<dyn CandidateSource + Send>, _) = if use_model {
+        eprintln!(
+            "candidates: learned model {} ({} samples at {} Hz)",
+            cfg.semantic.model_dir.display(),
+            cfg.semantic.samples,
+            cfg.semantic.rate_hz
+        );
+        (model_source(&cfg)?, None)
+    } else {
+        eprintln!(
+            "candidates: the simulator's oracle ({})",
+            if args.oracle {
+                "--oracle".to_owned()
+            } else {
+                format!("no model at {}", cfg.semantic.model_dir.display())
+            }
+        );
+        let oracle = OracleSource::new(Default::default(), args.world.seed);
+        (
+            Box::new(oracle) as Box<dyn CandidateSource + Send>,
+            Some(world.goal),
+        )
+    };
+    eprintln!(
+        "world: {} seed {}, planner mode {}, in-process LCM (memq://)",
+        args.world
+            .world
+            .as_ref()
+            .map_or(args.world.scenario.clone(), |p| p.display().to_string()),
+        args.world.seed,
+        cfg.planner.mode.name()
+    );
+
+    let runtime = Runtime::new(cfg.clone(), source, oracle_goal)?;
+    let (sim_subs, cmd_rx) = sim::subscriptions(&cfg.lcm.channels, false);
+    let mut subs = runtime.subscriptions();
+    subs.extend(sim_subs);
+    let bus = LcmBus::start(Some(&cfg.lcm.url), subs).context("opening LCM")?;
+
+    let sim_cfg = SimConfig {
+        eval: semgeonav_hil::eval::EvalConfig {
+            time_limit_s: args.world.time_limit,
+            ..Default::default()
+        },
+        seed: args.world.seed,
+        ..SimConfig::default()
+    };
+    let latest: Arc<Mutex<Option<Telemetry>>> = Arc::new(Mutex::new(None));
+    let stop_runtime = Arc::new(AtomicBool::new(false));
+    let sim_thread = {
+        let publisher = bus.publisher();
+        let channels = cfg.lcm.channels.clone();
+        let shutdown = Arc::clone(&shutdown);
+        let stop_runtime = Arc::clone(&stop_runtime);
+        let latest = Arc::clone(&latest);
+        let quiet = args.quiet;
+        let terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+        let every = Duration::from_millis(if terminal { 200 } else { 5000 });
+        std::thread::Builder::new()
+            .name("simulator".into())
+            .spawn(move || {
+                let mut last_print = None::<Instant>;
+                let out = sim::run(
+                    &world,
+                    &sim_cfg,
+                    &channels,
+                    &publisher,
+                    &cmd_rx,
+                    &shutdown,
+                    |s| {
+                        if quiet || last_print.is_some_and(|t| t.elapsed() < every) {
+                            return;
+                        }
+                        last_print = Some(Instant::now());
+                        status_line(s, lock(&latest).as_ref(), terminal);
+                    },
+                );
+                if !quiet && terminal {
+                    eprintln!();
+                }
+                stop_runtime.store(true, Ordering::SeqCst);
+                out
+            })
+            .context("starting the simulator")?
+    };
+    let hooks = Hooks {
+        on_telemetry: Some(Box::new(move |t: &Telemetry| {
+            *lock(&latest) = Some(t.clone());
+        })),
+        ..Hooks::default()
+    };
+    let summary = runtime.run(bus.publisher(), Arc::clone(&stop_runtime), hooks);
+    let outcome = match sim_thread.join() {
+        Ok(r) => r,
+        Err(_) => bail!("the simulator thread panicked"),
+    };
+    bus.shutdown();
+    let summary = summary?;
+    let outcome = outcome?;
+    report(&outcome, &summary, args.json)?;
+    Ok(if outcome.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
+}
+
+fn status_line(s: &sim::SimStatus, t: Option<&Telemetry>, terminal: bool) {
+    use std::io::Write;
+    let (state, ttc) = match t {
+        Some(t) => (
+            if t.stop_reasons == 0 {
+                "running".to_owned()
+            } else {
+                format!("stopped: {}", reason::describe(t.stop_reasons as u32))
+            },
+            if t.ttc_s >= 0.0 {
+                format!("{:5.1} s", t.ttc_s)
+            } else {
+                "    -  ".to_owned()
+            },
+        ),
+        None => ("starting".to_owned(), "    -  ".to_owned()),
+    };
+    let line = format!(
+        "t {:5.1} s | goal {:5.2} m | v {:+.2} m/s w {:+.2} rad/s | clearance {:4.2} m | TTC {ttc} | {state}",
+        s.time_s, s.goal_distance_m, s.command.v, s.command.w, s.clearance_m
+    );
+    let mut err = std::io::stderr().lock();
+    let _ = if terminal {
+        write!(err, "\r\x1b[K{line}")
+    } else {
+        writeln!(err, "{line}")
+    };
+    let _ = err.flush();
+}
+
+fn report(outcome: &SimOutcome, summary: &RunSummary, json: bool) -> Result<()> {
+    if json {
+        let v = serde_json::json!({ "sim": outcome, "bridge": summary });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let result = if outcome.success {
+        "reached the goal"
+    } else if outcome.collided {
+        "COLLISION"
+    } else if outcome.timed_out {
+        "timed out"
+    } else {
+        "interrupted"
+    };
+    println!("result:          {result}");
+    println!("time:            {:.2} s", outcome.time_s);
+    println!("path length:     {:.2} m", outcome.path_length_m);
+    println!("min clearance:   {:.3} m", outcome.min_clearance_m);
+    println!(
+        "commands:        {} (max |v| {:.3} m/s, max |w| {:.3} rad/s)",
+        outcome.commands, outcome.max_abs_v, outcome.max_abs_w
+    );
+    println!(
+        "stops:           {}{}",
+        summary.stops.len(),
+        if summary.stops.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", summary.stops.join("; "))
+        }
+    );
+    println!(
+        "planning:        {} frames, {} planner errors, depth -> command p50 {:.2} ms p99 {:.2} ms",
+        summary.frames_planned,
+        summary.planner_errors,
+        summary.latency_p50_ms,
+        summary.latency_p99_ms
+    );
+    println!(
+        "semantic:        {} cycles, {:.1} ms mean",
+        summary.semantic_cycles, summary.semantic_mean_ms
+    );
+    Ok(())
+}
+
+fn sim_robot(args: SimRobotArgs) -> Result<ExitCode> {
+    let cfg = BridgeConfig::load(&args.config)?;
+    let world = world_of(&args.world)?;
+    set_lcm_url(&cfg.lcm.url);
+    let shutdown = shutdown_flag()?;
+    let (subs, cmd_rx) = sim::subscriptions(&cfg.lcm.channels, true);
+    let bus = LcmBus::start(Some(&cfg.lcm.url), subs).context("opening LCM")?;
+    let sim_cfg = SimConfig {
+        eval: semgeonav_hil::eval::EvalConfig {
+            time_limit_s: args.world.time_limit,
+            camera_hz: args.camera_hz,
+            ..Default::default()
+        },
+        seed: args.world.seed,
+        publish_goal: !args.no_goal,
+        depth_stop_after_s: args.depth_stop_after,
+        malformed_at_s: args.inject_malformed_at,
+        oversized_bytes: cfg.lcm.limits.depth_bytes + 1024,
+        ..SimConfig::default()
+    };
+    tracing::info!(seed = args.world.seed, "simulated robot serving");
+    let out = sim::run(
+        &world,
+        &sim_cfg,
+        &cfg.lcm.channels,
+        &bus.publisher(),
+        &cmd_rx,
+        &shutdown,
+        |_| {},
+    );
+    bus.shutdown();
+    let out = out?;
+    println!("{}", serde_json::to_string(&out)?);
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,161 @@
+//! Commands: `velocity_command_t`, `goal_selection_t`, `operator_command_t`.
+
+use serde::{Deserialize, Serialize};
+
+use super::schema::{Member, Primitive as P, Schema};
+use super::sensors::RGB_IMAGE_SCHEMA;
+use super::wire::{put_bool, put_f64, put_i8, put_i32, put_i64, put_string};
+use super::{CodecError, LcmMessage, Reader, RgbImage};
+
+const VELOCITY_COMMAND_SCHEMA: Schema = Schema {
+    type_name: "semgeonav.velocity_command_t",
+    members: &[
+        Member::scalar("utime", P::Int64),
+        Member::scalar("seq", P::Int64),
+        Member::scalar("v", P::Double),
+        Member::scalar("w", P::Double),
+        Member::scalar("stop", P::Boolean),
+        Member::scalar("stop_reasons", P::Int32),
+    ],
+};
+
+/// `semgeonav.velocity_command_t`: the bridge's velocity command, bounded by 0.4 m/s and
+/// 0.8 rad/s.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct VelocityCommand {
+    /// Time of publication, microseconds.
+    pub utime: i64,
+    /// Command counter.
+    pub seq: i64,
+    /// Forward speed, m/s.
+    pub v: f64,
+    /// Yaw rate (positive = left), rad/s.
+    pub w: f64,
+    /// True for an explicit stop (`v = w = 0`); `stop_reasons` then says why.
+    pub stop: bool,
+    /// `Telemetry::STOP_*` bits, 0 for an ordinary zero command.
+    pub stop_reasons: i32,
+}
+
+impl LcmMessage for VelocityCommand {
+    const SCHEMA: &'static Schema = &VELOCITY_COMMAND_SCHEMA;
+
+    fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        put_i64(out, self.utime);
+        put_i64(out, self.seq);
+        put_f64(out, self.v);
+        put_f64(out, self.w);
+        put_bool(out, self.stop);
+        put_i32(out, self.stop_reasons);
+        Ok(())
+    }
+
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        Ok(Self {
+            utime: r.read_i64()?,
+            seq: r.read_i64()?,
+            v: r.read_f64()?,
+            w: r.read_f64()?,
+            stop: r.read_bool("stop")?,
+            stop_reasons: r.read_i32()?,
+        })
+    }
+}
+
+const GOAL_SELECTION_SCHEMA: Schema = Schema {
+    type_name: "semgeonav.goal_selection_t",
+    members: &[
+        Member::scalar("utime", P::Int64),
+        Member::scalar("goal_id", P::Int64),
+        Member::scalar("name", P::String),
+        Member::nested("image", &RGB_IMAGE_SCHEMA),
+    ],
+};
+
+/// `semgeonav.goal_selection_t`: a new goal image for the semantic module (sent by the
+/// console or a simulator).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct GoalSelection {
+    /// Time of selection, microseconds.
+    pub utime: i64,
+    /// Identifier chosen by the sender; a goal with a new id replaces the current goal.
+    pub goal_id: i64,
+    /// Human-readable name (for example the image's file name).
+    pub name: String,
+    /// The goal image.
+    pub image: RgbImage,
+}
+
+impl LcmMessage for GoalSelection {
+    const SCHEMA: &'static Schema = &GOAL_SELECTION_SCHEMA;
+
+    fn body_len_hint(&self) -> usize {
+        Self::MIN_BODY_LEN
+            .saturating_add(self.name.len())
+            .saturating_add(self.image.data.len())
+    }
+
+    fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        put_i64(out, self.utime);
+        put_i64(out, self.goal_id);
+        put_string(out, "name", &self.name)?;
+        self.image.encode_body(out)
+    }
+
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        Ok(Self {
+            utime: r.read_i64()?,
+            goal_id: r.read_i64()?,
+            name: r.read_string("name")?,
+            image: RgbImage::decode_body(r)?,
+        })
+    }
+}
+
+const OPERATOR_COMMAND_SCHEMA: Schema = Schema {
+    type_name: "semgeonav.operator_command_t",
+    members: &[
+        Member::scalar("utime", P::Int64),
+        Member::scalar("command", P::Int8),
+        Member::scalar("source", P::String),
+    ],
+};
+
+/// `semgeonav.operator_command_t`: operator input: start (also re-arms after an e-stop),
+/// stop, e-stop.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct OperatorCommand {
+    /// Time of the command, microseconds.
+    pub utime: i64,
+    /// [`Self::START`], [`Self::STOP`] or [`Self::ESTOP`].
+    pub command: i8,
+    /// Who sent it (for the log), for example `"console@host"`.
+    pub source: String,
+}
+
+impl OperatorCommand {
+    /// `command`: start, also re-arms after an e-stop.
+    pub const START: i8 = 1;
+    /// `command`: stop.
+    pub const STOP: i8 = 2;
+    /// `command`: emergency stop (latched until the next START).
+    pub const ESTOP: i8 = 3;
+}
+
+impl LcmMessage for OperatorCommand {
+    const SCHEMA: &'static Schema = &OPERATOR_COMMAND_SCHEMA;
+
+    fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        put_i64(out, self.utime);
+        put_i8(out, self.command);
+        put_string(out, "source", &self.source)
+    }
+
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        Ok(Self {
+            utime: r.read_i64()?,
+            command: r.read_i8()?,
+            source: r.read_string("source")?,
+        })
+    }
+}

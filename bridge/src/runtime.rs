@@ -1,0 +1,992 @@
+//! The bridge's runtime: a geometric safety loop on every depth frame and a semantic loop
+//! on the latest RGB frame, joined by bounded queues, with the safety monitor in front of
+//! every command.
+//!
+//! Threads:
+//! - the LCM bus thread ([`crate::transport::lcm::LcmBus`]) runs this module's handlers: they
+//!   check each packet's size, decode it ([`crate::msgs`], [`crate::convert`]), count what
+//!   is malformed, and pass the result on. Depth frames, odometry, operator input and goal
+//!   changes go into the geometric loop's queue (bounded, 64); the latest RGB frame, pose and
+//!   goal image wait in single slots for the semantic loop, so nothing piles up.
+//! - the semantic loop runs the candidate source at `semantic.rate_hz` at most on the latest
+//!   RGB frame and posts candidates (with the odometry pose they were made at) to the
+//!   geometric loop. A slow model only makes candidates older: it never holds a command.
+//! - the geometric loop (the caller's thread) plans on each depth frame: the latest
+//!   candidates are moved by odometry into the current frame, the planner refines and selects,
+//!   and the command is published at once. Between frames it re-sends the command at
+//!   `runtime.command_hz` and wakes up at the safety monitor's next deadline, so a stale
+//!   stream turns into a stop command right when it expires. Telemetry goes out at
+//!   `runtime.telemetry_hz` and on every change of the stop reasons.
+//!
+//! On shutdown (the flag given to [`Runtime::run`], set by SIGINT / SIGTERM) the loop sends
+//! `runtime.exit_stop_repeats` explicit stop commands and a last telemetry message.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use semgeonav_core::control::Command;
+use semgeonav_core::geometry::{DepthFrame, ObstacleSet, Pose2, RiskEstimate, reframe};
+use semgeonav_core::planner::{PlanOutput, Planner, Trajectory};
+use semgeonav_hil::candidates::{CandidateSource, Observation};
+use semgeonav_hil::render::RgbImage;
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::config::BridgeConfig;
+use crate::convert;
+use crate::msgs::{self, LcmMessage};
+use crate::safety::{OperatorInput, SafetyMonitor, reason};
+use crate::transport::lcm::{Publisher, Subscription, TransportError};
+
+/// Depth of the geometric loop's queue.
+const QUEUE: usize = 64;
+/// Latency samples kept for the percentiles.
+const LATENCY_WINDOW: usize = 256;
+/// Recent events kept for telemetry.
+const EVENTS_KEPT: usize = 16;
+/// Obstacle points sent in telemetry at most.
+const TELEMETRY_POINTS: usize = 400;
+/// RGB frames older than this are not used by the semantic loop, seconds.
+const RGB_MAX_AGE_S: f64 = 1.0;
+
+/// Runtime failures (the robot has been sent a stop when these return).
+#[derive(Debug, Error)]
+pub enum RuntimeError {
+    /// The transport failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// A message could not be encoded.
+    #[error("cannot encode {0}")]
+    Encode(String),
+    /// The planner configuration was rejected.
+    #[error("planner: {0}")]
+    Planner(String),
+    /// A thread could not be started.
+    #[error("cannot start thread: {0}")]
+    Thread(String),
+}
+
+/// The input streams, in telemetry order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stream {
+    /// Depth frames.
+    Depth = 0,
+    /// RGB frames.
+    Rgb = 1,
+    /// Robot state.
+    State = 2,
+    /// Candidates from the semantic loop.
+    Candidates = 3,
+    /// Goal selections.
+    Goal = 4,
+    /// Operator commands.
+    Operator = 5,
+}
+
+const STREAM_NAMES: [&str; 6] = ["depth", "rgb", "state", "candidates", "goal", "operator"];
+
+#[derive(Debug, Default)]
+struct StreamCounters {
+    received: AtomicU64,
+    malformed: AtomicU64,
+    dropped: AtomicU64,
+    arrivals: Mutex<VecDeque<Instant>>,
+}
+
+impl StreamCounters {
+    fn good(&self, at: Instant) {
+        self.received.fetch_add(1, Ordering::Relaxed);
+        let mut a = lock(&self.arrivals);
+        a.push_back(at);
+        while a.len() > 512 {
+            a.pop_front();
+        }
+    }
+
+    fn stat(&self, name: &str, now: Instant) -> msgs::StreamStat {
+        let mut a = lock(&self.arrivals);
+        while a
+            .front()
+            .is_some_and(|t| now.saturating_duration_since(*t) > Duration::from_secs(5))
+        {
+            a.pop_front();
+        }
+        let last_s = a
+            .iter()
+            .filter(|t| now.saturating_duration_since(**t) <= Duration::from_secs(1))
+            .count();
+        msgs::StreamStat {
+            name: name.to_owned(),
+            age_s: a
+                .back()
+                .map_or(-1.0, |t| now.saturating_duration_since(*t).as_secs_f64()),
+            rate_hz: last_s as f64,
+            received: self.received.load(Ordering::Relaxed) as i64,
+            malformed: self.malformed.load(Ordering::Relaxed) as i64,
+            dropped: self.dropped.load(Ordering::Relaxed) as i64,
+        }
+    }
+}
+
+/// A goal image.
+#[derive(Debug, Clone)]
+struct Goal {
+    id: i64,
+    image: RgbImage,
+}
+
+/// State shared between the bus handlers, the semantic loop and the geometric loop.
+#[derive(Debug, Default)]
+struct Shared {
+    streams: [StreamCounters; 6],
+    rgb: Mutex<Option<(RgbImage, Instant)>>,
+    pose: Mutex<Option<Pose2>>,
+    goal: Mutex<Option<Goal>>,
+    stop: AtomicBool,
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    // A handler that panicked cannot leave these plain values half-written.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Candidates from the semantic loop.
+#[derive(Debug, Clone)]
+struct CandidateSet {
+    trajectories: Vec<Trajectory>,
+    pose: Pose2,
+    distance: Option<f64>,
+    cycle_ms: f64,
+}
+
+enum Event {
+    Depth(Box<DepthFrame>, Instant),
+    State(Pose2, Instant),
+    Operator(OperatorInput, String),
+    Goal(i64, String),
+    Candidates(Box<CandidateSet>, Instant),
+    SemanticError(String),
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RunSummary {
+    /// Depth frames received.
+    pub depth_frames: u64,
+    /// Frames the planner planned on.
+    pub frames_planned: u64,
+    /// Planner errors.
+    pub planner_errors: u64,
+    /// Velocity commands published.
+    pub commands: u64,
+    /// Times the robot was stopped after running, with the reasons.
+    pub stops: Vec<String>,
+    /// Depth frame received -> command queued, milliseconds: median.
+    pub latency_p50_ms: f64,
+    /// The same, 99th percentile.
+    pub latency_p99_ms: f64,
+    /// Malformed packets per stream (depth, rgb, state, candidates, goal, operator).
+    pub malformed: [u64; 6],
+    /// Messages dropped because a queue was full.
+    pub dropped: u64,
+    /// Semantic cycles.
+    pub semantic_cycles: u64,
+    /// Mean semantic cycle, milliseconds.
+    pub semantic_mean_ms: f64,
+}
+
+/// A telemetry observer.
+pub type TelemetryHook = Box<dyn FnMut(&msgs::Telemetry) + Send>;
+
+/// Hooks the binary attaches to the geometric loop.
+#[derive(Default)]
+pub struct Hooks {
+    /// Called once the loops run (service readiness).
+    pub on_ready: Option<Box<dyn FnMut() + Send>>,
+    /// Called on every loop wake-up (service watchdog).
+    pub on_tick: Option<Box<dyn FnMut() + Send>>,
+    /// Called with every telemetry message published.
+    pub on_telemetry: Option<TelemetryHook>,
+}
+
+/// The runtime before it runs: configuration, candidate source and the inputs' state.
+pub struct Runtime {
+    cfg: BridgeConfig,
+    source: Box<dyn CandidateSource + Send>,
+    oracle_goal: Option<Pose2>,
+    shared: Arc<Shared>,
+    tx: SyncSender<Event>,
+    rx: Receiver<Event>,
+    epoch: Instant,
+}
+
+impl Runtime {
+    /// A runtime for `cfg` with candidates from `source`. `oracle_goal` is the goal pose in
+    /// the odometry frame for sources that know it (the simulator's oracle); a source that
+    /// needs RGB waits for a goal image instead.
+    pub fn new(
+        cfg: BridgeConfig,
+        source: Box<dyn CandidateSource + Send>,
+        oracle_goal: Option<Pose2>,
+    ) -> Result<Self, RuntimeError> {
+        Planner::new(cfg.planner.clone()).map_err(|e| RuntimeError::Planner(e.to_string()))?;
+        let (tx, rx) = mpsc::sync_channel(QUEUE);
+        Ok(Self {
+            cfg,
+            source,
+            oracle_goal,
+            shared: Arc::new(Shared::default()),
+            tx,
+            rx,
+            epoch: Instant::now(),
+        })
+    }
+
+    /// The handlers for the bus: one per input channel.
+    pub fn subscriptions(&self) -> Vec<Subscription> {
+        let ch = &self.cfg.lcm.channels;
+        let limits = &self.cfg.lcm.limits;
+        vec![
+            self.handler(&ch.depth, Stream::Depth, limits.depth_bytes, |m, at, _| {
+                let msg = msgs::DepthImage::decode(m).map_err(|e| e.to_string())?;
+                let frame = convert::depth_frame(&msg).map_err(|e| e.to_string())?;
+                Ok(Some(Event::Depth(Box::new(frame), at)))
+            }),
+            self.handler(&ch.rgb, Stream::Rgb, limits.rgb_bytes, |m, at, shared| {
+                let msg = msgs::RgbImage::decode(m).map_err(|e| e.to_string())?;
+                let img = convert::rgb_image(&msg).map_err(|e| e.to_string())?;
+                *lock(&shared.rgb) = Some((img, at));
+                Ok(None)
+            }),
+            self.handler(
+                &ch.state,
+                Stream::State,
+                limits.small_bytes,
+                |m, at, shared| {
+                    let msg = msgs::RobotState::decode(m).map_err(|e| e.to_string())?;
+                    let pose = convert::pose(&msg).map_err(|e| e.to_string())?;
+                    *lock(&shared.pose) = Some(pose);
+                    Ok(Some(Event::State(pose, at)))
+                },
+            ),
+            self.handler(&ch.goal, Stream::Goal, limits.goal_bytes, |m, _, shared| {
+                let msg = msgs::GoalSelection::decode(m).map_err(|e| e.to_string())?;
+                let image = convert::rgb_image(&msg.image).map_err(|e| e.to_string())?;
+                let mut slot = lock(&shared.goal);
+                if slot.as_ref().is_some_and(|g| g.id == msg.goal_id) {
+                    return Ok(None);
+                }
+                *slot = Some(Goal {
+                    id: msg.goal_id,
+                    image,
+                });
+                Ok(Some(Event::Goal(msg.goal_id, msg.name)))
+            }),
+            self.handler(
+                &ch.operator,
+                Stream::Operator,
+                limits.small_bytes,
+                |m, _, _| {
+                    let msg = msgs::OperatorCommand::decode(m).map_err(|e| e.to_string())?;
+                    let input = match msg.command {
+                        msgs::OperatorCommand::START => OperatorInput::Start,
+                        msgs::OperatorCommand::STOP => OperatorInput::Stop,
+                        msgs::OperatorCommand::ESTOP => OperatorInput::Estop,
+                        other => return Err(format!("unknown operator command {other}")),
+                    };
+                    Ok(Some(Event::Operator(input, msg.source)))
+                },
+            ),
+        ]
+    }
+
+    fn handler(
+        &self,
+        channel: &str,
+        stream: Stream,
+        limit: usize,
+        decode: impl Fn(&[u8], Instant, &Shared) -> Result<Option<Event>, String> + Send + 'static,
+    ) -> Subscription {
+        let shared = Arc::clone(&self.shared);
+        let tx = self.tx.clone();
+        let name = STREAM_NAMES[stream as usize];
+        let mut last_warning: Option<Instant> = None;
+        Subscription::new(channel, move |bytes: &[u8], at: Instant| {
+            let counters = &shared.streams[stream as usize];
+            let result = if bytes.len() > limit {
+                Err(format!("{} bytes, the limit is {limit}", bytes.len()))
+            } else {
+                decode(bytes, at, &shared)
+            };
+            match result {
+                Ok(event) => {
+                    counters.good(at);
+                    if let Some(event) = event {
+                        if let Err(TrySendError::Full(_)) = tx.try_send(event) {
+                            counters.dropped.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                }
+                Err(why) => {
+                    counters.malformed.fetch_add(1, Ordering::Relaxed);
+                    if last_warning.is_none_or(|t| at.duration_since(t) > Duration::from_secs(1)) {
+                        tracing::warn!(stream = name, "dropped a malformed message: {why}");
+                        last_warning = Some(at);
+                    }
+                }
+            }
+        })
+    }
+
+    /// Runs until `shutdown` is set, publishing through `publisher`.
+    pub fn run(
+        self,
+        publisher: Publisher,
+        shutdown: Arc<AtomicBool>,
+        mut hooks: Hooks,
+    ) -> Result<RunSummary, RuntimeError> {
+        let Runtime {
+            cfg,
+            source,
+            oracle_goal,
+            shared,
+            tx,
+            rx,
+            epoch,
+        } = self;
+        let needs_goal = source.needs_rgb();
+        let semantic = spawn_semantic(
+            source,
+            oracle_goal,
+            cfg.semantic.rate_hz,
+            cfg.semantic.seed,
+            Arc::clone(&shared),
+            tx,
+        )?;
+        let mut geo = Geometric::new(&cfg, publisher, Arc::clone(&shared), epoch, needs_goal)?;
+        if let Some(f) = hooks.on_ready.as_mut() {
+            f();
+        }
+        tracing::info!(
+            mode = cfg.planner.mode.name(),
+            command_hz = cfg.runtime.command_hz,
+            "bridge running"
+        );
+        let result = geo.run(&rx, &shutdown, &mut hooks);
+        shared.stop.store(true, Ordering::SeqCst);
+        let sem_stats = semantic.join().unwrap_or_default();
+        let mut summary = geo.summary();
+        summary.semantic_cycles = sem_stats.0;
+        summary.semantic_mean_ms = sem_stats.1;
+        result.map(|()| summary)
+    }
+}
+
+fn spawn_semantic(
+    mut source: Box<dyn CandidateSource + Send>,
+    oracle_goal: Option<Pose2>,
+    rate_hz: f64,
+    seed: u64,
+    shared: Arc<Shared>,
+    tx: SyncSender<Event>,
+) -> Result<JoinHandle<(u64, f64)>, RuntimeError> {
+    let period = Duration::from_secs_f64(1.0 / rate_hz);
+    std::thread::Builder::new()
+        .name("semantic".into())
+        .spawn(move || {
+            let start = Instant::now();
+            let mut next = Instant::now();
+            let mut goal_id: Option<i64> = None;
+            let mut goal_image: Option<RgbImage> = None;
+            let (mut cycles, mut total_ms) = (0u64, 0.0);
+            source.reset(seed);
+            while !shared.stop.load(Ordering::SeqCst) {
+                let now = Instant::now();
+                if now < next {
+                    std::thread::sleep((next - now).min(Duration::from_millis(20)));
+                    continue;
+                }
+                next = (next + period).max(now);
+                let Some(pose) = *lock(&shared.pose) else {
+                    continue;
+                };
+                let rgb = if source.needs_rgb() {
+                    let slot = lock(&shared.rgb);
+                    match slot.as_ref() {
+                        Some((img, at))
+                            if now.duration_since(*at).as_secs_f64() <= RGB_MAX_AGE_S =>
+                        {
+                            Some(img.clone())
+                        }
+                        _ => continue,
+                    }
+                } else {
+                    None
+                };
+                if source.needs_rgb() {
+                    let goal = lock(&shared.goal).clone();
+                    let Some(goal) = goal else { continue };
+                    if goal_id != Some(goal.id) {
+                        source.reset(seed ^ goal.id as u64);
+                        goal_id = Some(goal.id);
+                        goal_image = Some(goal.image);
+                    }
+                }
+                let obs = Observation {
+                    time_s: now.duration_since(start).as_secs_f64(),
+                    pose,
+                    goal: oracle_goal.unwrap_or(pose),
+                    rgb: rgb.as_ref(),
+                    goal_image: goal_image.as_ref(),
+                };
+                let t0 = Instant::now();
+                let result = source.propose(&obs);
+                let cycle_ms = t0.elapsed().as_secs_f64() * 1e3;
+                cycles += 1;
+                total_ms += cycle_ms;
+                let event = match result {
+                    Ok(trajectories) => Event::Candidates(
+                        Box::new(CandidateSet {
+                            trajectories,
+                            pose,
+                            distance: source.goal_distance(),
+                            cycle_ms,
+                        }),
+                        Instant::now(),
+                    ),
+                    Err(e) => Event::SemanticError(format!("{e:#}")),
+                };
+                if let Err(TrySendError::Full(_)) = tx.try_send(event) {
+                    shared.streams[Stream::Candidates as usize]
+                        .dropped
+                        .fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            let mean = if cycles > 0 {
+                total_ms / cycles as f64
+            } else {
+                0.0
+            };
+            (cycles, mean)
+        })
+        .map_err(|e| RuntimeError::Thread(e.to_string()))
+}
+
+/// The last planning cycle, for telemetry.
+struct LastPlan {
+    output: Option<PlanOutput>,
+    risk: RiskEstimate,
+    points: Vec<[f64; 2]>,
+}
+
+struct Geometric {
+    cfg: BridgeConfig,
+    planner: Planner,
+    safety: SafetyMonitor,
+    publisher: Publisher,
+    shared: Arc<Shared>,
+    epoch: Instant,
+    pose: Option<Pose2>,
+    candidates: Option<CandidateSet>,
+    command: Command,
+    reasons: u32,
+    was_running: bool,
+    last_command_at: Option<Instant>,
+    last_telemetry_at: Option<Instant>,
+    command_seq: i64,
+    telemetry_seq: i64,
+    latencies: VecDeque<f64>,
+    events: VecDeque<String>,
+    last: LastPlan,
+    goal: Option<(i64, String)>,
+    last_semantic_error: Option<Instant>,
+    summary: RunSummary,
+}
+
+fn utime_now() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as i64)
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+impl Geometric {
+    fn new(
+        cfg: &BridgeConfig,
+        publisher: Publisher,
+        shared: Arc<Shared>,
+        epoch: Instant,
+        needs_goal: bool,
+    ) -> Result<Self, RuntimeError> {
+        let planner =
+            Planner::new(cfg.planner.clone()).map_err(|e| RuntimeError::Planner(e.to_string()))?;
+        let safety = SafetyMonitor::new(cfg.safety.clone(), !cfg.runtime.require_start, needs_goal);
+        Ok(Self {
+            cfg: cfg.clone(),
+            planner,
+            safety,
+            publisher,
+            shared,
+            epoch,
+            pose: None,
+            candidates: None,
+            command: Command::STOP,
+            reasons: u32::MAX,
+            was_running: false,
+            last_command_at: None,
+            last_telemetry_at: None,
+            command_seq: 0,
+            telemetry_seq: 0,
+            latencies: VecDeque::with_capacity(LATENCY_WINDOW),
+            events: VecDeque::with_capacity(EVENTS_KEPT),
+            last: LastPlan {
+                output: None,
+                risk: RiskEstimate::default(),
+                points: Vec::new(),
+            },
+            goal: None,
+            last_semantic_error: None,
+            summary: RunSummary::default(),
+        })
+    }
+
+    fn secs(&self, at: Instant) -> f64 {
+        at.saturating_duration_since(self.epoch).as_secs_f64()
+    }
+
+    fn event(&mut self, text: String) {
+        let line = format!("{:8.3} s {text}", self.secs(Instant::now()));
+        if self.events.len() == EVENTS_KEPT {
+            self.events.pop_front();
+        }
+        self.events.push_back(line);
+    }
+
+    fn run(
+        &mut self,
+        rx: &Receiver<Event>,
+        shutdown: &AtomicBool,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        let period = Duration::from_secs_f64(1.0 / self.cfg.runtime.command_hz);
+        let telemetry_period = Duration::from_secs_f64(1.0 / self.cfg.runtime.telemetry_hz);
+        self.update_reasons(Instant::now(), hooks)?;
+        loop {
+            if shutdown.load(Ordering::SeqCst) {
+                break;
+            }
+            let now = Instant::now();
+            let next_command = self.last_command_at.map_or(now, |t| t + period);
+            let mut wake = next_command;
+            if let Some(d) = self.safety.next_deadline(self.secs(now)) {
+                // Just past the deadline, so the check sees it expired.
+                let at = self.epoch + Duration::from_secs_f64(d) + Duration::from_micros(200);
+                wake = wake.min(at);
+            }
+            let timeout = wake.saturating_duration_since(now);
+            match rx.recv_timeout(timeout) {
+                Ok(event) => self.handle(event, hooks)?,
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+            let now = Instant::now();
+            self.update_reasons(now, hooks)?;
+            if self
+                .last_command_at
+                .is_none_or(|t| now.duration_since(t) >= period)
+            {
+                self.publish_command(now)?;
+            }
+            if self
+                .last_telemetry_at
+                .is_none_or(|t| now.duration_since(t) >= telemetry_period)
+            {
+                self.publish_telemetry(now, hooks)?;
+            }
+            if let Some(f) = hooks.on_tick.as_mut() {
+                f();
+            }
+        }
+        self.safety.shutdown();
+        self.event("shutting down: stop sent".into());
+        tracing::info!("shutting down: sending stop");
+        let now = Instant::now();
+        self.update_reasons(now, hooks)?;
+        for _ in 0..self.cfg.runtime.exit_stop_repeats.max(1) {
+            self.publish_command(Instant::now())?;
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        self.publish_telemetry(Instant::now(), hooks)?;
+        Ok(())
+    }
+
+    fn handle(&mut self, event: Event, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        match event {
+            Event::Depth(frame, at) => {
+                self.summary.depth_frames += 1;
+                self.safety.depth(self.secs(at));
+                self.on_depth(&frame, at, hooks)?;
+            }
+            Event::State(pose, at) => {
+                self.safety.state(self.secs(at));
+                self.pose = Some(pose);
+            }
+            Event::Candidates(set, at) => {
+                self.shared.streams[Stream::Candidates as usize].good(at);
+                self.safety.candidates(self.secs(at));
+                self.candidates = Some(*set);
+            }
+            Event::SemanticError(e) => {
+                let now = Instant::now();
+                if self
+                    .last_semantic_error
+                    .is_none_or(|t| now.duration_since(t) > Duration::from_secs(1))
+                {
+                    tracing::error!("semantic module: {e}");
+                    self.event(format!("semantic error: {e}"));
+                    self.last_semantic_error = Some(now);
+                }
+            }
+            Event::Operator(input, source) => {
+                let what = match input {
+                    OperatorInput::Start => "start",
+                    OperatorInput::Stop => "stop",
+                    OperatorInput::Estop => "E-STOP",
+                };
+                tracing::warn!(source = %source, "operator {what}");
+                self.event(format!("operator {what} ({source})"));
+                self.safety.operator(input);
+                if input != OperatorInput::Start {
+                    // Stop now, not at the next tick.
+                    let now = Instant::now();
+                    self.update_reasons(now, hooks)?;
+                    self.publish_command(now)?;
+                }
+            }
+            Event::Goal(id, name) => {
+                tracing::info!(goal_id = id, name = %name, "new goal");
+                self.event(format!("goal {id}: {name}"));
+                self.goal = Some((id, name));
+                self.candidates = None;
+                self.safety.goal(true);
+            }
+        }
+        Ok(())
+    }
+
+    fn on_depth(
+        &mut self,
+        frame: &DepthFrame,
+        received: Instant,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        let now = Instant::now();
+        self.update_reasons(now, hooks)?;
+        let Some(pose) = self.pose else {
+            self.command = Command::STOP;
+            return self.finish_frame(received, now);
+        };
+        match self.planner.perceive(frame, Some(&pose)) {
+            Ok((obstacles, risk)) => {
+                self.last.risk = risk;
+                self.last.points = subsample(&obstacles);
+                let planned = self.plan_on(&obstacles, risk, frame.stamp_s(), &pose);
+                self.command = planned;
+            }
+            Err(e) => self.planner_failed(&e.to_string()),
+        }
+        self.finish_frame(received, now)
+    }
+
+    fn plan_on(
+        &mut self,
+        obstacles: &ObstacleSet,
+        risk: RiskEstimate,
+        stamp_s: f64,
+        pose: &Pose2,
+    ) -> Command {
+        let Some(set) = self.candidates.as_ref() else {
+            self.last.output = None;
+            return Command::STOP;
+        };
+        let current: Vec<Trajectory> = set
+            .trajectories
+            .iter()
+            .map(|c| reframe(c, &set.pose, pose))
+            .collect();
+        match self
+            .planner
+            .plan_on(obstacles, risk, stamp_s, &current, None)
+        {
+            Ok(out) => {
+                self.safety.planner_result(true);
+                self.summary.frames_planned += 1;
+                let cmd = out.command;
+                self.last.output = Some(out);
+                cmd
+            }
+            Err(e) => {
+                self.planner_failed(&e.to_string());
+                Command::STOP
+            }
+        }
+    }
+
+    fn planner_failed(&mut self, why: &str) {
+        self.summary.planner_errors += 1;
+        self.safety.planner_result(false);
+        self.planner.reset();
+        self.last.output = None;
+        if self.reasons & reason::PLANNER_ERROR == 0 {
+            tracing::error!("planner error: {why}");
+            self.event(format!("planner error: {why}"));
+        }
+    }
+
+    fn finish_frame(&mut self, received: Instant, now: Instant) -> Result<(), RuntimeError> {
+        self.update_reasons_quiet(now);
+        self.publish_command(now)?;
+        let ms = received.elapsed().as_secs_f64() * 1e3;
+        if self.latencies.len() == LATENCY_WINDOW {
+            self.latencies.pop_front();
+        }
+        self.latencies.push_back(ms);
+        Ok(())
+    }
+
+    fn update_reasons_quiet(&mut self, now: Instant) {
+        let r = self.safety.reasons(self.secs(now));
+        if r != self.reasons {
+            self.reasons_changed(r);
+        }
+    }
+
+    fn update_reasons(&mut self, now: Instant, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        let r = self.safety.reasons(self.secs(now));
+        if r != self.reasons {
+            self.reasons_changed(r);
+            self.publish_command(now)?;
+            self.publish_telemetry(now, hooks)?;
+        }
+        Ok(())
+    }
+
+    fn reasons_changed(&mut self, r: u32) {
+        let old = self.reasons;
+        self.reasons = r;
+        if r == 0 {
+            tracing::info!("running");
+            self.event("running".into());
+            // Smoothing and TTC history from before the stop no longer describe the motion.
+            self.planner.reset();
+            self.was_running = true;
+        } else {
+            let text = reason::describe(r);
+            if old == 0 || old == u32::MAX {
+                tracing::warn!(reasons = %text, "stopped");
+            } else {
+                tracing::info!(reasons = %text, "stop reasons changed");
+            }
+            self.event(format!("stop: {text}"));
+            if old == 0 && self.was_running && r != reason::SHUTDOWN {
+                self.summary.stops.push(text);
+            }
+        }
+    }
+
+    fn publish_command(&mut self, now: Instant) -> Result<(), RuntimeError> {
+        let stop = self.reasons != 0;
+        let cmd = if stop { Command::STOP } else { self.command };
+        self.command_seq += 1;
+        let msg = msgs::VelocityCommand {
+            utime: utime_now(),
+            seq: self.command_seq,
+            v: cmd.v,
+            w: cmd.w,
+            stop,
+            stop_reasons: self.reasons as i32,
+        };
+        let bytes = msg
+            .encode()
+            .map_err(|e| RuntimeError::Encode(format!("command: {e}")))?;
+        self.publisher
+            .publish(&self.cfg.lcm.channels.command, bytes)?;
+        self.summary.commands += 1;
+        self.last_command_at = Some(now);
+        Ok(())
+    }
+
+    fn publish_telemetry(&mut self, now: Instant, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        let msg = self.telemetry(now);
+        let bytes = msg
+            .encode()
+            .map_err(|e| RuntimeError::Encode(format!("telemetry: {e}")))?;
+        self.publisher
+            .publish(&self.cfg.lcm.channels.telemetry, bytes)?;
+        self.last_telemetry_at = Some(now);
+        if let Some(f) = hooks.on_telemetry.as_mut() {
+            f(&msg);
+        }
+        Ok(())
+    }
+
+    fn latency(&self) -> (f64, f64) {
+        let mut v: Vec<f64> = self.latencies.iter().copied().collect();
+        v.sort_by(f64::total_cmp);
+        (percentile(&v, 0.5), percentile(&v, 0.99))
+    }
+
+    fn telemetry(&mut self, now: Instant) -> msgs::Telemetry {
+        self.telemetry_seq += 1;
+        let risk = &self.last.risk;
+        let state = if self.reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0 {
+            msgs::Telemetry::STATE_ESTOP
+        } else if self.reasons == 0 {
+            msgs::Telemetry::STATE_RUNNING
+        } else if self.was_running {
+            msgs::Telemetry::STATE_STOPPED
+        } else {
+            msgs::Telemetry::STATE_IDLE
+        };
+        let f32s = |t: &[semgeonav_core::Vec2], x: bool| -> Vec<f32> {
+            t.iter().map(|p| if x { p.x } else { p.y } as f32).collect()
+        };
+        let (candidates, selected) = match &self.last.output {
+            Some(out) => (
+                out.candidates
+                    .iter()
+                    .map(|c| msgs::Candidate {
+                        index: c.index as i32,
+                        input_x: f32s(&c.reshaped, true),
+                        input_y: f32s(&c.reshaped, false),
+                        refined_x: f32s(&c.refined, true),
+                        refined_y: f32s(&c.refined, false),
+                        collision: c.cost.collision,
+                        smoothness: c.cost.smoothness,
+                        deviation: c.cost.deviation,
+                        progress: c.cost.progress,
+                        clearance: c.cost.clearance,
+                        total: c.cost.total,
+                        min_clearance_m: if c.cost.min_clearance_m.is_finite() {
+                            c.cost.min_clearance_m
+                        } else {
+                            -1.0
+                        },
+                        iterations: c.iterations as i32,
+                    })
+                    .collect(),
+                out.selected as i32,
+            ),
+            None => (Vec::new(), -1),
+        };
+        let pose = self.pose.unwrap_or_default();
+        let (p50, p99) = self.latency();
+        let cmd = if self.reasons != 0 {
+            Command::STOP
+        } else {
+            self.command
+        };
+        msgs::Telemetry {
+            utime: utime_now(),
+            seq: self.telemetry_seq,
+            state,
+            planner_mode: self.cfg.planner.mode.name().to_owned(),
+            stop_reasons: self.reasons as i32,
+            latched_reasons: self.safety.latched() as i32,
+            ttc_s: risk.ttc_s.unwrap_or(-1.0),
+            center_m: risk.depths.center.unwrap_or(-1.0),
+            left_m: risk.depths.left.unwrap_or(-1.0),
+            right_m: risk.depths.right.unwrap_or(-1.0),
+            approach_speed_mps: risk.approach_speed_mps.unwrap_or(0.0),
+            emergency: risk.emergency,
+            suppress_left: risk.suppress_left,
+            suppress_right: risk.suppress_right,
+            blind: risk.blind,
+            v: cmd.v,
+            w: cmd.w,
+            selected,
+            candidates,
+            points_x: self.last.points.iter().map(|p| p[0] as f32).collect(),
+            points_y: self.last.points.iter().map(|p| p[1] as f32).collect(),
+            x: pose.x,
+            y: pose.y,
+            yaw: pose.yaw,
+            goal_id: self.goal.as_ref().map_or(-1, |g| g.0),
+            goal_name: self.goal.as_ref().map(|g| g.1.clone()).unwrap_or_default(),
+            goal_distance: self
+                .candidates
+                .as_ref()
+                .and_then(|c| c.distance)
+                .unwrap_or(-1.0),
+            streams: STREAM_NAMES
+                .iter()
+                .zip(&self.shared.streams)
+                .map(|(n, s)| s.stat(n, now))
+                .collect(),
+            latency_p50_ms: p50,
+            latency_p99_ms: p99,
+            semantic_cycle_ms: self.candidates.as_ref().map_or(-1.0, |c| c.cycle_ms),
+            events: self.events.iter().cloned().collect(),
+        }
+    }
+
+    fn summary(&self) -> RunSummary {
+        let mut s = self.summary.clone();
+        let (p50, p99) = self.latency();
+        s.latency_p50_ms = p50;
+        s.latency_p99_ms = p99;
+        for (i, c) in self.shared.streams.iter().enumerate() {
+            s.malformed[i] = c.malformed.load(Ordering::Relaxed);
+            s.dropped += c.dropped.load(Ordering::Relaxed);
+        }
+        s
+    }
+}
+
+/// At most [`TELEMETRY_POINTS`] evenly strided obstacle points.
+fn subsample(obstacles: &ObstacleSet) -> Vec<[f64; 2]> {
+    let pts = obstacles.points();
+    let stride = pts.len().div_ceil(TELEMETRY_POINTS).max(1);
+    pts.iter().step_by(stride).copied().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_pick_nearest_ranks() {
+        let v: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(percentile(&v, 0.5), 51.0);
+        assert_eq!(percentile(&v, 0.99), 99.0);
+        assert_eq!(percentile(&[], 0.5), 0.0);
+    }
+
+    #[test]
+    fn stream_stats_report_age_rate_and_counts() {
+        let c = StreamCounters::default();
+        let t0 = Instant::now();
+        for i in 0..10 {
+            c.good(t0 + Duration::from_millis(100 * i));
+        }
+        c.malformed.fetch_add(2, Ordering::Relaxed);
+        let s = c.stat("depth", t0 + Duration::from_millis(1000));
+        assert_eq!(s.received, 10);
+        assert_eq!(s.malformed, 2);
+        assert!((s.age_s - 0.1).abs() < 1e-9);
+        assert_eq!(s.rate_hz, 10.0);
+        let none = StreamCounters::default().stat("rgb", t0);
+        assert_eq!(none.age_s, -1.0);
+    }
+}

@@ -1,0 +1,359 @@
+//! The simulated robot and cameras as an LCM endpoint: the `semgeonav-hil` world, renderer
+//! and Go2 model, run in real time and spoken to only through the bridge's channels.
+//!
+//! Every camera period it takes the latest velocity command from the command channel,
+//! advances the robot, checks for the goal and for collisions, and publishes a depth frame,
+//! the odometry (ground truth) and, at `rgb_hz`, an RGB frame; with `publish_goal` it sends
+//! the goal image (rendered at the goal pose) once a second. The same code runs in the
+//! bridge's process for `semgeonav-bridge sim` (in-process `memq://` provider) and as its own
+//! process (`semgeonav-bridge sim-robot`) for the hardware-in-the-loop tests.
+//!
+//! | key | default | what |
+//! |---|---|---|
+//! | `rgb_hz` | 10 | RGB frame rate |
+//! | `publish_goal` | true | send the goal image |
+//! | `depth_stop_after_s` | none | fault injection: no depth frames after this time |
+//! | `eval` | `EvalConfig::default()` | camera rate, goal tolerance, time limit, renderer, robot |
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use semgeonav_core::control::Command;
+use semgeonav_hil::eval::EvalConfig;
+use semgeonav_hil::render::Renderer;
+use semgeonav_hil::robot::Robot;
+use semgeonav_hil::world::World;
+use serde::Serialize;
+
+use crate::config::Channels;
+use crate::convert;
+use crate::msgs::{self, LcmMessage};
+use crate::transport::lcm::{Publisher, Subscription};
+
+/// Endpoint settings.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// Camera rate, goal tolerance, time limit, renderer, robot.
+    pub eval: EvalConfig,
+    /// RGB frame rate, Hz.
+    pub rgb_hz: f64,
+    /// Send the goal image once a second.
+    pub publish_goal: bool,
+    /// Fault injection: stop the depth stream after this many seconds.
+    pub depth_stop_after_s: Option<f64>,
+    /// Fault injection: at this time, publish malformed packets (wrong fingerprint,
+    /// truncated, oversized, garbage) on the depth, state and operator channels.
+    pub malformed_at_s: Option<f64>,
+    /// Size of the oversized depth packet, bytes (above the bridge's `lcm.limits.depth_bytes`).
+    pub oversized_bytes: usize,
+    /// Seed of the renderer's noise.
+    pub seed: u64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            eval: EvalConfig::default(),
+            rgb_hz: 10.0,
+            publish_goal: true,
+            depth_stop_after_s: None,
+            malformed_at_s: None,
+            oversized_bytes: 5 << 20,
+            seed: 0,
+        }
+    }
+}
+
+/// How an episode ended.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SimOutcome {
+    /// Reached the goal without collision.
+    pub success: bool,
+    /// Hit an obstacle or a wall.
+    pub collided: bool,
+    /// Ran out of time.
+    pub timed_out: bool,
+    /// Stopped from outside before the end.
+    pub interrupted: bool,
+    /// Seconds from the start.
+    pub time_s: f64,
+    /// Smallest footprint clearance, metres.
+    pub min_clearance_m: f64,
+    /// Distance walked, metres.
+    pub path_length_m: f64,
+    /// Velocity commands received.
+    pub commands: u64,
+    /// Commands that could not be decoded.
+    pub bad_commands: u64,
+    /// Largest |v| commanded, m/s.
+    pub max_abs_v: f64,
+    /// Largest |w| commanded, rad/s.
+    pub max_abs_w: f64,
+    /// Depth frames published.
+    pub depth_frames: u64,
+    /// When the last depth frame was published, seconds (with `depth_stop_after_s`).
+    pub depth_stopped_at_s: Option<f64>,
+    /// The first stop command received after that, seconds.
+    pub stop_after_depth_s: Option<f64>,
+    /// Its stop reasons.
+    pub stop_after_depth_reasons: i32,
+    /// Malformed packets published (with `malformed_at_s`).
+    pub malformed_sent: u64,
+    /// Whether a moving command arrived after the malformed packets.
+    pub moving_after_malformed: bool,
+    /// Per-stream malformed counters in the last telemetry received.
+    pub telemetry_malformed: Vec<(String, i64)>,
+    /// Telemetry messages received.
+    pub telemetry: u64,
+    /// The last command received: (stop, stop reasons).
+    pub last_command: Option<(bool, i32)>,
+}
+
+/// Live state for a status line.
+#[derive(Debug, Clone, Copy)]
+pub struct SimStatus {
+    /// Seconds from the start.
+    pub time_s: f64,
+    /// Distance from the robot to the goal, metres.
+    pub goal_distance_m: f64,
+    /// Current footprint clearance, metres.
+    pub clearance_m: f64,
+    /// The command the robot follows.
+    pub command: Command,
+}
+
+/// What the endpoint receives from the bridge.
+#[derive(Debug)]
+pub enum Received {
+    /// A velocity command and when it arrived.
+    Command(msgs::VelocityCommand, Instant),
+    /// A telemetry message.
+    Telemetry(Box<msgs::Telemetry>),
+    /// Something that did not decode.
+    Bad(String),
+}
+
+/// The subscriptions that hand the bridge's commands (and, with `telemetry`, its telemetry)
+/// to the endpoint, and their receiving end.
+pub fn subscriptions(
+    channels: &Channels,
+    telemetry: bool,
+) -> (Vec<Subscription>, Receiver<Received>) {
+    let (tx, rx): (Sender<Received>, Receiver<Received>) = mpsc::channel();
+    let cmd_tx = tx.clone();
+    let mut subs = vec![Subscription::new(
+        channels.command.clone(),
+        move |bytes: &[u8], at| {
+            let _ = cmd_tx.send(match msgs::VelocityCommand::decode(bytes) {
+                Ok(c) => Received::Command(c, at),
+                Err(e) => Received::Bad(e.to_string()),
+            });
+        },
+    )];
+    if telemetry {
+        subs.push(Subscription::new(
+            channels.telemetry.clone(),
+            move |bytes: &[u8], _| {
+                let _ = tx.send(match msgs::Telemetry::decode(bytes) {
+                    Ok(t) => Received::Telemetry(Box::new(t)),
+                    Err(e) => Received::Bad(e.to_string()),
+                });
+            },
+        ));
+    }
+    (subs, rx)
+}
+
+/// Malformed packets for the bridge's inputs: `(channel, bytes)`.
+fn malformed_packets(
+    channels: &Channels,
+    valid_depth: &[u8],
+    oversized: usize,
+) -> Vec<(String, Vec<u8>)> {
+    let mut wrong_fingerprint = valid_depth.to_vec();
+    if let Some(b) = wrong_fingerprint.first_mut() {
+        *b ^= 0x5a;
+    }
+    let truncated = valid_depth[..valid_depth.len() / 2].to_vec();
+    let mut big = valid_depth[..8.min(valid_depth.len())].to_vec();
+    big.resize(oversized, 0x11);
+    vec![
+        (channels.depth.clone(), wrong_fingerprint),
+        (channels.depth.clone(), truncated),
+        (channels.depth.clone(), big),
+        (channels.state.clone(), vec![0xff; 3]),
+        (
+            channels.operator.clone(),
+            b"not an operator command".to_vec(),
+        ),
+    ]
+}
+
+fn utime(start_utime: i64, t: f64) -> i64 {
+    start_utime + (t * 1e6) as i64
+}
+
+/// Runs one episode of `world` in real time until the goal, a collision, the time limit or
+/// `shutdown`.
+pub fn run(
+    world: &World,
+    cfg: &SimConfig,
+    channels: &Channels,
+    publisher: &Publisher,
+    commands: &Receiver<Received>,
+    shutdown: &Arc<AtomicBool>,
+    mut status: impl FnMut(&SimStatus),
+) -> Result<SimOutcome> {
+    let eval = &cfg.eval;
+    let mut renderer = Renderer::new(eval.render.clone(), cfg.seed ^ 0xde97_4000)?;
+    let mut robot = Robot::new(eval.robot.clone(), world.start);
+    let frame_dt = 1.0 / eval.camera_hz;
+    let rgb_dt = 1.0 / cfg.rgb_hz;
+    let start_utime = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as i64);
+    let goal_image = renderer.rgb(world, &world.goal);
+    let goal_msg = msgs::GoalSelection {
+        utime: start_utime,
+        goal_id: cfg.seed as i64 + 1,
+        name: format!("simulated goal ({:.2}, {:.2})", world.goal.x, world.goal.y),
+        image: convert::rgb_message(&goal_image, start_utime, 0),
+    };
+    let goal_bytes = goal_msg.encode().context("encoding the goal")?;
+    let mut out = SimOutcome {
+        min_clearance_m: world.clearance(&robot.footprint()),
+        ..SimOutcome::default()
+    };
+    let start = Instant::now();
+    let (mut next_rgb, mut next_goal) = (0.0, 0.0);
+    let mut seq = 0i64;
+    let mut tick = 0u64;
+    let mut last_depth_s = 0.0;
+    loop {
+        let t = robot.time();
+        for r in commands.try_iter() {
+            match r {
+                Received::Command(c, at) => {
+                    out.commands += 1;
+                    out.max_abs_v = out.max_abs_v.max(c.v.abs());
+                    out.max_abs_w = out.max_abs_w.max(c.w.abs());
+                    out.last_command = Some((c.stop, c.stop_reasons));
+                    let at_s = at.saturating_duration_since(start).as_secs_f64();
+                    if let Some(stopped) = out.depth_stopped_at_s {
+                        if c.stop && at_s > stopped && out.stop_after_depth_s.is_none() {
+                            out.stop_after_depth_s = Some(at_s);
+                            out.stop_after_depth_reasons = c.stop_reasons;
+                        }
+                    }
+                    if out.malformed_sent > 0 && !c.stop && c.v > 0.0 {
+                        out.moving_after_malformed = true;
+                    }
+                    robot.command(Command { v: c.v, w: c.w });
+                }
+                Received::Telemetry(tm) => {
+                    out.telemetry += 1;
+                    out.telemetry_malformed = tm
+                        .streams
+                        .iter()
+                        .map(|s| (s.name.clone(), s.malformed))
+                        .collect();
+                }
+                Received::Bad(_) => out.bad_commands += 1,
+            }
+        }
+        let pose = robot.pose();
+        let goal_distance_m = (pose.position() - world.goal.position()).norm();
+        status(&SimStatus {
+            time_s: t,
+            goal_distance_m,
+            clearance_m: world.clearance(&robot.footprint()),
+            command: robot.active_command(),
+        });
+        if goal_distance_m <= eval.goal_tolerance_m {
+            out.success = true;
+            break;
+        }
+        if t >= eval.time_limit_s {
+            out.timed_out = true;
+            break;
+        }
+        if shutdown.load(Ordering::SeqCst) {
+            out.interrupted = true;
+            break;
+        }
+        seq += 1;
+        let state = msgs::RobotState {
+            utime: utime(start_utime, t),
+            x: pose.x,
+            y: pose.y,
+            yaw: pose.yaw,
+            vx: robot.velocity().v,
+            vy: 0.0,
+            yaw_rate: robot.velocity().w,
+            mode: 0,
+            error_code: 0,
+        };
+        publisher.publish(&channels.state, state.encode()?)?;
+        if cfg.publish_goal && t + 1e-9 >= next_goal {
+            publisher.publish(&channels.goal, goal_bytes.clone())?;
+            next_goal += 1.0;
+        }
+        if t + 1e-9 >= next_rgb {
+            let img = renderer.rgb(world, &pose);
+            let m = convert::rgb_message(&img, utime(start_utime, t), seq);
+            publisher.publish(&channels.rgb, m.encode()?)?;
+            next_rgb += rgb_dt;
+        }
+        if cfg.depth_stop_after_s.is_none_or(|s| t < s) {
+            let frame = renderer.depth(world, &pose, t)?;
+            let m = convert::depth_message(&frame, utime(start_utime, t), seq);
+            let bytes = m.encode()?;
+            if cfg.malformed_at_s.is_some_and(|at| t >= at) && out.malformed_sent == 0 {
+                for (channel, packet) in malformed_packets(channels, &bytes, cfg.oversized_bytes) {
+                    publisher.publish(&channel, packet)?;
+                    out.malformed_sent += 1;
+                }
+            }
+            publisher.publish(&channels.depth, bytes)?;
+            out.depth_frames += 1;
+        } else if out.depth_stopped_at_s.is_none() {
+            out.depth_stopped_at_s = Some(last_depth_s);
+        }
+        if cfg.depth_stop_after_s.is_none_or(|s| t < s) {
+            last_depth_s = start.elapsed().as_secs_f64();
+        }
+        // Real time: the robot advances by the wall-clock time of each tick.
+        tick += 1;
+        let due = start + Duration::from_secs_f64(tick as f64 * frame_dt);
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        let now_s = start.elapsed().as_secs_f64();
+        let dt = (now_s - robot.time()).max(0.0);
+        let substeps = eval.substeps.max(1);
+        for _ in 0..substeps {
+            robot.step(dt / substeps as f64);
+            if world.collides(&robot.footprint()) {
+                out.collided = true;
+                break;
+            }
+        }
+        out.min_clearance_m = out.min_clearance_m.min(world.clearance(&robot.footprint()));
+        if out.collided {
+            break;
+        }
+    }
+    // Commands and telemetry that arrived during the last tick.
+    std::thread::sleep(Duration::from_millis(50));
+    for r in commands.try_iter() {
+        if let Received::Command(c, _) = r {
+            out.last_command = Some((c.stop, c.stop_reasons));
+        }
+    }
+    out.time_s = robot.time();
+    out.path_length_m = robot.odometer_m();
+    Ok(out)
+}

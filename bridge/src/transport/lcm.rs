@@ -1,0 +1,289 @@
+//! LCM through liblcm (the `lcm` crate).
+
+use std::io::{Read, Write};
+
+/// An LCM payload passed through undecoded: fingerprint and body, exactly as on the wire.
+///
+/// The `lcm` crate decodes inside its callback and drops what fails; subscribing with
+/// `RawBytes` hands every packet to our own decoder, so malformed ones are counted.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct RawBytes(pub Vec<u8>);
+
+impl lcm::Message for RawBytes {
+    fn encode_with_hash(&self) -> std::io::Result<Vec<u8>> {
+        Ok(self.0.clone())
+    }
+
+    fn decode_with_hash(buffer: &mut dyn Read) -> std::io::Result<Self> {
+        let mut bytes = Vec::new();
+        buffer.read_to_end(&mut bytes)?;
+        Ok(Self(bytes))
+    }
+
+    fn encode(&self, buffer: &mut dyn Write) -> std::io::Result<()> {
+        buffer.write_all(&self.0)
+    }
+
+    fn decode(buffer: &mut dyn Read) -> std::io::Result<Self> {
+        Self::decode_with_hash(buffer)
+    }
+
+    fn size(&self) -> usize {
+        self.0.len()
+    }
+}
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use thiserror::Error;
+
+/// liblcm's provider when `LCM_DEFAULT_URL` is not set.
+pub const LIBLCM_DEFAULT_URL: &str = "udpm://239.255.76.67:7667?ttl=0";
+
+/// Environment variable liblcm reads its provider from.
+pub const URL_ENV: &str = "LCM_DEFAULT_URL";
+
+/// How long the bus thread waits in liblcm before it looks at the outgoing queue again.
+const POLL: Duration = Duration::from_millis(1);
+
+/// Transport failures.
+#[derive(Debug, Error)]
+pub enum TransportError {
+    /// liblcm could not create the provider.
+    #[error("cannot open LCM provider {url}: {source}")]
+    Open {
+        /// The provider URL.
+        url: String,
+        /// liblcm's error.
+        source: std::io::Error,
+    },
+    /// The requested URL is not the one liblcm will use.
+    #[error(
+        "LCM provider {wanted} requested but {URL_ENV} is {actual:?}; the process must set it \
+         before starting any thread (see `set_provider_url`)"
+    )]
+    UrlMismatch {
+        /// Requested.
+        wanted: String,
+        /// What liblcm would read.
+        actual: Option<String>,
+    },
+    /// A channel name liblcm cannot take.
+    #[error("invalid LCM channel name {0:?}")]
+    Channel(String),
+    /// The bus thread is gone.
+    #[error("the LCM bus has stopped")]
+    Closed,
+    /// The bus thread failed.
+    #[error("LCM bus thread failed: {0}")]
+    Thread(String),
+}
+
+/// Called in the bus thread for every packet on a subscribed channel, with the payload
+/// (fingerprint + body) and the receive time.
+pub type Handler = Box<dyn FnMut(&[u8], Instant) + Send>;
+
+/// A channel and its handler.
+pub struct Subscription {
+    /// Channel name.
+    pub channel: String,
+    /// Called for every packet.
+    pub handler: Handler,
+}
+
+impl Subscription {
+    /// Subscribes `handler` to `channel`.
+    pub fn new(
+        channel: impl Into<String>,
+        handler: impl FnMut(&[u8], Instant) + Send + 'static,
+    ) -> Self {
+        Self {
+            channel: channel.into(),
+            handler: Box::new(handler),
+        }
+    }
+}
+
+/// Counters of the bus.
+#[derive(Debug, Default)]
+pub struct BusStats {
+    /// Packets published.
+    pub published: AtomicU64,
+    /// Publications liblcm refused.
+    pub publish_errors: AtomicU64,
+    /// liblcm receive errors.
+    pub receive_errors: AtomicU64,
+}
+
+struct Outgoing {
+    channel: String,
+    bytes: Vec<u8>,
+}
+
+/// Sends payloads through the bus thread. Cheap to clone; `Send`.
+#[derive(Clone)]
+pub struct Publisher {
+    tx: mpsc::Sender<Outgoing>,
+}
+
+impl Publisher {
+    /// Queues `bytes` (fingerprint + body) for `channel`; the bus thread publishes it
+    /// within about a millisecond.
+    pub fn publish(&self, channel: &str, bytes: Vec<u8>) -> Result<(), TransportError> {
+        self.tx
+            .send(Outgoing {
+                channel: channel.to_owned(),
+                bytes,
+            })
+            .map_err(|_| TransportError::Closed)
+    }
+}
+
+/// The provider URL liblcm will use in this process.
+pub fn effective_url() -> Option<String> {
+    std::env::var(URL_ENV).ok()
+}
+
+/// One liblcm instance owned by one thread (liblcm handles are not thread-safe, and the
+/// `memq://` provider delivers only within one instance): it dispatches received packets to
+/// the subscriptions' handlers and publishes what the [`Publisher`]s queue.
+pub struct LcmBus {
+    publisher: Publisher,
+    stop: Arc<AtomicBool>,
+    stats: Arc<BusStats>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl LcmBus {
+    /// Opens the provider and starts the bus thread. With `url`, liblcm must be going to use
+    /// exactly it (`LCM_DEFAULT_URL`, set by the process before it started threads); with
+    /// `None`, whatever the environment says.
+    pub fn start(
+        url: Option<&str>,
+        subscriptions: Vec<Subscription>,
+    ) -> Result<Self, TransportError> {
+        let actual = effective_url();
+        if let Some(wanted) = url {
+            if actual.as_deref() != Some(wanted) {
+                return Err(TransportError::UrlMismatch {
+                    wanted: wanted.to_owned(),
+                    actual,
+                });
+            }
+        }
+        for s in &subscriptions {
+            if s.channel.is_empty() || s.channel.contains('\0') {
+                return Err(TransportError::Channel(s.channel.clone()));
+            }
+        }
+        let shown_url = actual.unwrap_or_else(|| LIBLCM_DEFAULT_URL.to_owned());
+        let (tx, rx) = mpsc::channel::<Outgoing>();
+        let (ready_tx, ready_rx) = mpsc::sync_channel::<Result<(), TransportError>>(1);
+        let stop = Arc::new(AtomicBool::new(false));
+        let stats = Arc::new(BusStats::default());
+        let thread = {
+            let stop = Arc::clone(&stop);
+            let stats = Arc::clone(&stats);
+            std::thread::Builder::new()
+                .name("lcm-bus".into())
+                .spawn(move || {
+                    let mut lcm = match lcm::Lcm::new() {
+                        Ok(l) => l,
+                        Err(source) => {
+                            let _ = ready_tx.send(Err(TransportError::Open {
+                                url: shown_url,
+                                source,
+                            }));
+                            return;
+                        }
+                    };
+                    for mut s in subscriptions {
+                        lcm.subscribe(&s.channel, move |m: RawBytes| {
+                            (s.handler)(&m.0, Instant::now())
+                        });
+                    }
+                    let _ = ready_tx.send(Ok(()));
+                    bus_loop(&mut lcm, &rx, &stop, &stats);
+                })
+                .map_err(|e| TransportError::Thread(e.to_string()))?
+        };
+        match ready_rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                let _ = thread.join();
+                return Err(e);
+            }
+            Err(_) => {
+                let _ = thread.join();
+                return Err(TransportError::Thread(
+                    "bus thread exited during start".into(),
+                ));
+            }
+        }
+        Ok(Self {
+            publisher: Publisher { tx },
+            stop,
+            stats,
+            thread: Some(thread),
+        })
+    }
+
+    /// A publisher for this bus.
+    pub fn publisher(&self) -> Publisher {
+        self.publisher.clone()
+    }
+
+    /// The bus counters.
+    pub fn stats(&self) -> Arc<BusStats> {
+        Arc::clone(&self.stats)
+    }
+
+    /// Publishes what is queued, then stops the thread.
+    pub fn shutdown(mut self) {
+        self.stop_thread();
+    }
+
+    fn stop_thread(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for LcmBus {
+    fn drop(&mut self) {
+        self.stop_thread();
+    }
+}
+
+fn bus_loop(
+    lcm: &mut lcm::Lcm,
+    rx: &mpsc::Receiver<Outgoing>,
+    stop: &AtomicBool,
+    stats: &BusStats,
+) {
+    loop {
+        let stopping = stop.load(Ordering::SeqCst);
+        while let Ok(out) = rx.try_recv() {
+            match lcm.publish(&out.channel, &RawBytes(out.bytes)) {
+                Ok(()) => stats.published.fetch_add(1, Ordering::Relaxed),
+                Err(_) => stats.publish_errors.fetch_add(1, Ordering::Relaxed),
+            };
+        }
+        if stopping {
+            return;
+        }
+        if let Err(e) = lcm.handle_timeout(POLL) {
+            // The crate reports a timeout as an error with this text.
+            if e.to_string() != "LCM Timeout" {
+                stats.receive_errors.fetch_add(1, Ordering::Relaxed);
+                std::thread::sleep(POLL);
+            }
+        }
+    }
+}

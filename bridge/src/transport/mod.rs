@@ -1,0 +1,4 @@
+//! Transports: thin adapters that move encoded bytes; the wire formats live in
+//! [`crate::msgs`].
+
+pub mod lcm;

@@ -1,0 +1,546 @@
+//! Interop of `semgeonav_bridge::msgs` with the reference implementation: messages encoded
+//! by our codec are published with real liblcm (the `lcm` crate), decoded by the classes
+//! `lcm-gen -p` generates (official `lcm` Python package, `tests/python/lcm_interop.py`),
+//! checked field by field against the JSON of the originals, re-encoded by Python and sent
+//! back; the echoes must decode with our codec to the originals and be the same bytes. A
+//! message with one fingerprint byte changed must be refused by both decoders.
+//!
+//! Needs `lcm-gen` on `PATH`, a Python with `lcm` (`SEMGEONAV_PYTHON`, else
+//! `$HOME/.cache/semgeonav/venv/bin/python`) and multicast on loopback, for example:
+//! `unshare --net bash -c 'ip link set lo up; ip link set lo multicast on;
+//! ip route add 224.0.0.0/4 dev lo; cargo test -p semgeonav-bridge --test lcm_interop'`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::cell::RefCell;
+use std::collections::BTreeMap;
+use std::fmt::Debug;
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::rc::Rc;
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use semgeonav_bridge::msgs::{
+    Candidate, CodecError, DepthImage, GoalSelection, LcmMessage, OperatorCommand, RgbImage,
+    RobotState, StreamStat, Telemetry, VelocityCommand,
+};
+use semgeonav_bridge::transport::lcm::RawBytes;
+use serde::Serialize;
+
+/// The whole exchange must be over by then (the test must finish in < 20 s).
+const DEADLINE: Duration = Duration::from_secs(15);
+
+/// A directory removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> Self {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        let dir =
+            std::env::temp_dir().join(format!("semgeonav-{tag}-{}-{nanos}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        Self(dir)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The Python child: killed on drop (so a failing test never leaves it behind).
+struct Python {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<String>,
+    stdout: Vec<String>,
+    stderr: Option<JoinHandle<String>>,
+}
+
+impl Python {
+    fn spawn(python: &Path, args: &[&Path], prefix: &str) -> Self {
+        let mut child = Command::new(python)
+            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/lcm_interop.py"))
+            .args(args)
+            .arg(prefix)
+            .arg("17")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
+        let stdout = child.stdout.take().unwrap();
+        let mut stderr = child.stderr.take().unwrap();
+        let (tx, lines) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        let stderr = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = stderr.read_to_string(&mut s);
+            s
+        });
+        Self {
+            stdin: child.stdin.take(),
+            child,
+            lines,
+            stdout: Vec::new(),
+            stderr: Some(stderr),
+        }
+    }
+
+    fn drain(&mut self) {
+        while let Ok(line) = self.lines.try_recv() {
+            self.stdout.push(line);
+        }
+    }
+
+    /// Kills the child and panics with its output.
+    fn fail(&mut self, why: &str) -> ! {
+        let _ = self.child.kill();
+        let status = self.child.wait();
+        let stderr = self
+            .stderr
+            .take()
+            .and_then(|h| h.join().ok())
+            .unwrap_or_default();
+        self.drain();
+        panic!(
+            "{why}\npython exit: {status:?}\n--- python stdout ---\n{}\n--- python stderr ---\n{stderr}",
+            self.stdout.join("\n")
+        );
+    }
+
+    fn check_alive(&mut self) {
+        if let Ok(Some(status)) = self.child.try_wait() {
+            self.fail(&format!("the Python side exited early ({status})"));
+        }
+    }
+
+    fn wait_for_line(&mut self, want: &str, until: Instant) {
+        loop {
+            match self.lines.recv_timeout(Duration::from_millis(100)) {
+                Ok(line) if line == want => return self.stdout.push(line),
+                Ok(line) => self.stdout.push(line),
+                Err(RecvTimeoutError::Timeout) => self.check_alive(),
+                Err(RecvTimeoutError::Disconnected) => {
+                    self.fail(&format!("Python closed stdout before {want:?}"))
+                }
+            }
+            if Instant::now() > until {
+                self.fail(&format!("no {want:?} from Python in time"));
+            }
+        }
+    }
+
+    /// Closes stdin (Python's signal to stop) and waits, bounded, for a clean exit.
+    fn finish(&mut self, until: Instant) {
+        drop(self.stdin.take());
+        loop {
+            match self.child.try_wait() {
+                Ok(Some(status)) if status.success() => break,
+                Ok(Some(status)) => self.fail(&format!("the Python side failed ({status})")),
+                Ok(None) if Instant::now() > until => self.fail("the Python side did not exit"),
+                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+                Err(e) => self.fail(&format!("waiting for Python: {e}")),
+            }
+        }
+        if let Some(h) = self.stderr.take() {
+            let stderr = h.join().unwrap_or_default();
+            if !stderr.trim().is_empty() {
+                eprintln!("python stderr:\n{stderr}");
+            }
+        }
+        // The stdout thread ends with the child: collect every line.
+        while let Ok(line) = self.lines.recv_timeout(Duration::from_millis(500)) {
+            self.stdout.push(line);
+        }
+    }
+}
+
+impl Drop for Python {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+type Check = Box<dyn Fn(&[u8]) -> Result<(), String>>;
+
+/// One message: its JSON for Python, its bytes, and a check of an echo with our decoder.
+struct Sample {
+    short: &'static str,
+    json: serde_json::Value,
+    bytes: Vec<u8>,
+    check: Check,
+}
+
+fn sample<T: LcmMessage + Serialize + PartialEq + Debug + 'static>(msg: T) -> Sample {
+    let short = T::TYPE_NAME.strip_prefix("semgeonav.").unwrap();
+    let json = serde_json::to_value(&msg).unwrap();
+    let bytes = msg.encode().unwrap();
+    let check = Box::new(move |echo: &[u8]| match T::decode(echo) {
+        Ok(decoded) if decoded == msg => Ok(()),
+        Ok(decoded) => Err(format!("decoded {decoded:?}, sent {msg:?}")),
+        Err(e) => Err(format!("our decoder refused the echo: {e}")),
+    });
+    Sample {
+        short,
+        json,
+        bytes,
+        check,
+    }
+}
+
+fn candidate(index: i32, waypoints: &[(f32, f32)]) -> Candidate {
+    Candidate {
+        index,
+        input_x: waypoints.iter().map(|p| p.0).collect(),
+        input_y: waypoints.iter().map(|p| p.1).collect(),
+        refined_x: waypoints.iter().map(|p| p.0 * 1.5 + 0.1).collect(),
+        refined_y: waypoints.iter().map(|p| -p.1 / 3.0).collect(),
+        collision: 0.1,
+        smoothness: -2.5e-300,
+        deviation: std::f64::consts::E,
+        progress: -7.75,
+        clearance: 1e21,
+        total: 123.456_789_012_345_67,
+        min_clearance_m: -1.0,
+        iterations: i32::MAX,
+    }
+}
+
+fn stream(name: &str, received: i64) -> StreamStat {
+    StreamStat {
+        name: name.into(),
+        age_s: -1.0,
+        rate_hz: 29.97,
+        received,
+        malformed: -5,
+        dropped: i64::MIN,
+    }
+}
+
+fn samples() -> Vec<Sample> {
+    let image = RgbImage {
+        utime: -1,
+        seq: i64::MAX,
+        width: 640,
+        height: -480,
+        encoding: RgbImage::ENCODING_JPEG,
+        data: vec![0xff, 0xd8, 0xff, 0xe0, 0x00, 0x10, 0x80, 0x7f],
+    };
+    vec![
+        sample(DepthImage {
+            utime: 1_700_000_000_000_001,
+            seq: -3,
+            width: 3,
+            height: 2,
+            fx: 386.123_456_789,
+            fy: -0.000_001,
+            cx: f64::MAX,
+            cy: f64::MIN_POSITIVE,
+            mount_forward_m: 0.3,
+            mount_lateral_m: -0.0125,
+            mount_height_m: 1.0 / 3.0,
+            mount_pitch_rad: std::f64::consts::FRAC_PI_8,
+            data: vec![0, 1, 2, 127, 128, 255, 0xde, 0xad, 0xbe, 0xef, 0, 0],
+        }),
+        sample(image.clone()),
+        sample(RobotState {
+            utime: i64::MIN,
+            x: -12.5,
+            y: 1e-10,
+            yaw: -std::f64::consts::PI,
+            vx: 0.4,
+            vy: -0.05,
+            yaw_rate: 0.8,
+            mode: -7,
+            error_code: i32::MIN,
+        }),
+        sample(VelocityCommand {
+            utime: 42,
+            seq: -42,
+            v: 0.399_999_999_999_999_97,
+            w: -0.8,
+            stop: true,
+            stop_reasons: Telemetry::STOP_ESTOP | Telemetry::STOP_ROBOT_LINK,
+        }),
+        sample(GoalSelection {
+            utime: 9,
+            goal_id: -1_234_567_890_123,
+            name: "cuisine_été_🍳.jpg".into(),
+            image: RgbImage {
+                data: Vec::new(),
+                encoding: RgbImage::ENCODING_RGB8,
+                ..image
+            },
+        }),
+        sample(OperatorCommand {
+            utime: 5,
+            command: OperatorCommand::ESTOP,
+            source: "консоль@хост".into(),
+        }),
+        sample(candidate(
+            -2,
+            &[(0.1, -0.2), (1.0e-30, 3.0e30), (-0.0, 1.0)],
+        )),
+        sample(stream("depth ✓", 1 << 40)),
+        sample(Telemetry {
+            utime: 1,
+            seq: 2,
+            state: Telemetry::STATE_ESTOP,
+            planner_mode: "gradient".into(),
+            stop_reasons: Telemetry::STOP_ESTOP | Telemetry::STOP_GOAL_REACHED,
+            latched_reasons: -1,
+            ttc_s: -1.0,
+            center_m: 2.25,
+            left_m: -1.0,
+            right_m: 0.1,
+            approach_speed_mps: 0.333,
+            emergency: true,
+            suppress_left: false,
+            suppress_right: true,
+            blind: false,
+            v: 0.0,
+            w: -0.0,
+            selected: 1,
+            candidates: vec![candidate(0, &[]), candidate(1, &[(0.5, 0.25), (1.0, 0.7)])],
+            points_x: vec![1.5, -2.0, 0.1],
+            points_y: vec![0.0, 3.0e-8, -4.5],
+            x: 100.5,
+            y: -3.0,
+            yaw: 1.0,
+            goal_id: -1,
+            goal_name: String::new(),
+            goal_distance: -0.5,
+            streams: vec![stream("rgb", 0), stream("", -1)],
+            latency_p50_ms: 4.5,
+            latency_p99_ms: 11.0,
+            semantic_cycle_ms: 120.25,
+            events: vec![
+                "started".into(),
+                String::new(),
+                "e-stop ⛔ by 操作员".into(),
+            ],
+        }),
+    ]
+}
+
+fn python_interpreter() -> PathBuf {
+    if let Some(p) = std::env::var_os("SEMGEONAV_PYTHON") {
+        return PathBuf::from(p);
+    }
+    let home = std::env::var_os("HOME").expect("HOME or SEMGEONAV_PYTHON must be set");
+    PathBuf::from(home).join(".cache/semgeonav/venv/bin/python")
+}
+
+/// Runs `lcm-gen -p` on `bridge/lcm/*.lcm` into `out`.
+fn generate_python(lcm_dir: &Path, out: &Path) {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(lcm_dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "lcm"))
+        .map(|p| PathBuf::from(p.file_name().unwrap()))
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 9, "{files:?}");
+    let output = Command::new("lcm-gen")
+        .arg("-p")
+        .arg("--ppath")
+        .arg(out)
+        .args(&files)
+        .current_dir(lcm_dir)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run lcm-gen (Debian: liblcm-bin): {e}"));
+    assert!(
+        output.status.success(),
+        "lcm-gen failed: {}\n{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+/// Dispatches LCM messages for `budget`, `handle_timeout` slice by slice.
+fn pump(lcm: &mut lcm::Lcm, py: &mut Python, budget: Duration) {
+    let end = Instant::now() + budget;
+    while Instant::now() < end {
+        if let Err(e) = lcm.handle_timeout(Duration::from_millis(20)) {
+            if e.to_string() != "LCM Timeout" {
+                py.fail(&format!("lcm handle: {e}"));
+            }
+        }
+    }
+}
+
+#[test]
+fn python_lcm_gen_classes_agree_with_our_codec() {
+    let start = Instant::now();
+    let until = start + DEADLINE;
+    let lcm_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm");
+    let tmp = TempDir::new("lcm-interop");
+    let gen_dir = tmp.0.join("gen");
+    std::fs::create_dir_all(&gen_dir).unwrap();
+    generate_python(&lcm_dir, &gen_dir);
+
+    let samples = samples();
+    let json: BTreeMap<&str, &serde_json::Value> =
+        samples.iter().map(|s| (s.short, &s.json)).collect();
+    assert_eq!(json.len(), 9);
+    let json_path = tmp.0.join("samples.json");
+    std::fs::write(&json_path, serde_json::to_vec_pretty(&json).unwrap()).unwrap();
+
+    // The velocity command with one fingerprint byte changed.
+    let velocity = samples
+        .iter()
+        .find(|s| s.short == "velocity_command_t")
+        .unwrap();
+    let mut tampered = velocity.bytes.clone();
+    tampered[5] ^= 0x10;
+
+    // Unique per process and run, so parallel tests on the same multicast group never mix.
+    // (LCM channel names are at most 63 bytes: keep it short.)
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    let prefix = format!("SGNIT_{}_{}", std::process::id(), nanos % 1_000_000);
+    let mut lcm = lcm::Lcm::new().unwrap_or_else(|e| {
+        panic!("liblcm: {e} (is multicast routed on loopback? see this file's docs)")
+    });
+    // Echoes (and our own tampered message) by channel.
+    let received: Rc<RefCell<BTreeMap<String, Vec<u8>>>> = Rc::default();
+    let mut channels: Vec<String> = samples
+        .iter()
+        .map(|s| format!("{prefix}_{}_ECHO", s.short))
+        .collect();
+    channels.push(format!("{prefix}_TAMPERED_ECHO"));
+    channels.push(format!("{prefix}_TAMPERED"));
+    for chan in &channels {
+        let (received, chan_name) = (received.clone(), chan.clone());
+        lcm.subscribe(chan, move |m: RawBytes| {
+            received
+                .borrow_mut()
+                .entry(chan_name.clone())
+                .or_insert(m.0);
+        });
+    }
+
+    let python = python_interpreter();
+    assert!(
+        python.exists(),
+        "no Python at {} (set SEMGEONAV_PYTHON, or create the venv with \
+         scripts/python-test-requirements.txt)",
+        python.display()
+    );
+    let mut py = Python::spawn(&python, &[&gen_dir, &lcm_dir, &json_path], &prefix);
+    py.wait_for_line("ready", until);
+
+    // Publish whatever has not been echoed yet, until everything has (Python may miss the
+    // first round while it starts, and UDP may drop).
+    loop {
+        let missing: Vec<&Sample> = {
+            let got = received.borrow();
+            samples
+                .iter()
+                .filter(|s| !got.contains_key(&format!("{prefix}_{}_ECHO", s.short)))
+                .collect()
+        };
+        let tampered_missing = {
+            let got = received.borrow();
+            !got.contains_key(&format!("{prefix}_TAMPERED_ECHO"))
+                || !got.contains_key(&format!("{prefix}_TAMPERED"))
+        };
+        if missing.is_empty() && !tampered_missing {
+            break;
+        }
+        py.check_alive();
+        if Instant::now() > until {
+            let names: Vec<&str> = missing.iter().map(|s| s.short).collect();
+            py.fail(&format!(
+                "no echo in {DEADLINE:?} for {names:?} (tampered pending: {tampered_missing})"
+            ));
+        }
+        for s in &missing {
+            let chan = format!("{prefix}_{}", s.short);
+            if let Err(e) = lcm.publish(&chan, &RawBytes(s.bytes.clone())) {
+                py.fail(&format!("publish {chan}: {e}"));
+            }
+        }
+        if tampered_missing {
+            let chan = format!("{prefix}_TAMPERED");
+            if let Err(e) = lcm.publish(&chan, &RawBytes(tampered.clone())) {
+                py.fail(&format!("publish {chan}: {e}"));
+            }
+        }
+        pump(&mut lcm, &mut py, Duration::from_millis(250));
+    }
+
+    // Every echo: the same bytes, and our decoder gives back the original.
+    let got = received.borrow().clone();
+    let mut problems = Vec::new();
+    for s in &samples {
+        let echo = &got[&format!("{prefix}_{}_ECHO", s.short)];
+        if echo != &s.bytes {
+            problems.push(format!(
+                "{}: Python's re-encoding differs ({} bytes, sent {})",
+                s.short,
+                echo.len(),
+                s.bytes.len()
+            ));
+        }
+        if let Err(e) = (s.check)(echo) {
+            problems.push(format!("{}: {e}", s.short));
+        }
+    }
+    // The tampered message, as liblcm delivered it to us and as Python sent it back.
+    for chan in ["TAMPERED", "TAMPERED_ECHO"] {
+        let bytes = &got[&format!("{prefix}_{chan}")];
+        if bytes != &tampered {
+            problems.push(format!("{chan}: bytes changed in transit"));
+        }
+        match VelocityCommand::decode(bytes) {
+            Err(CodecError::Fingerprint { expected, found }) => {
+                assert_eq!(expected, VelocityCommand::fingerprint());
+                assert_eq!(found.to_be_bytes()[..], tampered[..8]);
+            }
+            other => problems.push(format!("{chan}: our decoder gave {other:?}")),
+        }
+    }
+    if !problems.is_empty() {
+        py.fail(&problems.join("\n"));
+    }
+
+    py.finish(Instant::now() + Duration::from_secs(3));
+    for s in &samples {
+        assert!(
+            py.stdout
+                .iter()
+                .any(|l| l.starts_with(&format!("ok semgeonav.{} ", s.short))),
+            "Python did not report {}: {:?}",
+            s.short,
+            py.stdout
+        );
+    }
+    assert!(
+        py.stdout.iter().any(|l| l.starts_with("ok tampered")),
+        "{:?}",
+        py.stdout
+    );
+    for line in &py.stdout {
+        eprintln!("python: {line}");
+    }
+    let elapsed = start.elapsed();
+    eprintln!("interop exchange took {elapsed:?}");
+    assert!(elapsed < Duration::from_secs(20), "{elapsed:?}");
+}
