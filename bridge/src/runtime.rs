@@ -164,7 +164,7 @@ struct CandidateSet {
 }
 
 enum Event {
-    Depth(Box<DepthFrame>, Instant),
+    Depth(Box<DepthFrame>, i64, Instant),
     State(Pose2, Instant),
     Operator(OperatorInput, String),
     Goal(i64, String),
@@ -254,7 +254,7 @@ impl Runtime {
             self.handler(&ch.depth, Stream::Depth, limits.depth_bytes, |m, at, _| {
                 let msg = msgs::DepthImage::decode(m).map_err(|e| e.to_string())?;
                 let frame = convert::depth_frame(&msg).map_err(|e| e.to_string())?;
-                Ok(Some(Event::Depth(Box::new(frame), at)))
+                Ok(Some(Event::Depth(Box::new(frame), msg.utime, at)))
             }),
             self.handler(&ch.rgb, Stream::Rgb, limits.rgb_bytes, |m, at, shared| {
                 let msg = msgs::RgbImage::decode(m).map_err(|e| e.to_string())?;
@@ -633,10 +633,10 @@ impl Geometric {
 
     fn handle(&mut self, event: Event, hooks: &mut Hooks) -> Result<(), RuntimeError> {
         match event {
-            Event::Depth(frame, at) => {
+            Event::Depth(frame, utime, at) => {
                 self.summary.depth_frames += 1;
                 self.safety.depth(self.secs(at));
-                self.on_depth(&frame, at, hooks)?;
+                self.on_depth(&frame, utime, at, hooks)?;
             }
             Event::State(pose, at) => {
                 self.safety.state(self.secs(at));
@@ -688,6 +688,7 @@ impl Geometric {
     fn on_depth(
         &mut self,
         frame: &DepthFrame,
+        utime: i64,
         received: Instant,
         hooks: &mut Hooks,
     ) -> Result<(), RuntimeError> {
@@ -695,7 +696,7 @@ impl Geometric {
         self.update_reasons(now, hooks)?;
         let Some(pose) = self.pose else {
             self.command = Command::STOP;
-            return self.finish_frame(received, now);
+            return self.finish_frame(utime, received, now);
         };
         match self.planner.perceive(frame, Some(&pose)) {
             Ok((obstacles, risk)) => {
@@ -706,7 +707,7 @@ impl Geometric {
             }
             Err(e) => self.planner_failed(&e.to_string()),
         }
-        self.finish_frame(received, now)
+        self.finish_frame(utime, received, now)
     }
 
     fn plan_on(
@@ -754,9 +755,14 @@ impl Geometric {
         }
     }
 
-    fn finish_frame(&mut self, received: Instant, now: Instant) -> Result<(), RuntimeError> {
+    fn finish_frame(
+        &mut self,
+        utime: i64,
+        received: Instant,
+        now: Instant,
+    ) -> Result<(), RuntimeError> {
         self.update_reasons_quiet(now);
-        self.publish_command(now)?;
+        self.publish(now, utime)?;
         let ms = received.elapsed().as_secs_f64() * 1e3;
         if self.latencies.len() == LATENCY_WINDOW {
             self.latencies.pop_front();
@@ -806,12 +812,19 @@ impl Geometric {
     }
 
     fn publish_command(&mut self, now: Instant) -> Result<(), RuntimeError> {
+        self.publish(now, 0)
+    }
+
+    /// Publishes the current command (a stop while any reason is active); `depth_utime` is the
+    /// capture time of the frame it was planned on, 0 between frames.
+    fn publish(&mut self, now: Instant, depth_utime: i64) -> Result<(), RuntimeError> {
         let stop = self.reasons != 0;
         let cmd = if stop { Command::STOP } else { self.command };
         self.command_seq += 1;
         let msg = msgs::VelocityCommand {
             utime: utime_now(),
             seq: self.command_seq,
+            depth_utime,
             v: cmd.v,
             w: cmd.w,
             stop,

@@ -271,6 +271,7 @@ fn samples() -> Vec<Sample> {
         sample(VelocityCommand {
             utime: 42,
             seq: -42,
+            depth_utime: 1_765_000_000_123_456,
             v: 0.399_999_999_999_999_97,
             w: -0.8,
             stop: true,

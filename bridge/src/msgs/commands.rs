@@ -12,6 +12,7 @@ const VELOCITY_COMMAND_SCHEMA: Schema = Schema {
     members: &[
         Member::scalar("utime", P::Int64),
         Member::scalar("seq", P::Int64),
+        Member::scalar("depth_utime", P::Int64),
         Member::scalar("v", P::Double),
         Member::scalar("w", P::Double),
         Member::scalar("stop", P::Boolean),
@@ -27,6 +28,8 @@ pub struct VelocityCommand {
     pub utime: i64,
     /// Command counter.
     pub seq: i64,
+    /// Capture time of the depth frame the command was planned on (0: sent between frames).
+    pub depth_utime: i64,
     /// Forward speed, m/s.
     pub v: f64,
     /// Yaw rate (positive = left), rad/s.
@@ -43,6 +46,7 @@ impl LcmMessage for VelocityCommand {
     fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
         put_i64(out, self.utime);
         put_i64(out, self.seq);
+        put_i64(out, self.depth_utime);
         put_f64(out, self.v);
         put_f64(out, self.w);
         put_bool(out, self.stop);
@@ -54,6 +58,7 @@ impl LcmMessage for VelocityCommand {
         Ok(Self {
             utime: r.read_i64()?,
             seq: r.read_i64()?,
+            depth_utime: r.read_i64()?,
             v: r.read_f64()?,
             w: r.read_f64()?,
             stop: r.read_bool("stop")?,

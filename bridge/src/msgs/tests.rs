@@ -34,8 +34,8 @@ const LCM_GEN: [(&str, u64, u64); 9] = [
     ),
     (
         "semgeonav.velocity_command_t",
-        0xe70f_e808_f75d_f9cf,
-        0xce1f_d011_eebb_f39f,
+        0x215b_0686_5ef3_8b18,
+        0x42b6_0d0c_bde7_1630,
     ),
     (
         "semgeonav.goal_selection_t",
@@ -561,6 +561,7 @@ fn velocity() -> Vec<u8> {
     VelocityCommand {
         utime: 1,
         seq: 2,
+        depth_utime: 3,
         v: 0.25,
         w: -0.5,
         stop: true,
@@ -599,9 +600,10 @@ fn round_trips() {
 #[test]
 fn velocity_command_bytes() {
     let expected: Vec<u8> = [
-        &0xce1f_d011_eebb_f39fu64.to_be_bytes()[..],
+        &0x42b6_0d0c_bde7_1630u64.to_be_bytes()[..],
         &[0, 0, 0, 0, 0, 0, 0, 1],       // utime = 1
         &[0, 0, 0, 0, 0, 0, 0, 2],       // seq = 2
+        &[0, 0, 0, 0, 0, 0, 0, 3],       // depth_utime = 3
         &[0x3f, 0xd0, 0, 0, 0, 0, 0, 0], // v = 0.25
         &[0xbf, 0xe0, 0, 0, 0, 0, 0, 0], // w = -0.5
         &[1],                            // stop = true
@@ -662,8 +664,8 @@ fn wrong_fingerprint() {
     assert_eq!(
         VelocityCommand::decode(&bytes),
         Err(CodecError::Fingerprint {
-            expected: 0xce1f_d011_eebb_f39f,
-            found: 0xce1f_d010_eebb_f39f,
+            expected: 0x42b6_0d0c_bde7_1630,
+            found: 0x42b6_0d0d_bde7_1630,
         })
     );
     // Another type's message.
@@ -764,7 +766,7 @@ fn invalid_lengths() {
 #[test]
 fn invalid_bool_and_strings() {
     let mut bytes = velocity();
-    let at = 8 + 32;
+    let at = 8 + 40;
     bytes[at] = 2;
     assert_eq!(
         VelocityCommand::decode(&bytes),

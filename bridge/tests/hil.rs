@@ -1,0 +1,288 @@
+//! Hardware-in-the-loop tests over real LCM: the `semgeonav-bridge` binary and the simulated
+//! camera + robot (`semgeonav-bridge sim-robot`) run as separate processes and talk only
+//! through liblcm's UDP multicast on loopback (the test command runs the suite in a private
+//! network namespace with multicast routed on `lo`). Each test uses its own multicast port,
+//! so tests run in parallel without hearing each other. Every wait has a timeout.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+const BRIDGE: &str = env!("CARGO_BIN_EXE_semgeonav-bridge");
+
+/// Stop-reason bits (telemetry_t.STOP_*).
+const STOP_DEPTH_STALE: i64 = 1;
+const STOP_SHUTDOWN: i64 = 128;
+
+struct Rig {
+    dir: PathBuf,
+    config: PathBuf,
+}
+
+impl Rig {
+    /// A scratch folder and a configuration on a multicast port of this test's own.
+    fn new(name: &str, port_offset: u16, extra: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("semgeonav-hil-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let port = 17000 + (std::process::id() % 500) as u16 * 10 + port_offset;
+        let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad");
+        let text = format!(
+            "[lcm]\nurl = \"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304\"\n\
+             [runtime]\nrequire_start = false\n\
+             [semantic]\nmodel_dir = {model:?}\n{extra}"
+        );
+        let config = dir.join("bridge.toml");
+        std::fs::write(&config, text).unwrap();
+        Self { dir, config }
+    }
+
+    fn bridge(&self) -> Child {
+        let log = std::fs::File::create(self.dir.join("bridge.log")).unwrap();
+        Command::new(BRIDGE)
+            .args(["run", "--config"])
+            .arg(&self.config)
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap()
+    }
+
+    fn sim_robot(&self, args: &[&str]) -> Child {
+        let log = std::fs::File::create(self.dir.join("sim-robot.log")).unwrap();
+        Command::new(BRIDGE)
+            .args(["sim-robot", "--config"])
+            .arg(&self.config)
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(log)
+            .spawn()
+            .unwrap()
+    }
+
+    fn logs(&self) -> String {
+        let read = |n: &str| std::fs::read_to_string(self.dir.join(n)).unwrap_or_default();
+        format!(
+            "--- bridge.log\n{}\n--- sim-robot.log\n{}",
+            tail(&read("bridge.log")),
+            tail(&read("sim-robot.log"))
+        )
+    }
+}
+
+impl Drop for Rig {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn tail(s: &str) -> String {
+    let lines: Vec<&str> = s.lines().collect();
+    lines[lines.len().saturating_sub(40)..].join("\n")
+}
+
+fn wait(child: &mut Child, timeout: Duration) -> Option<ExitStatus> {
+    let deadline = Instant::now() + timeout;
+    while Instant::now() < deadline {
+        if let Some(status) = child.try_wait().unwrap() {
+            return Some(status);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
+}
+
+fn terminate(child: &mut Child) -> Option<ExitStatus> {
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success(), "kill -TERM failed");
+    wait(child, Duration::from_secs(10))
+}
+
+/// Waits for the simulated robot's outcome (its JSON line on stdout).
+fn outcome(sim: &mut Child, timeout: Duration, rig: &Rig) -> Value {
+    let status = wait(sim, timeout);
+    if status.is_none() {
+        let _ = sim.kill();
+        panic!(
+            "the simulated robot did not finish in {timeout:?}\n{}",
+            rig.logs()
+        );
+    }
+    let mut out = String::new();
+    sim.stdout.take().unwrap().read_to_string(&mut out).unwrap();
+    assert!(
+        status.unwrap().success(),
+        "sim-robot failed\n{}",
+        rig.logs()
+    );
+    serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out:?}\n{}", rig.logs()))
+}
+
+struct Kill(Child);
+
+impl Drop for Kill {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn bridge_drives_the_simulated_robot_to_the_goal_and_survives_malformed_packets() {
+    let rig = Rig::new("goal", 0, "");
+    let mut bridge = Kill(rig.bridge());
+    let mut sim = rig.sim_robot(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1000",
+        "--time-limit",
+        "60",
+        "--inject-malformed-at",
+        "3",
+    ]);
+    let out = outcome(&mut sim, Duration::from_secs(90), &rig);
+    let logs = rig.logs();
+    assert_eq!(out["success"], true, "{out:#}\n{logs}");
+    assert_eq!(out["collided"], false);
+    // Commands never exceed the hard bounds.
+    let (v, w) = (
+        out["max_abs_v"].as_f64().unwrap(),
+        out["max_abs_w"].as_f64().unwrap(),
+    );
+    assert!(v <= 0.4 + 1e-9 && w <= 0.8 + 1e-9, "v {v} w {w}");
+    assert!(v > 0.3, "the robot walked at speed: {v}");
+    assert_eq!(out["bad_commands"], 0);
+    // Malformed packets were counted per stream and dropped, and the bridge kept driving.
+    assert_eq!(out["malformed_sent"], 5);
+    let malformed: Vec<(String, i64)> =
+        serde_json::from_value(out["telemetry_malformed"].clone()).unwrap();
+    let count = |name: &str| {
+        malformed
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(0, |(_, c)| *c)
+    };
+    assert_eq!(count("depth"), 3, "{malformed:?}\n{logs}");
+    assert_eq!(count("state"), 1, "{malformed:?}");
+    assert_eq!(count("operator"), 1, "{malformed:?}");
+    assert_eq!(out["moving_after_malformed"], true);
+    assert!(
+        logs.contains("malformed"),
+        "the bridge logged the drops\n{logs}"
+    );
+    // Still alive; SIGTERM ends it cleanly.
+    assert!(
+        bridge.0.try_wait().unwrap().is_none(),
+        "bridge exited\n{logs}"
+    );
+    let status = terminate(&mut bridge.0).expect("bridge did not exit on SIGTERM");
+    assert!(status.success(), "{status:?}\n{}", rig.logs());
+}
+
+#[test]
+fn stop_follows_a_stalled_depth_stream_and_sigterm_sends_an_explicit_stop() {
+    let rig = Rig::new("depth", 1, "");
+    let mut bridge = Kill(rig.bridge());
+    let mut sim = rig.sim_robot(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1001",
+        "--time-limit",
+        "14",
+        "--depth-stop-after",
+        "10",
+    ]);
+    // Well after the depth stop, while the simulated robot still listens: terminate the bridge.
+    let started = Instant::now();
+    while started.elapsed() < Duration::from_secs(12) {
+        if sim.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let status = terminate(&mut bridge.0).expect("bridge did not exit on SIGTERM");
+    assert!(status.success(), "{status:?}\n{}", rig.logs());
+    let out = outcome(&mut sim, Duration::from_secs(30), &rig);
+    let logs = rig.logs();
+    assert!(
+        out["max_abs_v"].as_f64().unwrap() > 0.3,
+        "the robot was walking before the depth stream stopped: {out:#}\n{logs}"
+    );
+    let stopped = out["depth_stopped_at_s"].as_f64().expect("depth stopped");
+    let stop = out["stop_after_depth_s"].as_f64().unwrap_or_else(|| {
+        panic!("no stop command after the depth stream stopped\n{out:#}\n{logs}")
+    });
+    let reasons = out["stop_after_depth_reasons"].as_i64().unwrap();
+    assert!(reasons & STOP_DEPTH_STALE != 0, "reasons {reasons}");
+    // The depth deadline is 200 ms; the stop command must follow within 100 ms of it.
+    let delay = stop - stopped;
+    assert!(
+        delay > 0.15 && delay <= 0.2 + 0.1,
+        "stop {delay:.3} s after the last depth frame\n{logs}"
+    );
+    // The last command the robot heard is the bridge's explicit stop on exit.
+    let last = out["last_command"]
+        .as_array()
+        .expect("a last command")
+        .clone();
+    assert_eq!(last[0], true, "{last:?}");
+    assert!(last[1].as_i64().unwrap() & STOP_SHUTDOWN != 0, "{last:?}");
+    assert!(logs.contains("depth stale"), "{logs}");
+}
+
+#[test]
+fn a_bad_configuration_exits_non_zero_naming_the_key() {
+    let rig = Rig::new("config", 2, "[safety]\ndepth_timeout_s = -1\n");
+    for cmd in ["run", "check-config"] {
+        let mut c = Command::new(BRIDGE);
+        c.arg(cmd);
+        if cmd == "run" {
+            c.arg("--config");
+        }
+        let out = c.arg(&rig.config).output().unwrap();
+        assert!(!out.status.success(), "{cmd}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("safety.depth_timeout_s"), "{cmd}: {err}");
+    }
+    let unknown = rig.dir.join("unknown.toml");
+    std::fs::write(&unknown, "[runtime]\ncommand_rate = 30\n").unwrap();
+    let out = Command::new(BRIDGE)
+        .arg("check-config")
+        .arg(&unknown)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("command_rate"));
+    let no_model = rig.dir.join("no-model.toml");
+    std::fs::write(
+        &no_model,
+        "[semantic]\nmodel_dir = \"/nonexistent/model\"\n",
+    )
+    .unwrap();
+    let out = Command::new(BRIDGE)
+        .args(["run", "--config"])
+        .arg(&no_model)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("semantic.model_dir"), "{err}");
+    let ok = Command::new(BRIDGE)
+        .arg("check-config")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/default.toml"))
+        .output()
+        .unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+}
