@@ -8,6 +8,10 @@ need=()
 command -v ip >/dev/null 2>&1 || need+=(iproute2)
 command -v unshare >/dev/null 2>&1 || need+=(util-linux)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+# LCM: the C library the bridge links (through the `lcm` crate) and lcm-gen for the
+# interop test.
+[ -e /usr/include/lcm/lcm.h ] || need+=(liblcm-dev)
+command -v lcm-gen >/dev/null 2>&1 || need+=(liblcm-bin)
 
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" -ne 0 ]; then
@@ -34,7 +38,7 @@ if [ ! -x "$venv/bin/python" ]; then
     echo "setup: creating $venv"
     python3 -m venv "$venv"
 fi
-if ! "$venv/bin/python" -c "import numpy, PIL" >/dev/null 2>&1; then
+if ! "$venv/bin/python" -c "import numpy, PIL, lcm" >/dev/null 2>&1; then
     echo "setup: installing the Python test requirements"
     "$venv/bin/python" -m pip install -q -r scripts/python-test-requirements.txt
 fi

@@ -255,6 +255,8 @@ pub struct SemanticConfig {
     pub threads: usize,
     /// Seed of the diffusion noise.
     pub seed: u64,
+    /// Niceness of the semantic thread (0-19): the geometric loop preempts the model.
+    pub nice: i32,
 }
 
 impl Default for SemanticConfig {
@@ -266,6 +268,7 @@ impl Default for SemanticConfig {
             rate_hz: 4.0,
             threads: 1,
             seed: 0,
+            nice: 10,
         }
     }
 }
@@ -387,6 +390,12 @@ impl BridgeConfig {
             return Err(ConfigError::invalid(
                 "semantic.threads",
                 format!("must be within 1 and 16, got {}", sem.threads),
+            ));
+        }
+        if !(0..=19).contains(&sem.nice) {
+            return Err(ConfigError::invalid(
+                "semantic.nice",
+                format!("must be within 0 and 19, got {}", sem.nice),
             ));
         }
         self.planner.validate().map_err(|e| ConfigError::Invalid {

@@ -36,7 +36,7 @@ use semgeonav_hil::render::RgbImage;
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::config::BridgeConfig;
+use crate::config::{BridgeConfig, SemanticConfig};
 use crate::convert;
 use crate::msgs::{self, LcmMessage};
 use crate::safety::{OperatorInput, SafetyMonitor, reason};
@@ -359,14 +359,7 @@ impl Runtime {
             epoch,
         } = self;
         let needs_goal = source.needs_rgb();
-        let semantic = spawn_semantic(
-            source,
-            oracle_goal,
-            cfg.semantic.rate_hz,
-            cfg.semantic.seed,
-            Arc::clone(&shared),
-            tx,
-        )?;
+        let semantic = spawn_semantic(source, oracle_goal, &cfg.semantic, Arc::clone(&shared), tx)?;
         let mut geo = Geometric::new(&cfg, publisher, Arc::clone(&shared), epoch, needs_goal)?;
         if let Some(f) = hooks.on_ready.as_mut() {
             f();
@@ -389,15 +382,22 @@ impl Runtime {
 fn spawn_semantic(
     mut source: Box<dyn CandidateSource + Send>,
     oracle_goal: Option<Pose2>,
-    rate_hz: f64,
-    seed: u64,
+    cfg: &SemanticConfig,
     shared: Arc<Shared>,
     tx: SyncSender<Event>,
 ) -> Result<JoinHandle<(u64, f64)>, RuntimeError> {
-    let period = Duration::from_secs_f64(1.0 / rate_hz);
+    let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
+    let (seed, nice) = (cfg.seed, cfg.nice);
     std::thread::Builder::new()
         .name("semantic".into())
         .spawn(move || {
+            // Linux niceness is per thread: this one yields to the geometric loop.
+            if nice != 0 {
+                let tid = rustix::thread::gettid();
+                if let Err(e) = rustix::process::setpriority_process(Some(tid), nice) {
+                    tracing::warn!("cannot lower the semantic thread's priority: {e}");
+                }
+            }
             let start = Instant::now();
             let mut next = Instant::now();
             let mut goal_id: Option<i64> = None;

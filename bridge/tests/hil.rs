@@ -4,6 +4,8 @@
 //! network namespace with multicast routed on `lo`). Each test uses its own multicast port,
 //! so tests run in parallel without hearing each other. Every wait has a timeout.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -285,4 +287,61 @@ fn a_bad_configuration_exits_non_zero_naming_the_key() {
         "{}",
         String::from_utf8_lossy(&ok.stderr)
     );
+}
+
+#[test]
+fn the_service_reports_readiness_watchdog_and_stopping_to_systemd() {
+    use std::os::unix::net::UnixDatagram;
+    let rig = Rig::new("notify", 3, "");
+    let socket_path = rig.dir.join("notify.sock");
+    let server = UnixDatagram::bind(&socket_path).unwrap();
+    server
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let log = std::fs::File::create(rig.dir.join("bridge.log")).unwrap();
+    let mut bridge = Kill(
+        Command::new(BRIDGE)
+            .args(["run", "--config"])
+            .arg(&rig.config)
+            .env("NOTIFY_SOCKET", &socket_path)
+            .env("WATCHDOG_USEC", "400000")
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap(),
+    );
+    let mut messages: Vec<String> = Vec::new();
+    let mut buf = [0u8; 256];
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < deadline
+        && messages
+            .iter()
+            .filter(|m| m.as_str() == "WATCHDOG=1")
+            .count()
+            < 3
+    {
+        if let Ok(n) = server.recv(&mut buf) {
+            messages.push(String::from_utf8_lossy(&buf[..n]).into_owned());
+        }
+    }
+    assert!(
+        messages.first().is_some_and(|m| m.starts_with("READY=1")),
+        "{messages:?}\n{}",
+        rig.logs()
+    );
+    assert!(
+        messages
+            .iter()
+            .filter(|m| m.as_str() == "WATCHDOG=1")
+            .count()
+            >= 3,
+        "{messages:?}"
+    );
+    let status = terminate(&mut bridge.0).expect("bridge did not exit on SIGTERM");
+    assert!(status.success());
+    let mut stopping = false;
+    while let Ok(n) = server.recv(&mut buf) {
+        stopping |= &buf[..n] == b"STOPPING=1";
+    }
+    assert!(stopping, "no STOPPING=1 after SIGTERM");
 }

@@ -124,22 +124,61 @@ struct Outgoing {
     bytes: Vec<u8>,
 }
 
-/// Sends payloads through the bus thread. Cheap to clone; `Send`.
+thread_local! {
+    /// This thread's publish-only liblcm instance (UDP providers).
+    static DIRECT: std::cell::RefCell<Option<lcm::Lcm>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Publishes payloads. Cheap to clone; `Send`.
+///
+/// With a UDP provider every publishing thread gets a publish-only liblcm instance of its
+/// own (liblcm opens no receive socket until something subscribes), so a publication goes
+/// out at once from the caller's thread. `memq://` delivers only within one instance, so
+/// there publications are queued to the bus thread, which sends them within a millisecond.
 #[derive(Clone)]
 pub struct Publisher {
     tx: mpsc::Sender<Outgoing>,
+    direct: bool,
+    stats: Arc<BusStats>,
 }
 
 impl Publisher {
-    /// Queues `bytes` (fingerprint + body) for `channel`; the bus thread publishes it
-    /// within about a millisecond.
+    /// Publishes `bytes` (fingerprint + body) on `channel`.
     pub fn publish(&self, channel: &str, bytes: Vec<u8>) -> Result<(), TransportError> {
-        self.tx
-            .send(Outgoing {
-                channel: channel.to_owned(),
-                bytes,
-            })
-            .map_err(|_| TransportError::Closed)
+        if !self.direct {
+            return self
+                .tx
+                .send(Outgoing {
+                    channel: channel.to_owned(),
+                    bytes,
+                })
+                .map_err(|_| TransportError::Closed);
+        }
+        DIRECT.with(|cell| {
+            let mut slot = cell.borrow_mut();
+            if slot.is_none() {
+                let l = lcm::Lcm::new().map_err(|source| TransportError::Open {
+                    url: effective_url().unwrap_or_else(|| LIBLCM_DEFAULT_URL.to_owned()),
+                    source,
+                })?;
+                *slot = Some(l);
+            }
+            let Some(l) = slot.as_mut() else {
+                return Err(TransportError::Closed);
+            };
+            match l.publish(channel, &RawBytes(bytes)) {
+                Ok(()) => {
+                    self.stats.published.fetch_add(1, Ordering::Relaxed);
+                    Ok(())
+                }
+                Err(_) => {
+                    // A refused datagram (full socket buffer) is counted, not fatal: the
+                    // next command follows within one period.
+                    self.stats.publish_errors.fetch_add(1, Ordering::Relaxed);
+                    Ok(())
+                }
+            }
+        })
     }
 }
 
@@ -181,6 +220,7 @@ impl LcmBus {
             }
         }
         let shown_url = actual.unwrap_or_else(|| LIBLCM_DEFAULT_URL.to_owned());
+        let thread_url = shown_url.clone();
         let (tx, rx) = mpsc::channel::<Outgoing>();
         let (ready_tx, ready_rx) = mpsc::sync_channel::<Result<(), TransportError>>(1);
         let stop = Arc::new(AtomicBool::new(false));
@@ -195,7 +235,7 @@ impl LcmBus {
                         Ok(l) => l,
                         Err(source) => {
                             let _ = ready_tx.send(Err(TransportError::Open {
-                                url: shown_url,
+                                url: thread_url,
                                 source,
                             }));
                             return;
@@ -224,8 +264,13 @@ impl LcmBus {
                 ));
             }
         }
+        let direct = shown_url.starts_with("udpm://");
         Ok(Self {
-            publisher: Publisher { tx },
+            publisher: Publisher {
+                tx,
+                direct,
+                stats: Arc::clone(&stats),
+            },
             stop,
             stats,
             thread: Some(thread),

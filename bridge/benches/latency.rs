@@ -1,0 +1,272 @@
+//! Depth frame received -> velocity command published, over LCM on loopback, with the
+//! semantic loop busy on the shipped model.
+//!
+//! The bench is the camera and the robot: it starts `semgeonav-bridge run` as its own process,
+//! publishes odometry and depth frames at 30 Hz, RGB at 10 Hz and the goal image at 1 Hz
+//! (pre-rendered simulator frames of a multi-obstacle scene, so the planner has
+//! obstacles to refine around), and matches every velocity command to the depth frame it was
+//! planned on by its `depth_utime`. The latency is depth frame published -> command received,
+//! both in this process, so it includes two trips through liblcm and the kernel.
+//!
+//! ```text
+//! bash scripts/bench.sh                      # builds, then runs this in a private netns
+//! cargo bench -p semgeonav-bridge --bench latency   (needs multicast on lo)
+//! ```
+//! Without `--bench` (as `cargo test --all-targets` runs it) it measures for 2 s only. It also
+//! times the bridge's per-frame work in-process (packet decode, planner) to split the total.
+
+#![allow(missing_docs)]
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result, bail};
+use semgeonav_bridge::convert;
+use semgeonav_bridge::msgs::{self, LcmMessage};
+use semgeonav_bridge::transport::lcm::{LcmBus, Subscription, URL_ENV};
+use semgeonav_core::geometry::Pose2;
+use semgeonav_hil::render::Renderer;
+use semgeonav_hil::scenario::Scenario;
+
+const URL: &str = "udpm://239.255.76.67:7701?ttl=0&recv_buf_size=4194304";
+
+#[allow(unsafe_code)]
+fn main() -> Result<()> {
+    // SAFETY: first statement of main, before any thread exists.
+    unsafe { std::env::set_var(URL_ENV, URL) };
+    let full = std::env::args().any(|a| a == "--bench");
+    let (warmup, measure) = if full { (4, 30) } else { (3, 2) };
+    run(Duration::from_secs(warmup), Duration::from_secs(measure))
+}
+
+fn utime_now() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as i64)
+}
+
+fn run(warmup: Duration, measure: Duration) -> Result<()> {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = manifest.join("../models/sim-nomad");
+    if !model.join("model.toml").is_file() {
+        bail!("the bench needs the shipped model at {}", model.display());
+    }
+    let dir = std::env::temp_dir().join(format!("semgeonav-latency-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let config = dir.join("bridge.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[lcm]\nurl = \"{URL}\"\n[runtime]\nrequire_start = false\n\
+             [semantic]\nmodel_dir = {model:?}\n"
+        ),
+    )?;
+    let channels = semgeonav_bridge::config::Channels::default();
+
+    // Frames: the robot standing 1.5 m before the first obstacle of a multi-obstacle world.
+    let world = Scenario::Multi.world(1000)?;
+    let mut renderer = Renderer::new(Default::default(), 7)?;
+    let pose = Pose2::new(world.start.x + 1.5, world.start.y, world.start.yaw);
+    let depth_frames: Vec<_> = (0..30)
+        .map(|i| renderer.depth(&world, &pose, i as f64 / 30.0))
+        .collect::<Result<_>>()?;
+    let rgb = convert::rgb_message(&renderer.rgb(&world, &pose), 0, 0).encode()?;
+    let goal = msgs::GoalSelection {
+        utime: utime_now(),
+        goal_id: 1,
+        name: "bench goal".into(),
+        image: convert::rgb_message(&renderer.rgb(&world, &world.goal), 0, 0),
+    }
+    .encode()?;
+
+    let received: Arc<Mutex<HashMap<i64, Instant>>> = Arc::default();
+    let semantic: Arc<Mutex<Vec<f64>>> = Arc::default();
+    let running: Arc<Mutex<(u64, u64)>> = Arc::default();
+    let inside: Arc<Mutex<(f64, f64)>> = Arc::default();
+    let subs = {
+        let received = Arc::clone(&received);
+        let semantic = Arc::clone(&semantic);
+        let running = Arc::clone(&running);
+        let inside = Arc::clone(&inside);
+        vec![
+            Subscription::new(channels.command.clone(), move |b: &[u8], at| {
+                if let Ok(c) = msgs::VelocityCommand::decode(b) {
+                    if c.depth_utime != 0 {
+                        let mut r = received.lock().unwrap_or_else(|e| e.into_inner());
+                        r.entry(c.depth_utime).or_insert(at);
+                    }
+                }
+            }),
+            Subscription::new(channels.telemetry.clone(), move |b: &[u8], _| {
+                if let Ok(t) = msgs::Telemetry::decode(b) {
+                    let mut r = running.lock().unwrap_or_else(|e| e.into_inner());
+                    r.1 += 1;
+                    *inside.lock().unwrap_or_else(|e| e.into_inner()) =
+                        (t.latency_p50_ms, t.latency_p99_ms);
+                    if t.state == msgs::Telemetry::STATE_RUNNING {
+                        r.0 += 1;
+                    }
+                    if t.semantic_cycle_ms > 0.0 {
+                        semantic
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .push(t.semantic_cycle_ms);
+                    }
+                }
+            }),
+        ]
+    };
+    let bus = LcmBus::start(Some(URL), subs)?;
+    let publisher = bus.publisher();
+    let mut bridge = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+        .args(["run", "--config"])
+        .arg(&config)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .context("starting the bridge")?;
+
+    let start = Instant::now();
+    let mut published: Vec<(i64, Instant)> = Vec::new();
+    let (mut tick, mut seq) = (0u64, 0i64);
+    while start.elapsed() < warmup + measure {
+        let t = start.elapsed();
+        seq += 1;
+        let state = msgs::RobotState {
+            utime: utime_now(),
+            x: pose.x,
+            y: pose.y,
+            yaw: pose.yaw,
+            ..Default::default()
+        };
+        publisher.publish(&channels.state, state.encode()?)?;
+        if tick % 3 == 0 {
+            publisher.publish(&channels.rgb, rgb.clone())?;
+        }
+        if tick % 30 == 0 {
+            publisher.publish(&channels.goal, goal.clone())?;
+        }
+        let frame = &depth_frames[tick as usize % depth_frames.len()];
+        let utime = utime_now();
+        let bytes = convert::depth_message(frame, utime, seq).encode()?;
+        let sent = Instant::now();
+        publisher.publish(&channels.depth, bytes)?;
+        if t >= warmup {
+            published.push((utime, sent));
+        }
+        tick += 1;
+        let due = start + Duration::from_secs_f64(tick as f64 / 30.0);
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let _ = Command::new("kill")
+        .args(["-TERM", &bridge.id().to_string()])
+        .status();
+    let _ = bridge.wait();
+    bus.shutdown();
+    let _ = std::fs::remove_dir_all(&dir);
+
+    let received = received.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    let mut ms: Vec<f64> = published
+        .iter()
+        .filter_map(|(u, sent)| {
+            received
+                .get(u)
+                .map(|at| at.saturating_duration_since(*sent).as_secs_f64() * 1e3)
+        })
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    let pick = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
+    if ms.is_empty() {
+        bail!(
+            "no command matched a depth frame ({} frames)",
+            published.len()
+        );
+    }
+    let sem = semantic.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    let sem_mean = sem.iter().sum::<f64>() / sem.len().max(1) as f64;
+    let (run, tele) = *running.lock().unwrap_or_else(|e| e.into_inner());
+    println!(
+        "depth published -> command received over LCM loopback ({} of {} frames matched)",
+        ms.len(),
+        published.len()
+    );
+    println!(
+        "  p50 {:.3} ms   p99 {:.3} ms   max {:.3} ms",
+        pick(0.5),
+        pick(0.99),
+        ms[ms.len() - 1]
+    );
+    println!(
+        "  semantic loop busy: {} cycles seen, {sem_mean:.1} ms mean cycle; running in {run} of {tele} telemetry messages",
+        sem.len()
+    );
+    let (in50, in99) = *inside.lock().unwrap_or_else(|e| e.into_inner());
+    println!(
+        "  inside the bridge (packet received -> command sent, last 256 frames): p50 {in50:.3} ms   p99 {in99:.3} ms"
+    );
+    stages(&depth_frames)?;
+    if ms.len() * 10 < published.len() * 9 {
+        bail!("fewer than 90 % of the depth frames got a command");
+    }
+    Ok(())
+}
+
+/// The bridge's per-frame work without transport, in this process: decoding the packet into
+/// a planner frame, and the planner (perception + refinement + selection) on fan-shaped
+/// candidates.
+fn stages(frames: &[semgeonav_core::geometry::DepthFrame]) -> Result<()> {
+    use semgeonav_core::planner::Planner;
+    use semgeonav_core::{Config, Vec2};
+    let packets: Vec<Vec<u8>> = frames
+        .iter()
+        .enumerate()
+        .map(|(i, f)| convert::depth_message(f, i as i64, i as i64).encode())
+        .collect::<Result<_, _>>()?;
+    let candidates: Vec<Vec<Vec2>> = (0..8)
+        .map(|k| {
+            let a = (k as f64 - 3.5) * 0.12;
+            (1..=8)
+                .map(|j| Vec2::new(a.cos(), a.sin()) * (0.2 * j as f64))
+                .collect()
+        })
+        .collect();
+    let mut planner = Planner::new(Config::default())?;
+    let pose = Pose2::default();
+    let (mut decode, mut plan) = (Vec::new(), Vec::new());
+    for round in 0..10 {
+        for p in &packets {
+            let t0 = Instant::now();
+            let frame = convert::depth_frame(&msgs::DepthImage::decode(p)?)?;
+            let t1 = Instant::now();
+            let (obstacles, risk) = planner.perceive(&frame, Some(&pose))?;
+            planner.plan_on(
+                &obstacles,
+                risk,
+                frame.stamp_s() + round as f64,
+                &candidates,
+                None,
+            )?;
+            let t2 = Instant::now();
+            decode.push((t1 - t0).as_secs_f64() * 1e3);
+            plan.push((t2 - t1).as_secs_f64() * 1e3);
+        }
+    }
+    for v in [&mut decode, &mut plan] {
+        v.sort_by(f64::total_cmp);
+    }
+    let q = |v: &[f64], q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+    println!(
+        "  per-frame work in-process: decode {:.3} / {:.3} ms, planner (full) {:.3} / {:.3} ms (p50 / p99)",
+        q(&decode, 0.5),
+        q(&decode, 0.99),
+        q(&plan, 0.5),
+        q(&plan, 0.99)
+    );
+    Ok(())
+}
