@@ -28,6 +28,8 @@ else
 fi
 
 echo "== tests (private network namespace)"
+# The LCM interop test runs lcm-gen's Python classes with the official lcm package.
+export SEMGEONAV_PYTHON="$venv/bin/python"
 exec unshare --net -- bash -c '
     set -euo pipefail
     ip link set lo up

@@ -12,7 +12,8 @@
 //! bash scripts/bench.sh                      # builds, then runs this in a private netns
 //! cargo bench -p semgeonav-bridge --bench latency   (needs multicast on lo)
 //! ```
-//! Without `--bench` (as `cargo test --all-targets` runs it) it measures for 2 s only. It also
+//! Without `--bench` (as `cargo test --all-targets` runs it) it measures for 2 s only;
+//! `SEMGEONAV_BENCH_SECONDS` sets the measurement time (a soak for the memory figures). It also
 //! times the bridge's per-frame work in-process (packet decode, planner) to split the total.
 
 #![allow(missing_docs)]
@@ -38,7 +39,14 @@ fn main() -> Result<()> {
     // SAFETY: first statement of main, before any thread exists.
     unsafe { std::env::set_var(URL_ENV, URL) };
     let full = std::env::args().any(|a| a == "--bench");
-    let (warmup, measure) = if full { (4, 30) } else { (3, 2) };
+    let (warmup, mut measure) = if full { (4, 30) } else { (3, 2) };
+    // A longer soak: SEMGEONAV_BENCH_SECONDS=600 cargo bench ... (memory stays flat).
+    if let Some(s) = std::env::var("SEMGEONAV_BENCH_SECONDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        measure = s;
+    }
     run(Duration::from_secs(warmup), Duration::from_secs(measure))
 }
 
@@ -131,6 +139,7 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
 
     let start = Instant::now();
     let mut published: Vec<(i64, Instant)> = Vec::new();
+    let mut rss_start = None;
     let (mut tick, mut seq) = (0u64, 0i64);
     while start.elapsed() < warmup + measure {
         let t = start.elapsed();
@@ -156,6 +165,7 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
         publisher.publish(&channels.depth, bytes)?;
         if t >= warmup {
             published.push((utime, sent));
+            rss_start = rss_start.or_else(|| rss_kib(bridge.id()));
         }
         tick += 1;
         let due = start + Duration::from_secs_f64(tick as f64 / 30.0);
@@ -164,6 +174,7 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
         }
     }
     std::thread::sleep(Duration::from_millis(200));
+    let rss_end = rss_kib(bridge.id());
     let _ = Command::new("kill")
         .args(["-TERM", &bridge.id().to_string()])
         .status();
@@ -210,6 +221,13 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
     println!(
         "  inside the bridge (packet received -> command sent, last 256 frames): p50 {in50:.3} ms   p99 {in99:.3} ms"
     );
+    if let (Some(a), Some(b)) = (rss_start, rss_end) {
+        println!(
+            "  bridge resident memory: {:.1} MiB after warm-up, {:.1} MiB at the end",
+            a as f64 / 1024.0,
+            b as f64 / 1024.0
+        );
+    }
     stages(&depth_frames)?;
     if ms.len() * 10 < published.len() * 9 {
         bail!("fewer than 90 % of the depth frames got a command");
@@ -269,4 +287,13 @@ fn stages(frames: &[semgeonav_core::geometry::DepthFrame]) -> Result<()> {
         q(&plan, 0.99)
     );
     Ok(())
+}
+
+/// Resident set size of process `pid`, KiB.
+fn rss_kib(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }

@@ -24,7 +24,7 @@ use clap::{Args, Parser, Subcommand};
 use semgeonav_bridge::config::{BridgeConfig, SourceKind};
 use semgeonav_bridge::msgs::Telemetry;
 use semgeonav_bridge::notify::Notifier;
-use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime};
+use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime, send_stops};
 use semgeonav_bridge::safety::reason;
 use semgeonav_bridge::sim::{self, SimConfig, SimOutcome};
 use semgeonav_bridge::transport::lcm::{LcmBus, URL_ENV};
@@ -101,6 +101,9 @@ struct SimArgs {
     /// No live status line.
     #[arg(long)]
     quiet: bool,
+    /// Exit with status 2 unless the robot reaches the goal.
+    #[arg(long)]
+    expect_goal: bool,
 }
 
 #[derive(Debug, Args)]
@@ -226,7 +229,13 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
     }
     set_lcm_url(&cfg.lcm.url);
     let shutdown = shutdown_flag()?;
-    let source = model_source(&cfg)?;
+    let source = match model_source(&cfg) {
+        Ok(s) => s,
+        Err(e) => {
+            fail_safe(&cfg);
+            return Err(e);
+        }
+    };
     let runtime = Runtime::new(cfg.clone(), source, None)?;
     let bus = LcmBus::start(Some(&cfg.lcm.url), runtime.subscriptions()).context("opening LCM")?;
     let notifier = Notifier::from_env().map(|n| Arc::new(Mutex::new(n)));
@@ -253,6 +262,26 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
         "bridge stopped"
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Tells the robot to stop when the bridge cannot start (best effort: the error that made it
+/// fail is what gets reported).
+fn fail_safe(cfg: &BridgeConfig) {
+    match LcmBus::start(Some(&cfg.lcm.url), Vec::new()) {
+        Ok(bus) => {
+            let reasons = reason::PLANNER_ERROR | reason::SHUTDOWN;
+            if let Err(e) = send_stops(
+                cfg,
+                &bus.publisher(),
+                reasons,
+                cfg.runtime.exit_stop_repeats,
+            ) {
+                tracing::error!("could not send the stop commands: {e}");
+            }
+            bus.shutdown();
+        }
+        Err(e) => tracing::error!("could not open LCM to send a stop: {e}"),
+    }
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
@@ -396,7 +425,7 @@ fn sim_main(args: SimArgs) -> Result<ExitCode> {
     let summary = summary?;
     let outcome = outcome?;
     report(&outcome, &summary, args.json)?;
-    Ok(if outcome.success {
+    Ok(if outcome.success || !args.expect_goal {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(2)

@@ -275,11 +275,15 @@ impl Runtime {
             ),
             self.handler(&ch.goal, Stream::Goal, limits.goal_bytes, |m, _, shared| {
                 let msg = msgs::GoalSelection::decode(m).map_err(|e| e.to_string())?;
-                let image = convert::rgb_image(&msg.image).map_err(|e| e.to_string())?;
-                let mut slot = lock(&shared.goal);
-                if slot.as_ref().is_some_and(|g| g.id == msg.goal_id) {
+                // Senders repeat the current goal; only a new id is decoded and applied.
+                if lock(&shared.goal)
+                    .as_ref()
+                    .is_some_and(|g| g.id == msg.goal_id)
+                {
                     return Ok(None);
                 }
+                let image = convert::rgb_image(&msg.image).map_err(|e| e.to_string())?;
+                let mut slot = lock(&shared.goal);
                 *slot = Some(Goal {
                     id: msg.goal_id,
                     image,
@@ -505,6 +509,32 @@ struct Geometric {
     goal: Option<(i64, String)>,
     last_semantic_error: Option<Instant>,
     summary: RunSummary,
+}
+
+/// Publishes `repeats` explicit stop commands with `reasons` on the configured command
+/// channel: what the process sends when it cannot run at all (for example a model that does
+/// not load), so the robot is told to stop rather than left on its last command.
+pub fn send_stops(
+    cfg: &BridgeConfig,
+    publisher: &Publisher,
+    reasons: u32,
+    repeats: u32,
+) -> Result<(), RuntimeError> {
+    for seq in 0..repeats.max(1) {
+        let msg = msgs::VelocityCommand {
+            utime: utime_now(),
+            seq: i64::from(seq) + 1,
+            stop: true,
+            stop_reasons: reasons as i32,
+            ..Default::default()
+        };
+        let bytes = msg
+            .encode()
+            .map_err(|e| RuntimeError::Encode(format!("command: {e}")))?;
+        publisher.publish(&cfg.lcm.channels.command, bytes)?;
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(())
 }
 
 fn utime_now() -> i64 {

@@ -152,6 +152,11 @@ fn bridge_drives_the_simulated_robot_to_the_goal_and_survives_malformed_packets(
     let out = outcome(&mut sim, Duration::from_secs(90), &rig);
     let logs = rig.logs();
     assert_eq!(out["success"], true, "{out:#}\n{logs}");
+    eprintln!(
+        "goal reached in {:.2} s, min clearance {:.3} m",
+        out["time_s"].as_f64().unwrap(),
+        out["min_clearance_m"].as_f64().unwrap()
+    );
     assert_eq!(out["collided"], false);
     // Commands never exceed the hard bounds.
     let (v, w) = (
@@ -226,6 +231,7 @@ fn stop_follows_a_stalled_depth_stream_and_sigterm_sends_an_explicit_stop() {
     assert!(reasons & STOP_DEPTH_STALE != 0, "reasons {reasons}");
     // The depth deadline is 200 ms; the stop command must follow within 100 ms of it.
     let delay = stop - stopped;
+    eprintln!("last depth frame -> stop command: {:.1} ms", delay * 1e3);
     assert!(
         delay > 0.15 && delay <= 0.2 + 0.1,
         "stop {delay:.3} s after the last depth frame\n{logs}"
@@ -344,4 +350,45 @@ fn the_service_reports_readiness_watchdog_and_stopping_to_systemd() {
         stopping |= &buf[..n] == b"STOPPING=1";
     }
     assert!(stopping, "no STOPPING=1 after SIGTERM");
+}
+
+#[test]
+fn a_corrupt_model_is_refused_with_a_clear_error_and_stop_commands() {
+    let rig = Rig::new("corrupt", 4, "");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad");
+    let corrupt = rig.dir.join("model");
+    std::fs::create_dir_all(&corrupt).unwrap();
+    for entry in std::fs::read_dir(&model).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_owned();
+        if path.extension().is_some_and(|e| e == "onnx") {
+            std::fs::write(corrupt.join(&name), b"\x08\x07not a protobuf").unwrap();
+        } else if path.extension().is_some_and(|e| e == "toml") {
+            std::fs::copy(&path, corrupt.join(&name)).unwrap();
+        }
+    }
+    let text = std::fs::read_to_string(&rig.config)
+        .unwrap()
+        .replace(&format!("{model:?}"), &format!("{corrupt:?}"));
+    std::fs::write(&rig.config, text).unwrap();
+    // The simulated robot listens for the bridge's commands.
+    let mut sim = rig.sim_robot(&["--scenario", "free", "--no-goal", "--time-limit", "4"]);
+    std::thread::sleep(Duration::from_millis(800));
+    let out = Command::new(BRIDGE)
+        .args(["run", "--config"])
+        .arg(&rig.config)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("semantic.model_dir") && err.contains(".onnx"),
+        "{err}"
+    );
+    let result = outcome(&mut sim, Duration::from_secs(20), &rig);
+    let last = result["last_command"]
+        .as_array()
+        .expect("stop commands arrived");
+    assert_eq!(last[0], true, "{result:#}");
+    assert!(last[1].as_i64().unwrap() & STOP_SHUTDOWN != 0, "{result:#}");
 }

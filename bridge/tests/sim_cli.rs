@@ -1,0 +1,57 @@
+//! The main job's path: `semgeonav-bridge sim` runs the runtime and the simulated robot in
+//! one process over liblcm's in-process provider (`memq://`, no network at all).
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::process::Command;
+
+#[test]
+fn sim_runs_the_runtime_against_the_simulator_in_process() {
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+        .args([
+            "sim",
+            "--scenario",
+            "single",
+            "--seed",
+            "1000",
+            "--time-limit",
+            "6",
+            "--quiet",
+            "--json",
+        ])
+        .env_remove("LCM_DEFAULT_URL")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("candidates: learned model"),
+        "the shipped model is used and said so: {stderr}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let sim = &v["sim"];
+    let bridge = &v["bridge"];
+    assert_eq!(sim["collided"], false, "{v:#}");
+    assert_eq!(
+        sim["timed_out"], true,
+        "6 s is too short for the goal: {v:#}"
+    );
+    assert!(sim["path_length_m"].as_f64().unwrap() > 1.5, "{v:#}");
+    assert!(sim["max_abs_v"].as_f64().unwrap() <= 0.4 + 1e-9);
+    assert!(sim["max_abs_w"].as_f64().unwrap() <= 0.8 + 1e-9);
+    assert_eq!(bridge["planner_errors"], 0, "{v:#}");
+    assert!(bridge["frames_planned"].as_u64().unwrap() > 60, "{v:#}");
+    assert!(bridge["semantic_cycles"].as_u64().unwrap() > 10, "{v:#}");
+    assert_eq!(bridge["malformed"], serde_json::json!([0, 0, 0, 0, 0, 0]));
+}
+
+#[test]
+fn sim_names_a_bad_scenario_file() {
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+        .args(["sim", "--world", "/nonexistent/world.toml", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("/nonexistent/world.toml"), "{stderr}");
+}
