@@ -140,6 +140,7 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
     let start = Instant::now();
     let mut published: Vec<(i64, Instant)> = Vec::new();
     let mut rss_start = None;
+    let mut rss_series: Vec<(u64, u64)> = Vec::new();
     let (mut tick, mut seq) = (0u64, 0i64);
     while start.elapsed() < warmup + measure {
         let t = start.elapsed();
@@ -166,6 +167,11 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
         if t >= warmup {
             published.push((utime, sent));
             rss_start = rss_start.or_else(|| rss_kib(bridge.id()));
+            if tick % 1800 == 0 {
+                if let Some(r) = rss_kib(bridge.id()) {
+                    rss_series.push((t.as_secs(), r));
+                }
+            }
         }
         tick += 1;
         let due = start + Duration::from_secs_f64(tick as f64 / 30.0);
@@ -227,6 +233,13 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
             a as f64 / 1024.0,
             b as f64 / 1024.0
         );
+    }
+    if rss_series.len() > 2 {
+        let series: Vec<String> = rss_series
+            .iter()
+            .map(|(t, r)| format!("{t} s {:.1}", *r as f64 / 1024.0))
+            .collect();
+        println!("  resident memory over time (MiB): {}", series.join(", "));
     }
     stages(&depth_frames)?;
     if ms.len() * 10 < published.len() * 9 {

@@ -349,10 +349,10 @@ impl BridgeConfig {
                 format!("must be within 20 and 50 Hz, got {}", rt.command_hz),
             ));
         }
-        if !(rt.telemetry_hz > 0.0 && rt.telemetry_hz <= 100.0) {
+        if !(0.1..=100.0).contains(&rt.telemetry_hz) {
             return Err(ConfigError::invalid(
                 "runtime.telemetry_hz",
-                format!("must be within (0, 100] Hz, got {}", rt.telemetry_hz),
+                format!("must be within 0.1 and 100 Hz, got {}", rt.telemetry_hz),
             ));
         }
         for (key, value) in [
@@ -380,10 +380,10 @@ impl BridgeConfig {
                 format!("must be within 1 and 64, got {}", sem.samples),
             ));
         }
-        if !(sem.rate_hz > 0.0 && sem.rate_hz <= 30.0) {
+        if !(0.1..=30.0).contains(&sem.rate_hz) {
             return Err(ConfigError::invalid(
                 "semantic.rate_hz",
-                format!("must be within (0, 30] Hz, got {}", sem.rate_hz),
+                format!("must be within 0.1 and 30 Hz, got {}", sem.rate_hz),
             ));
         }
         if !(1..=16).contains(&sem.threads) {

@@ -148,8 +148,10 @@ pub fn rgb_image(m: &msgs::RgbImage) -> Result<RgbImage, InputError> {
 
 fn decode_jpeg(bytes: &[u8], w: usize, h: usize) -> Result<Vec<u8>, InputError> {
     let mut dec = jpeg_decoder::Decoder::new(bytes);
-    let pixels = dec
-        .decode()
+    // The header is checked against the message before any pixel buffer is allocated, and
+    // the decoder may not allocate more than the message's size needs.
+    dec.set_max_decoding_buffer_size(w * h * 3);
+    dec.read_info()
         .map_err(|e| InputError::Encoding(format!("JPEG: {e}")))?;
     let info = dec
         .info()
@@ -160,6 +162,9 @@ fn decode_jpeg(bytes: &[u8], w: usize, h: usize) -> Result<Vec<u8>, InputError> 
             info.width, info.height
         )));
     }
+    let pixels = dec
+        .decode()
+        .map_err(|e| InputError::Encoding(format!("JPEG: {e}")))?;
     match info.pixel_format {
         jpeg_decoder::PixelFormat::RGB24 => Ok(pixels),
         jpeg_decoder::PixelFormat::L8 => Ok(pixels.iter().flat_map(|&g| [g, g, g]).collect()),

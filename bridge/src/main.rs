@@ -119,6 +119,9 @@ struct SimRobotArgs {
     /// Fault injection: publish malformed packets at this time, seconds.
     #[arg(long, value_name = "SECONDS")]
     inject_malformed_at: Option<f64>,
+    /// Operator commands to send, e.g. `2:start,5:estop,7:start` (seconds:start|stop|estop).
+    #[arg(long, value_name = "SCRIPT", value_parser = parse_operator_script)]
+    operator: Option<OperatorScript>,
     /// Do not send the goal image.
     #[arg(long)]
     no_goal: bool,
@@ -236,7 +239,13 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
             return Err(e);
         }
     };
-    let runtime = Runtime::new(cfg.clone(), source, None)?;
+    let runtime = match Runtime::new(cfg.clone(), source, None) {
+        Ok(r) => r,
+        Err(e) => {
+            fail_safe(&cfg);
+            return Err(e.into());
+        }
+    };
     let bus = LcmBus::start(Some(&cfg.lcm.url), runtime.subscriptions()).context("opening LCM")?;
     let notifier = Notifier::from_env().map(|n| Arc::new(Mutex::new(n)));
     let hooks = Hooks {
@@ -487,7 +496,7 @@ fn report(outcome: &SimOutcome, summary: &RunSummary, json: bool) -> Result<()> 
     );
     println!(
         "stops:           {}{}",
-        summary.stops.len(),
+        summary.stop_count,
         if summary.stops.is_empty() {
             String::new()
         } else {
@@ -508,7 +517,42 @@ fn report(outcome: &SimOutcome, summary: &RunSummary, json: bool) -> Result<()> 
     Ok(())
 }
 
+/// Timed operator commands for `sim-robot --operator`.
+#[derive(Debug, Clone)]
+struct OperatorScript(Vec<(f64, i8)>);
+
+fn parse_operator_script(text: &str) -> Result<OperatorScript, String> {
+    use semgeonav_bridge::msgs::OperatorCommand as Op;
+    let mut steps = Vec::new();
+    for item in text.split(',') {
+        let (at, what) = item
+            .split_once(':')
+            .ok_or_else(|| format!("{item:?}: expected SECONDS:start|stop|estop"))?;
+        let at: f64 = at
+            .trim()
+            .parse()
+            .map_err(|e| format!("{item:?}: bad time: {e}"))?;
+        let command = match what.trim() {
+            "start" => Op::START,
+            "stop" => Op::STOP,
+            "estop" => Op::ESTOP,
+            other => return Err(format!("{other:?}: expected start, stop or estop")),
+        };
+        if steps.last().is_some_and(|&(t, _)| at < t) {
+            return Err(format!("{item:?}: times must not decrease"));
+        }
+        steps.push((at, command));
+    }
+    Ok(OperatorScript(steps))
+}
+
 fn sim_robot(args: SimRobotArgs) -> Result<ExitCode> {
+    if !(1.0..=120.0).contains(&args.camera_hz) {
+        bail!(
+            "--camera-hz must be within 1 and 120, got {}",
+            args.camera_hz
+        );
+    }
     let cfg = BridgeConfig::load(&args.config)?;
     let world = world_of(&args.world)?;
     set_lcm_url(&cfg.lcm.url);
@@ -525,6 +569,7 @@ fn sim_robot(args: SimRobotArgs) -> Result<ExitCode> {
         publish_goal: !args.no_goal,
         depth_stop_after_s: args.depth_stop_after,
         malformed_at_s: args.inject_malformed_at,
+        operator: args.operator.map(|o| o.0).unwrap_or_default(),
         oversized_bytes: cfg.lcm.limits.depth_bytes + 1024,
         ..SimConfig::default()
     };

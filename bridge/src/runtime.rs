@@ -48,12 +48,15 @@ const QUEUE: usize = 64;
 const LATENCY_WINDOW: usize = 256;
 /// Recent events kept for telemetry.
 const EVENTS_KEPT: usize = 16;
+/// Stops listed in the run summary (all are counted).
+pub const STOPS_KEPT: usize = 32;
 /// Obstacle points sent in telemetry at most.
 const TELEMETRY_POINTS: usize = 400;
 /// RGB frames older than this are not used by the semantic loop, seconds.
 const RGB_MAX_AGE_S: f64 = 1.0;
 
-/// Runtime failures (the robot has been sent a stop when these return).
+/// Runtime failures. When [`Runtime::run`] returns one, it has already tried to send the
+/// exit stops.
 #[derive(Debug, Error)]
 pub enum RuntimeError {
     /// The transport failed.
@@ -143,10 +146,35 @@ struct Goal {
 #[derive(Debug, Default)]
 struct Shared {
     streams: [StreamCounters; 6],
-    rgb: Mutex<Option<(RgbImage, Instant)>>,
+    /// The latest RGB frame, the odometry pose when it arrived, and its arrival time.
+    rgb: Mutex<Option<RgbSlot>>,
     pose: Mutex<Option<Pose2>>,
     goal: Mutex<Option<Goal>>,
+    /// E-stops received so far: set by the bus thread the moment one arrives, read by the
+    /// geometric loop before every command, so an e-stop never waits in the queue.
+    estops: AtomicU64,
     stop: AtomicBool,
+}
+
+#[derive(Debug, Clone)]
+struct RgbSlot {
+    image: RgbImage,
+    pose: Option<Pose2>,
+    at: Instant,
+}
+
+/// Longest goal name or operator source kept, bytes.
+const MAX_LABEL: usize = 128;
+
+fn label(text: String) -> String {
+    if text.len() <= MAX_LABEL {
+        return text;
+    }
+    let mut end = MAX_LABEL;
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}...", &text[..end])
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -158,7 +186,10 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 #[derive(Debug, Clone)]
 struct CandidateSet {
     trajectories: Vec<Trajectory>,
+    /// Odometry pose the candidates' frame is at (the pose when their RGB frame arrived).
     pose: Pose2,
+    /// The goal they head for (-1: a source without goal images).
+    goal_id: i64,
     distance: Option<f64>,
     cycle_ms: f64,
 }
@@ -166,7 +197,8 @@ struct CandidateSet {
 enum Event {
     Depth(Box<DepthFrame>, i64, Instant),
     State(Pose2, Instant),
-    Operator(OperatorInput, String),
+    /// Operator input; e-stops carry their number in `Shared::estops`.
+    Operator(OperatorInput, String, u64),
     Goal(i64, String),
     Candidates(Box<CandidateSet>, Instant),
     SemanticError(String),
@@ -177,13 +209,17 @@ enum Event {
 pub struct RunSummary {
     /// Depth frames received.
     pub depth_frames: u64,
+    /// Depth frames skipped because a newer one was already queued.
+    pub depth_skipped: u64,
     /// Frames the planner planned on.
     pub frames_planned: u64,
     /// Planner errors.
     pub planner_errors: u64,
     /// Velocity commands published.
     pub commands: u64,
-    /// Times the robot was stopped after running, with the reasons.
+    /// Times the robot was stopped after running.
+    pub stop_count: u64,
+    /// The reasons of the first [`STOPS_KEPT`] of them.
     pub stops: Vec<String>,
     /// Depth frame received -> command queued, milliseconds: median.
     pub latency_p50_ms: f64,
@@ -258,8 +294,9 @@ impl Runtime {
             }),
             self.handler(&ch.rgb, Stream::Rgb, limits.rgb_bytes, |m, at, shared| {
                 let msg = msgs::RgbImage::decode(m).map_err(|e| e.to_string())?;
-                let img = convert::rgb_image(&msg).map_err(|e| e.to_string())?;
-                *lock(&shared.rgb) = Some((img, at));
+                let image = convert::rgb_image(&msg).map_err(|e| e.to_string())?;
+                let pose = *lock(&shared.pose);
+                *lock(&shared.rgb) = Some(RgbSlot { image, pose, at });
                 Ok(None)
             }),
             self.handler(
@@ -288,13 +325,13 @@ impl Runtime {
                     id: msg.goal_id,
                     image,
                 });
-                Ok(Some(Event::Goal(msg.goal_id, msg.name)))
+                Ok(Some(Event::Goal(msg.goal_id, label(msg.name))))
             }),
             self.handler(
                 &ch.operator,
                 Stream::Operator,
                 limits.small_bytes,
-                |m, _, _| {
+                |m, _, shared| {
                     let msg = msgs::OperatorCommand::decode(m).map_err(|e| e.to_string())?;
                     let input = match msg.command {
                         msgs::OperatorCommand::START => OperatorInput::Start,
@@ -302,7 +339,12 @@ impl Runtime {
                         msgs::OperatorCommand::ESTOP => OperatorInput::Estop,
                         other => return Err(format!("unknown operator command {other}")),
                     };
-                    Ok(Some(Event::Operator(input, msg.source)))
+                    let n = if input == OperatorInput::Estop {
+                        shared.estops.fetch_add(1, Ordering::SeqCst) + 1
+                    } else {
+                        0
+                    };
+                    Ok(Some(Event::Operator(input, label(msg.source), n)))
                 },
             ),
         ]
@@ -329,10 +371,16 @@ impl Runtime {
             match result {
                 Ok(event) => {
                     counters.good(at);
-                    if let Some(event) = event {
-                        if let Err(TrySendError::Full(_)) = tx.try_send(event) {
-                            counters.dropped.fetch_add(1, Ordering::Relaxed);
-                        }
+                    // Operator input and goal changes are rare and must not be lost: they
+                    // wait for room in the queue (the geometric loop drains it at every
+                    // frame); sensor data is dropped instead when it is full.
+                    let lost = match event {
+                        Some(e @ (Event::Operator(..) | Event::Goal(..))) => tx.send(e).is_err(),
+                        Some(e) => matches!(tx.try_send(e), Err(TrySendError::Full(_))),
+                        None => false,
+                    };
+                    if lost {
+                        counters.dropped.fetch_add(1, Ordering::Relaxed);
                     }
                 }
                 Err(why) => {
@@ -415,21 +463,25 @@ fn spawn_semantic(
                     continue;
                 }
                 next = (next + period).max(now);
-                let Some(pose) = *lock(&shared.pose) else {
-                    continue;
-                };
-                let rgb = if source.needs_rgb() {
-                    let slot = lock(&shared.rgb);
-                    match slot.as_ref() {
-                        Some((img, at))
-                            if now.duration_since(*at).as_secs_f64() <= RGB_MAX_AGE_S =>
-                        {
-                            Some(img.clone())
+                // The candidates' frame is the robot's pose when their input was taken, and
+                // their age counts from then.
+                let (rgb, pose, taken) = if source.needs_rgb() {
+                    let slot = lock(&shared.rgb).clone();
+                    match slot {
+                        Some(RgbSlot {
+                            image,
+                            pose: Some(pose),
+                            at,
+                        }) if now.duration_since(at).as_secs_f64() <= RGB_MAX_AGE_S => {
+                            (Some(image), pose, at)
                         }
                         _ => continue,
                     }
                 } else {
-                    None
+                    let Some(pose) = *lock(&shared.pose) else {
+                        continue;
+                    };
+                    (None, pose, now)
                 };
                 if source.needs_rgb() {
                     let goal = lock(&shared.goal).clone();
@@ -457,10 +509,11 @@ fn spawn_semantic(
                         Box::new(CandidateSet {
                             trajectories,
                             pose,
+                            goal_id: goal_id.unwrap_or(-1),
                             distance: source.goal_distance(),
                             cycle_ms,
                         }),
-                        Instant::now(),
+                        taken,
                     ),
                     Err(e) => Event::SemanticError(format!("{e:#}")),
                 };
@@ -508,6 +561,7 @@ struct Geometric {
     last: LastPlan,
     goal: Option<(i64, String)>,
     last_semantic_error: Option<Instant>,
+    estops_seen: u64,
     summary: RunSummary,
 }
 
@@ -587,6 +641,7 @@ impl Geometric {
             },
             goal: None,
             last_semantic_error: None,
+            estops_seen: 0,
             summary: RunSummary::default(),
         })
     }
@@ -603,7 +658,33 @@ impl Geometric {
         self.events.push_back(line);
     }
 
+    /// The loop, then the exit stops, which are sent whatever ended the loop (a shutdown
+    /// request, a closed queue or an error).
     fn run(
+        &mut self,
+        rx: &Receiver<Event>,
+        shutdown: &AtomicBool,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        let result = self.run_loop(rx, shutdown, hooks);
+        if let Err(e) = &result {
+            tracing::error!("runtime error: {e}");
+        }
+        self.safety.shutdown();
+        self.event("shutting down: stop sent".into());
+        tracing::info!("shutting down: sending stop");
+        let now = Instant::now();
+        self.reasons_changed(self.safety.reasons(self.secs(now)));
+        let mut sent = Ok(());
+        for _ in 0..self.cfg.runtime.exit_stop_repeats.max(1) {
+            sent = sent.and(self.publish_command(Instant::now()));
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let _ = self.publish_telemetry(Instant::now(), hooks);
+        result.and(sent)
+    }
+
+    fn run_loop(
         &mut self,
         rx: &Receiver<Event>,
         shutdown: &AtomicBool,
@@ -626,7 +707,7 @@ impl Geometric {
             }
             let timeout = wake.saturating_duration_since(now);
             match rx.recv_timeout(timeout) {
-                Ok(event) => self.handle(event, hooks)?,
+                Ok(event) => self.handle_all(event, rx, hooks)?,
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => break,
             }
@@ -648,16 +729,36 @@ impl Geometric {
                 f();
             }
         }
-        self.safety.shutdown();
-        self.event("shutting down: stop sent".into());
-        tracing::info!("shutting down: sending stop");
-        let now = Instant::now();
-        self.update_reasons(now, hooks)?;
-        for _ in 0..self.cfg.runtime.exit_stop_repeats.max(1) {
-            self.publish_command(Instant::now())?;
-            std::thread::sleep(Duration::from_millis(5));
+        Ok(())
+    }
+
+    /// Handles `first` and everything else already queued, in order, except that only the
+    /// newest depth frame is planned on: older ones count as received but are skipped, so a
+    /// slow cycle never leaves the loop planning on a backlog of old frames.
+    fn handle_all(
+        &mut self,
+        first: Event,
+        rx: &Receiver<Event>,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        let mut depth: Option<(Box<DepthFrame>, i64, Instant)> = None;
+        let mut next = Some(first);
+        while let Some(event) = next {
+            match event {
+                Event::Depth(frame, utime, at) => {
+                    self.summary.depth_frames += 1;
+                    self.safety.depth(self.secs(at));
+                    if depth.replace((frame, utime, at)).is_some() {
+                        self.summary.depth_skipped += 1;
+                    }
+                }
+                other => self.handle(other, hooks)?,
+            }
+            next = rx.try_recv().ok();
         }
-        self.publish_telemetry(Instant::now(), hooks)?;
+        if let Some((frame, utime, at)) = depth {
+            self.on_depth(&frame, utime, at, hooks)?;
+        }
         Ok(())
     }
 
@@ -673,6 +774,11 @@ impl Geometric {
                 self.pose = Some(pose);
             }
             Event::Candidates(set, at) => {
+                let current_goal = self.goal.as_ref().map_or(-1, |g| g.0);
+                if set.goal_id != current_goal {
+                    // Made for the previous goal while the goal changed.
+                    return Ok(());
+                }
                 self.shared.streams[Stream::Candidates as usize].good(at);
                 self.safety.candidates(self.secs(at));
                 self.candidates = Some(*set);
@@ -688,7 +794,7 @@ impl Geometric {
                     self.last_semantic_error = Some(now);
                 }
             }
-            Event::Operator(input, source) => {
+            Event::Operator(input, source, estop) => {
                 let what = match input {
                     OperatorInput::Start => "start",
                     OperatorInput::Stop => "stop",
@@ -696,6 +802,10 @@ impl Geometric {
                 };
                 tracing::warn!(source = %source, "operator {what}");
                 self.event(format!("operator {what} ({source})"));
+                if input == OperatorInput::Estop {
+                    // Already applied when the fast path saw it.
+                    self.estops_seen = self.estops_seen.max(estop);
+                }
                 self.safety.operator(input);
                 if input != OperatorInput::Start {
                     // Stop now, not at the next tick.
@@ -726,7 +836,7 @@ impl Geometric {
         self.update_reasons(now, hooks)?;
         let Some(pose) = self.pose else {
             self.command = Command::STOP;
-            return self.finish_frame(utime, received, now);
+            return self.finish_frame(utime, received, hooks);
         };
         match self.planner.perceive(frame, Some(&pose)) {
             Ok((obstacles, risk)) => {
@@ -737,7 +847,7 @@ impl Geometric {
             }
             Err(e) => self.planner_failed(&e.to_string()),
         }
-        self.finish_frame(utime, received, now)
+        self.finish_frame(utime, received, hooks)
     }
 
     fn plan_on(
@@ -789,9 +899,11 @@ impl Geometric {
         &mut self,
         utime: i64,
         received: Instant,
-        now: Instant,
+        hooks: &mut Hooks,
     ) -> Result<(), RuntimeError> {
-        self.update_reasons_quiet(now);
+        // Deadlines are checked again after planning, which took time.
+        let now = Instant::now();
+        self.update_reasons(now, hooks)?;
         self.publish(now, utime)?;
         let ms = received.elapsed().as_secs_f64() * 1e3;
         if self.latencies.len() == LATENCY_WINDOW {
@@ -799,13 +911,6 @@ impl Geometric {
         }
         self.latencies.push_back(ms);
         Ok(())
-    }
-
-    fn update_reasons_quiet(&mut self, now: Instant) {
-        let r = self.safety.reasons(self.secs(now));
-        if r != self.reasons {
-            self.reasons_changed(r);
-        }
     }
 
     fn update_reasons(&mut self, now: Instant, hooks: &mut Hooks) -> Result<(), RuntimeError> {
@@ -836,7 +941,10 @@ impl Geometric {
             }
             self.event(format!("stop: {text}"));
             if old == 0 && self.was_running && r != reason::SHUTDOWN {
-                self.summary.stops.push(text);
+                self.summary.stop_count += 1;
+                if self.summary.stops.len() < STOPS_KEPT {
+                    self.summary.stops.push(text);
+                }
             }
         }
     }
@@ -848,7 +956,19 @@ impl Geometric {
     /// Publishes the current command (a stop while any reason is active); `depth_utime` is the
     /// capture time of the frame it was planned on, 0 between frames.
     fn publish(&mut self, now: Instant, depth_utime: i64) -> Result<(), RuntimeError> {
+        let estops = self.shared.estops.load(Ordering::SeqCst);
+        if estops > self.estops_seen {
+            // An e-stop still in the queue: apply it now.
+            self.estops_seen = estops;
+            self.safety.operator(OperatorInput::Estop);
+            tracing::warn!("operator E-STOP");
+            self.reasons_changed(self.safety.reasons(self.secs(now)));
+        }
         let stop = self.reasons != 0;
+        if stop {
+            // What was planned before a stop must not go out when it ends.
+            self.command = Command::STOP;
+        }
         let cmd = if stop { Command::STOP } else { self.command };
         self.command_seq += 1;
         let msg = msgs::VelocityCommand {
@@ -1007,6 +1127,227 @@ fn subsample(obstacles: &ObstacleSet) -> Vec<[f64; 2]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::transport::lcm::Outgoing;
+    use semgeonav_core::Vec2;
+    use semgeonav_core::geometry::{CameraMount, Intrinsics};
+
+    /// Eight straight candidates, no RGB needed.
+    struct Straight;
+
+    impl CandidateSource for Straight {
+        fn name(&self) -> &str {
+            "straight"
+        }
+        fn needs_rgb(&self) -> bool {
+            false
+        }
+        fn reset(&mut self, _seed: u64) {}
+        fn propose(&mut self, _obs: &Observation<'_>) -> anyhow::Result<Vec<Trajectory>> {
+            Ok((0..8)
+                .map(|k| {
+                    (1..=8)
+                        .map(|j| Vec2::new(0.2 * j as f64, 0.01 * (k as f64 - 3.5)))
+                        .collect()
+                })
+                .collect())
+        }
+    }
+
+    /// The runtime driven through its own bus handlers, publishing into memory.
+    struct Harness {
+        subs: Vec<Subscription>,
+        out: Receiver<Outgoing>,
+        shutdown: Arc<AtomicBool>,
+        thread: Option<JoinHandle<Result<RunSummary, RuntimeError>>>,
+        cfg: BridgeConfig,
+        seq: i64,
+    }
+
+    impl Harness {
+        fn new(require_start: bool) -> Self {
+            let mut cfg = BridgeConfig::default();
+            cfg.runtime.require_start = require_start;
+            let rt = Runtime::new(
+                cfg.clone(),
+                Box::new(Straight),
+                Some(Pose2::new(10.0, 0.0, 0.0)),
+            )
+            .unwrap();
+            let subs = rt.subscriptions();
+            let (publisher, out) = Publisher::in_memory();
+            let shutdown = Arc::new(AtomicBool::new(false));
+            let flag = Arc::clone(&shutdown);
+            let thread = std::thread::spawn(move || rt.run(publisher, flag, Hooks::default()));
+            Self {
+                subs,
+                out,
+                shutdown,
+                thread: Some(thread),
+                cfg,
+                seq: 0,
+            }
+        }
+
+        fn feed(&mut self, channel: &str, bytes: &[u8]) {
+            let sub = self.subs.iter_mut().find(|s| s.channel == channel).unwrap();
+            (sub.handler)(bytes, Instant::now());
+        }
+
+        /// One depth frame (a far wall: no obstacle in range) and one odometry state.
+        fn frame(&mut self) -> i64 {
+            self.seq += 1;
+            let state = msgs::RobotState::default().encode().unwrap();
+            let ch = self.cfg.lcm.channels.clone();
+            self.feed(&ch.state, &state);
+            let intr = Intrinsics {
+                width: 80,
+                height: 60,
+                fx: 48.0,
+                fy: 48.0,
+                cx: 40.0,
+                cy: 30.0,
+            };
+            let utime = 1_000_000 + self.seq * 33_333;
+            let frame =
+                DepthFrame::new(vec![8000; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
+            let bytes = convert::depth_message(&frame, utime, self.seq)
+                .encode()
+                .unwrap();
+            self.feed(&ch.depth, &bytes);
+            utime
+        }
+
+        /// Feeds frames at 30 Hz for `secs`.
+        fn run_frames(&mut self, secs: f64) -> i64 {
+            let mut last = 0;
+            let start = Instant::now();
+            while start.elapsed().as_secs_f64() < secs {
+                last = self.frame();
+                std::thread::sleep(Duration::from_millis(33));
+            }
+            last
+        }
+
+        fn operator(&mut self, command: i8) {
+            let msg = msgs::OperatorCommand {
+                utime: 0,
+                command,
+                source: "test".into(),
+            };
+            let ch = self.cfg.lcm.channels.operator.clone();
+            self.feed(&ch, &msg.encode().unwrap());
+        }
+
+        /// The velocity commands published so far, with when they were taken out.
+        fn commands(&self) -> Vec<(msgs::VelocityCommand, Instant)> {
+            self.out
+                .try_iter()
+                .filter(|o| o.channel == self.cfg.lcm.channels.command)
+                .map(|o| {
+                    (
+                        msgs::VelocityCommand::decode(&o.bytes).unwrap(),
+                        Instant::now(),
+                    )
+                })
+                .collect()
+        }
+
+        fn stop(mut self) -> RunSummary {
+            self.shutdown.store(true, Ordering::SeqCst);
+            self.thread.take().unwrap().join().unwrap().unwrap()
+        }
+    }
+
+    #[test]
+    fn stale_depth_stops_at_the_deadline_and_recovery_waits_for_a_fresh_plan() {
+        let mut h = Harness::new(false);
+        h.run_frames(1.5);
+        let moving = h.commands();
+        assert!(
+            moving.iter().any(|(c, _)| !c.stop && c.v > 0.05),
+            "moving before the stall"
+        );
+        // The stall: watch the commands as they come.
+        let stalled = Instant::now();
+        let mut first_stop = None;
+        while stalled.elapsed() < Duration::from_millis(600) {
+            if let Ok(o) = h.out.recv_timeout(Duration::from_millis(5)) {
+                if o.channel == h.cfg.lcm.channels.command {
+                    let c = msgs::VelocityCommand::decode(&o.bytes).unwrap();
+                    if c.stop && first_stop.is_none() {
+                        first_stop = Some((stalled.elapsed(), c.stop_reasons));
+                    }
+                }
+            }
+        }
+        let (after, reasons) = first_stop.expect("a stop after the depth stream stalled");
+        assert!(reasons as u32 & reason::DEPTH_STALE != 0, "{reasons}");
+        assert!(
+            after >= Duration::from_millis(150) && after <= Duration::from_millis(260),
+            "stop {after:?} after the last frame"
+        );
+        // Depth returns: no command planned before the stall goes out again; the first
+        // moving command is planned on a frame sent after the stall.
+        let first_fresh = h.frame();
+        h.run_frames(0.5);
+        let after_recovery = h.commands();
+        let first_moving = after_recovery
+            .iter()
+            .find(|(c, _)| !c.stop && (c.v != 0.0 || c.w != 0.0))
+            .map(|(c, _)| c.clone())
+            .expect("moving again");
+        assert!(
+            first_moving.depth_utime >= first_fresh,
+            "first moving command after recovery came from frame {} (fresh from {first_fresh})",
+            first_moving.depth_utime
+        );
+        let summary = h.stop();
+        assert_eq!(summary.stop_count, 1);
+        assert_eq!(summary.stops[0], "depth stale");
+    }
+
+    #[test]
+    fn estop_takes_effect_at_the_next_command_and_latches_until_start() {
+        let mut h = Harness::new(true);
+        h.run_frames(0.5);
+        assert!(h.commands().iter().all(|(c, _)| c.stop), "not started");
+        h.operator(msgs::OperatorCommand::START);
+        h.run_frames(1.0);
+        assert!(h.commands().iter().any(|(c, _)| !c.stop && c.v > 0.05));
+        h.operator(msgs::OperatorCommand::ESTOP);
+        let utime = h.frame();
+        let cmds = h.commands();
+        let planned = cmds
+            .iter()
+            .find(|(c, _)| c.depth_utime == utime)
+            .map(|(c, _)| c.clone())
+            .unwrap_or_else(|| {
+                // The frame may still be in the loop's queue.
+                std::thread::sleep(Duration::from_millis(50));
+                h.commands()
+                    .into_iter()
+                    .find(|(c, _)| c.depth_utime == utime)
+                    .unwrap()
+                    .0
+            });
+        assert!(planned.stop, "{planned:?}");
+        assert!(planned.stop_reasons as u32 & reason::ESTOP != 0);
+        h.run_frames(0.5);
+        assert!(h.commands().iter().all(|(c, _)| c.stop), "latched");
+        h.operator(msgs::OperatorCommand::START);
+        h.run_frames(1.0);
+        assert!(h.commands().iter().any(|(c, _)| !c.stop), "re-armed");
+        let summary = h.stop();
+        assert_eq!(summary.malformed, [0; 6]);
+    }
+
+    #[test]
+    fn labels_are_truncated_on_a_character_boundary() {
+        assert_eq!(label("goal".into()), "goal");
+        let long = "é".repeat(100);
+        let l = label(long);
+        assert!(l.len() <= MAX_LABEL + 3 && l.ends_with("..."), "{l}");
+    }
 
     #[test]
     fn percentiles_pick_nearest_ranks() {

@@ -13,6 +13,8 @@
 //! | `rgb_hz` | 10 | RGB frame rate |
 //! | `publish_goal` | true | send the goal image |
 //! | `depth_stop_after_s` | none | fault injection: no depth frames after this time |
+//! | `malformed_at_s` | none | fault injection: malformed packets on the input channels |
+//! | `operator` | none | operator commands to send at given times |
 //! | `eval` | `EvalConfig::default()` | camera rate, goal tolerance, time limit, renderer, robot |
 
 use std::sync::Arc;
@@ -47,6 +49,8 @@ pub struct SimConfig {
     /// Fault injection: at this time, publish malformed packets (wrong fingerprint,
     /// truncated, oversized, garbage) on the depth, state and operator channels.
     pub malformed_at_s: Option<f64>,
+    /// Operator commands to send: (time, `OperatorCommand::START` / `STOP` / `ESTOP`).
+    pub operator: Vec<(f64, i8)>,
     /// Size of the oversized depth packet, bytes (above the bridge's `lcm.limits.depth_bytes`).
     pub oversized_bytes: usize,
     /// Seed of the renderer's noise.
@@ -61,6 +65,7 @@ impl Default for SimConfig {
             publish_goal: true,
             depth_stop_after_s: None,
             malformed_at_s: None,
+            operator: Vec::new(),
             oversized_bytes: 5 << 20,
             seed: 0,
         }
@@ -110,6 +115,30 @@ pub struct SimOutcome {
     pub telemetry: u64,
     /// The last command received: (stop, stop reasons).
     pub last_command: Option<(bool, i32)>,
+    /// Per operator command sent: what the bridge did after it.
+    pub operator: Vec<OperatorResponse>,
+    /// Moving commands before the first operator command (with an operator script), and the
+    /// stop reasons of the last command before it.
+    pub moving_before_operator: u64,
+    /// Stop reasons of the last command before the first operator command.
+    pub reasons_before_operator: i32,
+}
+
+/// The bridge's commands after one operator command.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct OperatorResponse {
+    /// `OperatorCommand::START` / `STOP` / `ESTOP`.
+    pub command: i8,
+    /// When it was sent, seconds.
+    pub sent_s: f64,
+    /// When the first stop command after it arrived, seconds.
+    pub first_stop_s: Option<f64>,
+    /// Its stop reasons.
+    pub first_stop_reasons: i32,
+    /// When the first moving command after it arrived, seconds.
+    pub first_move_s: Option<f64>,
+    /// Moving commands until the next operator command.
+    pub moving_commands: u64,
 }
 
 /// Live state for a status line.
@@ -251,6 +280,20 @@ pub fn run(
                     if out.malformed_sent > 0 && !c.stop && c.v > 0.0 {
                         out.moving_after_malformed = true;
                     }
+                    if !cfg.operator.is_empty() && out.operator.is_empty() {
+                        out.moving_before_operator += u64::from(!c.stop);
+                        out.reasons_before_operator = c.stop_reasons;
+                    }
+                    if let Some(r) = out.operator.last_mut().filter(|r| at_s > r.sent_s) {
+                        if c.stop && r.first_stop_s.is_none() {
+                            r.first_stop_s = Some(at_s);
+                            r.first_stop_reasons = c.stop_reasons;
+                        }
+                        if !c.stop {
+                            r.moving_commands += 1;
+                            r.first_move_s.get_or_insert(at_s);
+                        }
+                    }
                     robot.command(Command { v: c.v, w: c.w });
                 }
                 Received::Telemetry(tm) => {
@@ -283,6 +326,22 @@ pub fn run(
         if shutdown.load(Ordering::SeqCst) {
             out.interrupted = true;
             break;
+        }
+        for &(at, command) in &cfg.operator[out.operator.len()..] {
+            if t < at {
+                break;
+            }
+            let msg = msgs::OperatorCommand {
+                utime: utime(start_utime, t),
+                command,
+                source: "sim-robot".into(),
+            };
+            publisher.publish(&channels.operator, msg.encode()?)?;
+            out.operator.push(OperatorResponse {
+                command,
+                sent_s: start.elapsed().as_secs_f64(),
+                ..OperatorResponse::default()
+            });
         }
         seq += 1;
         let state = msgs::RobotState {

@@ -392,3 +392,52 @@ fn a_corrupt_model_is_refused_with_a_clear_error_and_stop_commands() {
     assert_eq!(last[0], true, "{result:#}");
     assert!(last[1].as_i64().unwrap() & STOP_SHUTDOWN != 0, "{result:#}");
 }
+
+#[test]
+fn operator_start_and_a_latched_estop_over_lcm() {
+    const STOP_ESTOP: i64 = 8;
+    const STOP_OPERATOR: i64 = 32;
+    let rig = Rig::new("operator", 5, "");
+    let text = std::fs::read_to_string(&rig.config)
+        .unwrap()
+        .replace("require_start = false", "require_start = true");
+    std::fs::write(&rig.config, text).unwrap();
+    let mut bridge = Kill(rig.bridge());
+    let mut sim = rig.sim_robot(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1002",
+        "--time-limit",
+        "11",
+        "--operator",
+        "4:start,7:estop,9:start",
+    ]);
+    let out = outcome(&mut sim, Duration::from_secs(40), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let ops = out["operator"].as_array().unwrap();
+    assert_eq!(ops.len(), 3, "{out:#}");
+    // Before the first START every command was a stop naming the operator.
+    assert!(out["commands"].as_u64().unwrap() > 50, "{out:#}");
+    assert_eq!(out["moving_before_operator"], 0, "{out:#}");
+    assert!(out["reasons_before_operator"].as_i64().unwrap() & STOP_OPERATOR != 0);
+    let (start, estop, restart) = (&ops[0], &ops[1], &ops[2]);
+    assert!(
+        start["first_move_s"].as_f64().is_some() && start["moving_commands"].as_u64().unwrap() > 20,
+        "the robot moved after START: {start:#}\n{logs}"
+    );
+    // E-stop: a stop naming it follows at once, and nothing moves until the next START.
+    let sent = estop["sent_s"].as_f64().unwrap();
+    let stop = estop["first_stop_s"]
+        .as_f64()
+        .expect("a stop after the e-stop");
+    assert!(stop - sent < 0.1, "e-stop -> stop {:.3} s", stop - sent);
+    assert!(estop["first_stop_reasons"].as_i64().unwrap() & STOP_ESTOP != 0);
+    assert_eq!(estop["moving_commands"], 0, "latched: {estop:#}");
+    assert!(
+        restart["first_move_s"].as_f64().is_some(),
+        "START re-armed: {restart:#}\n{logs}"
+    );
+    assert!(logs.contains("E-STOP"), "{logs}");
+}

@@ -119,9 +119,13 @@ pub struct BusStats {
     pub receive_errors: AtomicU64,
 }
 
-struct Outgoing {
-    channel: String,
-    bytes: Vec<u8>,
+/// A publication: channel and payload.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Outgoing {
+    /// Channel name.
+    pub channel: String,
+    /// Fingerprint + body.
+    pub bytes: Vec<u8>,
 }
 
 thread_local! {
@@ -143,6 +147,18 @@ pub struct Publisher {
 }
 
 impl Publisher {
+    /// A publisher that hands every publication to the returned receiver instead of liblcm
+    /// (for driving the runtime in tests without a network).
+    pub fn in_memory() -> (Self, mpsc::Receiver<Outgoing>) {
+        let (tx, rx) = mpsc::channel();
+        let publisher = Self {
+            tx,
+            direct: false,
+            stats: Arc::default(),
+        };
+        (publisher, rx)
+    }
+
     /// Publishes `bytes` (fingerprint + body) on `channel`.
     pub fn publish(&self, channel: &str, bytes: Vec<u8>) -> Result<(), TransportError> {
         if !self.direct {
