@@ -73,6 +73,20 @@ pub enum RuntimeError {
     Thread(String),
 }
 
+/// Why an input packet was dropped.
+#[derive(Debug, Error)]
+enum Malformed {
+    /// Not a valid encoding of the channel's type.
+    #[error(transparent)]
+    Codec(#[from] msgs::CodecError),
+    /// Decoded, but unusable.
+    #[error(transparent)]
+    Input(#[from] convert::InputError),
+    /// Too large, or an unknown value.
+    #[error("{0}")]
+    Other(String),
+}
+
 /// The input streams, in telemetry order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stream {
@@ -288,13 +302,13 @@ impl Runtime {
         let limits = &self.cfg.lcm.limits;
         vec![
             self.handler(&ch.depth, Stream::Depth, limits.depth_bytes, |m, at, _| {
-                let msg = msgs::DepthImage::decode(m).map_err(|e| e.to_string())?;
-                let frame = convert::depth_frame(&msg).map_err(|e| e.to_string())?;
+                let msg = msgs::DepthImage::decode(m)?;
+                let frame = convert::depth_frame(&msg)?;
                 Ok(Some(Event::Depth(Box::new(frame), msg.utime, at)))
             }),
             self.handler(&ch.rgb, Stream::Rgb, limits.rgb_bytes, |m, at, shared| {
-                let msg = msgs::RgbImage::decode(m).map_err(|e| e.to_string())?;
-                let image = convert::rgb_image(&msg).map_err(|e| e.to_string())?;
+                let msg = msgs::RgbImage::decode(m)?;
+                let image = convert::rgb_image(&msg)?;
                 let pose = *lock(&shared.pose);
                 *lock(&shared.rgb) = Some(RgbSlot { image, pose, at });
                 Ok(None)
@@ -304,14 +318,14 @@ impl Runtime {
                 Stream::State,
                 limits.small_bytes,
                 |m, at, shared| {
-                    let msg = msgs::RobotState::decode(m).map_err(|e| e.to_string())?;
-                    let pose = convert::pose(&msg).map_err(|e| e.to_string())?;
+                    let msg = msgs::RobotState::decode(m)?;
+                    let pose = convert::pose(&msg)?;
                     *lock(&shared.pose) = Some(pose);
                     Ok(Some(Event::State(pose, at)))
                 },
             ),
             self.handler(&ch.goal, Stream::Goal, limits.goal_bytes, |m, _, shared| {
-                let msg = msgs::GoalSelection::decode(m).map_err(|e| e.to_string())?;
+                let msg = msgs::GoalSelection::decode(m)?;
                 // Senders repeat the current goal; only a new id is decoded and applied.
                 if lock(&shared.goal)
                     .as_ref()
@@ -319,7 +333,7 @@ impl Runtime {
                 {
                     return Ok(None);
                 }
-                let image = convert::rgb_image(&msg.image).map_err(|e| e.to_string())?;
+                let image = convert::rgb_image(&msg.image)?;
                 let mut slot = lock(&shared.goal);
                 *slot = Some(Goal {
                     id: msg.goal_id,
@@ -332,12 +346,16 @@ impl Runtime {
                 Stream::Operator,
                 limits.small_bytes,
                 |m, _, shared| {
-                    let msg = msgs::OperatorCommand::decode(m).map_err(|e| e.to_string())?;
+                    let msg = msgs::OperatorCommand::decode(m)?;
                     let input = match msg.command {
                         msgs::OperatorCommand::START => OperatorInput::Start,
                         msgs::OperatorCommand::STOP => OperatorInput::Stop,
                         msgs::OperatorCommand::ESTOP => OperatorInput::Estop,
-                        other => return Err(format!("unknown operator command {other}")),
+                        other => {
+                            return Err(Malformed::Other(format!(
+                                "unknown operator command {other}"
+                            )));
+                        }
                     };
                     let n = if input == OperatorInput::Estop {
                         shared.estops.fetch_add(1, Ordering::SeqCst) + 1
@@ -355,7 +373,7 @@ impl Runtime {
         channel: &str,
         stream: Stream,
         limit: usize,
-        decode: impl Fn(&[u8], Instant, &Shared) -> Result<Option<Event>, String> + Send + 'static,
+        decode: impl Fn(&[u8], Instant, &Shared) -> Result<Option<Event>, Malformed> + Send + 'static,
     ) -> Subscription {
         let shared = Arc::clone(&self.shared);
         let tx = self.tx.clone();
@@ -364,7 +382,10 @@ impl Runtime {
         Subscription::new(channel, move |bytes: &[u8], at: Instant| {
             let counters = &shared.streams[stream as usize];
             let result = if bytes.len() > limit {
-                Err(format!("{} bytes, the limit is {limit}", bytes.len()))
+                Err(Malformed::Other(format!(
+                    "{} bytes, the limit is {limit}",
+                    bytes.len()
+                )))
             } else {
                 decode(bytes, at, &shared)
             };
