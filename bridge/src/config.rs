@@ -8,6 +8,7 @@
 //! | `[runtime]` | command and telemetry rates, operator start |
 //! | `[safety]` | stream deadlines and the planner-error latch |
 //! | `[semantic]` | candidate source (model directory, samples, rate, threads, seed) |
+//! | `[estop]` | serial e-stop (`transport::estop`) |
 //! | `[planner]` | the geometric module: `semgeonav_core::Config` (mode, TTC, cost terms, ...) |
 //!
 //! A missing key takes its default; an unknown key is an error.
@@ -62,6 +63,8 @@ pub struct BridgeConfig {
     pub safety: SafetyConfig,
     /// Semantic module.
     pub semantic: SemanticConfig,
+    /// Serial e-stop.
+    pub estop: crate::transport::estop::EstopConfig,
     /// Geometric module.
     pub planner: semgeonav_core::Config,
 }
@@ -396,6 +399,31 @@ impl BridgeConfig {
             return Err(ConfigError::invalid(
                 "semantic.nice",
                 format!("must be within 0 and 19, got {}", sem.nice),
+            ));
+        }
+        let e = &self.estop;
+        if e.enabled && e.device.is_empty() {
+            return Err(ConfigError::invalid(
+                "estop.device",
+                "must name the serial port",
+            ));
+        }
+        if !(1200..=4_000_000).contains(&e.baud) {
+            return Err(ConfigError::invalid(
+                "estop.baud",
+                format!("must be within 1200 and 4000000, got {}", e.baud),
+            ));
+        }
+        if !(0.05..=2.0).contains(&e.heartbeat_timeout_s) {
+            return Err(ConfigError::invalid(
+                "estop.heartbeat_timeout_s",
+                format!("must be within 0.05 and 2 s, got {}", e.heartbeat_timeout_s),
+            ));
+        }
+        if !(0.05..=10.0).contains(&e.reopen_s) {
+            return Err(ConfigError::invalid(
+                "estop.reopen_s",
+                format!("must be within 0.05 and 10 s, got {}", e.reopen_s),
             ));
         }
         self.planner.validate().map_err(|e| ConfigError::Invalid {

@@ -9,6 +9,7 @@
 //! - [`runtime`]: the semantic and geometric loops.
 //! - [`sim`]: the simulated robot and cameras as an LCM endpoint.
 //! - [`notify`]: systemd readiness and watchdog notifications.
+//! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
 //!
 //! Data flow: depth / RGB / odometry / goal / operator packets -> bus thread (size check,
 //! decode, count malformed) -> geometric queue or latest-value slots -> semantic loop
@@ -20,6 +21,7 @@ pub mod config;
 pub mod convert;
 pub mod msgs;
 pub mod notify;
+pub mod record;
 pub mod runtime;
 pub mod safety;
 pub mod sim;

@@ -54,6 +54,8 @@ enum Command {
     Sim(SimArgs),
     /// Serve the simulated robot and cameras over LCM (for hardware-in-the-loop tests).
     SimRobot(SimRobotArgs),
+    /// Record live RGB and odometry as a visualnav-transformer dataset.
+    Record(RecordArgs),
     /// Validate a configuration file.
     CheckConfig {
         /// Configuration file.
@@ -104,6 +106,28 @@ struct SimArgs {
     /// Exit with status 2 unless the robot reaches the goal.
     #[arg(long)]
     expect_goal: bool,
+}
+
+#[derive(Debug, Args)]
+struct RecordArgs {
+    /// Configuration file (its LCM URL and channels are used).
+    #[arg(long, value_name = "FILE")]
+    config: PathBuf,
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Samples per second.
+    #[arg(long, default_value_t = 4.0)]
+    rate: f64,
+    /// A stream older than this many seconds closes the trajectory.
+    #[arg(long, default_value_t = 0.5)]
+    max_gap: f64,
+    /// Dataset name in data_config.yaml.
+    #[arg(long, default_value = "semgeonav_go2")]
+    name: String,
+    /// Stop after this many seconds (default: until SIGINT / SIGTERM).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
 }
 
 #[derive(Debug, Args)]
@@ -170,6 +194,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Sim(args) => sim_main(args),
         Command::SimRobot(args) => sim_robot(args),
+        Command::Record(args) => record(args),
         Command::CheckConfig { file, print } => {
             let cfg = BridgeConfig::load(&file)?;
             if print {
@@ -515,6 +540,51 @@ fn report(outcome: &SimOutcome, summary: &RunSummary, json: bool) -> Result<()> 
         summary.semantic_cycles, summary.semantic_mean_ms
     );
     Ok(())
+}
+
+fn record(args: RecordArgs) -> Result<ExitCode> {
+    use semgeonav_bridge::record::{RecordConfig, Recorder};
+    let cfg = BridgeConfig::load(&args.config)?;
+    let recorder = Recorder::new(RecordConfig {
+        out: args.out.clone(),
+        rate_hz: args.rate,
+        max_gap_s: args.max_gap,
+        name: args.name,
+        ..RecordConfig::default()
+    })?;
+    set_lcm_url(&cfg.lcm.url);
+    let stop = shutdown_flag()?;
+    let bus = LcmBus::start(
+        Some(&cfg.lcm.url),
+        recorder.subscriptions(&cfg.lcm.channels),
+    )
+    .context("opening LCM")?;
+    if let Some(secs) = args.duration {
+        let stop = Arc::clone(&stop);
+        std::thread::Builder::new()
+            .name("record-timer".into())
+            .spawn(move || {
+                std::thread::sleep(Duration::from_secs_f64(secs.max(0.0)));
+                stop.store(true, Ordering::SeqCst);
+            })
+            .context("starting the timer")?;
+    }
+    tracing::info!(out = %args.out.display(), rate_hz = args.rate, "recording");
+    let mut last_log = Instant::now();
+    let summary = recorder.run(&stop, |s| {
+        if last_log.elapsed() >= Duration::from_secs(10) {
+            tracing::info!(
+                frames = s.frames,
+                trajectories = s.trajectories.len(),
+                "recording"
+            );
+            last_log = Instant::now();
+        }
+    });
+    bus.shutdown();
+    let summary = summary?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Timed operator commands for `sim-robot --operator`.

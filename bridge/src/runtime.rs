@@ -40,6 +40,7 @@ use crate::config::{BridgeConfig, SemanticConfig};
 use crate::convert;
 use crate::msgs::{self, LcmMessage};
 use crate::safety::{OperatorInput, SafetyMonitor, reason};
+use crate::transport::estop::{self, EstopEvent};
 use crate::transport::lcm::{Publisher, Subscription, TransportError};
 
 /// Depth of the geometric loop's queue.
@@ -167,6 +168,8 @@ struct Shared {
     /// E-stops received so far: set by the bus thread the moment one arrives, read by the
     /// geometric loop before every command, so an e-stop never waits in the queue.
     estops: AtomicU64,
+    /// Serial e-stop trips so far (the same fast path).
+    serial_trips: AtomicU64,
     stop: AtomicBool,
 }
 
@@ -216,6 +219,8 @@ enum Event {
     Goal(i64, String),
     Candidates(Box<CandidateSet>, Instant),
     SemanticError(String),
+    /// The serial e-stop; trips carry their number in `Shared::serial_trips`.
+    Estop(EstopEvent, u64),
 }
 
 /// What a run did.
@@ -432,8 +437,31 @@ impl Runtime {
             epoch,
         } = self;
         let needs_goal = source.needs_rgb();
+        let estop = if cfg.estop.enabled {
+            let shared = Arc::clone(&shared);
+            let tx = tx.clone();
+            let stop = Arc::new(AtomicBool::new(false));
+            let thread = estop::spawn(cfg.estop.clone(), Arc::clone(&stop), move |e| {
+                let n = match e {
+                    EstopEvent::Tripped(_) => {
+                        shared.serial_trips.fetch_add(1, Ordering::SeqCst) + 1
+                    }
+                    EstopEvent::Healthy(_) => 0,
+                };
+                // Rare and never to be lost: wait for room in the queue.
+                let _ = tx.send(Event::Estop(e, n));
+            })
+            .map_err(|e| RuntimeError::Thread(e.to_string()))?;
+            Some((thread, stop))
+        } else {
+            None
+        };
         let semantic = spawn_semantic(source, oracle_goal, &cfg.semantic, Arc::clone(&shared), tx)?;
         let mut geo = Geometric::new(&cfg, publisher, Arc::clone(&shared), epoch, needs_goal)?;
+        if cfg.estop.enabled {
+            // Unhealthy until the first heartbeat.
+            geo.safety.hold(reason::SERIAL_ESTOP, true);
+        }
         if let Some(f) = hooks.on_ready.as_mut() {
             f();
         }
@@ -444,6 +472,12 @@ impl Runtime {
         );
         let result = geo.run(&rx, &shutdown, &mut hooks);
         shared.stop.store(true, Ordering::SeqCst);
+        if let Some((thread, stop)) = estop {
+            stop.store(true, Ordering::SeqCst);
+            // Unblocks a reader waiting for room in the queue.
+            drop(rx);
+            let _ = thread.join();
+        }
         let sem_stats = semantic.join().unwrap_or_default();
         let mut summary = geo.summary();
         summary.semantic_cycles = sem_stats.0;
@@ -583,6 +617,7 @@ struct Geometric {
     goal: Option<(i64, String)>,
     last_semantic_error: Option<Instant>,
     estops_seen: u64,
+    serial_trips_seen: u64,
     summary: RunSummary,
 }
 
@@ -663,6 +698,7 @@ impl Geometric {
             goal: None,
             last_semantic_error: None,
             estops_seen: 0,
+            serial_trips_seen: 0,
             summary: RunSummary::default(),
         })
     }
@@ -835,6 +871,25 @@ impl Geometric {
                     self.publish_command(now)?;
                 }
             }
+            Event::Estop(EstopEvent::Tripped(trip), n) => {
+                tracing::error!("serial e-stop: {trip}");
+                self.event(format!("SERIAL E-STOP: {trip}"));
+                self.serial_trips_seen = self.serial_trips_seen.max(n);
+                self.safety.latch(reason::SERIAL_ESTOP);
+                let now = Instant::now();
+                self.update_reasons(now, hooks)?;
+                self.publish_command(now)?;
+            }
+            Event::Estop(EstopEvent::Healthy(healthy), _) => {
+                let text = if healthy {
+                    "serial e-stop healthy (START re-arms)"
+                } else {
+                    "serial e-stop unhealthy"
+                };
+                tracing::warn!("{text}");
+                self.event(text.into());
+                self.safety.hold(reason::SERIAL_ESTOP, !healthy);
+            }
             Event::Goal(id, name) => {
                 tracing::info!(goal_id = id, name = %name, "new goal");
                 self.event(format!("goal {id}: {name}"));
@@ -983,6 +1038,14 @@ impl Geometric {
             self.estops_seen = estops;
             self.safety.operator(OperatorInput::Estop);
             tracing::warn!("operator E-STOP");
+            self.reasons_changed(self.safety.reasons(self.secs(now)));
+        }
+        let trips = self.shared.serial_trips.load(Ordering::SeqCst);
+        if trips > self.serial_trips_seen {
+            self.serial_trips_seen = trips;
+            self.safety.latch(reason::SERIAL_ESTOP);
+            self.safety.hold(reason::SERIAL_ESTOP, true);
+            tracing::error!("serial e-stop tripped");
             self.reasons_changed(self.safety.reasons(self.secs(now)));
         }
         let stop = self.reasons != 0;
@@ -1188,6 +1251,10 @@ mod tests {
         fn new(require_start: bool) -> Self {
             let mut cfg = BridgeConfig::default();
             cfg.runtime.require_start = require_start;
+            Self::with(cfg)
+        }
+
+        fn with(cfg: BridgeConfig) -> Self {
             let rt = Runtime::new(
                 cfg.clone(),
                 Box::new(Straight),
@@ -1292,12 +1359,12 @@ mod tests {
         let stalled = Instant::now();
         let mut first_stop = None;
         while stalled.elapsed() < Duration::from_millis(600) {
-            if let Ok(o) = h.out.recv_timeout(Duration::from_millis(5)) {
-                if o.channel == h.cfg.lcm.channels.command {
-                    let c = msgs::VelocityCommand::decode(&o.bytes).unwrap();
-                    if c.stop && first_stop.is_none() {
-                        first_stop = Some((stalled.elapsed(), c.stop_reasons));
-                    }
+            if let Ok(o) = h.out.recv_timeout(Duration::from_millis(5))
+                && o.channel == h.cfg.lcm.channels.command
+            {
+                let c = msgs::VelocityCommand::decode(&o.bytes).unwrap();
+                if c.stop && first_stop.is_none() {
+                    first_stop = Some((stalled.elapsed(), c.stop_reasons));
                 }
             }
         }
@@ -1360,6 +1427,80 @@ mod tests {
         assert!(h.commands().iter().any(|(c, _)| !c.stop), "re-armed");
         let summary = h.stop();
         assert_eq!(summary.malformed, [0; 6]);
+    }
+
+    #[test]
+    fn the_serial_estop_stops_latches_and_rearms_only_with_a_heartbeat() {
+        use crate::transport::estop::HEARTBEAT;
+        use std::io::Write;
+        let (mut master, slave) = serialport::TTYPort::pair().unwrap();
+        let mut cfg = BridgeConfig::default();
+        cfg.runtime.require_start = false;
+        cfg.estop.enabled = true;
+        cfg.estop.device = serialport::SerialPort::name(&slave).unwrap();
+        let mut h = Harness::with(cfg);
+        // Frames and heartbeats together, `secs` long.
+        let drive = |h: &mut Harness, master: &mut serialport::TTYPort, secs: f64, beat: bool| {
+            let start = Instant::now();
+            while start.elapsed().as_secs_f64() < secs {
+                h.frame();
+                if beat {
+                    master.write_all(&HEARTBEAT).unwrap();
+                }
+                std::thread::sleep(Duration::from_millis(33));
+            }
+        };
+        drive(&mut h, &mut master, 0.6, false);
+        let before = h.commands();
+        assert!(
+            before.iter().all(|(c, _)| c.stop),
+            "no motion without a heartbeat"
+        );
+        assert!(
+            before
+                .iter()
+                .any(|(c, _)| c.stop_reasons as u32 & reason::SERIAL_ESTOP != 0)
+        );
+        // The heartbeat arrives: the robot may go (the unhealthy start is not a latched trip).
+        drive(&mut h, &mut master, 1.2, true);
+        assert!(
+            h.commands().iter().any(|(c, _)| !c.stop && c.v > 0.05),
+            "moving"
+        );
+        // Heartbeat lost: stopped within the deadline plus a frame or two.
+        drive(&mut h, &mut master, 0.6, false);
+        let lost = h.commands();
+        assert!(lost.last().unwrap().0.stop);
+        assert!(lost.last().unwrap().0.stop_reasons as u32 & reason::SERIAL_ESTOP != 0);
+        let stopped_after = lost
+            .iter()
+            .position(|(c, _)| c.stop)
+            .expect("a stop after the heartbeat stopped");
+        let moving_frames = lost[..stopped_after]
+            .iter()
+            .filter(|(c, _)| c.depth_utime != 0)
+            .count();
+        assert!(
+            moving_frames <= 12,
+            "stopped after {moving_frames} frames (0.3 s = 9 frames)"
+        );
+        // START while the heartbeat is missing does not re-arm.
+        h.operator(msgs::OperatorCommand::START);
+        drive(&mut h, &mut master, 0.3, false);
+        assert!(
+            h.commands().iter().all(|(c, _)| c.stop),
+            "not re-armed without a heartbeat"
+        );
+        // The heartbeat is back, but the trip is latched until START.
+        drive(&mut h, &mut master, 0.6, true);
+        assert!(h.commands().iter().all(|(c, _)| c.stop), "latched");
+        h.operator(msgs::OperatorCommand::START);
+        drive(&mut h, &mut master, 1.0, true);
+        assert!(
+            h.commands().iter().any(|(c, _)| !c.stop && c.v > 0.05),
+            "re-armed"
+        );
+        h.stop();
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! | `OPERATOR` | not started (`runtime.require_start`) or operator STOP | operator START |
 //! | `NO_GOAL` | the semantic module has no goal image | a goal |
 //! | `SHUTDOWN` | the process is exiting | never |
+//! | `SERIAL_ESTOP` | the serial e-stop tripped (STOP, heartbeat lost, port lost) | latched: START, which cannot clear it while the e-stop is unhealthy (held) |
 //!
 //! The bits are the `telemetry_t.STOP_*` constants of `bridge/lcm/telemetry_t.lcm`.
 
@@ -92,6 +93,7 @@ pub struct SafetyMonitor {
     planner_failed: bool,
     planner_errors_in_row: u32,
     latched: u32,
+    held: u32,
     shutdown: bool,
 }
 
@@ -110,6 +112,7 @@ impl SafetyMonitor {
             planner_failed: false,
             planner_errors_in_row: 0,
             latched: 0,
+            held: 0,
             shutdown: false,
         }
     }
@@ -153,7 +156,8 @@ impl SafetyMonitor {
         match input {
             OperatorInput::Start => {
                 self.started = true;
-                self.latched = 0;
+                // A latch whose condition still holds (an e-stop without heartbeat) stays.
+                self.latched &= self.held;
                 self.planner_errors_in_row = 0;
             }
             OperatorInput::Stop => self.started = false,
@@ -164,6 +168,16 @@ impl SafetyMonitor {
     /// An external latched stop (serial e-stop, robot link): `bits` stay until START.
     pub fn latch(&mut self, bits: u32) {
         self.latched |= bits;
+    }
+
+    /// Holds (`on`) or releases `bits` as an active condition: it stops the robot while held,
+    /// and START does not clear it (a serial e-stop without heartbeat).
+    pub fn hold(&mut self, bits: u32, on: bool) {
+        if on {
+            self.held |= bits;
+        } else {
+            self.held &= !bits;
+        }
     }
 
     /// The process is exiting: stop for good.
@@ -182,7 +196,7 @@ impl SafetyMonitor {
             Some(t) => now - t > timeout,
             None => true,
         };
-        let mut r = self.latched;
+        let mut r = self.latched | self.held;
         if stale(self.last_depth, self.cfg.depth_timeout_s) {
             r |= reason::DEPTH_STALE;
         }
@@ -295,6 +309,28 @@ mod tests {
         }
         m.planner_result(true);
         assert_eq!(m.reasons(0.0), reason::PLANNER_ERROR, "latched");
+        m.operator(OperatorInput::Start);
+        assert_eq!(m.reasons(0.0), 0);
+    }
+
+    #[test]
+    fn a_held_condition_survives_start_and_its_latch_needs_start_after_release() {
+        let mut m = SafetyMonitor::new(SafetyConfig::default(), true, false);
+        fresh(&mut m, 0.0);
+        m.latch(reason::SERIAL_ESTOP);
+        m.hold(reason::SERIAL_ESTOP, true);
+        m.operator(OperatorInput::Start);
+        assert_eq!(
+            m.reasons(0.0),
+            reason::SERIAL_ESTOP,
+            "no re-arm while unhealthy"
+        );
+        m.hold(reason::SERIAL_ESTOP, false);
+        assert_eq!(
+            m.reasons(0.0),
+            reason::SERIAL_ESTOP,
+            "a START while unhealthy does not count"
+        );
         m.operator(OperatorInput::Start);
         assert_eq!(m.reasons(0.0), 0);
     }

@@ -441,3 +441,59 @@ fn operator_start_and_a_latched_estop_over_lcm() {
     );
     assert!(logs.contains("E-STOP"), "{logs}");
 }
+
+#[test]
+fn the_recorder_writes_live_rgb_and_odometry_as_a_dataset() {
+    let rig = Rig::new("record", 6, "");
+    let out_dir = rig.dir.join("dataset");
+    // The simulated robot stands at the start and serves its cameras for 2.5 s.
+    let mut sim = rig.sim_robot(&["--scenario", "free", "--no-goal", "--time-limit", "2.5"]);
+    let rec = Command::new(BRIDGE)
+        .args(["record", "--config"])
+        .arg(&rig.config)
+        .arg("--out")
+        .arg(&out_dir)
+        .args(["--rate", "4", "--duration", "4"])
+        .output()
+        .unwrap();
+    let _ = outcome(&mut sim, Duration::from_secs(20), &rig);
+    assert!(
+        rec.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rec.stderr)
+    );
+    let summary: Value = serde_json::from_slice(&rec.stdout).unwrap();
+    let trajectories = summary["trajectories"].as_array().unwrap();
+    assert_eq!(trajectories.len(), 1, "{summary:#}");
+    let frames = summary["frames"].as_u64().unwrap() as usize;
+    assert!(
+        (7..=11).contains(&frames),
+        "about 2.5 s at 4 Hz: {summary:#}"
+    );
+    assert!(
+        summary["skipped"].as_u64().unwrap() >= 3,
+        "the gap after the robot left"
+    );
+    let name = trajectories[0].as_str().unwrap();
+    let traj = out_dir.join(name);
+    for i in 0..frames {
+        let jpg = std::fs::read(traj.join(format!("{i}.jpg"))).unwrap();
+        assert_eq!(&jpg[..2], &[0xff, 0xd8], "frame {i} is a JPEG");
+    }
+    assert!(!traj.join(format!("{frames}.jpg")).exists());
+    // The pickle is the writer's, with the robot's (standing) odometry pose in every row.
+    let world = semgeonav_hil::scenario::Scenario::Free.world(1000).unwrap();
+    let pickle = std::fs::read(traj.join("traj_data.pkl")).unwrap();
+    let expected = semgeonav_hil::dataset::traj_data_pickle(
+        &vec![[world.start.x, world.start.y]; frames],
+        &vec![world.start.yaw; frames],
+    );
+    assert_eq!(pickle, expected);
+    let names = std::fs::read_to_string(out_dir.join("traj_names.txt")).unwrap();
+    assert_eq!(names.trim(), name);
+    let config = std::fs::read_to_string(out_dir.join("data_config.yaml")).unwrap();
+    assert!(
+        config.contains("semgeonav_go2:") && config.contains("metric_waypoint_spacing: 0.1"),
+        "{config}"
+    );
+}

@@ -1,4 +1,5 @@
 //! Transports: thin adapters that move encoded bytes; the wire formats live in
 //! [`crate::msgs`].
 
+pub mod estop;
 pub mod lcm;
