@@ -101,11 +101,11 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
         let inside = Arc::clone(&inside);
         vec![
             Subscription::new(channels.command.clone(), move |b: &[u8], at| {
-                if let Ok(c) = msgs::VelocityCommand::decode(b) {
-                    if c.depth_utime != 0 {
-                        let mut r = received.lock().unwrap_or_else(|e| e.into_inner());
-                        r.entry(c.depth_utime).or_insert(at);
-                    }
+                if let Ok(c) = msgs::VelocityCommand::decode(b)
+                    && c.depth_utime != 0
+                {
+                    let mut r = received.lock().unwrap_or_else(|e| e.into_inner());
+                    r.entry(c.depth_utime).or_insert(at);
                 }
             }),
             Subscription::new(channels.telemetry.clone(), move |b: &[u8], _| {
@@ -167,10 +167,10 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
         if t >= warmup {
             published.push((utime, sent));
             rss_start = rss_start.or_else(|| rss_kib(bridge.id()));
-            if tick % 1800 == 0 {
-                if let Some(r) = rss_kib(bridge.id()) {
-                    rss_series.push((t.as_secs(), r));
-                }
+            if tick % 1800 == 0
+                && let Some(r) = rss_kib(bridge.id())
+            {
+                rss_series.push((t.as_secs(), r));
             }
         }
         tick += 1;

@@ -271,11 +271,13 @@ pub fn run(
                     out.max_abs_w = out.max_abs_w.max(c.w.abs());
                     out.last_command = Some((c.stop, c.stop_reasons));
                     let at_s = at.saturating_duration_since(start).as_secs_f64();
-                    if let Some(stopped) = out.depth_stopped_at_s {
-                        if c.stop && at_s > stopped && out.stop_after_depth_s.is_none() {
-                            out.stop_after_depth_s = Some(at_s);
-                            out.stop_after_depth_reasons = c.stop_reasons;
-                        }
+                    if let Some(stopped) = out.depth_stopped_at_s
+                        && c.stop
+                        && at_s > stopped
+                        && out.stop_after_depth_s.is_none()
+                    {
+                        out.stop_after_depth_s = Some(at_s);
+                        out.stop_after_depth_reasons = c.stop_reasons;
                     }
                     if out.malformed_sent > 0 && !c.stop && c.v > 0.0 {
                         out.moving_after_malformed = true;

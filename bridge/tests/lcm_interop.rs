@@ -376,10 +376,10 @@ fn generate_python(lcm_dir: &Path, out: &Path) {
 fn pump(lcm: &mut lcm::Lcm, py: &mut Python, budget: Duration) {
     let end = Instant::now() + budget;
     while Instant::now() < end {
-        if let Err(e) = lcm.handle_timeout(Duration::from_millis(20)) {
-            if e.to_string() != "LCM Timeout" {
-                py.fail(&format!("lcm handle: {e}"));
-            }
+        if let Err(e) = lcm.handle_timeout(Duration::from_millis(20))
+            && e.to_string() != "LCM Timeout"
+        {
+            py.fail(&format!("lcm handle: {e}"));
         }
     }
 }

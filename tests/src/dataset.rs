@@ -124,13 +124,13 @@ impl TrajectoryWriter {
                 image.data.len()
             )));
         }
-        if let Some(size) = self.size {
-            if size != (w, h) {
-                return Err(DatasetError::Invalid(format!(
-                    "frame {index}: {w}x{h} differs from the trajectory's {}x{}",
-                    size.0, size.1
-                )));
-            }
+        if let Some(size) = self.size
+            && size != (w, h)
+        {
+            return Err(DatasetError::Invalid(format!(
+                "frame {index}: {w}x{h} differs from the trajectory's {}x{}",
+                size.0, size.1
+            )));
         }
         if !(pose.x.is_finite() && pose.y.is_finite() && pose.yaw.is_finite()) {
             return Err(DatasetError::Invalid(format!(

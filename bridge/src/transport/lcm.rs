@@ -222,13 +222,13 @@ impl LcmBus {
         subscriptions: Vec<Subscription>,
     ) -> Result<Self, TransportError> {
         let actual = effective_url();
-        if let Some(wanted) = url {
-            if actual.as_deref() != Some(wanted) {
-                return Err(TransportError::UrlMismatch {
-                    wanted: wanted.to_owned(),
-                    actual,
-                });
-            }
+        if let Some(wanted) = url
+            && actual.as_deref() != Some(wanted)
+        {
+            return Err(TransportError::UrlMismatch {
+                wanted: wanted.to_owned(),
+                actual,
+            });
         }
         for s in &subscriptions {
             if s.channel.is_empty() || s.channel.contains('\0') {

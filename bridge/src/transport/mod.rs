@@ -2,4 +2,5 @@
 //! [`crate::msgs`].
 
 pub mod estop;
+pub mod go2;
 pub mod lcm;

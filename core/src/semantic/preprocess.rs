@@ -117,7 +117,7 @@ impl ContextQueue {
 
     /// Offers a preprocessed frame; it is kept when it falls on the spacing.
     pub fn push(&mut self, frame: Vec<f32>) {
-        if self.pushes % self.spacing == 0 {
+        if self.pushes.is_multiple_of(self.spacing) {
             if self.frames.len() == self.size {
                 self.frames.pop_front();
             }

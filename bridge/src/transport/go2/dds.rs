@@ -1,0 +1,432 @@
+//! rustdds endpoints for the Go2's sport service: [`Go2Dds`] for the bridge (requests out,
+//! state in) and [`Go2Endpoint`] for a mock robot (requests in, state out).
+//!
+//! Each owns its own `DomainParticipant` (its own discovery and event-loop threads, started
+//! by rustdds) and is `Send` but takes `&mut self` for everything: hand each to the one
+//! thread that uses it. Nothing here blocks except [`Go2Dds::wait_matched`] and
+//! [`Go2Endpoint::wait_matched`], which poll for at most their timeout (writes go into a
+//! KeepLast history and never wait for acknowledgements).
+
+use std::net::{IpAddr, Ipv4Addr};
+use std::time::{Duration, Instant};
+
+use rustdds::dds::ReadError;
+use rustdds::no_key::{DataReader, DataWriter};
+use rustdds::policy::{Durability, History, Reliability};
+use rustdds::{
+    DataReaderStatus, DataWriterStatus, DomainParticipant, DomainParticipantBuilder, QosPolicies,
+    QosPolicyBuilder, ReadCondition, StatusEvented, TopicKind,
+};
+use serde::de::DeserializeOwned;
+
+use super::Go2Error;
+use super::types::{
+    REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, SPORT_MODE_STATE_TOPIC, SPORT_MODE_STATE_TYPE_NAME,
+    SportModeState,
+};
+
+/// History depth of the bridge's request writer: a short burst of discrete commands
+/// (BalanceStand, then Move) survives a lost packet; Cyclone's own default is 1.
+pub const REQUEST_WRITER_DEPTH: i32 = 8;
+/// History depth of the mock robot's request reader.
+pub const REQUEST_READER_DEPTH: i32 = 64;
+/// History depth of the bridge's state reader ([`Go2Dds::poll_state`] keeps the newest).
+pub const STATE_READER_DEPTH: i32 = 4;
+/// History depth of the mock robot's state writer (Cyclone's default).
+pub const STATE_WRITER_DEPTH: i32 = 1;
+
+/// How long a Reliable write may block for history space (KeepLast never waits for it).
+const MAX_BLOCKING: rustdds::Duration = rustdds::Duration::from_millis(100);
+/// Poll period of the `wait_matched` loops.
+const MATCH_POLL: Duration = Duration::from_millis(5);
+/// Upper bound of `take` calls in one drain (a reader never yields more than its history).
+const MAX_TAKES: usize = 1024;
+
+/// Reliable, Volatile, KeepLast(`depth`).
+fn reliable_qos(depth: i32) -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(Reliability::Reliable {
+            max_blocking_time: MAX_BLOCKING,
+        })
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth })
+        .build()
+}
+
+/// BestEffort, Volatile, KeepLast(`depth`).
+fn best_effort_qos(depth: i32) -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(Reliability::BestEffort)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth })
+        .build()
+}
+
+/// A participant on `domain_id`; with `loopback_only`, multicast joins and sends and the
+/// advertised unicast locators are restricted to 127.0.0.1 (rustdds's `with_only_networks`;
+/// its unicast sockets still bind the wildcard address, so run in a network namespace or
+/// behind a firewall where nothing else may reach them).
+fn participant(domain_id: u16, loopback_only: bool) -> Result<DomainParticipant, Go2Error> {
+    let mut builder = DomainParticipantBuilder::new(domain_id).same_host_loopback(true);
+    if loopback_only {
+        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+    }
+    builder.build().map_err(|source| Go2Error::Create {
+        what: "participant",
+        source,
+    })
+}
+
+/// A keyless writer of `D` on `topic` / `type_name`.
+fn writer<D: serde::Serialize>(
+    dp: &DomainParticipant,
+    topic: &str,
+    type_name: &str,
+    qos: QosPolicies,
+) -> Result<DataWriter<D>, Go2Error> {
+    let create = |what| move |source| Go2Error::Create { what, source };
+    let topic = dp
+        .create_topic(
+            topic.to_owned(),
+            type_name.to_owned(),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .map_err(create("topic"))?;
+    let publisher = dp.create_publisher(&qos).map_err(create("publisher"))?;
+    publisher
+        .create_datawriter_no_key_cdr::<D>(&topic, Some(qos))
+        .map_err(create("writer"))
+}
+
+/// A keyless reader of `D` on `topic` / `type_name`.
+fn reader<D: DeserializeOwned + 'static>(
+    dp: &DomainParticipant,
+    topic: &str,
+    type_name: &str,
+    qos: QosPolicies,
+) -> Result<DataReader<D>, Go2Error> {
+    let create = |what| move |source| Go2Error::Create { what, source };
+    let topic = dp
+        .create_topic(
+            topic.to_owned(),
+            type_name.to_owned(),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .map_err(create("topic"))?;
+    let subscriber = dp.create_subscriber(&qos).map_err(create("subscriber"))?;
+    subscriber
+        .create_datareader_no_key_cdr::<D>(&topic, Some(qos))
+        .map_err(create("reader"))
+}
+
+/// What the status events of an endpoint pair said so far.
+#[derive(Debug, Default)]
+struct MatchState {
+    /// Remote readers matched with our writer now.
+    readers: i32,
+    /// Remote writers matched with our reader now.
+    writers: i32,
+    /// Remote endpoints refused for incompatible QoS.
+    incompatible: u64,
+}
+
+impl MatchState {
+    /// Consumes the pending status events of `writer` (rustdds 0.15's
+    /// `get_matched_subscriptions` panics on keyless writers, so the count comes from the
+    /// events).
+    fn update_writer<D: serde::Serialize>(&mut self, writer: &DataWriter<D>, topic: &str) {
+        while let Some(event) = writer.try_recv_status() {
+            match event {
+                DataWriterStatus::PublicationMatched { current, .. } => {
+                    self.readers = current.count();
+                    tracing::debug!(topic, readers = self.readers, "DDS publication matched");
+                }
+                DataWriterStatus::OfferedIncompatibleQos { last_policy_id, .. } => {
+                    self.incompatible += 1;
+                    tracing::warn!(
+                        topic,
+                        ?last_policy_id,
+                        "a DDS reader wants incompatible QoS"
+                    );
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Consumes the pending status events of `reader`.
+    fn update_reader<D: DeserializeOwned + 'static>(
+        &mut self,
+        reader: &DataReader<D>,
+        topic: &str,
+    ) {
+        while let Some(event) = reader.try_recv_status() {
+            match event {
+                DataReaderStatus::SubscriptionMatched { current, .. } => {
+                    self.writers = current.count();
+                    tracing::debug!(topic, writers = self.writers, "DDS subscription matched");
+                }
+                DataReaderStatus::RequestedIncompatibleQos { last_policy_id, .. } => {
+                    self.incompatible += 1;
+                    tracing::warn!(
+                        topic,
+                        ?last_policy_id,
+                        "a DDS writer offers incompatible QoS"
+                    );
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+/// Calls `poll` every [`MATCH_POLL`] until it says true or `timeout` has passed.
+fn poll_until(timeout: Duration, mut poll: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    loop {
+        if poll() {
+            return true;
+        }
+        let elapsed = start.elapsed();
+        if elapsed >= timeout {
+            return false;
+        }
+        std::thread::sleep(MATCH_POLL.min(timeout - elapsed));
+    }
+}
+
+/// Takes every available sample of `reader`, in reception order. Samples that do not decode
+/// (for example what a reader may get when a remote writer leaves) are skipped and counted in
+/// `skipped`; dispose / unregister notifications never reach the caller.
+fn drain<D: DeserializeOwned + 'static>(
+    reader: &mut DataReader<D>,
+    topic: &str,
+    skipped: &mut u64,
+) -> Vec<D> {
+    let mut out = Vec::new();
+    for _ in 0..MAX_TAKES {
+        match reader.take(usize::MAX, ReadCondition::not_read()) {
+            Ok(samples) if samples.is_empty() => break,
+            Ok(samples) => out.extend(samples.into_iter().map(|s| s.into_value())),
+            // rustdds advances past the failed sample: go on with the next.
+            Err(ReadError::Deserialization { reason }) => {
+                *skipped += 1;
+                tracing::debug!(topic, reason, "skipped an undecodable DDS sample");
+            }
+            Err(ReadError::UnknownKey { .. }) => *skipped += 1,
+            Err(e) => {
+                tracing::warn!(topic, error = %e, "DDS read failed");
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// The bridge's side of the sport service: a Reliable writer on `rt/api/sport/request`
+/// and a BestEffort reader on `rt/sportmodestate`.
+pub struct Go2Dds {
+    requests: DataWriter<Request>,
+    state: DataReader<SportModeState>,
+    matched: MatchState,
+    skipped: u64,
+    // Dropped last: the endpoints above belong to it.
+    _participant: DomainParticipant,
+}
+
+impl Go2Dds {
+    /// Joins DDS domain `domain_id` (the Go2 uses 0) and creates the endpoints; with
+    /// `loopback_only`, only 127.0.0.1 is used (see the module docs).
+    ///
+    /// # Errors
+    /// [`Go2Error::Create`] if rustdds cannot create an entity (for example no free ports).
+    pub fn new(domain_id: u16, loopback_only: bool) -> Result<Self, Go2Error> {
+        let dp = participant(domain_id, loopback_only)?;
+        let requests = writer(
+            &dp,
+            REQUEST_TOPIC,
+            REQUEST_TYPE_NAME,
+            reliable_qos(REQUEST_WRITER_DEPTH),
+        )?;
+        let state = reader(
+            &dp,
+            SPORT_MODE_STATE_TOPIC,
+            SPORT_MODE_STATE_TYPE_NAME,
+            best_effort_qos(STATE_READER_DEPTH),
+        )?;
+        Ok(Self {
+            requests,
+            state,
+            matched: MatchState::default(),
+            skipped: 0,
+            _participant: dp,
+        })
+    }
+
+    /// Waits, polling the writer's status events, until the sport service's request reader
+    /// is matched; `Ok(false)` if it is not within `timeout`. Requests written before are
+    /// lost (Volatile), so call this before the first command.
+    ///
+    /// # Errors
+    /// None at present; the `Result` leaves room for a failed participant.
+    pub fn wait_matched(&mut self, timeout: Duration) -> Result<bool, Go2Error> {
+        Ok(poll_until(timeout, || self.request_readers() > 0))
+    }
+
+    /// Remote request readers matched now (non-blocking).
+    pub fn request_readers(&mut self) -> i32 {
+        self.matched.update_writer(&self.requests, REQUEST_TOPIC);
+        self.matched.readers
+    }
+
+    /// Remote state writers matched now (non-blocking).
+    pub fn state_writers(&mut self) -> i32 {
+        self.matched
+            .update_reader(&self.state, SPORT_MODE_STATE_TOPIC);
+        self.matched.writers
+    }
+
+    /// Remote endpoints refused so far for incompatible QoS.
+    pub fn incompatible_qos(&mut self) -> u64 {
+        self.matched.update_writer(&self.requests, REQUEST_TOPIC);
+        self.matched
+            .update_reader(&self.state, SPORT_MODE_STATE_TOPIC);
+        self.matched.incompatible
+    }
+
+    /// Writes `request`.
+    ///
+    /// # Errors
+    /// [`Go2Error::Write`] if rustdds refuses it.
+    pub fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
+        self.requests
+            .write(request.clone(), None)
+            .map_err(|e| Go2Error::Write {
+                topic: REQUEST_TOPIC,
+                reason: e.to_string(),
+            })
+    }
+
+    /// The newest state received since the last call, or `None` (non-blocking). Older ones
+    /// are dropped; undecodable samples are skipped ([`Self::skipped_samples`]).
+    pub fn poll_state(&mut self) -> Option<SportModeState> {
+        drain(&mut self.state, SPORT_MODE_STATE_TOPIC, &mut self.skipped).pop()
+    }
+
+    /// State samples skipped because they did not decode.
+    pub fn skipped_samples(&self) -> u64 {
+        self.skipped
+    }
+}
+
+/// The robot's side, for a mock robot: a Reliable reader on `rt/api/sport/request` and a
+/// Reliable writer (Cyclone's default, KeepLast(1)) on `rt/sportmodestate`.
+pub struct Go2Endpoint {
+    requests: DataReader<Request>,
+    state: DataWriter<SportModeState>,
+    matched: MatchState,
+    skipped: u64,
+    // Dropped last: the endpoints above belong to it.
+    _participant: DomainParticipant,
+}
+
+impl Go2Endpoint {
+    /// Joins DDS domain `domain_id` and creates the endpoints; `loopback_only` as for
+    /// [`Go2Dds::new`].
+    ///
+    /// # Errors
+    /// [`Go2Error::Create`] if rustdds cannot create an entity.
+    pub fn new(domain_id: u16, loopback_only: bool) -> Result<Self, Go2Error> {
+        let dp = participant(domain_id, loopback_only)?;
+        let requests = reader(
+            &dp,
+            REQUEST_TOPIC,
+            REQUEST_TYPE_NAME,
+            reliable_qos(REQUEST_READER_DEPTH),
+        )?;
+        let state = writer(
+            &dp,
+            SPORT_MODE_STATE_TOPIC,
+            SPORT_MODE_STATE_TYPE_NAME,
+            reliable_qos(STATE_WRITER_DEPTH),
+        )?;
+        Ok(Self {
+            requests,
+            state,
+            matched: MatchState::default(),
+            skipped: 0,
+            _participant: dp,
+        })
+    }
+
+    /// Waits until a bridge is matched both ways (a remote request writer with our request
+    /// reader, a remote state reader with our state writer); `Ok(false)` if not within
+    /// `timeout`.
+    ///
+    /// # Errors
+    /// None at present.
+    pub fn wait_matched(&mut self, timeout: Duration) -> Result<bool, Go2Error> {
+        Ok(poll_until(timeout, || {
+            self.request_writers() > 0 && self.state_readers() > 0
+        }))
+    }
+
+    /// Remote request writers matched now (non-blocking).
+    pub fn request_writers(&mut self) -> i32 {
+        self.matched.update_reader(&self.requests, REQUEST_TOPIC);
+        self.matched.writers
+    }
+
+    /// Remote state readers matched now (non-blocking).
+    pub fn state_readers(&mut self) -> i32 {
+        self.matched
+            .update_writer(&self.state, SPORT_MODE_STATE_TOPIC);
+        self.matched.readers
+    }
+
+    /// Remote endpoints refused so far for incompatible QoS.
+    pub fn incompatible_qos(&mut self) -> u64 {
+        self.matched.update_reader(&self.requests, REQUEST_TOPIC);
+        self.matched
+            .update_writer(&self.state, SPORT_MODE_STATE_TOPIC);
+        self.matched.incompatible
+    }
+
+    /// Every request received since the last call, in order (non-blocking).
+    pub fn take_requests(&mut self) -> Vec<Request> {
+        drain(&mut self.requests, REQUEST_TOPIC, &mut self.skipped)
+    }
+
+    /// Publishes `state`.
+    ///
+    /// # Errors
+    /// [`Go2Error::Write`] if rustdds refuses it.
+    pub fn publish_state(&mut self, state: &SportModeState) -> Result<(), Go2Error> {
+        self.state
+            .write(state.clone(), None)
+            .map_err(|e| Go2Error::Write {
+                topic: SPORT_MODE_STATE_TOPIC,
+                reason: e.to_string(),
+            })
+    }
+
+    /// Request samples skipped because they did not decode.
+    pub fn skipped_samples(&self) -> u64 {
+        self.skipped
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_send<T: Send>() {}
+
+    #[test]
+    fn endpoints_are_send() {
+        assert_send::<Go2Dds>();
+        assert_send::<Go2Endpoint>();
+    }
+}

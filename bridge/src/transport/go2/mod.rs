@@ -1,0 +1,85 @@
+//! The Unitree Go2's sport service over DDS (RTPS/UDP, what unitree_sdk2 speaks through
+//! Cyclone DDS), with rustdds.
+//!
+//! | topic | type name on the wire | who writes | QoS here |
+//! | --- | --- | --- | --- |
+//! | `rt/api/sport/request` | `unitree_api::msg::dds_::Request_` | the bridge ([`Go2Dds`]) | writer Reliable, Volatile, KeepLast(8); the mock robot's ([`Go2Endpoint`]) reader Reliable, Volatile, KeepLast(64) |
+//! | `rt/sportmodestate` | `unitree_go::msg::dds_::SportModeState_` | the robot ([`Go2Endpoint`] in tests) | reader BestEffort, Volatile, KeepLast(4); the mock's writer Reliable, Volatile, KeepLast(1) |
+//!
+//! Both types are keyless and `@final`: plain XCDR1 (encapsulation `CDR_LE`, `00 01 00 00`),
+//! no name mangling, the type names exactly as above (Cyclone matches endpoints by topic and
+//! type name when the peer sends no XTypes type information, as rustdds does not). The QoS
+//! match Cyclone's defaults, which unitree_sdk2 uses: its writers are Reliable, Volatile,
+//! KeepLast(1), its readers BestEffort; a Reliable writer serves a BestEffort reader. No data
+//! representation QoS is sent, which means XCDR1 to Cyclone; Cyclone writes `@final` types
+//! in XCDR1 by default (rustdds reads only XCDR1 / `CDR_LE`, `CDR_BE`).
+//!
+//! - [`types`]: the IDL structs, the API ids, the request builders, CDR helpers.
+//! - [`dds`]: [`Go2Dds`] (the bridge's side: requests out, state in) and [`Go2Endpoint`]
+//!   (the robot's side, for a mock robot: requests in, state out).
+//!
+//! Volatile durability means a request written before the robot's reader is matched is lost:
+//! call [`Go2Dds::wait_matched`] before the first command. `loopback_only` binds discovery and
+//! data to 127.0.0.1 (tests, or a bridge running on the robot itself).
+//!
+//! Bursts: a reader with Cyclone's default QoS keeps one sample (BestEffort, KeepLast(1)).
+//! unitree_sdk2 takes each request in a data-available listener, which sees every one of a
+//! back-to-back burst (checked against Cyclone in `tests/go2_dds.rs`); a peer that polls such
+//! a reader instead sees only the last (observed: of BalanceStand, Move, StopMove sent
+//! together, only StopMove). Do not rely on discrete commands sent in the same instant all
+//! being acted on by an unknown peer; leave time between them or check the state.
+
+pub mod dds;
+pub mod types;
+
+pub use dds::{Go2Dds, Go2Endpoint};
+pub use types::{
+    ImuState, MoveParams, PathPoint, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, RequestHeader,
+    RequestIdentity, RequestIds, RequestLease, RequestPolicy, SPORT_MODE_STATE_TOPIC,
+    SPORT_MODE_STATE_TYPE_NAME, SportModeState, TimeSpec, api_id,
+};
+
+use thiserror::Error;
+
+/// Failures of the Go2 DDS adapter.
+#[derive(Debug, Error)]
+pub enum Go2Error {
+    /// A Move velocity that JSON cannot carry.
+    #[error("Move velocity {axis} is {value}, not a finite number")]
+    NonFinite {
+        /// `x`, `y` or `z`.
+        axis: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// [`Request::move_params`] on a request that is not a Move.
+    #[error("api_id {0} is not Move (1008)")]
+    NotMove(i64),
+    /// A Move parameter that is not `{"x":..,"y":..,"z":..}`.
+    #[error("bad Move parameter {parameter:?}: {reason}")]
+    Parameter {
+        /// The parameter.
+        parameter: String,
+        /// serde_json's error.
+        reason: String,
+    },
+    /// CDR encoding or decoding failed.
+    #[error("CDR: {0}")]
+    Cdr(String),
+    /// rustdds could not create a participant, topic, publisher, subscriber or endpoint.
+    #[error("cannot create the DDS {what}: {source}")]
+    Create {
+        /// Which entity.
+        what: &'static str,
+        /// rustdds's error.
+        source: rustdds::dds::CreateError,
+    },
+    /// rustdds refused a write.
+    #[error("DDS write on {topic} failed: {reason}")]
+    Write {
+        /// The topic.
+        topic: &'static str,
+        /// rustdds's error.
+        reason: String,
+    },
+}

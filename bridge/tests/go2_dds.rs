@@ -1,0 +1,421 @@
+//! The Go2 sport-service adapter (`semgeonav_bridge::transport::go2`) over real RTPS on
+//! loopback: Rust to Rust ([`Go2Dds`] against the mock robot's [`Go2Endpoint`]), and against
+//! Eclipse Cyclone DDS (what unitree_sdk2 runs on), through `tests/python/go2_cyclone.py`
+//! with the PyPI `cyclonedds` binding: Cyclone must receive our BalanceStand, Move and
+//! StopMove field for field and byte for byte, and we must decode its SportModeState.
+//!
+//! Needs a Python with `cyclonedds==11.0.1` (`SEMGEONAV_PYTHON`, else
+//! `$HOME/.cache/semgeonav/venv/bin/python`) and multicast on loopback, for example:
+//! `unshare --net bash -c 'ip link set lo up; ip link set lo multicast on;
+//! ip route add 224.0.0.0/4 dev lo; cargo test -p semgeonav-bridge --test go2_dds'`.
+//! Each test uses its own DDS domain, so they may run in parallel.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use semgeonav_bridge::transport::go2::types::encode_cdr_le;
+use semgeonav_bridge::transport::go2::{
+    Go2Dds, Go2Endpoint, ImuState, PathPoint, REQUEST_TYPE_NAME, Request, RequestIds,
+    SportModeState, TimeSpec, api_id,
+};
+
+/// Each test must be over by then (the whole file must take < 30 s).
+const DEADLINE: Duration = Duration::from_secs(25);
+/// Bound of each single wait for discovery.
+const MATCH_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Domains, one per test (RTPS ports 7400 + 250 * domain + ...).
+const DOMAIN_RUST: u16 = 61;
+const DOMAIN_ALONE: u16 = 62;
+const DOMAIN_CYCLONE: u16 = 63;
+
+/// Polls `f` every 2 ms until it gives `Some` or `until` passes.
+fn poll<T>(until: Instant, mut f: impl FnMut() -> Option<T>) -> Option<T> {
+    loop {
+        if let Some(v) = f() {
+            return Some(v);
+        }
+        if Instant::now() > until {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// The state `go2_cyclone.py` publishes (every float exact in f32, no negative zero, so
+/// the bytes agree too).
+fn cyclone_state() -> SportModeState {
+    SportModeState {
+        stamp: TimeSpec {
+            sec: 1_700_000_123,
+            nanosec: 987_654_321,
+        },
+        error_code: 0xcafe_f00d,
+        imu_state: ImuState {
+            quaternion: [0.5, -0.5, 0.25, 0.75],
+            gyroscope: [0.0625, -0.125, 0.1875],
+            accelerometer: [0.25, 0.5, 9.75],
+            rpy: [0.125, -0.25, 1.5],
+            temperature: 41,
+        },
+        mode: 3,
+        progress: 0.75,
+        gait_type: 1,
+        foot_raise_height: 0.09375,
+        position: [1.25, -2.5, 0.3125],
+        body_height: 0.28125,
+        velocity: [0.375, -0.125, 0.0625],
+        yaw_speed: -0.375,
+        range_obstacle: [1.0, 2.0, 3.0, 4.0],
+        foot_force: [10, -20, 30, -40],
+        foot_position_body: std::array::from_fn(|i| i as f32 * 0.25),
+        foot_speed_body: std::array::from_fn(|i| -(i as f32 + 1.0) * 0.5),
+        path_point: std::array::from_fn(|k| {
+            let k = k as f32;
+            PathPoint {
+                t_from_start: k * 0.5,
+                x: k,
+                y: -(k + 1.0),
+                yaw: k * 0.25,
+                vx: 0.5 + k,
+                vy: -0.5 - k,
+                vyaw: k * 0.125,
+            }
+        }),
+    }
+}
+
+/// BalanceStand, Move(0.3, 0, -0.2), StopMove with fresh ids.
+fn command_sequence() -> Vec<Request> {
+    let mut ids = RequestIds::new();
+    vec![
+        Request::simple(ids.next_id(), api_id::BALANCE_STAND),
+        Request::move_cmd(ids.next_id(), 0.3, 0.0, -0.2).unwrap(),
+        Request::simple(ids.next_id(), api_id::STOP_MOVE),
+    ]
+}
+
+#[test]
+fn rust_bridge_and_rust_mock_robot_exchange_requests_and_state() {
+    let until = Instant::now() + DEADLINE;
+    let mut bridge = Go2Dds::new(DOMAIN_RUST, true).unwrap();
+    let mut robot = Go2Endpoint::new(DOMAIN_RUST, true).unwrap();
+    assert!(
+        bridge.wait_matched(MATCH_TIMEOUT).unwrap(),
+        "bridge: no request reader"
+    );
+    assert!(
+        robot.wait_matched(MATCH_TIMEOUT).unwrap(),
+        "robot: no bridge"
+    );
+
+    let sent = command_sequence();
+    for r in &sent {
+        bridge.send(r).unwrap();
+    }
+    let mut got = Vec::new();
+    poll(until, || {
+        got.extend(robot.take_requests());
+        (got.len() >= sent.len()).then_some(())
+    })
+    .unwrap_or_else(|| panic!("the robot got {} of {} requests", got.len(), sent.len()));
+    assert_eq!(got, sent);
+    let m = got[1].move_params().unwrap();
+    assert_eq!((m.x, m.y, m.z), (0.3, 0.0, -0.2));
+    assert_eq!(robot.skipped_samples(), 0);
+
+    // A state stream: the bridge sees the newest.
+    let mut state = cyclone_state();
+    let mut last = None;
+    poll(until, || {
+        state.stamp.nanosec += 1;
+        robot.publish_state(&state).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+        last = bridge.poll_state().or(last.take());
+        last.as_ref()
+            .filter(|s| s.stamp.nanosec > 987_654_325)
+            .map(|_| ())
+    })
+    .expect("no state reached the bridge");
+    let last = last.unwrap();
+    assert_eq!(last.stamp.sec, state.stamp.sec);
+    assert_eq!(
+        SportModeState {
+            stamp: state.stamp,
+            ..last.clone()
+        },
+        state
+    );
+    assert_eq!(bridge.state_writers(), 1);
+    assert_eq!(bridge.incompatible_qos(), 0);
+
+    // The robot leaves: whatever the reader gets for that is no state.
+    drop(robot);
+    let quiet = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < quiet {
+        if let Some(s) = bridge.poll_state() {
+            assert_eq!(s.stamp.sec, state.stamp.sec, "garbage state {s:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn wait_matched_times_out_without_a_robot() {
+    let mut bridge = Go2Dds::new(DOMAIN_ALONE, true).unwrap();
+    let start = Instant::now();
+    assert!(!bridge.wait_matched(Duration::from_millis(300)).unwrap());
+    assert!(start.elapsed() >= Duration::from_millis(300));
+    assert!(start.elapsed() < Duration::from_secs(3));
+    assert!(bridge.poll_state().is_none());
+    assert_eq!(bridge.request_readers(), 0);
+}
+
+// --- Cyclone DDS interop ---
+
+fn python_interpreter() -> PathBuf {
+    if let Some(p) = std::env::var_os("SEMGEONAV_PYTHON") {
+        return PathBuf::from(p);
+    }
+    let home = std::env::var_os("HOME").expect("HOME or SEMGEONAV_PYTHON must be set");
+    PathBuf::from(home).join(".cache/semgeonav/venv/bin/python")
+}
+
+/// The Python child: killed on drop (so a failing test never leaves it behind).
+struct Python {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<String>,
+    stdout: Vec<String>,
+    stderr: Option<JoinHandle<String>>,
+}
+
+impl Python {
+    fn spawn(domain: u16) -> Self {
+        let python = python_interpreter();
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/go2_cyclone.py");
+        let mut child = Command::new(&python)
+            .arg(script)
+            .arg(domain.to_string())
+            .env("PYTHONUNBUFFERED", "1")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
+        let stdout = child.stdout.take().unwrap();
+        let mut stderr = child.stderr.take().unwrap();
+        let (tx, lines) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        let stderr = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = stderr.read_to_string(&mut s);
+            s
+        });
+        Self {
+            stdin: child.stdin.take(),
+            child,
+            lines,
+            stdout: Vec::new(),
+            stderr: Some(stderr),
+        }
+    }
+
+    /// Kills the child and panics with its output.
+    fn fail(&mut self, why: &str) -> ! {
+        let _ = self.child.kill();
+        let status = self.child.wait();
+        let stderr = self
+            .stderr
+            .take()
+            .and_then(|h| h.join().ok())
+            .unwrap_or_default();
+        while let Ok(line) = self.lines.try_recv() {
+            self.stdout.push(line);
+        }
+        panic!(
+            "{why}\npython exit: {status:?}\n--- python stdout ---\n{}\n--- python stderr ---\n{stderr}",
+            self.stdout.join("\n")
+        );
+    }
+
+    /// The next stdout line starting with `prefix` (earlier lines are kept for the report).
+    fn line_starting(&mut self, prefix: &str, until: Instant) -> String {
+        loop {
+            match self.lines.recv_timeout(Duration::from_millis(50)) {
+                Ok(line) => {
+                    self.stdout.push(line.clone());
+                    if line.starts_with(prefix) {
+                        return line;
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => {
+                    if let Ok(Some(status)) = self.child.try_wait() {
+                        self.fail(&format!("Python exited ({status}) before {prefix:?}"));
+                    }
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    self.fail(&format!("Python closed stdout before {prefix:?}"))
+                }
+            }
+            if Instant::now() > until {
+                self.fail(&format!("no {prefix:?} line from Python in time"));
+            }
+        }
+    }
+
+    fn send_line(&mut self, line: &str) {
+        let stdin = self.stdin.as_mut().unwrap();
+        if let Err(e) = writeln!(stdin, "{line}").and_then(|()| stdin.flush()) {
+            self.fail(&format!("cannot write to Python: {e}"));
+        }
+    }
+
+    /// Sends "done", closes stdin and waits, bounded, for a clean exit.
+    fn finish(&mut self, until: Instant) {
+        self.send_line("done");
+        drop(self.stdin.take());
+        loop {
+            match self.child.try_wait() {
+                Ok(Some(status)) if status.success() => break,
+                Ok(Some(status)) => self.fail(&format!("the Python side failed ({status})")),
+                Ok(None) if Instant::now() > until => self.fail("the Python side did not exit"),
+                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
+                Err(e) => self.fail(&format!("waiting for Python: {e}")),
+            }
+        }
+    }
+}
+
+impl Drop for Python {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn unhex(s: &str) -> Vec<u8> {
+    (0..s.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
+        .collect()
+}
+
+#[test]
+fn cyclone_dds_peer_gets_our_requests_and_we_decode_its_state() {
+    let until = Instant::now() + DEADLINE;
+    // Our endpoints first, so Cyclone can match them while it starts.
+    let mut bridge = Go2Dds::new(DOMAIN_CYCLONE, true).unwrap();
+    let mut py = Python::spawn(DOMAIN_CYCLONE);
+
+    let writer_type = py.line_starting("writer-type ", until);
+    if writer_type != format!("writer-type {REQUEST_TYPE_NAME}") {
+        py.fail(&format!("Cyclone saw our writer as {writer_type:?}"));
+    }
+    py.line_starting("ready", until);
+    if !bridge.wait_matched(MATCH_TIMEOUT).unwrap() {
+        py.fail("Cyclone's request reader never matched our writer");
+    }
+
+    let sent = command_sequence();
+    let expected: Vec<serde_json::Value> = sent
+        .iter()
+        .map(|r| {
+            let mv = r
+                .move_params()
+                .ok()
+                .map(|m| serde_json::json!([m.x, m.y, m.z]));
+            serde_json::json!({
+                "id": r.header.identity.id,
+                "api_id": r.header.identity.api_id,
+                "noreply": r.header.policy.noreply,
+                "parameter": r.parameter,
+                "move": mv,
+            })
+        })
+        .collect();
+    py.send_line(&serde_json::json!({ "requests": expected }).to_string());
+    for r in &sent {
+        bridge.send(r).unwrap();
+    }
+
+    // Cyclone decoded each one to the same values: its re-serialization is our body.
+    for r in &sent {
+        let line = py.line_starting("request ", until);
+        let ours = format!(
+            "request {} 00010000{}",
+            r.header.identity.api_id,
+            hex(&encode_cdr_le(r).unwrap())
+        );
+        if line != ours {
+            py.fail(&format!("Cyclone's bytes differ:\n{line}\n{ours}"));
+        }
+    }
+
+    // Its state: same bytes as ours, and decoded by the reader to the expected values.
+    let want = cyclone_state();
+    let state_line = py.line_starting("state ", until);
+    let theirs = unhex(&state_line["state ".len()..]);
+    if theirs.get(..4) != Some(&[0, 1, 0, 0][..]) {
+        py.fail("Cyclone's encapsulation is not XCDR1 little endian (00 01 00 00)");
+    }
+    let ours = encode_cdr_le(&want).unwrap();
+    if theirs[4..] != ours[..] {
+        py.fail(&format!(
+            "Cyclone's SportModeState bytes differ from ours:\n{}\n{}",
+            hex(&theirs[4..]),
+            hex(&ours)
+        ));
+    }
+
+    let Some(got) = poll(until, || bridge.poll_state()) else {
+        py.fail("no SportModeState from Cyclone reached our reader")
+    };
+    let checks = [
+        ("position", got.position == [1.25, -2.5, 0.3125]),
+        ("velocity", got.velocity == [0.375, -0.125, 0.0625]),
+        ("yaw_speed", got.yaw_speed == -0.375),
+        ("mode", got.mode == 3),
+        ("error_code", got.error_code == 0xcafe_f00d),
+        ("imu rpy", got.imu_state.rpy == [0.125, -0.25, 1.5]),
+        ("every field", got == want),
+    ];
+    for (what, ok) in checks {
+        if !ok {
+            py.fail(&format!("decoded state: wrong {what}: {got:?}"));
+        }
+    }
+    if bridge.incompatible_qos() != 0 {
+        py.fail("rustdds reported incompatible QoS with Cyclone");
+    }
+
+    py.finish(until);
+    py.line_starting("bye", until);
+    // Cyclone's writer is gone: its unregister / dispose must not surface as a state.
+    let quiet = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < quiet {
+        if let Some(s) = bridge.poll_state() {
+            assert_eq!(s, want, "garbage state after Cyclone left");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    eprintln!(
+        "cyclone interop ok; samples skipped as invalid: {}",
+        bridge.skipped_samples()
+    );
+}
