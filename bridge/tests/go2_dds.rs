@@ -11,11 +11,10 @@
 //! Each test uses its own DDS domain, so they may run in parallel.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
-use std::thread::JoinHandle;
+mod common;
+
+use common::Python;
+use std::ffi::OsStr;
 use std::time::{Duration, Instant};
 
 use semgeonav_bridge::transport::go2::types::encode_cdr_le;
@@ -178,133 +177,6 @@ fn wait_matched_times_out_without_a_robot() {
 
 // --- Cyclone DDS interop ---
 
-fn python_interpreter() -> PathBuf {
-    if let Some(p) = std::env::var_os("SEMGEONAV_PYTHON") {
-        return PathBuf::from(p);
-    }
-    let home = std::env::var_os("HOME").expect("HOME or SEMGEONAV_PYTHON must be set");
-    PathBuf::from(home).join(".cache/semgeonav/venv/bin/python")
-}
-
-/// The Python child: killed on drop (so a failing test never leaves it behind).
-struct Python {
-    child: Child,
-    stdin: Option<ChildStdin>,
-    lines: Receiver<String>,
-    stdout: Vec<String>,
-    stderr: Option<JoinHandle<String>>,
-}
-
-impl Python {
-    fn spawn(domain: u16) -> Self {
-        let python = python_interpreter();
-        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/go2_cyclone.py");
-        let mut child = Command::new(&python)
-            .arg(script)
-            .arg(domain.to_string())
-            .env("PYTHONUNBUFFERED", "1")
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
-        let stdout = child.stdout.take().unwrap();
-        let mut stderr = child.stderr.take().unwrap();
-        let (tx, lines) = channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let stderr = std::thread::spawn(move || {
-            let mut s = String::new();
-            let _ = stderr.read_to_string(&mut s);
-            s
-        });
-        Self {
-            stdin: child.stdin.take(),
-            child,
-            lines,
-            stdout: Vec::new(),
-            stderr: Some(stderr),
-        }
-    }
-
-    /// Kills the child and panics with its output.
-    fn fail(&mut self, why: &str) -> ! {
-        let _ = self.child.kill();
-        let status = self.child.wait();
-        let stderr = self
-            .stderr
-            .take()
-            .and_then(|h| h.join().ok())
-            .unwrap_or_default();
-        while let Ok(line) = self.lines.try_recv() {
-            self.stdout.push(line);
-        }
-        panic!(
-            "{why}\npython exit: {status:?}\n--- python stdout ---\n{}\n--- python stderr ---\n{stderr}",
-            self.stdout.join("\n")
-        );
-    }
-
-    /// The next stdout line starting with `prefix` (earlier lines are kept for the report).
-    fn line_starting(&mut self, prefix: &str, until: Instant) -> String {
-        loop {
-            match self.lines.recv_timeout(Duration::from_millis(50)) {
-                Ok(line) => {
-                    self.stdout.push(line.clone());
-                    if line.starts_with(prefix) {
-                        return line;
-                    }
-                }
-                Err(RecvTimeoutError::Timeout) => {
-                    if let Ok(Some(status)) = self.child.try_wait() {
-                        self.fail(&format!("Python exited ({status}) before {prefix:?}"));
-                    }
-                }
-                Err(RecvTimeoutError::Disconnected) => {
-                    self.fail(&format!("Python closed stdout before {prefix:?}"))
-                }
-            }
-            if Instant::now() > until {
-                self.fail(&format!("no {prefix:?} line from Python in time"));
-            }
-        }
-    }
-
-    fn send_line(&mut self, line: &str) {
-        let stdin = self.stdin.as_mut().unwrap();
-        if let Err(e) = writeln!(stdin, "{line}").and_then(|()| stdin.flush()) {
-            self.fail(&format!("cannot write to Python: {e}"));
-        }
-    }
-
-    /// Sends "done", closes stdin and waits, bounded, for a clean exit.
-    fn finish(&mut self, until: Instant) {
-        self.send_line("done");
-        drop(self.stdin.take());
-        loop {
-            match self.child.try_wait() {
-                Ok(Some(status)) if status.success() => break,
-                Ok(Some(status)) => self.fail(&format!("the Python side failed ({status})")),
-                Ok(None) if Instant::now() > until => self.fail("the Python side did not exit"),
-                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
-                Err(e) => self.fail(&format!("waiting for Python: {e}")),
-            }
-        }
-    }
-}
-
-impl Drop for Python {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
@@ -321,7 +193,8 @@ fn cyclone_dds_peer_gets_our_requests_and_we_decode_its_state() {
     let until = Instant::now() + DEADLINE;
     // Our endpoints first, so Cyclone can match them while it starts.
     let mut bridge = Go2Dds::new(DOMAIN_CYCLONE, true).unwrap();
-    let mut py = Python::spawn(DOMAIN_CYCLONE);
+    let domain = DOMAIN_CYCLONE.to_string();
+    let mut py = Python::spawn("go2_cyclone.py", &[OsStr::new(&domain)]);
 
     let writer_type = py.line_starting("writer-type ", until);
     if writer_type != format!("writer-type {REQUEST_TYPE_NAME}") {
@@ -404,8 +277,9 @@ fn cyclone_dds_peer_gets_our_requests_and_we_decode_its_state() {
         py.fail("rustdds reported incompatible QoS with Cyclone");
     }
 
-    py.finish(until);
+    py.send_line("done");
     py.line_starting("bye", until);
+    py.finish(until);
     // Cyclone's writer is gone: its unregister / dispose must not surface as a state.
     let quiet = Instant::now() + Duration::from_millis(300);
     while Instant::now() < quiet {

@@ -11,15 +11,17 @@
 //! ip route add 224.0.0.0/4 dev lo; cargo test -p semgeonav-bridge --test lcm_interop'`.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
+use common::Python;
 use std::cell::RefCell;
 use std::collections::BTreeMap;
+use std::ffi::OsStr;
 use std::fmt::Debug;
-use std::io::{BufRead, BufReader, Read};
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
+use std::process::Command;
 use std::rc::Rc;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use semgeonav_bridge::msgs::{
@@ -51,127 +53,6 @@ impl TempDir {
 impl Drop for TempDir {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// The Python child: killed on drop (so a failing test never leaves it behind).
-struct Python {
-    child: Child,
-    stdin: Option<ChildStdin>,
-    lines: Receiver<String>,
-    stdout: Vec<String>,
-    stderr: Option<JoinHandle<String>>,
-}
-
-impl Python {
-    fn spawn(python: &Path, args: &[&Path], prefix: &str) -> Self {
-        let mut child = Command::new(python)
-            .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/lcm_interop.py"))
-            .args(args)
-            .arg(prefix)
-            .arg("17")
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {}: {e}", python.display()));
-        let stdout = child.stdout.take().unwrap();
-        let mut stderr = child.stderr.take().unwrap();
-        let (tx, lines) = channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let stderr = std::thread::spawn(move || {
-            let mut s = String::new();
-            let _ = stderr.read_to_string(&mut s);
-            s
-        });
-        Self {
-            stdin: child.stdin.take(),
-            child,
-            lines,
-            stdout: Vec::new(),
-            stderr: Some(stderr),
-        }
-    }
-
-    fn drain(&mut self) {
-        while let Ok(line) = self.lines.try_recv() {
-            self.stdout.push(line);
-        }
-    }
-
-    /// Kills the child and panics with its output.
-    fn fail(&mut self, why: &str) -> ! {
-        let _ = self.child.kill();
-        let status = self.child.wait();
-        let stderr = self
-            .stderr
-            .take()
-            .and_then(|h| h.join().ok())
-            .unwrap_or_default();
-        self.drain();
-        panic!(
-            "{why}\npython exit: {status:?}\n--- python stdout ---\n{}\n--- python stderr ---\n{stderr}",
-            self.stdout.join("\n")
-        );
-    }
-
-    fn check_alive(&mut self) {
-        if let Ok(Some(status)) = self.child.try_wait() {
-            self.fail(&format!("the Python side exited early ({status})"));
-        }
-    }
-
-    fn wait_for_line(&mut self, want: &str, until: Instant) {
-        loop {
-            match self.lines.recv_timeout(Duration::from_millis(100)) {
-                Ok(line) if line == want => return self.stdout.push(line),
-                Ok(line) => self.stdout.push(line),
-                Err(RecvTimeoutError::Timeout) => self.check_alive(),
-                Err(RecvTimeoutError::Disconnected) => {
-                    self.fail(&format!("Python closed stdout before {want:?}"))
-                }
-            }
-            if Instant::now() > until {
-                self.fail(&format!("no {want:?} from Python in time"));
-            }
-        }
-    }
-
-    /// Closes stdin (Python's signal to stop) and waits, bounded, for a clean exit.
-    fn finish(&mut self, until: Instant) {
-        drop(self.stdin.take());
-        loop {
-            match self.child.try_wait() {
-                Ok(Some(status)) if status.success() => break,
-                Ok(Some(status)) => self.fail(&format!("the Python side failed ({status})")),
-                Ok(None) if Instant::now() > until => self.fail("the Python side did not exit"),
-                Ok(None) => std::thread::sleep(Duration::from_millis(20)),
-                Err(e) => self.fail(&format!("waiting for Python: {e}")),
-            }
-        }
-        if let Some(h) = self.stderr.take() {
-            let stderr = h.join().unwrap_or_default();
-            if !stderr.trim().is_empty() {
-                eprintln!("python stderr:\n{stderr}");
-            }
-        }
-        // The stdout thread ends with the child: collect every line.
-        while let Ok(line) = self.lines.recv_timeout(Duration::from_millis(500)) {
-            self.stdout.push(line);
-        }
-    }
-}
-
-impl Drop for Python {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
     }
 }
 
@@ -338,14 +219,6 @@ fn samples() -> Vec<Sample> {
     ]
 }
 
-fn python_interpreter() -> PathBuf {
-    if let Some(p) = std::env::var_os("SEMGEONAV_PYTHON") {
-        return PathBuf::from(p);
-    }
-    let home = std::env::var_os("HOME").expect("HOME or SEMGEONAV_PYTHON must be set");
-    PathBuf::from(home).join(".cache/semgeonav/venv/bin/python")
-}
-
 /// Runs `lcm-gen -p` on `bridge/lcm/*.lcm` into `out`.
 fn generate_python(lcm_dir: &Path, out: &Path) {
     let mut files: Vec<PathBuf> = std::fs::read_dir(lcm_dir)
@@ -437,14 +310,23 @@ fn python_lcm_gen_classes_agree_with_our_codec() {
         });
     }
 
-    let python = python_interpreter();
+    let python = common::python_interpreter();
     assert!(
         python.exists(),
         "no Python at {} (set SEMGEONAV_PYTHON, or create the venv with \
          scripts/python-test-requirements.txt)",
         python.display()
     );
-    let mut py = Python::spawn(&python, &[&gen_dir, &lcm_dir, &json_path], &prefix);
+    let mut py = Python::spawn(
+        "lcm_interop.py",
+        &[
+            gen_dir.as_os_str(),
+            lcm_dir.as_os_str(),
+            json_path.as_os_str(),
+            OsStr::new(&prefix),
+            OsStr::new("17"),
+        ],
+    );
     py.wait_for_line("ready", until);
 
     // Publish whatever has not been echoed yet, until everything has (Python may miss the
