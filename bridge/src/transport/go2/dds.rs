@@ -15,7 +15,7 @@ use rustdds::no_key::{DataReader, DataWriter};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
     DataReaderStatus, DataWriterStatus, DomainParticipant, DomainParticipantBuilder, QosPolicies,
-    QosPolicyBuilder, ReadCondition, StatusEvented, TopicKind,
+    QosPolicyBuilder, ReadCondition, StatusEvented, Topic, TopicKind,
 };
 use serde::de::DeserializeOwned;
 
@@ -77,6 +77,25 @@ fn participant(domain_id: u16, loopback_only: bool) -> Result<DomainParticipant,
     })
 }
 
+/// The keyless topic `topic` with type name `type_name`.
+fn no_key_topic(
+    dp: &DomainParticipant,
+    topic: &str,
+    type_name: &str,
+    qos: &QosPolicies,
+) -> Result<Topic, Go2Error> {
+    dp.create_topic(
+        topic.to_owned(),
+        type_name.to_owned(),
+        qos,
+        TopicKind::NoKey,
+    )
+    .map_err(|source| Go2Error::Create {
+        what: "topic",
+        source,
+    })
+}
+
 /// A keyless writer of `D` on `topic` / `type_name`.
 fn writer<D: serde::Serialize>(
     dp: &DomainParticipant,
@@ -85,14 +104,7 @@ fn writer<D: serde::Serialize>(
     qos: QosPolicies,
 ) -> Result<DataWriter<D>, Go2Error> {
     let create = |what| move |source| Go2Error::Create { what, source };
-    let topic = dp
-        .create_topic(
-            topic.to_owned(),
-            type_name.to_owned(),
-            &qos,
-            TopicKind::NoKey,
-        )
-        .map_err(create("topic"))?;
+    let topic = no_key_topic(dp, topic, type_name, &qos)?;
     let publisher = dp.create_publisher(&qos).map_err(create("publisher"))?;
     publisher
         .create_datawriter_no_key_cdr::<D>(&topic, Some(qos))
@@ -107,14 +119,7 @@ fn reader<D: DeserializeOwned + 'static>(
     qos: QosPolicies,
 ) -> Result<DataReader<D>, Go2Error> {
     let create = |what| move |source| Go2Error::Create { what, source };
-    let topic = dp
-        .create_topic(
-            topic.to_owned(),
-            type_name.to_owned(),
-            &qos,
-            TopicKind::NoKey,
-        )
-        .map_err(create("topic"))?;
+    let topic = no_key_topic(dp, topic, type_name, &qos)?;
     let subscriber = dp.create_subscriber(&qos).map_err(create("subscriber"))?;
     subscriber
         .create_datareader_no_key_cdr::<D>(&topic, Some(qos))
