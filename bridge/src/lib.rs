@@ -4,6 +4,7 @@
 //!   the fingerprints `lcm-gen` computes.
 //! - [`transport`]: the byte movers (LCM through liblcm).
 //! - [`convert`]: wire messages to planner and simulator types, with their checks.
+//! - [`go2link`]: the Go2 sport-request sequence around the velocity commands (pure).
 //! - [`config`]: the TOML configuration (`bridge/config/default.toml`).
 //! - [`safety`]: the safety monitor (deadlines, operator stop and e-stop, latches).
 //! - [`runtime`]: the semantic and geometric loops.
@@ -19,6 +20,7 @@
 
 pub mod config;
 pub mod convert;
+pub mod go2link;
 pub mod msgs;
 pub mod notify;
 pub mod record;
