@@ -65,6 +65,8 @@ pub struct BridgeConfig {
     pub semantic: SemanticConfig,
     /// Serial e-stop.
     pub estop: crate::transport::estop::EstopConfig,
+    /// The robot's command link.
+    pub robot: RobotConfig,
     /// Geometric module.
     pub planner: semgeonav_core::Config,
 }
@@ -276,6 +278,38 @@ impl Default for SemanticConfig {
     }
 }
 
+/// Where velocity commands go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LinkKind {
+    /// `velocity_command_t` on `lcm.channels.command` only.
+    #[default]
+    Lcm,
+    /// Also the Go2's sport service over DDS (`[robot.go2]`), with odometry from its
+    /// SportModeState.
+    Go2,
+}
+
+/// `[robot]`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotConfig {
+    /// `lcm` or `go2`.
+    pub link: LinkKind,
+    /// The Go2 DDS link.
+    pub go2: Go2LinkConfig,
+}
+
+/// `[robot.go2]`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Go2LinkConfig {
+    /// DDS domain (the Go2 uses 0).
+    pub domain_id: u16,
+    /// Bind DDS to 127.0.0.1 only (a bridge on the robot's own computer, or tests).
+    pub loopback_only: bool,
+}
+
 /// LCM's channel-name limit.
 pub const MAX_CHANNEL_LEN: usize = 63;
 
@@ -418,6 +452,12 @@ impl BridgeConfig {
             return Err(ConfigError::invalid(
                 "estop.heartbeat_timeout_s",
                 format!("must be within 0.05 and 2 s, got {}", e.heartbeat_timeout_s),
+            ));
+        }
+        if self.robot.go2.domain_id > 232 {
+            return Err(ConfigError::invalid(
+                "robot.go2.domain_id",
+                format!("DDS domains are 0-232, got {}", self.robot.go2.domain_id),
             ));
         }
         if !(0.05..=10.0).contains(&e.reopen_s) {

@@ -36,11 +36,13 @@ use semgeonav_hil::render::RgbImage;
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::config::{BridgeConfig, SemanticConfig};
+use crate::config::{BridgeConfig, LinkKind, SemanticConfig};
 use crate::convert;
+use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
 use crate::msgs::{self, LcmMessage};
 use crate::safety::{OperatorInput, SafetyMonitor, reason};
 use crate::transport::estop::{self, EstopEvent};
+use crate::transport::go2::{Go2Dds, Request, RequestIds, api_id};
 use crate::transport::lcm::{Publisher, Subscription, TransportError};
 
 /// Depth of the geometric loop's queue.
@@ -170,6 +172,8 @@ struct Shared {
     estops: AtomicU64,
     /// Serial e-stop trips so far (the same fast path).
     serial_trips: AtomicU64,
+    /// The latest command with its stop reasons and time, for the Go2 link.
+    command: Mutex<Option<(Command, u32, Instant)>>,
     stop: AtomicBool,
 }
 
@@ -456,6 +460,11 @@ impl Runtime {
         } else {
             None
         };
+        let go2 = if cfg.robot.link == LinkKind::Go2 {
+            Some(spawn_go2(&cfg, Arc::clone(&shared), tx.clone())?)
+        } else {
+            None
+        };
         let semantic = spawn_semantic(source, oracle_goal, &cfg.semantic, Arc::clone(&shared), tx)?;
         let mut geo = Geometric::new(&cfg, publisher, Arc::clone(&shared), epoch, needs_goal)?;
         if cfg.estop.enabled {
@@ -472,6 +481,9 @@ impl Runtime {
         );
         let result = geo.run(&rx, &shutdown, &mut hooks);
         shared.stop.store(true, Ordering::SeqCst);
+        if let Some(thread) = go2 {
+            let _ = thread.join();
+        }
         if let Some((thread, stop)) = estop {
             stop.store(true, Ordering::SeqCst);
             // Unblocks a reader waiting for room in the queue.
@@ -484,6 +496,116 @@ impl Runtime {
         summary.semantic_mean_ms = sem_stats.1;
         result.map(|()| summary)
     }
+}
+
+/// The Go2 link: every command period, the sequencer's sport calls for the latest command go
+/// out over DDS, and SportModeState comes back as odometry. Before the robot's request reader
+/// is matched nothing is sent (requests are volatile: they would be lost). A command older
+/// than three periods (a stalled geometric loop) counts as a stop. On exit, the last command
+/// (the exit stop) is sequenced once more, so StopMove is the final request.
+fn spawn_go2(
+    cfg: &BridgeConfig,
+    shared: Arc<Shared>,
+    tx: SyncSender<Event>,
+) -> Result<JoinHandle<()>, RuntimeError> {
+    let go2 = cfg.robot.go2.clone();
+    let period = Duration::from_secs_f64(1.0 / cfg.runtime.command_hz);
+    std::thread::Builder::new()
+        .name("go2-link".into())
+        .spawn(move || {
+            let start = Instant::now();
+            let mut dds: Option<Go2Dds> = None;
+            let mut matched = false;
+            let mut ids = RequestIds::new();
+            let mut seq = Go2Sequencer::new(SequencerConfig::default());
+            let mut next = Instant::now();
+            let mut last_error: Option<Instant> = None;
+            loop {
+                let stopping = shared.stop.load(Ordering::SeqCst);
+                if dds.is_none() {
+                    match Go2Dds::new(go2.domain_id, go2.loopback_only) {
+                        Ok(d) => dds = Some(d),
+                        Err(e) => {
+                            if last_error.is_none_or(|t| t.elapsed() > Duration::from_secs(5)) {
+                                tracing::error!("Go2 DDS link: {e}");
+                                last_error = Some(Instant::now());
+                            }
+                        }
+                    }
+                }
+                if let Some(d) = dds.as_mut() {
+                    if !matched && d.request_readers() > 0 {
+                        matched = true;
+                        tracing::info!("Go2 sport service matched");
+                    }
+                    let now = Instant::now();
+                    let (cmd, mut reasons, at) =
+                        lock(&shared.command).unwrap_or((Command::STOP, reason::SHUTDOWN, now));
+                    if now.duration_since(at) > period * 3 {
+                        reasons |= reason::ROBOT_LINK;
+                    }
+                    if matched {
+                        let t = now.duration_since(start).as_secs_f64();
+                        let mut calls = seq.step(t, cmd, reasons);
+                        let estop = reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0;
+                        if stopping && !estop && !calls.contains(&SportCall::StopMove) {
+                            // The last request on exit is always an explicit stop.
+                            calls.push(SportCall::StopMove);
+                        }
+                        for call in calls {
+                            let id = ids.next_id();
+                            let request = match call {
+                                SportCall::Move { vx, vyaw } => {
+                                    Request::move_cmd(id, vx, 0.0, vyaw)
+                                }
+                                SportCall::Damp => Ok(Request::simple(id, api_id::DAMP)),
+                                SportCall::BalanceStand => {
+                                    Ok(Request::simple(id, api_id::BALANCE_STAND))
+                                }
+                                SportCall::StopMove => Ok(Request::simple(id, api_id::STOP_MOVE)),
+                                SportCall::StandUp => Ok(Request::simple(id, api_id::STAND_UP)),
+                            };
+                            match request.and_then(|r| d.send(&r)) {
+                                Ok(()) => {}
+                                Err(e) => tracing::warn!("Go2 request {call:?}: {e}"),
+                            }
+                        }
+                    }
+                    while let Some(state) = d.poll_state() {
+                        let pose = Pose2::new(
+                            f64::from(state.position[0]),
+                            f64::from(state.position[1]),
+                            f64::from(state.imu_state.rpy[2]),
+                        );
+                        if !pose.is_finite() {
+                            shared.streams[Stream::State as usize]
+                                .malformed
+                                .fetch_add(1, Ordering::Relaxed);
+                            continue;
+                        }
+                        let at = Instant::now();
+                        shared.streams[Stream::State as usize].good(at);
+                        *lock(&shared.pose) = Some(pose);
+                        if let Err(TrySendError::Full(_)) = tx.try_send(Event::State(pose, at)) {
+                            shared.streams[Stream::State as usize]
+                                .dropped
+                                .fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                }
+                if stopping {
+                    break;
+                }
+                next += period;
+                let now = Instant::now();
+                if next > now {
+                    std::thread::sleep(next - now);
+                } else {
+                    next = now;
+                }
+            }
+        })
+        .map_err(|e| RuntimeError::Thread(e.to_string()))
 }
 
 fn spawn_semantic(
@@ -1053,6 +1175,7 @@ impl Geometric {
             // What was planned before a stop must not go out when it ends.
             self.command = Command::STOP;
         }
+        *lock(&self.shared.command) = Some((self.command, self.reasons, now));
         let cmd = if stop { Command::STOP } else { self.command };
         self.command_seq += 1;
         let msg = msgs::VelocityCommand {
@@ -1305,6 +1428,26 @@ mod tests {
             utime
         }
 
+        /// One depth frame without odometry (odometry comes from elsewhere).
+        fn frame_depth_only(&mut self) {
+            self.seq += 1;
+            let ch = self.cfg.lcm.channels.clone();
+            let intr = Intrinsics {
+                width: 80,
+                height: 60,
+                fx: 48.0,
+                fy: 48.0,
+                cx: 40.0,
+                cy: 30.0,
+            };
+            let frame =
+                DepthFrame::new(vec![8000; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
+            let bytes = convert::depth_message(&frame, 1_000_000 + self.seq * 33_333, self.seq)
+                .encode()
+                .unwrap();
+            self.feed(&ch.depth, &bytes);
+        }
+
         /// Feeds frames at 30 Hz for `secs`.
         fn run_frames(&mut self, secs: f64) -> i64 {
             let mut last = 0;
@@ -1501,6 +1644,84 @@ mod tests {
             "re-armed"
         );
         h.stop();
+    }
+
+    #[test]
+    fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
+        use crate::transport::go2::{Go2Endpoint, SportModeState};
+        let domain = 71;
+        let mut endpoint = Go2Endpoint::new(domain, true).unwrap();
+        let mut cfg = BridgeConfig::default();
+        cfg.runtime.require_start = false;
+        cfg.robot.link = LinkKind::Go2;
+        cfg.robot.go2.domain_id = domain;
+        cfg.robot.go2.loopback_only = true;
+        let mut h = Harness::with(cfg);
+        assert!(
+            endpoint.wait_matched(Duration::from_secs(10)).unwrap(),
+            "DDS match"
+        );
+        let mut requests = Vec::new();
+        // The robot's odometry comes over DDS; the depth frames over the bus handlers.
+        let run = |h: &mut Harness,
+                   endpoint: &mut Go2Endpoint,
+                   requests: &mut Vec<crate::transport::go2::Request>,
+                   secs: f64,
+                   depth: bool| {
+            let start = Instant::now();
+            while start.elapsed().as_secs_f64() < secs {
+                let state = SportModeState {
+                    position: [1.0, 2.0, 0.3],
+                    ..Default::default()
+                };
+                endpoint.publish_state(&state).unwrap();
+                if depth {
+                    h.frame_depth_only();
+                }
+                requests.extend(endpoint.take_requests());
+                std::thread::sleep(Duration::from_millis(33));
+            }
+        };
+        run(&mut h, &mut endpoint, &mut requests, 2.5, true);
+        let ids: Vec<i64> = requests.iter().map(|r| r.header.identity.api_id).collect();
+        let first_move = ids.iter().position(|&a| a == api_id::MOVE).expect("Moves");
+        // Stopped at start (no streams yet): StopMove; then BalanceStand before any Move.
+        let stand = ids
+            .iter()
+            .position(|&a| a == api_id::BALANCE_STAND)
+            .expect("BalanceStand");
+        assert!(stand < first_move, "no Move before BalanceStand: {ids:?}");
+        assert!(
+            ids[..stand].iter().all(|&a| a == api_id::STOP_MOVE),
+            "{ids:?}"
+        );
+        let moving = requests[first_move..]
+            .iter()
+            .filter(|r| r.header.identity.api_id == api_id::MOVE)
+            .filter_map(|r| r.move_params().ok())
+            .any(|p| p.x > 0.05);
+        assert!(moving, "{ids:?}");
+        // Depth stalls: StopMove.
+        let before = requests.len();
+        run(&mut h, &mut endpoint, &mut requests, 0.6, false);
+        assert!(
+            requests[before..]
+                .iter()
+                .any(|r| r.header.identity.api_id == api_id::STOP_MOVE),
+            "StopMove after the depth stall"
+        );
+        // E-stop: Damp.
+        h.operator(msgs::OperatorCommand::ESTOP);
+        let before = requests.len();
+        run(&mut h, &mut endpoint, &mut requests, 0.5, true);
+        let after: Vec<i64> = requests[before..]
+            .iter()
+            .map(|r| r.header.identity.api_id)
+            .collect();
+        assert!(after.contains(&api_id::DAMP), "{after:?}");
+        assert!(!after.contains(&api_id::MOVE), "{after:?}");
+        let summary = h.stop();
+        assert_eq!(summary.malformed, [0; 6]);
     }
 
     #[test]
