@@ -520,9 +520,12 @@ fn spawn_go2(
             let mut seq = Go2Sequencer::new(SequencerConfig::default());
             let mut next = Instant::now();
             let mut last_error: Option<Instant> = None;
+            let mut next_create = Instant::now();
             loop {
                 let stopping = shared.stop.load(Ordering::SeqCst);
-                if dds.is_none() {
+                if dds.is_none() && Instant::now() >= next_create {
+                    // A failed participant is retried once a second, not every period.
+                    next_create = Instant::now() + Duration::from_secs(1);
                     match Go2Dds::new(go2.domain_id, go2.loopback_only) {
                         Ok(d) => dds = Some(d),
                         Err(e) => {
