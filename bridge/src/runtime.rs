@@ -1409,10 +1409,15 @@ mod tests {
 
         /// One depth frame (a far wall: no obstacle in range) and one odometry state.
         fn frame(&mut self) -> i64 {
-            self.seq += 1;
             let state = msgs::RobotState::default().encode().unwrap();
-            let ch = self.cfg.lcm.channels.clone();
-            self.feed(&ch.state, &state);
+            let ch = self.cfg.lcm.channels.state.clone();
+            self.feed(&ch, &state);
+            self.frame_depth_only()
+        }
+
+        /// One depth frame without odometry (odometry comes from elsewhere); its capture time.
+        fn frame_depth_only(&mut self) -> i64 {
+            self.seq += 1;
             let intr = Intrinsics {
                 width: 80,
                 height: 60,
@@ -1427,28 +1432,9 @@ mod tests {
             let bytes = convert::depth_message(&frame, utime, self.seq)
                 .encode()
                 .unwrap();
-            self.feed(&ch.depth, &bytes);
+            let ch = self.cfg.lcm.channels.depth.clone();
+            self.feed(&ch, &bytes);
             utime
-        }
-
-        /// One depth frame without odometry (odometry comes from elsewhere).
-        fn frame_depth_only(&mut self) {
-            self.seq += 1;
-            let ch = self.cfg.lcm.channels.clone();
-            let intr = Intrinsics {
-                width: 80,
-                height: 60,
-                fx: 48.0,
-                fy: 48.0,
-                cx: 40.0,
-                cy: 30.0,
-            };
-            let frame =
-                DepthFrame::new(vec![8000; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
-            let bytes = convert::depth_message(&frame, 1_000_000 + self.seq * 33_333, self.seq)
-                .encode()
-                .unwrap();
-            self.feed(&ch.depth, &bytes);
         }
 
         /// Feeds frames at 30 Hz for `secs`.
