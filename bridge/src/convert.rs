@@ -7,6 +7,7 @@ use semgeonav_hil::render::RgbImage;
 use thiserror::Error;
 
 use crate::msgs;
+use crate::transport::go2::SportModeState;
 
 /// Largest image side accepted, pixels.
 pub const MAX_SIDE: i32 = 4096;
@@ -188,15 +189,27 @@ pub fn rgb_message(img: &RgbImage, utime: i64, seq: i64) -> msgs::RgbImage {
 
 /// The odometry pose of a robot state.
 pub fn pose(m: &msgs::RobotState) -> Result<Pose2, InputError> {
-    let p = Pose2::new(m.x, m.y, m.yaw);
-    let finite = [m.vx, m.vy, m.yaw_rate].iter().all(|v| v.is_finite());
-    if !p.is_finite() || !finite {
+    checked_pose([m.x, m.y, m.yaw], [m.vx, m.vy, m.yaw_rate])
+}
+
+/// The odometry pose in a Go2 SportModeState: position x, y and the IMU's yaw.
+pub fn sport_state_pose(s: &SportModeState) -> Result<Pose2, InputError> {
+    let f = f64::from;
+    checked_pose(
+        [f(s.position[0]), f(s.position[1]), f(s.imu_state.rpy[2])],
+        [f(s.velocity[0]), f(s.velocity[1]), f(s.yaw_speed)],
+    )
+}
+
+fn checked_pose(p: [f64; 3], v: [f64; 3]) -> Result<Pose2, InputError> {
+    let pose = Pose2::new(p[0], p[1], p[2]);
+    if !pose.is_finite() || !v.iter().all(|x| x.is_finite()) {
         return Err(InputError::Invalid(format!(
             "robot state with non-finite values: pose ({}, {}, {}), velocity ({}, {}, {})",
-            m.x, m.y, m.yaw, m.vx, m.vy, m.yaw_rate
+            p[0], p[1], p[2], v[0], v[1], v[2]
         )));
     }
-    Ok(p)
+    Ok(pose)
 }
 
 #[cfg(test)]
@@ -288,6 +301,20 @@ mod tests {
             "{:?}",
             &img.data[..3]
         );
+    }
+
+    #[test]
+    fn sport_state_odometry_is_position_and_imu_yaw() {
+        let mut s = SportModeState {
+            position: [1.5, -2.0, 0.3],
+            ..Default::default()
+        };
+        s.imu_state.rpy = [0.0, 0.0, 0.7];
+        let p = sport_state_pose(&s).unwrap();
+        assert_eq!((p.x, p.y), (1.5, -2.0));
+        assert!((p.yaw - f64::from(0.7f32)).abs() < 1e-12);
+        s.yaw_speed = f32::NAN;
+        assert!(sport_state_pose(&s).is_err());
     }
 
     #[test]

@@ -17,6 +17,7 @@
 use semgeonav_core::control::Command;
 
 use crate::safety::reason;
+use crate::transport::go2::{Go2Error, Request, api_id};
 
 /// One request to the sport service.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,6 +37,20 @@ pub enum SportCall {
         /// Yaw rate, rad/s.
         vyaw: f64,
     },
+}
+
+impl SportCall {
+    /// The `Request_` for this call with identity `id`.
+    pub fn request(self, id: i64) -> Result<Request, Go2Error> {
+        let api = match self {
+            SportCall::Move { vx, vyaw } => return Request::move_cmd(id, vx, 0.0, vyaw),
+            SportCall::Damp => api_id::DAMP,
+            SportCall::BalanceStand => api_id::BALANCE_STAND,
+            SportCall::StopMove => api_id::STOP_MOVE,
+            SportCall::StandUp => api_id::STAND_UP,
+        };
+        Ok(Request::simple(id, api))
+    }
 }
 
 /// Timing of the sequence.

@@ -42,7 +42,7 @@ use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
 use crate::msgs::{self, LcmMessage};
 use crate::safety::{OperatorInput, SafetyMonitor, reason};
 use crate::transport::estop::{self, EstopEvent};
-use crate::transport::go2::{Go2Dds, Request, RequestIds, api_id};
+use crate::transport::go2::{Go2Dds, RequestIds};
 use crate::transport::lcm::{Publisher, Subscription, TransportError};
 
 /// Depth of the geometric loop's queue.
@@ -196,6 +196,24 @@ fn label(text: String) -> String {
         end -= 1;
     }
     format!("{}...", &text[..end])
+}
+
+impl Shared {
+    /// Counts a good message of `stream` and passes its event on. Operator input and goal
+    /// changes are rare and must not be lost: they wait for room in the queue (the geometric
+    /// loop drains it at every frame); sensor data is dropped instead when it is full.
+    fn deliver(&self, stream: Stream, at: Instant, event: Option<Event>, tx: &SyncSender<Event>) {
+        let counters = &self.streams[stream as usize];
+        counters.good(at);
+        let lost = match event {
+            Some(e @ (Event::Operator(..) | Event::Goal(..))) => tx.send(e).is_err(),
+            Some(e) => matches!(tx.try_send(e), Err(TrySendError::Full(_))),
+            None => false,
+        };
+        if lost {
+            counters.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -399,20 +417,7 @@ impl Runtime {
                 decode(bytes, at, &shared)
             };
             match result {
-                Ok(event) => {
-                    counters.good(at);
-                    // Operator input and goal changes are rare and must not be lost: they
-                    // wait for room in the queue (the geometric loop drains it at every
-                    // frame); sensor data is dropped instead when it is full.
-                    let lost = match event {
-                        Some(e @ (Event::Operator(..) | Event::Goal(..))) => tx.send(e).is_err(),
-                        Some(e) => matches!(tx.try_send(e), Err(TrySendError::Full(_))),
-                        None => false,
-                    };
-                    if lost {
-                        counters.dropped.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
+                Ok(event) => shared.deliver(stream, at, event, &tx),
                 Err(why) => {
                     counters.malformed.fetch_add(1, Ordering::Relaxed);
                     if last_warning.is_none_or(|t| at.duration_since(t) > Duration::from_secs(1)) {
@@ -556,44 +561,22 @@ fn spawn_go2(
                             calls.push(SportCall::StopMove);
                         }
                         for call in calls {
-                            let id = ids.next_id();
-                            let request = match call {
-                                SportCall::Move { vx, vyaw } => {
-                                    Request::move_cmd(id, vx, 0.0, vyaw)
-                                }
-                                SportCall::Damp => Ok(Request::simple(id, api_id::DAMP)),
-                                SportCall::BalanceStand => {
-                                    Ok(Request::simple(id, api_id::BALANCE_STAND))
-                                }
-                                SportCall::StopMove => Ok(Request::simple(id, api_id::STOP_MOVE)),
-                                SportCall::StandUp => Ok(Request::simple(id, api_id::STAND_UP)),
-                            };
-                            match request.and_then(|r| d.send(&r)) {
+                            match call.request(ids.next_id()).and_then(|r| d.send(&r)) {
                                 Ok(()) => {}
                                 Err(e) => tracing::warn!("Go2 request {call:?}: {e}"),
                             }
                         }
                     }
                     while let Some(state) = d.poll_state() {
-                        let pose = Pose2::new(
-                            f64::from(state.position[0]),
-                            f64::from(state.position[1]),
-                            f64::from(state.imu_state.rpy[2]),
-                        );
-                        if !pose.is_finite() {
+                        let Ok(pose) = convert::sport_state_pose(&state) else {
                             shared.streams[Stream::State as usize]
                                 .malformed
                                 .fetch_add(1, Ordering::Relaxed);
                             continue;
-                        }
+                        };
                         let at = Instant::now();
-                        shared.streams[Stream::State as usize].good(at);
                         *lock(&shared.pose) = Some(pose);
-                        if let Err(TrySendError::Full(_)) = tx.try_send(Event::State(pose, at)) {
-                            shared.streams[Stream::State as usize]
-                                .dropped
-                                .fetch_add(1, Ordering::Relaxed);
-                        }
+                        shared.deliver(Stream::State, at, Some(Event::State(pose, at)), &tx);
                     }
                 }
                 if stopping {
@@ -1637,7 +1620,7 @@ mod tests {
 
     #[test]
     fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
-        use crate::transport::go2::{Go2Endpoint, SportModeState};
+        use crate::transport::go2::{Go2Endpoint, SportModeState, api_id};
         let domain = 71;
         let mut endpoint = Go2Endpoint::new(domain, true).unwrap();
         let mut cfg = BridgeConfig::default();
