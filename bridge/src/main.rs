@@ -106,6 +106,18 @@ struct SimArgs {
     /// Exit with status 2 unless the robot reaches the goal.
     #[arg(long)]
     expect_goal: bool,
+    /// LCM URL instead of the in-process `memq://`, so an operator console on this machine
+    /// can join, e.g. `udpm://239.255.76.67:7667?ttl=0`.
+    #[arg(long, value_name = "URL")]
+    lcm_url: Option<String>,
+    /// Wait for the operator: the bridge needs START, and the goal image comes from the
+    /// operator (the simulator does not send it). Use with `--lcm-url` and a console.
+    #[arg(long)]
+    wait_operator: bool,
+    /// Write the episode's goal image (rendered at the goal pose) to DIR/goal.png at start,
+    /// for an operator's goal picker.
+    #[arg(long, value_name = "DIR")]
+    goal_dir: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -348,11 +360,15 @@ fn sim_main(args: SimArgs) -> Result<ExitCode> {
             .parse::<Mode>()
             .map_err(|e| anyhow::anyhow!("--mode: {e}"))?;
     }
-    // One process: the in-process provider, no network at all; the simulated operator
-    // starts at once.
-    cfg.lcm.url = "memq://".into();
-    cfg.runtime.require_start = false;
+    // One process: by default the in-process provider, no network at all, and the simulated
+    // operator starts at once.
+    cfg.lcm.url = args.lcm_url.clone().unwrap_or_else(|| "memq://".into());
+    cfg.runtime.require_start = args.wait_operator;
     let world = world_of(&args.world)?;
+    if let Some(dir) = &args.goal_dir {
+        let path = sim::write_goal_image(&world, &Default::default(), args.world.seed, dir)?;
+        eprintln!("goal image: {}", path.display());
+    }
     set_lcm_url(&cfg.lcm.url);
     let shutdown = shutdown_flag()?;
 
@@ -383,13 +399,19 @@ fn sim_main(args: SimArgs) -> Result<ExitCode> {
         )
     };
     eprintln!(
-        "world: {} seed {}, planner mode {}, in-process LCM (memq://)",
+        "world: {} seed {}, planner mode {}, LCM {}{}",
         args.world
             .world
             .as_ref()
             .map_or(args.world.scenario.clone(), |p| p.display().to_string()),
         args.world.seed,
-        cfg.planner.mode.name()
+        cfg.planner.mode.name(),
+        cfg.lcm.url,
+        if args.wait_operator {
+            ", waiting for the operator's goal and START"
+        } else {
+            ""
+        }
     );
 
     let runtime = Runtime::new(cfg.clone(), source, oracle_goal)?;
@@ -404,6 +426,7 @@ fn sim_main(args: SimArgs) -> Result<ExitCode> {
             ..Default::default()
         },
         seed: args.world.seed,
+        publish_goal: !args.wait_operator,
         ..SimConfig::default()
     };
     let latest: Arc<Mutex<Option<Telemetry>>> = Arc::new(Mutex::new(None));

@@ -221,6 +221,27 @@ fn malformed_packets(
     ]
 }
 
+/// The renderer of an episode with seed `seed` (the same noise as [`run`]'s).
+fn episode_renderer(eval: &EvalConfig, seed: u64) -> Result<Renderer> {
+    Ok(Renderer::new(eval.render.clone(), seed ^ 0xde97_4000)?)
+}
+
+/// Renders `world`'s goal image as [`run`] sends it and writes it to `dir/goal.png` (creating
+/// `dir`); returns the file's path.
+pub fn write_goal_image(
+    world: &World,
+    eval: &EvalConfig,
+    seed: u64,
+    dir: &std::path::Path,
+) -> Result<std::path::PathBuf> {
+    let mut renderer = episode_renderer(eval, seed)?;
+    let image = renderer.rgb(world, &world.goal);
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = dir.join("goal.png");
+    semgeonav_hil::png_io::write_rgb_png(&path, image.width, image.height, &image.data)?;
+    Ok(path)
+}
+
 fn utime(start_utime: i64, t: f64) -> i64 {
     start_utime + (t * 1e6) as i64
 }
@@ -237,7 +258,7 @@ pub fn run(
     mut status: impl FnMut(&SimStatus),
 ) -> Result<SimOutcome> {
     let eval = &cfg.eval;
-    let mut renderer = Renderer::new(eval.render.clone(), cfg.seed ^ 0xde97_4000)?;
+    let mut renderer = episode_renderer(eval, cfg.seed)?;
     let mut robot = Robot::new(eval.robot.clone(), world.start);
     let frame_dt = 1.0 / eval.camera_hz;
     let rgb_dt = 1.0 / cfg.rgb_hz;

@@ -55,3 +55,42 @@ fn sim_names_a_bad_scenario_file() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("/nonexistent/world.toml"), "{stderr}");
 }
+
+#[test]
+fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
+    let dir = std::env::temp_dir().join(format!("semgeonav-goal-dir-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+        .args([
+            "sim",
+            "--scenario",
+            "free",
+            "--seed",
+            "1000",
+            "--time-limit",
+            "2",
+        ])
+        .args(["--quiet", "--json", "--wait-operator", "--goal-dir"])
+        .arg(&dir)
+        .env_remove("LCM_DEFAULT_URL")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // Nobody sent START or a goal: the robot never moved.
+    assert_eq!(v["sim"]["max_abs_v"], 0.0, "{v:#}");
+    assert!(v["sim"]["path_length_m"].as_f64().unwrap() < 1e-6, "{v:#}");
+    assert!(v["sim"]["commands"].as_u64().unwrap() > 10, "{v:#}");
+    let reasons = v["sim"]["last_command"][1].as_i64().unwrap();
+    assert_ne!(reasons & 32, 0, "stopped for the operator: {v:#}");
+    let (info, _) =
+        semgeonav_hil::png_io::decode_png(&dir.join("goal.png"), png::Transformations::IDENTITY)
+            .unwrap();
+    assert_eq!(
+        (info.width, info.height),
+        (160, 120),
+        "the renderer's RGB size"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
