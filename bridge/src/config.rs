@@ -280,7 +280,7 @@ impl Default for SemanticConfig {
 
 /// Where velocity commands go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum LinkKind {
     /// `velocity_command_t` on `lcm.channels.command` only.
     #[default]
@@ -288,16 +288,21 @@ pub enum LinkKind {
     /// Also the Go2's sport service over DDS (`[robot.go2]`), with odometry from its
     /// SportModeState.
     Go2,
+    /// Also `rc_command_lcmt` on `[robot.rc_command] channel`, for LCM locomotion stacks in the
+    /// style of walk-these-ways; odometry from `lcm.channels.state`.
+    RcCommand,
 }
 
 /// `[robot]`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RobotConfig {
-    /// `lcm` or `go2`.
+    /// `lcm`, `go2` or `rc_command`.
     pub link: LinkKind,
     /// The Go2 DDS link.
     pub go2: Go2LinkConfig,
+    /// The `rc_command_lcmt` output.
+    pub rc_command: RcCommandConfig,
 }
 
 /// `[robot.go2]`.
@@ -306,12 +311,51 @@ pub struct RobotConfig {
 pub struct Go2LinkConfig {
     /// DDS domain (the Go2 uses 0).
     pub domain_id: u16,
-    /// Bind DDS to 127.0.0.1 only (a bridge on the robot's own computer, or tests).
-    pub loopback_only: bool,
+    /// The local networks DDS may use, each an interface name (`eth0`) or one of this
+    /// computer's IPv4 addresses (`192.168.123.99`): discovery and data go only through them.
+    /// Empty: every interface.
+    pub networks: Vec<String>,
+}
+
+/// `[robot.rc_command]`: joystick-style velocity for walk-these-ways style stacks, which
+/// read forward speed as `left_stick[1] * forward_scale` and yaw rate as
+/// `-right_stick[0] * yaw_scale`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RcCommandConfig {
+    /// LCM channel.
+    pub channel: String,
+    /// Forward speed at full stick (the stack's own scale), m/s.
+    pub forward_scale_mps: f64,
+    /// Yaw rate at full stick, rad/s.
+    pub yaw_scale_rps: f64,
+}
+
+impl Default for RcCommandConfig {
+    fn default() -> Self {
+        Self {
+            channel: "rc_command".into(),
+            forward_scale_mps: 1.0,
+            yaw_scale_rps: 1.0,
+        }
+    }
 }
 
 /// LCM's channel-name limit.
 pub const MAX_CHANNEL_LEN: usize = 63;
+
+fn check_channel(key: &str, name: &str) -> Result<(), ConfigError> {
+    if name.is_empty() || name.len() > MAX_CHANNEL_LEN {
+        return Err(ConfigError::invalid(
+            key,
+            format!("channel names have 1 to {MAX_CHANNEL_LEN} characters"),
+        ));
+    }
+    if name.contains('\0') {
+        return Err(ConfigError::invalid(key, "channel name contains NUL"));
+    }
+    Ok(())
+}
 
 impl BridgeConfig {
     /// Parses and validates TOML text.
@@ -346,17 +390,18 @@ impl BridgeConfig {
             ));
         }
         let mut seen: Vec<&str> = Vec::new();
-        for (key, name) in self.lcm.channels.all() {
-            let key = format!("lcm.channels.{key}");
-            if name.is_empty() || name.len() > MAX_CHANNEL_LEN {
-                return Err(ConfigError::invalid(
-                    &key,
-                    format!("channel names have 1 to {MAX_CHANNEL_LEN} characters"),
-                ));
-            }
-            if name.contains('\0') {
-                return Err(ConfigError::invalid(&key, "channel name contains NUL"));
-            }
+        let rc = (
+            "robot.rc_command.channel".to_owned(),
+            self.robot.rc_command.channel.as_str(),
+        );
+        let channels = self
+            .lcm
+            .channels
+            .all()
+            .into_iter()
+            .map(|(key, name)| (format!("lcm.channels.{key}"), name));
+        for (key, name) in channels.chain(std::iter::once(rc)) {
+            check_channel(&key, name)?;
             if seen.contains(&name) {
                 return Err(ConfigError::invalid(
                     &key,
@@ -453,6 +498,26 @@ impl BridgeConfig {
                 "estop.heartbeat_timeout_s",
                 format!("must be within 0.05 and 2 s, got {}", e.heartbeat_timeout_s),
             ));
+        }
+        let rc = &self.robot.rc_command;
+        for (key, scale) in [
+            ("robot.rc_command.forward_scale_mps", rc.forward_scale_mps),
+            ("robot.rc_command.yaw_scale_rps", rc.yaw_scale_rps),
+        ] {
+            if !(scale.is_finite() && scale > 0.0 && scale <= 10.0) {
+                return Err(ConfigError::invalid(
+                    key,
+                    format!("must be within 0 and 10, got {scale}"),
+                ));
+            }
+        }
+        for (i, net) in self.robot.go2.networks.iter().enumerate() {
+            if net.trim().is_empty() || net.len() > 64 {
+                return Err(ConfigError::invalid(
+                    &format!("robot.go2.networks[{i}]"),
+                    "must be an interface name or an IPv4 address",
+                ));
+            }
         }
         if self.robot.go2.domain_id > 232 {
             return Err(ConfigError::invalid(

@@ -42,7 +42,7 @@ use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
 use crate::msgs::{self, LcmMessage};
 use crate::safety::{OperatorInput, SafetyMonitor, reason};
 use crate::transport::estop::{self, EstopEvent};
-use crate::transport::go2::{Go2Dds, RequestIds};
+use crate::transport::go2::{Go2Dds, RequestIds, resolve_networks};
 use crate::transport::lcm::{Publisher, Subscription, TransportError};
 
 /// Depth of the geometric loop's queue.
@@ -74,6 +74,9 @@ pub enum RuntimeError {
     /// A thread could not be started.
     #[error("cannot start thread: {0}")]
     Thread(String),
+    /// The Go2 link's configuration (for example a network that is not on this computer).
+    #[error(transparent)]
+    Go2(#[from] crate::transport::go2::Go2Error),
 }
 
 /// Why an input packet was dropped.
@@ -514,6 +517,8 @@ fn spawn_go2(
     tx: SyncSender<Event>,
 ) -> Result<JoinHandle<()>, RuntimeError> {
     let go2 = cfg.robot.go2.clone();
+    // A network that is not on this computer is a configuration error: refuse to start.
+    let networks = resolve_networks(&go2.networks)?;
     let period = Duration::from_secs_f64(1.0 / cfg.runtime.command_hz);
     std::thread::Builder::new()
         .name("go2-link".into())
@@ -531,7 +536,7 @@ fn spawn_go2(
                 if dds.is_none() && Instant::now() >= next_create {
                     // A failed participant is retried once a second, not every period.
                     next_create = Instant::now() + Duration::from_secs(1);
-                    match Go2Dds::new(go2.domain_id, go2.loopback_only) {
+                    match Go2Dds::new(go2.domain_id, &networks) {
                         Ok(d) => dds = Some(d),
                         Err(e) => {
                             if last_error.is_none_or(|t| t.elapsed() > Duration::from_secs(5)) {
@@ -750,8 +755,28 @@ pub fn send_stops(
             .encode()
             .map_err(|e| RuntimeError::Encode(format!("command: {e}")))?;
         publisher.publish(&cfg.lcm.channels.command, bytes)?;
+        publish_rc_command(cfg, publisher, Command::STOP)?;
         std::thread::sleep(Duration::from_millis(5));
     }
+    Ok(())
+}
+
+/// With `[robot] link = "rc_command"`, `cmd` as `rc_command_lcmt` as well (a stop is all
+/// zeros: the stack's own joystick-released state).
+fn publish_rc_command(
+    cfg: &BridgeConfig,
+    publisher: &Publisher,
+    cmd: Command,
+) -> Result<(), RuntimeError> {
+    if cfg.robot.link != LinkKind::RcCommand {
+        return Ok(());
+    }
+    let rc = &cfg.robot.rc_command;
+    let msg = msgs::RcCommand::velocity(cmd.v, cmd.w, rc.forward_scale_mps, rc.yaw_scale_rps);
+    let bytes = msg
+        .encode()
+        .map_err(|e| RuntimeError::Encode(format!("rc_command: {e}")))?;
+    publisher.publish(&rc.channel, bytes)?;
     Ok(())
 }
 
@@ -1178,6 +1203,7 @@ impl Geometric {
             .map_err(|e| RuntimeError::Encode(format!("command: {e}")))?;
         self.publisher
             .publish(&self.cfg.lcm.channels.command, bytes)?;
+        publish_rc_command(&self.cfg, &self.publisher, cmd)?;
         self.summary.commands += 1;
         self.last_command_at = Some(now);
         Ok(())
@@ -1619,15 +1645,50 @@ mod tests {
     }
 
     #[test]
+    fn the_rc_command_link_mirrors_every_command_as_sticks() {
+        let mut cfg = BridgeConfig::default();
+        cfg.robot.link = LinkKind::RcCommand;
+        cfg.robot.rc_command.forward_scale_mps = 0.8;
+        cfg.robot.rc_command.yaw_scale_rps = 2.0;
+        cfg.runtime.require_start = false;
+        let mut h = Harness::with(cfg.clone());
+        h.run_frames(1.5);
+        let out_rx = std::mem::replace(&mut h.out, std::sync::mpsc::channel().1);
+        h.stop();
+        let (command, rc) = (&cfg.lcm.channels.command, &cfg.robot.rc_command.channel);
+        let out: Vec<Outgoing> = out_rx
+            .try_iter()
+            .filter(|o| o.channel == *command || o.channel == *rc)
+            .collect();
+        // Each velocity command is followed by its rc_command_lcmt.
+        assert!(out.len() > 40, "{}", out.len());
+        assert_eq!(out.len() % 2, 0);
+        let mut moving = 0;
+        for pair in out.chunks(2) {
+            assert_eq!((&pair[0].channel, &pair[1].channel), (command, rc));
+            let c = msgs::VelocityCommand::decode(&pair[0].bytes).unwrap();
+            let r = msgs::RcCommand::decode(&pair[1].bytes).unwrap();
+            assert_eq!(r, msgs::RcCommand::velocity(c.v, c.w, 0.8, 2.0));
+            assert!((f64::from(r.left_stick[1]) * 0.8 - c.v).abs() < 1e-6);
+            assert!((-f64::from(r.right_stick[0]) * 2.0 - c.w).abs() < 1e-6);
+            moving += usize::from(c.v > 0.05);
+        }
+        assert!(moving > 10, "the robot was driven: {moving}");
+        // The exit stops are released sticks.
+        let last = msgs::RcCommand::decode(&out[out.len() - 1].bytes).unwrap();
+        assert_eq!(last, msgs::RcCommand::default());
+    }
+
+    #[test]
     fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
-        use crate::transport::go2::{Go2Endpoint, SportModeState, api_id};
+        use crate::transport::go2::{Go2Endpoint, LOOPBACK, SportModeState, api_id};
         let domain = 71;
-        let mut endpoint = Go2Endpoint::new(domain, true).unwrap();
+        let mut endpoint = Go2Endpoint::new(domain, &LOOPBACK).unwrap();
         let mut cfg = BridgeConfig::default();
         cfg.runtime.require_start = false;
         cfg.robot.link = LinkKind::Go2;
         cfg.robot.go2.domain_id = domain;
-        cfg.robot.go2.loopback_only = true;
+        cfg.robot.go2.networks = vec!["127.0.0.1".into()];
         let mut h = Harness::with(cfg);
         assert!(
             endpoint.wait_matched(Duration::from_secs(10)).unwrap(),

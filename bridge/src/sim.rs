@@ -223,7 +223,7 @@ fn malformed_packets(
 
 /// The renderer of an episode with seed `seed` (the same noise as [`run`]'s).
 fn episode_renderer(eval: &EvalConfig, seed: u64) -> Result<Renderer> {
-    Ok(Renderer::new(eval.render.clone(), seed ^ 0xde97_4000)?)
+    Renderer::new(eval.render.clone(), seed ^ 0xde97_4000)
 }
 
 /// Renders `world`'s goal image as [`run`] sends it and writes it to `dir/goal.png` (creating

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use semgeonav_bridge::transport::go2::types::encode_cdr_le;
 use semgeonav_bridge::transport::go2::{
-    Go2Dds, Go2Endpoint, ImuState, PathPoint, REQUEST_TYPE_NAME, Request, RequestIds,
+    Go2Dds, Go2Endpoint, ImuState, LOOPBACK, PathPoint, REQUEST_TYPE_NAME, Request, RequestIds,
     SportModeState, TimeSpec, api_id,
 };
 
@@ -102,8 +102,8 @@ fn command_sequence() -> Vec<Request> {
 #[test]
 fn rust_bridge_and_rust_mock_robot_exchange_requests_and_state() {
     let until = Instant::now() + DEADLINE;
-    let mut bridge = Go2Dds::new(DOMAIN_RUST, true).unwrap();
-    let mut robot = Go2Endpoint::new(DOMAIN_RUST, true).unwrap();
+    let mut bridge = Go2Dds::new(DOMAIN_RUST, &LOOPBACK).unwrap();
+    let mut robot = Go2Endpoint::new(DOMAIN_RUST, &LOOPBACK).unwrap();
     assert!(
         bridge.wait_matched(MATCH_TIMEOUT).unwrap(),
         "bridge: no request reader"
@@ -166,7 +166,7 @@ fn rust_bridge_and_rust_mock_robot_exchange_requests_and_state() {
 
 #[test]
 fn wait_matched_times_out_without_a_robot() {
-    let mut bridge = Go2Dds::new(DOMAIN_ALONE, true).unwrap();
+    let mut bridge = Go2Dds::new(DOMAIN_ALONE, &LOOPBACK).unwrap();
     let start = Instant::now();
     assert!(!bridge.wait_matched(Duration::from_millis(300)).unwrap());
     assert!(start.elapsed() >= Duration::from_millis(300));
@@ -192,7 +192,7 @@ fn unhex(s: &str) -> Vec<u8> {
 fn cyclone_dds_peer_gets_our_requests_and_we_decode_its_state() {
     let until = Instant::now() + DEADLINE;
     // Our endpoints first, so Cyclone can match them while it starts.
-    let mut bridge = Go2Dds::new(DOMAIN_CYCLONE, true).unwrap();
+    let mut bridge = Go2Dds::new(DOMAIN_CYCLONE, &LOOPBACK).unwrap();
     let domain = DOMAIN_CYCLONE.to_string();
     let mut py = Python::spawn("go2_cyclone.py", &[OsStr::new(&domain)]);
 

@@ -24,8 +24,8 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use semgeonav_bridge::msgs::{
-    Candidate, CodecError, DepthImage, GoalSelection, LcmMessage, OperatorCommand, RgbImage,
-    RobotState, StreamStat, Telemetry, VelocityCommand,
+    Candidate, CodecError, DepthImage, GoalSelection, LcmMessage, OperatorCommand, RcCommand,
+    RgbImage, RobotState, StreamStat, Telemetry, VelocityCommand,
 };
 use semgeonav_bridge::transport::lcm::RawBytes;
 use serde::Serialize;
@@ -425,4 +425,66 @@ fn python_lcm_gen_classes_agree_with_our_codec() {
     let elapsed = start.elapsed();
     eprintln!("interop exchange took {elapsed:?}");
     assert!(elapsed < Duration::from_secs(20), "{elapsed:?}");
+}
+
+/// `rc_command_lcmt` (`bridge/lcm/external/`) against what `lcm-gen -p` makes of the same
+/// file: Python encodes the same joystick state to our bytes and decodes ours to it.
+#[test]
+fn rc_command_matches_lcm_gen_python() {
+    let lcm_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm/external");
+    let tmp = TempDir::new("rc-command");
+    let output = Command::new("lcm-gen")
+        .arg("-p")
+        .arg("--ppath")
+        .arg(&tmp.0)
+        .arg("rc_command_lcmt.lcm")
+        .current_dir(&lcm_dir)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run lcm-gen (Debian: liblcm-bin): {e}"));
+    assert!(output.status.success(), "{output:?}");
+    let ours = RcCommand::velocity(0.3, -0.45, 1.0, 1.5);
+    let bytes = ours.encode().unwrap();
+    let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+    let script = format!(
+        r#"
+import sys
+sys.path.insert(0, {gen:?})
+from rc_command_lcmt import rc_command_lcmt as T
+print(hex(T._get_hash_recursive([])))
+m = T()
+m.left_stick = [0.0, {ly}]
+m.right_stick = [{rx}, 0.0]
+print(m.encode().hex())
+d = T.decode(bytes.fromhex("{hex}"))
+print(d.mode, list(d.left_stick), list(d.right_stick), list(d.knobs), d.right_lower_right_switch)
+"#,
+        gen = tmp.0.display().to_string(),
+        ly = ours.left_stick[1],
+        rx = ours.right_stick[0],
+    );
+    let out = Command::new(common::python_interpreter())
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(
+        lines[0], "0x8ee4d605d87cfbc5",
+        "the recursive hash of lcm-gen's class"
+    );
+    assert_eq!(lines[1], hex, "Python's encoding of the same sticks");
+    assert_eq!(
+        lines[2],
+        format!(
+            "0 [0.0, {}] [{}, 0.0] [0.0, 0.0] 0",
+            f64::from(ours.left_stick[1]),
+            f64::from(ours.right_stick[0])
+        )
+    );
 }

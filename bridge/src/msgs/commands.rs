@@ -1,10 +1,11 @@
-//! Commands: `velocity_command_t`, `goal_selection_t`, `operator_command_t`.
+//! Commands: `velocity_command_t`, `goal_selection_t`, `operator_command_t`, and the
+//! walk-these-ways `rc_command_lcmt` (`bridge/lcm/external/`).
 
 use serde::{Deserialize, Serialize};
 
-use super::schema::{Member, Primitive as P, Schema};
+use super::schema::{Dim, Member, MemberType, Primitive as P, Schema};
 use super::sensors::RGB_IMAGE_SCHEMA;
-use super::wire::{put_bool, put_f64, put_i8, put_i32, put_i64, put_string};
+use super::wire::{put_bool, put_f32, put_f64, put_i8, put_i16, put_i32, put_i64, put_string};
 use super::{CodecError, LcmMessage, Reader, RgbImage};
 
 const VELOCITY_COMMAND_SCHEMA: Schema = Schema {
@@ -161,6 +162,101 @@ impl LcmMessage for OperatorCommand {
             utime: r.read_i64()?,
             command: r.read_i8()?,
             source: r.read_string("source")?,
+        })
+    }
+}
+
+const STICK: &[Dim] = &[Dim::Const("2")];
+
+const RC_COMMAND_SCHEMA: Schema = Schema {
+    type_name: "rc_command_lcmt",
+    members: &[
+        Member::scalar("mode", P::Int16),
+        Member::array("left_stick", MemberType::Primitive(P::Float), STICK),
+        Member::array("right_stick", MemberType::Primitive(P::Float), STICK),
+        Member::array("knobs", MemberType::Primitive(P::Float), STICK),
+        Member::scalar("left_upper_switch", P::Int16),
+        Member::scalar("left_lower_left_switch", P::Int16),
+        Member::scalar("left_lower_right_switch", P::Int16),
+        Member::scalar("right_upper_switch", P::Int16),
+        Member::scalar("right_lower_left_switch", P::Int16),
+        Member::scalar("right_lower_right_switch", P::Int16),
+    ],
+};
+
+/// `rc_command_lcmt`: the operator joystick message of walk-these-ways style LCM
+/// locomotion stacks (no package; fingerprint `0x8ee4d605d87cfbc5`). Such a stack takes
+/// forward speed from `left_stick[1]` and yaw rate from `-right_stick[0]`, each within
+/// [-1, 1] and scaled by the stack.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RcCommand {
+    /// Controller mode (0).
+    pub mode: i16,
+    /// Left stick (x, y); y is forward.
+    pub left_stick: [f32; 2],
+    /// Right stick (x, y); -x is the yaw rate (positive = left).
+    pub right_stick: [f32; 2],
+    /// Knobs.
+    pub knobs: [f32; 2],
+    /// Switches: left upper, left lower left, left lower right, right upper, right lower left,
+    /// right lower right.
+    pub switches: [i16; 6],
+}
+
+impl RcCommand {
+    /// The sticks for forward speed `v` (m/s) and yaw rate `w` (rad/s, positive = left) on a
+    /// stack whose full stick means `forward_scale` m/s and `yaw_scale` rad/s; each stick is
+    /// clamped to [-1, 1], and anything not finite gives zero (a stop).
+    pub fn velocity(v: f64, w: f64, forward_scale: f64, yaw_scale: f64) -> Self {
+        let stick = |value: f64, scale: f64| {
+            let s = value / scale;
+            if s.is_finite() {
+                s.clamp(-1.0, 1.0) as f32
+            } else {
+                0.0
+            }
+        };
+        Self {
+            left_stick: [0.0, stick(v, forward_scale)],
+            right_stick: [-stick(w, yaw_scale), 0.0],
+            ..Self::default()
+        }
+    }
+}
+
+impl LcmMessage for RcCommand {
+    const SCHEMA: &'static Schema = &RC_COMMAND_SCHEMA;
+
+    fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        put_i16(out, self.mode);
+        for v in self
+            .left_stick
+            .iter()
+            .chain(&self.right_stick)
+            .chain(&self.knobs)
+        {
+            put_f32(out, *v);
+        }
+        for s in self.switches {
+            put_i16(out, s);
+        }
+        Ok(())
+    }
+
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        let mode = r.read_i16()?;
+        let mut pair = || -> Result<[f32; 2], CodecError> { Ok([r.read_f32()?, r.read_f32()?]) };
+        let (left_stick, right_stick, knobs) = (pair()?, pair()?, pair()?);
+        let mut switches = [0i16; 6];
+        for s in &mut switches {
+            *s = r.read_i16()?;
+        }
+        Ok(Self {
+            mode,
+            left_stick,
+            right_stick,
+            knobs,
+            switches,
         })
     }
 }

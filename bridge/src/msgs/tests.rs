@@ -954,3 +954,72 @@ fn random_byte_flips_never_panic() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// rc_command_lcmt (walk-these-ways)
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn rc_command_has_the_walk_these_ways_fingerprint_and_file() {
+    // lcm-gen's base hash of their rc_command_lcmt.lcm, and its packed fingerprint
+    // (REFERENCE.md section 3).
+    assert_eq!(base_hash(RcCommand::SCHEMA), 0xc772_6b02_ec3e_7de2);
+    assert_eq!(RcCommand::fingerprint(), 0x8ee4_d605_d87c_fbc5);
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm/external/rc_command_lcmt.lcm");
+    let (name, members, constants) = parse_lcm(&std::fs::read_to_string(path).unwrap());
+    assert_eq!(name, "rc_command_lcmt");
+    assert!(constants.is_empty());
+    let ours: Vec<(String, String, Vec<String>)> = RcCommand::SCHEMA
+        .members
+        .iter()
+        .map(|m| {
+            let MemberType::Primitive(p) = m.ty else {
+                panic!("rc_command_lcmt has only primitives")
+            };
+            let dims = m.dims.iter().map(|d| d.size().to_string()).collect();
+            (p.lcm_name().to_string(), m.name.to_string(), dims)
+        })
+        .collect();
+    assert_eq!(ours, members);
+}
+
+#[test]
+fn rc_command_sticks_carry_forward_speed_and_negated_yaw_rate() {
+    // 0.3 m/s on a 1 m/s stick, 0.4 rad/s left on a 2 rad/s stick: right_stick[0] = -0.2.
+    let c = RcCommand::velocity(0.3, 0.4, 1.0, 2.0);
+    assert_eq!(c.left_stick, [0.0, 0.3]);
+    assert_eq!(c.right_stick, [-0.2, 0.0]);
+    assert_eq!((c.mode, c.knobs, c.switches), (0, [0.0; 2], [0; 6]));
+    // Clamped to the stick's range; non-finite is a stop.
+    assert_eq!(RcCommand::velocity(5.0, -5.0, 1.0, 1.0).left_stick[1], 1.0);
+    assert_eq!(RcCommand::velocity(5.0, -5.0, 1.0, 1.0).right_stick[0], 1.0);
+    assert_eq!(
+        RcCommand::velocity(f64::NAN, f64::INFINITY, 1.0, 1.0),
+        RcCommand::default()
+    );
+}
+
+#[test]
+fn rc_command_bytes_worked_by_hand() {
+    let c = RcCommand {
+        mode: 1,
+        left_stick: [0.0, 0.5],
+        right_stick: [-0.25, 0.0],
+        knobs: [0.0, 0.0],
+        switches: [0, 0, 0, 0, 0, -1],
+    };
+    let bytes = c.encode().unwrap();
+    let mut want = vec![0x8e, 0xe4, 0xd6, 0x05, 0xd8, 0x7c, 0xfb, 0xc5, 0x00, 0x01];
+    want.extend([0, 0, 0, 0, 0x3f, 0x00, 0, 0]); // 0.0, 0.5
+    want.extend([0xbe, 0x80, 0, 0, 0, 0, 0, 0]); // -0.25, 0.0
+    want.extend([0; 8]);
+    want.extend([0; 10]);
+    want.extend([0xff, 0xff]);
+    assert_eq!(bytes, want);
+    assert_eq!(bytes.len(), 8 + 2 + 24 + 12);
+    assert_eq!(RcCommand::decode(&bytes).unwrap(), c);
+    for n in 0..bytes.len() {
+        assert!(RcCommand::decode(&bytes[..n]).is_err(), "truncated to {n}");
+    }
+}

@@ -62,19 +62,91 @@ fn best_effort_qos(depth: i32) -> QosPolicies {
         .build()
 }
 
-/// A participant on `domain_id`; with `loopback_only`, multicast joins and sends and the
-/// advertised unicast locators are restricted to 127.0.0.1 (rustdds's `with_only_networks`;
-/// its unicast sockets still bind the wildcard address, so run in a network namespace or
-/// behind a firewall where nothing else may reach them).
-fn participant(domain_id: u16, loopback_only: bool) -> Result<DomainParticipant, Go2Error> {
+/// 127.0.0.1 alone: `networks` for tests and for a bridge on the robot's own computer.
+pub const LOOPBACK: [IpAddr; 1] = [IpAddr::V4(Ipv4Addr::LOCALHOST)];
+
+/// A participant on `domain_id`; with `networks` given (this computer's interface addresses,
+/// from [`resolve_networks`]), multicast joins and sends and the advertised unicast locators
+/// are restricted to them (rustdds's `with_only_networks`; its unicast sockets still bind the
+/// wildcard address, so keep the robot LAN behind a firewall where nothing else may reach
+/// them). Empty: every interface.
+fn participant(domain_id: u16, networks: &[IpAddr]) -> Result<DomainParticipant, Go2Error> {
     let mut builder = DomainParticipantBuilder::new(domain_id).same_host_loopback(true);
-    if loopback_only {
-        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+    if !networks.is_empty() {
+        builder = builder.with_only_networks(networks.iter().copied());
     }
     builder.build().map_err(|source| Go2Error::Create {
         what: "participant",
         source,
     })
+}
+
+/// This computer's IPv4 addresses for `networks` (`[robot.go2] networks`): each entry an
+/// interface name (`eth0`, `lo`: all its IPv4 addresses) or one of the interfaces' IPv4
+/// addresses. Empty in, empty out (every interface).
+///
+/// # Errors
+/// [`Go2Error::Network`] naming the entry that is neither, listing the interfaces there are.
+pub fn resolve_networks(networks: &[String]) -> Result<Vec<IpAddr>, Go2Error> {
+    if networks.is_empty() {
+        return Ok(Vec::new());
+    }
+    let interfaces: Vec<(String, Vec<Ipv4Addr>)> = netdev::get_interfaces()
+        .into_iter()
+        .map(|i| (i.name, i.ipv4.iter().map(|n| n.addr()).collect()))
+        .collect();
+    resolve_networks_in(networks, &interfaces)
+}
+
+/// [`resolve_networks`] over a given interface list (name, IPv4 addresses).
+fn resolve_networks_in(
+    networks: &[String],
+    interfaces: &[(String, Vec<Ipv4Addr>)],
+) -> Result<Vec<IpAddr>, Go2Error> {
+    let mut out: Vec<IpAddr> = Vec::new();
+    for entry in networks {
+        let entry = entry.trim();
+        let found: Vec<Ipv4Addr> = match entry.parse::<IpAddr>() {
+            Ok(IpAddr::V4(ip)) => interfaces
+                .iter()
+                .flat_map(|(_, ips)| ips.iter().copied())
+                .filter(|a| *a == ip)
+                .collect(),
+            Ok(IpAddr::V6(_)) => {
+                return Err(Go2Error::Network {
+                    entry: entry.to_owned(),
+                    reason: "DDS runs over IPv4 here: give an IPv4 address or an interface".into(),
+                });
+            }
+            Err(_) => interfaces
+                .iter()
+                .filter(|(name, _)| name == entry)
+                .flat_map(|(_, ips)| ips.iter().copied())
+                .collect(),
+        };
+        if found.is_empty() {
+            let known: Vec<String> = interfaces
+                .iter()
+                .map(|(name, ips)| {
+                    let ips: Vec<String> = ips.iter().map(ToString::to_string).collect();
+                    format!("{name} [{}]", ips.join(", "))
+                })
+                .collect();
+            return Err(Go2Error::Network {
+                entry: entry.to_owned(),
+                reason: format!(
+                    "no interface has this name or IPv4 address (interfaces: {})",
+                    known.join("; ")
+                ),
+            });
+        }
+        for ip in found {
+            if !out.contains(&IpAddr::V4(ip)) {
+                out.push(IpAddr::V4(ip));
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// The keyless topic `topic` with type name `type_name`.
@@ -242,13 +314,13 @@ pub struct Go2Dds {
 }
 
 impl Go2Dds {
-    /// Joins DDS domain `domain_id` (the Go2 uses 0) and creates the endpoints; with
-    /// `loopback_only`, only 127.0.0.1 is used (see the module docs).
+    /// Joins DDS domain `domain_id` (the Go2 uses 0) on `networks` (this computer's addresses
+    /// from [`resolve_networks`]; empty: every interface) and creates the endpoints.
     ///
     /// # Errors
     /// [`Go2Error::Create`] if rustdds cannot create an entity (for example no free ports).
-    pub fn new(domain_id: u16, loopback_only: bool) -> Result<Self, Go2Error> {
-        let dp = participant(domain_id, loopback_only)?;
+    pub fn new(domain_id: u16, networks: &[IpAddr]) -> Result<Self, Go2Error> {
+        let dp = participant(domain_id, networks)?;
         let requests = writer(
             &dp,
             REQUEST_TOPIC,
@@ -338,13 +410,13 @@ pub struct Go2Endpoint {
 }
 
 impl Go2Endpoint {
-    /// Joins DDS domain `domain_id` and creates the endpoints; `loopback_only` as for
+    /// Joins DDS domain `domain_id` and creates the endpoints; `networks` as for
     /// [`Go2Dds::new`].
     ///
     /// # Errors
     /// [`Go2Error::Create`] if rustdds cannot create an entity.
-    pub fn new(domain_id: u16, loopback_only: bool) -> Result<Self, Go2Error> {
-        let dp = participant(domain_id, loopback_only)?;
+    pub fn new(domain_id: u16, networks: &[IpAddr]) -> Result<Self, Go2Error> {
+        let dp = participant(domain_id, networks)?;
         let requests = reader(
             &dp,
             REQUEST_TOPIC,
@@ -433,5 +505,57 @@ mod tests {
     fn endpoints_are_send() {
         assert_send::<Go2Dds>();
         assert_send::<Go2Endpoint>();
+    }
+
+    fn interfaces() -> Vec<(String, Vec<Ipv4Addr>)> {
+        vec![
+            ("lo".into(), vec![Ipv4Addr::LOCALHOST]),
+            (
+                "eth0".into(),
+                vec![Ipv4Addr::new(192, 168, 123, 99), Ipv4Addr::new(10, 0, 0, 5)],
+            ),
+            ("wlan0".into(), vec![]),
+        ]
+    }
+
+    #[test]
+    fn networks_resolve_by_interface_name_or_address() {
+        let ifs = interfaces();
+        let v4 = |a, b, c, d| IpAddr::V4(Ipv4Addr::new(a, b, c, d));
+        assert!(resolve_networks_in(&[], &ifs).unwrap().is_empty());
+        assert_eq!(
+            resolve_networks_in(&["eth0".into()], &ifs).unwrap(),
+            vec![v4(192, 168, 123, 99), v4(10, 0, 0, 5)]
+        );
+        assert_eq!(
+            resolve_networks_in(&["192.168.123.99".into(), " lo ".into()], &ifs).unwrap(),
+            vec![v4(192, 168, 123, 99), v4(127, 0, 0, 1)]
+        );
+        assert_eq!(
+            resolve_networks_in(&["127.0.0.1".into(), "lo".into()], &ifs).unwrap(),
+            LOOPBACK.to_vec(),
+            "no duplicates"
+        );
+    }
+
+    #[test]
+    fn a_network_not_on_this_computer_is_refused_by_name() {
+        let ifs = interfaces();
+        for bad in ["192.168.123.161", "eth1", "wlan0", "::1"] {
+            let err = resolve_networks_in(&[bad.into()], &ifs).unwrap_err();
+            let text = err.to_string();
+            assert!(text.contains("robot.go2.networks"), "{text}");
+            assert!(text.contains(bad), "{text}");
+        }
+        let err = resolve_networks_in(&["eth1".into()], &ifs).unwrap_err();
+        assert!(
+            err.to_string().contains("eth0 [192.168.123.99, 10.0.0.5]"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn loopback_resolves_on_this_computer() {
+        assert_eq!(resolve_networks(&["lo".into()]).unwrap(), LOOPBACK.to_vec());
     }
 }

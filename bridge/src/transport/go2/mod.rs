@@ -19,8 +19,9 @@
 //!   (the robot's side, for a mock robot: requests in, state out).
 //!
 //! Volatile durability means a request written before the robot's reader is matched is lost:
-//! call [`Go2Dds::wait_matched`] before the first command. `loopback_only` binds discovery and
-//! data to 127.0.0.1 (tests, or a bridge running on the robot itself).
+//! call [`Go2Dds::wait_matched`] before the first command. Discovery and data use the networks
+//! given (`[robot.go2] networks`, resolved by [`resolve_networks`]): the robot LAN's interface,
+//! or 127.0.0.1 for tests and a bridge on the robot itself.
 //!
 //! Bursts: a reader with Cyclone's default QoS keeps one sample (BestEffort, KeepLast(1)).
 //! unitree_sdk2 takes each request in a data-available listener, which sees every one of a
@@ -32,7 +33,7 @@
 pub mod dds;
 pub mod types;
 
-pub use dds::{Go2Dds, Go2Endpoint};
+pub use dds::{Go2Dds, Go2Endpoint, LOOPBACK, resolve_networks};
 pub use types::{
     ImuState, MoveParams, PathPoint, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, RequestHeader,
     RequestIdentity, RequestIds, RequestLease, RequestPolicy, SPORT_MODE_STATE_TOPIC,
@@ -61,6 +62,14 @@ pub enum Go2Error {
         /// The parameter.
         parameter: String,
         /// serde_json's error.
+        reason: String,
+    },
+    /// A `[robot.go2] networks` entry that is not a local interface or address.
+    #[error("robot.go2.networks: {entry:?}: {reason}")]
+    Network {
+        /// The entry.
+        entry: String,
+        /// Why it was refused.
         reason: String,
     },
     /// CDR encoding or decoding failed.
