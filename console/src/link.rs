@@ -1,0 +1,236 @@
+//! The console's I/O threads, which all feed one channel of [`Event`]s to the UI thread:
+//!
+//! - telemetry: a handler on the LCM bus thread ([`telemetry_subscription`]) decodes every
+//!   `telemetry_t` packet there and passes it on with its receive time (malformed packets are
+//!   passed on as such, to be counted);
+//! - input: [`spawn_input`] reads the terminal's key and resize events;
+//! - tick: [`spawn_tick`] sends a tick every period (and a [`Event::Signal`] once the quit
+//!   flag set by a signal handler is up).
+//!
+//! Going out, [`Outbox`] hands each [`Effect`] to a sender thread that encodes and
+//! publishes it, so the UI thread never waits on a socket: a slow or failing send is
+//! reported back as [`Event::LinkError`].
+//!
+//! Channels: the bridge configuration's `lcm.channels.telemetry`, `.goal` and `.operator`.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Sender};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use semgeonav_bridge::config::Channels;
+use semgeonav_bridge::msgs::{LcmMessage, Telemetry};
+use semgeonav_bridge::transport::lcm::{Publisher, Subscription};
+use thiserror::Error;
+
+use crate::app::{Effect, Event};
+
+/// An I/O thread could not be started.
+#[derive(Debug, Error)]
+#[error("cannot start the {name} thread: {source}")]
+pub struct SpawnError {
+    /// The thread.
+    pub name: &'static str,
+    /// Why.
+    pub source: std::io::Error,
+}
+
+fn spawn(
+    name: &'static str,
+    body: impl FnOnce() + Send + 'static,
+) -> Result<JoinHandle<()>, SpawnError> {
+    std::thread::Builder::new()
+        .name(format!("console-{name}"))
+        .spawn(body)
+        .map_err(|source| SpawnError { name, source })
+}
+
+/// The subscription that turns telemetry packets on `channel` into events.
+pub fn telemetry_subscription(channel: &str, events: Sender<Event>) -> Subscription {
+    Subscription::new(channel, move |bytes: &[u8], at: Instant| {
+        let event = match Telemetry::decode(bytes) {
+            Ok(msg) => Event::Telemetry(Box::new(msg), at),
+            Err(e) => Event::Malformed(e.to_string()),
+        };
+        // A closed channel means the console is exiting.
+        let _ = events.send(event);
+    })
+}
+
+/// Sends [`Effect`]s from a thread of its own.
+#[derive(Debug)]
+pub struct Outbox {
+    tx: Sender<Effect>,
+}
+
+impl Outbox {
+    /// Starts the sender thread: it encodes each effect and publishes it with `publisher` on
+    /// the goal or operator channel of `channels`; errors come back on `events`. The thread
+    /// ends when the outbox is dropped.
+    pub fn start(
+        publisher: Publisher,
+        channels: &Channels,
+        events: Sender<Event>,
+    ) -> Result<(Self, JoinHandle<()>), SpawnError> {
+        let (tx, rx) = mpsc::channel::<Effect>();
+        let goal = channels.goal.clone();
+        let operator = channels.operator.clone();
+        let thread = spawn("send", move || {
+            for effect in rx {
+                let (channel, bytes) = match &effect {
+                    Effect::Operator(m) => (&operator, m.encode()),
+                    Effect::Goal(m) => (&goal, m.encode()),
+                };
+                let result = match bytes {
+                    Ok(bytes) => publisher
+                        .publish(channel, bytes)
+                        .map_err(|e| format!("cannot publish on {channel}: {e}")),
+                    Err(e) => Err(format!("cannot encode for {channel}: {e}")),
+                };
+                if let Err(why) = result {
+                    let _ = events.send(Event::LinkError(why));
+                }
+            }
+        })?;
+        Ok((Self { tx }, thread))
+    }
+
+    /// Queues `effect`; never blocks. False when the sender thread is gone.
+    pub fn send(&self, effect: Effect) -> bool {
+        self.tx.send(effect).is_ok()
+    }
+}
+
+/// Reads terminal events until `stop` is set or the channel closes.
+pub fn spawn_input(
+    events: Sender<Event>,
+    stop: Arc<AtomicBool>,
+) -> Result<JoinHandle<()>, SpawnError> {
+    use crossterm::event::{self, Event as Term};
+    spawn("input", move || {
+        while !stop.load(Ordering::SeqCst) {
+            match event::poll(Duration::from_millis(100)) {
+                Ok(false) => continue,
+                Ok(true) => {}
+                Err(e) => {
+                    let _ = events.send(Event::LinkError(format!("terminal input: {e}")));
+                    return;
+                }
+            }
+            let event = match event::read() {
+                Ok(Term::Key(key)) => Event::Key(key),
+                Ok(Term::Resize(..)) => Event::Resize,
+                Ok(_) => continue,
+                Err(e) => Event::LinkError(format!("terminal input: {e}")),
+            };
+            if events.send(event).is_err() {
+                return;
+            }
+        }
+    })
+}
+
+/// Sends [`Event::Tick`] every `period` until the channel closes, and [`Event::Signal`]
+/// once `signal` is set.
+pub fn spawn_tick(
+    events: Sender<Event>,
+    period: Duration,
+    signal: Arc<AtomicBool>,
+) -> Result<JoinHandle<()>, SpawnError> {
+    spawn("tick", move || {
+        let step = period.min(Duration::from_millis(50));
+        let mut last = Instant::now();
+        loop {
+            std::thread::sleep(step);
+            if signal.swap(false, Ordering::SeqCst) && events.send(Event::Signal).is_err() {
+                return;
+            }
+            if last.elapsed() >= period {
+                last = Instant::now();
+                if events.send(Event::Tick).is_err() {
+                    return;
+                }
+            }
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use semgeonav_bridge::msgs::{GoalSelection, OperatorCommand};
+
+    #[test]
+    fn effects_go_out_encoded_on_their_channels() {
+        let (publisher, out) = Publisher::in_memory();
+        let (tx, _rx) = mpsc::channel();
+        let channels = Channels::default();
+        let (outbox, thread) = Outbox::start(publisher, &channels, tx).unwrap();
+        let cmd = OperatorCommand {
+            utime: 5,
+            command: OperatorCommand::ESTOP,
+            source: "console@test".into(),
+        };
+        assert!(outbox.send(Effect::Operator(cmd.clone())));
+        let goal = GoalSelection {
+            goal_id: 9,
+            name: "goal.png".into(),
+            ..GoalSelection::default()
+        };
+        assert!(outbox.send(Effect::Goal(Arc::new(goal.clone()))));
+        let a = out.recv_timeout(Duration::from_secs(5)).unwrap();
+        assert_eq!(a.channel, channels.operator);
+        assert_eq!(OperatorCommand::decode(&a.bytes).unwrap(), cmd);
+        let b = out.recv_timeout(Duration::from_secs(5)).unwrap();
+        assert_eq!(b.channel, channels.goal);
+        assert_eq!(GoalSelection::decode(&b.bytes).unwrap(), goal);
+        drop(outbox);
+        thread.join().unwrap();
+    }
+
+    #[test]
+    fn telemetry_packets_become_events() {
+        let (tx, rx) = mpsc::channel();
+        let mut sub = telemetry_subscription("T", tx);
+        let msg = Telemetry {
+            seq: 7,
+            ..Telemetry::default()
+        };
+        let at = Instant::now();
+        (sub.handler)(&msg.encode().unwrap(), at);
+        (sub.handler)(b"garbage", at);
+        match rx.recv_timeout(Duration::from_secs(1)).unwrap() {
+            Event::Telemetry(m, t) => {
+                assert_eq!(m.seq, 7);
+                assert_eq!(t, at);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            rx.recv_timeout(Duration::from_secs(1)).unwrap(),
+            Event::Malformed(_)
+        ));
+    }
+
+    #[test]
+    fn ticks_and_signals_arrive() {
+        let (tx, rx) = mpsc::channel();
+        let signal = Arc::new(AtomicBool::new(false));
+        let _t = spawn_tick(tx, Duration::from_millis(20), Arc::clone(&signal)).unwrap();
+        assert!(matches!(
+            rx.recv_timeout(Duration::from_secs(5)).unwrap(),
+            Event::Tick
+        ));
+        signal.store(true, Ordering::SeqCst);
+        let deadline = Instant::now() + Duration::from_secs(5);
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match rx.recv_timeout(left).unwrap() {
+                Event::Signal => break,
+                Event::Tick => continue,
+                other => panic!("{other:?}"),
+            }
+        }
+    }
+}

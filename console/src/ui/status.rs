@@ -1,0 +1,227 @@
+//! Status: mode, state, stop reasons, goal, pose, bridge health, and the streams table.
+
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::Style;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Paragraph, Row, Table, Widget, Wrap};
+use semgeonav_bridge::msgs::{StreamStat, Telemetry};
+
+use super::{age, block, reasons, silence, state_label};
+use crate::app::App;
+use crate::theme;
+
+/// Streams judged by their age (the others are sporadic by nature).
+const PERIODIC: [&str; 4] = ["depth", "rgb", "state", "candidates"];
+
+pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
+    let [left, right] =
+        Layout::horizontal([Constraint::Min(34), Constraint::Length(46)]).areas(area);
+    let left = if area.width < 80 { area } else { left };
+    bridge(app, left, buf);
+    if area.width >= 80 {
+        streams(app, right, buf);
+    }
+}
+
+fn row(label: &str, value: impl Into<Line<'static>>) -> Line<'static> {
+    let mut line: Line<'static> = value.into();
+    line.spans
+        .insert(0, Span::styled(format!("{label:<10}"), theme::LABEL));
+    line
+}
+
+fn bridge(app: &App, area: Rect, buf: &mut Buffer) {
+    let mut lines = Vec::new();
+    if let Some(text) = silence(app) {
+        lines.push(Line::styled(text, theme::ALARM));
+    }
+    if let Some(l) = &app.latest {
+        let t = &l.msg;
+        let stale = app.fresh().is_none();
+        let (name, style) = state_label(t);
+        lines.push(row(
+            "state",
+            Span::styled(name, if stale { theme::DIM } else { style }),
+        ));
+        lines.push(row("mode", Span::raw(t.planner_mode.clone())));
+        let stop_style = if t.stop_reasons == 0 {
+            theme::OK
+        } else {
+            theme::WARN
+        };
+        lines.push(row(
+            "stops",
+            Span::styled(reasons(t.stop_reasons), stop_style),
+        ));
+        let latch_style = if t.latched_reasons == 0 {
+            theme::OK
+        } else {
+            theme::BAD
+        };
+        lines.push(row(
+            "latched",
+            Span::styled(reasons(t.latched_reasons), latch_style),
+        ));
+        let goal = if t.goal_id < 0 {
+            Span::styled("none", theme::WARN)
+        } else {
+            Span::raw(format!("{} (id {})", t.goal_name, t.goal_id))
+        };
+        lines.push(row("goal", goal));
+        let dist = if t.goal_distance < 0.0 {
+            "-".to_owned()
+        } else {
+            format!("{:.1}", t.goal_distance)
+        };
+        lines.push(row(
+            "distance",
+            Span::raw(format!("{dist} (model prediction)")),
+        ));
+        lines.push(row(
+            "pose",
+            Span::raw(format!(
+                "x {:+.2} y {:+.2} yaw {:+.0} deg",
+                t.x,
+                t.y,
+                t.yaw.to_degrees()
+            )),
+        ));
+        lines.push(row(
+            "command",
+            Span::raw(format!("v {:+.2} m/s w {:+.2} rad/s", t.v, t.w)),
+        ));
+        lines.push(row(
+            "latency",
+            Span::raw(format!(
+                "p50 {:.1} ms p99 {:.1} ms",
+                t.latency_p50_ms, t.latency_p99_ms
+            )),
+        ));
+        let sem = if t.semantic_cycle_ms < 0.0 {
+            "-".to_owned()
+        } else {
+            format!("{:.0} ms per cycle", t.semantic_cycle_ms)
+        };
+        lines.push(row("semantic", Span::raw(sem)));
+        let link = if t.stop_reasons & Telemetry::STOP_ROBOT_LINK != 0 {
+            Span::styled("LOST", theme::BAD)
+        } else {
+            Span::styled("ok", theme::OK)
+        };
+        lines.push(row("robot", link));
+        lines.push(row(
+            "telemetry",
+            Span::raw(format!(
+                "#{} {} ago {} Hz",
+                t.seq,
+                age(app.telemetry_age().unwrap_or(-1.0)),
+                app.telemetry_rate()
+            )),
+        ));
+    }
+    let bad = if app.malformed == 0 {
+        Span::styled("0", theme::OK)
+    } else {
+        Span::styled(
+            format!(
+                "{} ({})",
+                app.malformed,
+                app.last_malformed.clone().unwrap_or_default()
+            ),
+            theme::BAD,
+        )
+    };
+    lines.push(row("malformed", bad));
+    lines.push(row(
+        "LCM",
+        Span::styled(app.settings.url.clone(), theme::DIM),
+    ));
+    Paragraph::new(lines)
+        .wrap(Wrap { trim: true })
+        .block(block("Bridge"))
+        .render(area, buf);
+}
+
+fn stream_name(name: &str) -> &str {
+    match name {
+        "state" => "odometry",
+        "rgb" => "RGB",
+        other => other,
+    }
+}
+
+fn stream_style(s: &StreamStat) -> Style {
+    if !PERIODIC.contains(&s.name.as_str()) {
+        return theme::TEXT;
+    }
+    if s.age_s < 0.0 || s.age_s > 2.0 {
+        theme::BAD
+    } else if s.age_s > 0.5 {
+        theme::WARN
+    } else {
+        theme::OK
+    }
+}
+
+fn streams(app: &App, area: Rect, buf: &mut Buffer) {
+    let header = Row::new(["stream", "age", "rate", "good", "bad", "drop"]).style(theme::LABEL);
+    let mut rows = Vec::new();
+    let stale = app.fresh().is_none();
+    if let Some(l) = &app.latest {
+        for s in &l.msg.streams {
+            let style = if stale { theme::DIM } else { stream_style(s) };
+            rows.push(
+                Row::new([
+                    stream_name(&s.name).to_owned(),
+                    age(s.age_s),
+                    format!("{:.1}", s.rate_hz),
+                    s.received.to_string(),
+                    s.malformed.to_string(),
+                    s.dropped.to_string(),
+                ])
+                .style(style),
+            );
+        }
+        let link_lost = l.msg.stop_reasons & Telemetry::STOP_ROBOT_LINK != 0;
+        rows.push(
+            Row::new([
+                "robot link".to_owned(),
+                if link_lost { "LOST" } else { "ok" }.to_owned(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+            ])
+            .style(if link_lost { theme::BAD } else { theme::OK }),
+        );
+    }
+    let tel_style = if stale { theme::BAD } else { theme::OK };
+    rows.push(
+        Row::new([
+            "telemetry".to_owned(),
+            age(app.telemetry_age().unwrap_or(-1.0)),
+            format!("{}", app.telemetry_rate()),
+            app.latest
+                .as_ref()
+                .map_or("0".into(), |l| l.msg.seq.to_string()),
+            app.malformed.to_string(),
+            String::new(),
+        ])
+        .style(tel_style),
+    );
+    Table::new(
+        rows,
+        [
+            Constraint::Length(10),
+            Constraint::Length(7),
+            Constraint::Length(5),
+            Constraint::Length(7),
+            Constraint::Length(4),
+            Constraint::Length(4),
+        ],
+    )
+    .header(header)
+    .block(block("Streams"))
+    .render(area, buf);
+}
