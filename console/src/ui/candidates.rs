@@ -30,7 +30,7 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     };
     let t = &latest.msg;
     let (table_area, map_area) = if area.width >= 80 {
-        let [a, b] = Layout::horizontal([Constraint::Length(50), Constraint::Fill(1)]).areas(area);
+        let [a, b] = Layout::horizontal([Constraint::Length(52), Constraint::Fill(1)]).areas(area);
         (a, b)
     } else {
         let [a, b] =
@@ -41,7 +41,7 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     map(t, map_area, buf);
 }
 
-/// A cost in at most 6 characters.
+/// A cost in at most 5 characters (6 with a sign past 10^4).
 pub fn cost(v: f64) -> String {
     if !v.is_finite() {
         "-".into()
@@ -49,6 +49,8 @@ pub fn cost(v: f64) -> String {
         format!("{v:.0e}")
     } else if v.abs() >= 100.0 {
         format!("{v:.0}")
+    } else if v.abs() >= 10.0 {
+        format!("{v:.1}")
     } else {
         format!("{v:.2}")
     }
@@ -56,7 +58,7 @@ pub fn cost(v: f64) -> String {
 
 fn table(app: &App, t: &Telemetry, area: Rect, buf: &mut Buffer) {
     let header = Row::new([
-        " ", "#", "total", "coll", "smth", "dev", "prog", "clear", "min m", "it",
+        " ", "#", "total", "coll", "smth", "dev", "prog", "clr", "minc", "it",
     ])
     .style(theme::LABEL);
     let selected = usize::try_from(t.selected).ok();
@@ -95,16 +97,16 @@ fn table(app: &App, t: &Telemetry, area: Rect, buf: &mut Buffer) {
             Constraint::Length(1),
             Constraint::Length(2),
             Constraint::Length(6),
-            Constraint::Length(6),
             Constraint::Length(5),
             Constraint::Length(5),
             Constraint::Length(5),
             Constraint::Length(5),
             Constraint::Length(5),
-            Constraint::Length(3),
+            Constraint::Length(4),
+            Constraint::Length(2),
         ],
     )
-    .column_spacing(0)
+    .column_spacing(1)
     .header(header)
     .block(block(&title))
     .render(area, buf);
@@ -145,10 +147,10 @@ fn path(c: &Candidate, refined: bool) -> Vec<(f64, f64)> {
 fn map(t: &Telemetry, area: Rect, buf: &mut Buffer) {
     let forward = forward_range(t);
     let legend = Line::from(vec![
-        Span::styled(" points", Style::new().fg(theme::MAP_POINTS)),
-        Span::styled(" input", Style::new().fg(theme::MAP_INPUT)),
-        Span::styled(" refined", Style::new().fg(theme::MAP_REFINED)),
-        Span::styled(" selected ", Style::new().fg(theme::MAP_SELECTED)),
+        Span::styled(" pts", Style::new().fg(theme::MAP_POINTS)),
+        Span::styled(" cand", Style::new().fg(theme::MAP_INPUT)),
+        Span::styled(" ref", Style::new().fg(theme::MAP_REFINED)),
+        Span::styled(" sel ", Style::new().fg(theme::MAP_SELECTED)),
     ]);
     let outer = block(&format!("Map {forward:.0} m")).title_bottom(legend);
     let inner = outer.inner(area);

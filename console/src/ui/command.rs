@@ -94,13 +94,11 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let w = series(|s| s.w);
     let datasets = vec![
         Dataset::default()
-            .name("v m/s")
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
             .style(Style::new().fg(theme::PLOT_V))
             .data(&v),
         Dataset::default()
-            .name("w rad/s")
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
             .style(Style::new().fg(theme::PLOT_W))

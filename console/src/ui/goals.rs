@@ -78,7 +78,10 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
 fn list(app: &App, area: Rect, buf: &mut Buffer) {
     let p = &app.picker;
     let title = match &p.dir {
-        Some(d) => format!("Goal images in {}", d.display()),
+        Some(d) => tail(
+            &d.display().to_string(),
+            usize::from(area.width).saturating_sub(4),
+        ),
         None => "Goal images".into(),
     };
     let outer = block(&title);
@@ -111,6 +114,18 @@ fn list(app: &App, area: Rect, buf: &mut Buffer) {
         buf,
         &mut state,
     );
+}
+
+/// The last `max` characters of `s`, with an ellipsis when cut.
+fn tail(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    if n <= max {
+        return s.to_owned();
+    }
+    let keep = max.saturating_sub(1);
+    std::iter::once('\u{2026}')
+        .chain(s.chars().skip(n - keep))
+        .collect()
 }
 
 fn preview(app: &App, area: Rect, buf: &mut Buffer) {
@@ -166,7 +181,7 @@ fn current_goal(app: &App, area: Rect, buf: &mut Buffer) {
                 Some(_) => Span::styled("taken by the bridge", theme::OK),
                 None => Span::styled(
                     format!(
-                        "sent {} ago, waiting for the bridge",
+                        "waiting for the bridge ({})",
                         age(app.now.saturating_duration_since(g.sent_at).as_secs_f64())
                     ),
                     theme::WARN,
@@ -175,7 +190,7 @@ fn current_goal(app: &App, area: Rect, buf: &mut Buffer) {
             lines.push(Line::from(vec![
                 Span::styled("sent      ", theme::LABEL),
                 Span::styled(g.msg.name.clone(), theme::VALUE),
-                Span::raw(format!(" (id {}): ", g.msg.goal_id)),
+                Span::raw(": "),
                 status,
             ]));
         }

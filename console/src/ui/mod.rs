@@ -156,7 +156,13 @@ fn header_line(app: &App) -> Line<'static> {
             let (name, style) = state_label(t);
             spans.push(Span::styled(format!(" {name} "), style.patch(theme::VALUE)));
             spans.push(sep());
-            spans.push(Span::raw(format!("mode {}", t.planner_mode)));
+            spans.push(Span::raw(format!(
+                "telemetry {} {} Hz",
+                age(app.telemetry_age().unwrap_or(-1.0)),
+                app.telemetry_rate()
+            )));
+            spans.push(sep());
+            spans.push(Span::raw(t.planner_mode.clone()));
             spans.push(sep());
             let goal = if t.goal_id < 0 {
                 "no goal".to_owned()
@@ -166,12 +172,6 @@ fn header_line(app: &App) -> Line<'static> {
                 format!("goal {}", t.goal_name)
             };
             spans.push(Span::raw(goal));
-            spans.push(sep());
-            spans.push(Span::raw(format!(
-                "telemetry {} {} Hz",
-                age(app.telemetry_age().unwrap_or(-1.0)),
-                app.telemetry_rate()
-            )));
         }
         (None, Some(text)) => spans.push(Span::styled(
             format!(" {} ", text.to_uppercase()),
@@ -223,22 +223,28 @@ fn banner(app: &App) -> Option<Line<'static>> {
     }
     if let Some(t) = app.fresh() {
         if t.emergency {
-            spans.push(Span::raw(" "));
+            gap(&mut spans);
             spans.push(Span::styled(
                 format!(" EMERGENCY: TTC {} ", ttc(t.ttc_s)),
                 theme::ALARM,
             ));
         }
         if t.stop_reasons & Telemetry::STOP_SERIAL_ESTOP != 0 {
-            spans.push(Span::raw(" "));
+            gap(&mut spans);
             spans.push(Span::styled(" SERIAL E-STOP ", theme::ALARM));
         }
     }
     if let Some(e) = &app.link_error {
-        spans.push(Span::raw(" "));
+        gap(&mut spans);
         spans.push(Span::styled(format!("link: {e}"), theme::BAD));
     }
     (!spans.is_empty()).then(|| Line::from(spans))
+}
+
+fn gap(spans: &mut Vec<Span<'static>>) {
+    if !spans.is_empty() {
+        spans.push(Span::raw(" "));
+    }
 }
 
 fn footer_line(app: &App) -> Line<'static> {

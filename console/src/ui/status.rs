@@ -16,7 +16,7 @@ const PERIODIC: [&str; 4] = ["depth", "rgb", "state", "candidates"];
 
 pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let [left, right] =
-        Layout::horizontal([Constraint::Min(34), Constraint::Length(46)]).areas(area);
+        Layout::horizontal([Constraint::Min(34), Constraint::Length(44)]).areas(area);
     let left = if area.width < 80 { area } else { left };
     bridge(app, left, buf);
     if area.width >= 80 {
@@ -74,14 +74,11 @@ fn bridge(app: &App, area: Rect, buf: &mut Buffer) {
         } else {
             format!("{:.1}", t.goal_distance)
         };
-        lines.push(row(
-            "distance",
-            Span::raw(format!("{dist} (model prediction)")),
-        ));
+        lines.push(row("distance", Span::raw(format!("{dist} (model)"))));
         lines.push(row(
             "pose",
             Span::raw(format!(
-                "x {:+.2} y {:+.2} yaw {:+.0} deg",
+                "x {:+.2} y {:+.2} {:+.0}\u{b0}",
                 t.x,
                 t.y,
                 t.yaw.to_degrees()
@@ -89,19 +86,19 @@ fn bridge(app: &App, area: Rect, buf: &mut Buffer) {
         ));
         lines.push(row(
             "command",
-            Span::raw(format!("v {:+.2} m/s w {:+.2} rad/s", t.v, t.w)),
+            Span::raw(format!("{:+.2} m/s {:+.2} rad/s", t.v, t.w)),
         ));
         lines.push(row(
             "latency",
             Span::raw(format!(
-                "p50 {:.1} ms p99 {:.1} ms",
+                "p50 {:.1} p99 {:.1} ms",
                 t.latency_p50_ms, t.latency_p99_ms
             )),
         ));
         let sem = if t.semantic_cycle_ms < 0.0 {
             "-".to_owned()
         } else {
-            format!("{:.0} ms per cycle", t.semantic_cycle_ms)
+            format!("{:.0} ms a cycle", t.semantic_cycle_ms)
         };
         lines.push(row("semantic", Span::raw(sem)));
         let link = if t.stop_reasons & Telemetry::STOP_ROBOT_LINK != 0 {
