@@ -9,6 +9,8 @@
 //! - [`safety`]: the safety monitor (deadlines, operator stop and e-stop, latches).
 //! - [`runtime`]: the semantic and geometric loops.
 //! - [`sim`]: the simulated robot and cameras as an LCM endpoint.
+//! - [`mock_go2`]: the mocked Go2 (the sport service over DDS) that can drive the simulator's
+//!   robot in place of LCM commands.
 //! - [`notify`]: systemd readiness and watchdog notifications.
 //! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
 //!
@@ -21,6 +23,7 @@
 pub mod config;
 pub mod convert;
 pub mod go2link;
+pub mod mock_go2;
 pub mod msgs;
 pub mod notify;
 pub mod record;

@@ -22,14 +22,17 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use semgeonav_bridge::config::{BridgeConfig, SourceKind};
+use semgeonav_bridge::mock_go2::{Go2Faults, MockGo2, MockGo2Config};
 use semgeonav_bridge::msgs::Telemetry;
 use semgeonav_bridge::notify::Notifier;
 use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime, send_stops};
 use semgeonav_bridge::safety::reason;
 use semgeonav_bridge::sim::{self, SimConfig, SimOutcome};
+use semgeonav_bridge::transport::go2::resolve_networks;
 use semgeonav_bridge::transport::lcm::{LcmBus, URL_ENV};
 use semgeonav_core::Mode;
 use semgeonav_hil::candidates::{CandidateSource, OracleSource};
+use semgeonav_hil::go2_sport::{SportConfig, SportMode};
 use semgeonav_hil::model_source::{ModelSource, load_model_dir};
 use semgeonav_hil::scenario::Scenario;
 use semgeonav_hil::world::World;
@@ -54,6 +57,9 @@ enum Command {
     Sim(SimArgs),
     /// Serve the simulated robot and cameras over LCM (for hardware-in-the-loop tests).
     SimRobot(SimRobotArgs),
+    /// The mocked Go2: the sport service over DDS ([robot.go2] of the configuration) driving
+    /// the simulated robot, with the simulated camera over LCM (hardware-in-the-loop tests).
+    MockGo2(MockGo2Args),
     /// Record live RGB and odometry as a visualnav-transformer dataset.
     Record(RecordArgs),
     /// Validate a configuration file.
@@ -206,6 +212,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Sim(args) => sim_main(args),
         Command::SimRobot(args) => sim_robot(args),
+        Command::MockGo2(args) => mock_go2(args),
         Command::Record(args) => record(args),
         Command::CheckConfig { file, print } => {
             let cfg = BridgeConfig::load(&file)?;
@@ -451,6 +458,7 @@ fn sim_main(args: SimArgs) -> Result<ExitCode> {
                     &publisher,
                     &cmd_rx,
                     &shutdown,
+                    None,
                     |s| {
                         if quiet || last_print.is_some_and(|t| t.elapsed() < every) {
                             return;
@@ -639,14 +647,142 @@ fn parse_operator_script(text: &str) -> Result<OperatorScript, String> {
     Ok(OperatorScript(steps))
 }
 
+#[derive(Debug, Args)]
+struct MockGo2Args {
+    #[command(flatten)]
+    robot: SimRobotArgs,
+    /// Do not serve the camera over LCM (odometry over DDS only).
+    #[arg(long)]
+    no_camera: bool,
+    /// The sport service's mode at power-on: standing (a booted Go2) or damping.
+    #[arg(long, default_value = "standing", value_parser = ["standing", "damping"])]
+    initial: String,
+    /// Write every request, one JSON object per line, to FILE.
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
+    /// SportModeState rate, Hz.
+    #[arg(long, default_value_t = 50.0)]
+    state_hz: f64,
+    /// Fault: fraction of requests lost (0-1).
+    #[arg(long, default_value_t = 0.0, value_name = "FRACTION")]
+    drop_requests: f64,
+    /// Fault: act on every request this many seconds late.
+    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+    delay_requests: f64,
+    /// Fault: act on every request twice.
+    #[arg(long)]
+    duplicate_requests: bool,
+    /// Fault: fraction of SportModeState samples not sent (0-1).
+    #[arg(long, default_value_t = 0.0, value_name = "FRACTION")]
+    drop_state: f64,
+    /// Fault: send every SportModeState this many seconds late.
+    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+    delay_state: f64,
+    /// Fault: send every SportModeState twice.
+    #[arg(long)]
+    duplicate_state: bool,
+    /// Fault: no SportModeState from this time on, seconds.
+    #[arg(long, value_name = "SECONDS")]
+    silent_after: Option<f64>,
+    /// Fault: ... for this long (default: for good), seconds.
+    #[arg(long, value_name = "SECONDS")]
+    silent_for: Option<f64>,
+}
+
+impl MockGo2Args {
+    fn mock_config(&self, cfg: &BridgeConfig) -> Result<MockGo2Config> {
+        for (flag, p) in [
+            ("--drop-requests", self.drop_requests),
+            ("--drop-state", self.drop_state),
+        ] {
+            if !(0.0..=1.0).contains(&p) {
+                bail!("{flag} must be within 0 and 1, got {p}");
+            }
+        }
+        for (flag, d) in [
+            ("--delay-requests", self.delay_requests),
+            ("--delay-state", self.delay_state),
+        ] {
+            if !(0.0..=10.0).contains(&d) {
+                bail!("{flag} must be within 0 and 10 s, got {d}");
+            }
+        }
+        if !(1.0..=500.0).contains(&self.state_hz) {
+            bail!("--state-hz must be within 1 and 500, got {}", self.state_hz);
+        }
+        let initial = if self.initial == "damping" {
+            SportMode::Damping
+        } else {
+            SportMode::Standing
+        };
+        Ok(MockGo2Config {
+            domain_id: cfg.robot.go2.domain_id,
+            networks: resolve_networks(&cfg.robot.go2.networks)?,
+            sport: SportConfig {
+                initial,
+                ..SportConfig::default()
+            },
+            state_hz: self.state_hz,
+            faults: Go2Faults {
+                drop_requests: self.drop_requests,
+                delay_requests_s: self.delay_requests,
+                duplicate_requests: self.duplicate_requests,
+                drop_state: self.drop_state,
+                delay_state_s: self.delay_state,
+                duplicate_state: self.duplicate_state,
+                silent_after_s: self.silent_after,
+                silent_for_s: self.silent_for,
+            },
+            seed: self.robot.world.seed,
+        })
+    }
+}
+
+fn mock_go2(args: MockGo2Args) -> Result<ExitCode> {
+    let cfg = BridgeConfig::load(&args.robot.config)?;
+    let mock_cfg = args.mock_config(&cfg)?;
+    let mock = MockGo2::start(mock_cfg, Instant::now()).context("starting the mocked Go2")?;
+    tracing::info!(
+        domain = cfg.robot.go2.domain_id,
+        networks = ?cfg.robot.go2.networks,
+        "mocked Go2 serving rt/api/sport/request and rt/sportmodestate"
+    );
+    let (out, mock) = sim_robot_with(&args.robot, &cfg, !args.no_camera, Some(mock))?;
+    let report = mock.map(MockGo2::finish).unwrap_or_default();
+    if let Some(path) = &args.log {
+        let mut text = String::new();
+        for r in &report.requests {
+            text.push_str(&serde_json::to_string(r)?);
+            text.push('\n');
+        }
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let v = serde_json::json!({ "sim": out, "go2": report });
+    println!("{}", serde_json::to_string(&v)?);
+    Ok(ExitCode::SUCCESS)
+}
+
 fn sim_robot(args: SimRobotArgs) -> Result<ExitCode> {
+    let cfg = BridgeConfig::load(&args.config)?;
+    let (out, _) = sim_robot_with(&args, &cfg, true, None)?;
+    println!("{}", serde_json::to_string(&out)?);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The simulated robot (and, with `cameras`, its cameras) over LCM; with `go2`, driven by the
+/// mocked Go2 instead of the LCM commands.
+fn sim_robot_with(
+    args: &SimRobotArgs,
+    cfg: &BridgeConfig,
+    cameras: bool,
+    go2: Option<MockGo2>,
+) -> Result<(SimOutcome, Option<MockGo2>)> {
     if !(1.0..=120.0).contains(&args.camera_hz) {
         bail!(
             "--camera-hz must be within 1 and 120, got {}",
             args.camera_hz
         );
     }
-    let cfg = BridgeConfig::load(&args.config)?;
     let world = world_of(&args.world)?;
     set_lcm_url(&cfg.lcm.url);
     let shutdown = shutdown_flag()?;
@@ -662,8 +798,13 @@ fn sim_robot(args: SimRobotArgs) -> Result<ExitCode> {
         publish_goal: !args.no_goal,
         depth_stop_after_s: args.depth_stop_after,
         malformed_at_s: args.inject_malformed_at,
-        operator: args.operator.map(|o| o.0).unwrap_or_default(),
+        operator: args
+            .operator
+            .as_ref()
+            .map(|o| o.0.clone())
+            .unwrap_or_default(),
         oversized_bytes: cfg.lcm.limits.depth_bytes + 1024,
+        cameras,
         ..SimConfig::default()
     };
     tracing::info!(seed = args.world.seed, "simulated robot serving");
@@ -674,10 +815,9 @@ fn sim_robot(args: SimRobotArgs) -> Result<ExitCode> {
         &bus.publisher(),
         &cmd_rx,
         &shutdown,
+        go2.as_ref(),
         |_| {},
     );
     bus.shutdown();
-    let out = out?;
-    println!("{}", serde_json::to_string(&out)?);
-    Ok(ExitCode::SUCCESS)
+    Ok((out?, go2))
 }

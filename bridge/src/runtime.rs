@@ -24,7 +24,7 @@
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -177,6 +177,8 @@ struct Shared {
     serial_trips: AtomicU64,
     /// The latest command with its stop reasons and time, for the Go2 link.
     command: Mutex<Option<(Command, u32, Instant)>>,
+    /// Notified at every new command, so the Go2 link sends a stop at once.
+    command_changed: Condvar,
     stop: AtomicBool,
 }
 
@@ -531,6 +533,7 @@ fn spawn_go2(
             let mut next = Instant::now();
             let mut last_error: Option<Instant> = None;
             let mut next_create = Instant::now();
+            let mut last_reasons = reason::SHUTDOWN;
             loop {
                 let stopping = shared.stop.load(Ordering::SeqCst);
                 if dds.is_none() && Instant::now() >= next_create {
@@ -554,6 +557,7 @@ fn spawn_go2(
                     let now = Instant::now();
                     let (cmd, mut reasons, at) =
                         lock(&shared.command).unwrap_or((Command::STOP, reason::SHUTDOWN, now));
+                    last_reasons = reasons;
                     if now.duration_since(at) > period * 3 {
                         reasons |= reason::ROBOT_LINK;
                     }
@@ -589,10 +593,27 @@ fn spawn_go2(
                 }
                 next += period;
                 let now = Instant::now();
-                if next > now {
-                    std::thread::sleep(next - now);
-                } else {
+                if next <= now {
                     next = now;
+                    continue;
+                }
+                // Sleep to the next period, but wake for a new stop reason: a stop goes out
+                // as soon as the geometric loop decides it, not a period later.
+                let mut guard = lock(&shared.command);
+                loop {
+                    let now = Instant::now();
+                    if now >= next || shared.stop.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let reasons = guard.as_ref().map_or(reason::SHUTDOWN, |c| c.1);
+                    if matched && reasons != last_reasons && reasons != 0 {
+                        next = now;
+                        break;
+                    }
+                    guard = match shared.command_changed.wait_timeout(guard, next - now) {
+                        Ok((g, _)) => g,
+                        Err(e) => e.into_inner().0,
+                    };
                 }
             }
         })
@@ -1187,6 +1208,7 @@ impl Geometric {
             self.command = Command::STOP;
         }
         *lock(&self.shared.command) = Some((self.command, self.reasons, now));
+        self.shared.command_changed.notify_all();
         let cmd = if stop { Command::STOP } else { self.command };
         self.command_seq += 1;
         let msg = msgs::VelocityCommand {

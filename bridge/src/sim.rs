@@ -32,6 +32,7 @@ use serde::Serialize;
 
 use crate::config::Channels;
 use crate::convert;
+use crate::mock_go2::{Body, MockGo2};
 use crate::msgs::{self, LcmMessage};
 use crate::transport::lcm::{Publisher, Subscription};
 
@@ -55,6 +56,8 @@ pub struct SimConfig {
     pub oversized_bytes: usize,
     /// Seed of the renderer's noise.
     pub seed: u64,
+    /// Publish the camera streams (depth, RGB, goal); off for a robot-only endpoint.
+    pub cameras: bool,
 }
 
 impl Default for SimConfig {
@@ -68,6 +71,7 @@ impl Default for SimConfig {
             operator: Vec::new(),
             oversized_bytes: 5 << 20,
             seed: 0,
+            cameras: true,
         }
     }
 }
@@ -247,7 +251,11 @@ fn utime(start_utime: i64, t: f64) -> i64 {
 }
 
 /// Runs one episode of `world` in real time until the goal, a collision, the time limit or
-/// `shutdown`.
+/// `shutdown`. With `go2`, the robot walks at the mocked Go2's velocity and reports its body
+/// through it (SportModeState over DDS) instead of following the LCM commands and publishing
+/// `robot_state_t`; the LCM commands are then only watched, and times count from the mock's
+/// epoch.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     world: &World,
     cfg: &SimConfig,
@@ -255,6 +263,7 @@ pub fn run(
     publisher: &Publisher,
     commands: &Receiver<Received>,
     shutdown: &Arc<AtomicBool>,
+    go2: Option<&MockGo2>,
     mut status: impl FnMut(&SimStatus),
 ) -> Result<SimOutcome> {
     let eval = &cfg.eval;
@@ -277,7 +286,7 @@ pub fn run(
         min_clearance_m: world.clearance(&robot.footprint()),
         ..SimOutcome::default()
     };
-    let start = Instant::now();
+    let start = go2.map_or_else(Instant::now, MockGo2::epoch);
     let (mut next_rgb, mut next_goal) = (0.0, 0.0);
     let mut seq = 0i64;
     let mut tick = 0u64;
@@ -317,7 +326,9 @@ pub fn run(
                             r.first_move_s.get_or_insert(at_s);
                         }
                     }
-                    robot.command(Command { v: c.v, w: c.w });
+                    if go2.is_none() {
+                        robot.command(Command { v: c.v, w: c.w });
+                    }
                 }
                 Received::Telemetry(tm) => {
                     out.telemetry += 1;
@@ -367,29 +378,43 @@ pub fn run(
             });
         }
         seq += 1;
-        let state = msgs::RobotState {
-            utime: utime(start_utime, t),
-            x: pose.x,
-            y: pose.y,
-            yaw: pose.yaw,
-            vx: robot.velocity().v,
-            vy: 0.0,
-            yaw_rate: robot.velocity().w,
-            mode: 0,
-            error_code: 0,
-        };
-        publisher.publish(&channels.state, state.encode()?)?;
-        if cfg.publish_goal && t + 1e-9 >= next_goal {
+        if let Some(mock) = go2 {
+            mock.set_body(Body {
+                x: pose.x,
+                y: pose.y,
+                yaw: pose.yaw,
+                v: robot.velocity().v,
+                w: robot.velocity().w,
+            });
+        } else {
+            let state = msgs::RobotState {
+                utime: utime(start_utime, t),
+                x: pose.x,
+                y: pose.y,
+                yaw: pose.yaw,
+                vx: robot.velocity().v,
+                vy: 0.0,
+                yaw_rate: robot.velocity().w,
+                mode: 0,
+                error_code: 0,
+            };
+            publisher.publish(&channels.state, state.encode()?)?;
+        }
+        if !cfg.cameras {
+            // A robot without cameras: odometry only.
+        } else if cfg.publish_goal && t + 1e-9 >= next_goal {
             publisher.publish(&channels.goal, goal_bytes.clone())?;
             next_goal += 1.0;
         }
-        if t + 1e-9 >= next_rgb {
+        if cfg.cameras && t + 1e-9 >= next_rgb {
             let img = renderer.rgb(world, &pose);
             let m = convert::rgb_message(&img, utime(start_utime, t), seq);
             publisher.publish(&channels.rgb, m.encode()?)?;
             next_rgb += rgb_dt;
         }
-        if cfg.depth_stop_after_s.is_none_or(|s| t < s) {
+        if !cfg.cameras {
+            // No depth stream to stop.
+        } else if cfg.depth_stop_after_s.is_none_or(|s| t < s) {
             let frame = renderer.depth(world, &pose, t)?;
             let m = convert::depth_message(&frame, utime(start_utime, t), seq);
             let bytes = m.encode()?;
@@ -415,6 +440,9 @@ pub fn run(
         }
         let now_s = start.elapsed().as_secs_f64();
         let dt = (now_s - robot.time()).max(0.0);
+        if let Some(mock) = go2 {
+            robot.command(mock.velocity());
+        }
         let substeps = eval.substeps.max(1);
         for _ in 0..substeps {
             robot.step(dt / substeps as f64);

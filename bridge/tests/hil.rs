@@ -3,6 +3,12 @@
 //! through liblcm's UDP multicast on loopback (the test command runs the suite in a private
 //! network namespace with multicast routed on `lo`). Each test uses its own multicast port,
 //! so tests run in parallel without hearing each other. Every wait has a timeout.
+//!
+//! The `go2_*` tests drive the robot through the mocked Go2 (`semgeonav-bridge mock-go2`):
+//! the bridge runs with `[robot] link = "go2"` on DDS over loopback (each test its own DDS
+//! domain), the mock's sport service moves the simulated robot and reports SportModeState,
+//! and the camera still comes over LCM. The request log the mock prints is checked against
+//! the bridge's LCM commands.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -54,9 +60,19 @@ impl Rig {
     }
 
     fn sim_robot(&self, args: &[&str]) -> Child {
+        self.endpoint("sim-robot", args)
+    }
+
+    /// The mocked Go2 (DDS sport service + simulated camera over LCM); its log goes where
+    /// the simulated robot's would.
+    fn mock_go2(&self, args: &[&str]) -> Child {
+        self.endpoint("mock-go2", args)
+    }
+
+    fn endpoint(&self, command: &str, args: &[&str]) -> Child {
         let log = std::fs::File::create(self.dir.join("sim-robot.log")).unwrap();
         Command::new(BRIDGE)
-            .args(["sim-robot", "--config"])
+            .args([command, "--config"])
             .arg(&self.config)
             .args(args)
             .stdout(Stdio::piped())
@@ -108,6 +124,12 @@ fn terminate(child: &mut Child) -> Option<ExitStatus> {
 
 /// Waits for the simulated robot's outcome (its JSON line on stdout).
 fn outcome(sim: &mut Child, timeout: Duration, rig: &Rig) -> Value {
+    // Read while waiting: a report larger than the pipe's buffer would block the child.
+    let mut stdout = sim.stdout.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut out = String::new();
+        stdout.read_to_string(&mut out).map(|_| out)
+    });
     let status = wait(sim, timeout);
     if status.is_none() {
         let _ = sim.kill();
@@ -116,8 +138,7 @@ fn outcome(sim: &mut Child, timeout: Duration, rig: &Rig) -> Value {
             rig.logs()
         );
     }
-    let mut out = String::new();
-    sim.stdout.take().unwrap().read_to_string(&mut out).unwrap();
+    let out = reader.join().unwrap().unwrap();
     assert!(
         status.unwrap().success(),
         "sim-robot failed\n{}",
@@ -495,5 +516,246 @@ fn the_recorder_writes_live_rgb_and_odometry_as_a_dataset() {
     assert!(
         config.contains("semgeonav_go2:") && config.contains("metric_waypoint_spacing: 0.1"),
         "{config}"
+    );
+}
+
+// ---------------------------------------------------------------------------------------
+// Through the mocked Go2
+// ---------------------------------------------------------------------------------------
+
+const STOP_STATE_STALE: i64 = 4;
+const STOP_ESTOP: i64 = 8;
+
+/// A rig whose bridge drives the Go2 over DDS on loopback, domain `domain`.
+fn go2_rig(name: &str, port_offset: u16, domain: u16) -> Rig {
+    Rig::new(
+        name,
+        port_offset,
+        &format!(
+            "[robot]\nlink = \"go2\"\n[robot.go2]\ndomain_id = {domain}\nnetworks = [\"lo\"]\n"
+        ),
+    )
+}
+
+/// The mock's requests: (name, arrival s, verdict).
+fn requests(out: &Value) -> Vec<(String, f64, String)> {
+    out["go2"]["requests"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            (
+                r["name"].as_str().unwrap().to_owned(),
+                r["t_s"].as_f64().unwrap(),
+                r["verdict"].as_str().unwrap().to_owned(),
+            )
+        })
+        .collect()
+}
+
+/// The first request named `name` that arrived after `after` seconds.
+fn first_after(reqs: &[(String, f64, String)], name: &str, after: f64) -> Option<f64> {
+    reqs.iter()
+        .find(|(n, t, _)| n == name && *t > after)
+        .map(|r| r.1)
+}
+
+#[test]
+fn go2_bridge_walks_the_mocked_go2_to_the_goal_balance_standing_first() {
+    let rig = go2_rig("go2-goal", 7, 81);
+    let mut bridge = Kill(rig.bridge());
+    let log = rig.dir.join("requests.jsonl");
+    let mut mock = rig.mock_go2(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1000",
+        "--time-limit",
+        "60",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    let out = outcome(&mut mock, Duration::from_secs(90), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let sim = &out["sim"];
+    assert_eq!(sim["success"], true, "{sim:#}\n{logs}");
+    assert_eq!(sim["collided"], false);
+    let reqs = requests(&out);
+    let stand = reqs
+        .iter()
+        .position(|(n, _, v)| n == "BalanceStand" && v == "accepted")
+        .unwrap_or_else(|| panic!("BalanceStand: {reqs:?}"));
+    let first_move = reqs.iter().position(|(n, _, _)| n == "Move").unwrap();
+    assert!(stand < first_move, "no Move before BalanceStand: {reqs:?}");
+    assert!(
+        reqs[first_move].1 - reqs[stand].1 >= 0.45,
+        "BalanceStand settles before the first Move"
+    );
+    // Every Move was acted on: none came in the wrong mode.
+    let moves: Vec<_> = reqs.iter().filter(|(n, _, _)| n == "Move").collect();
+    assert!(
+        moves.len() > 300,
+        "Moves at the command rate: {}",
+        moves.len()
+    );
+    assert!(moves.iter().all(|(_, _, v)| v == "accepted"), "{moves:?}");
+    // Re-sent at the command rate (30 Hz): no gap near the Move timeout while walking.
+    let gaps = moves.windows(2).map(|w| w[1].1 - w[0].1);
+    assert!(
+        gaps.clone().all(|g| g < 0.5),
+        "longest gap {:?}",
+        gaps.fold(0.0, f64::max)
+    );
+    // Odometry came from SportModeState at 50 Hz.
+    let states = out["go2"]["states_sent"].as_u64().unwrap();
+    let t = sim["time_s"].as_f64().unwrap();
+    assert!(states as f64 > 45.0 * t, "{states} states in {t:.1} s");
+    assert!(sim["max_abs_v"].as_f64().unwrap() <= 0.4 + 1e-9);
+    // The request log on disk has a line per request.
+    let lines = std::fs::read_to_string(&log).unwrap().lines().count();
+    assert_eq!(lines, reqs.len());
+}
+
+#[test]
+fn go2_a_safety_stop_sends_stop_move_within_100_ms() {
+    let rig = go2_rig("go2-stop", 8, 82);
+    let mut bridge = Kill(rig.bridge());
+    let mut mock = rig.mock_go2(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1001",
+        "--time-limit",
+        "9",
+        "--depth-stop-after",
+        "6",
+    ]);
+    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let sim = &out["sim"];
+    let reqs = requests(&out);
+    let last_depth = sim["depth_stopped_at_s"].as_f64().unwrap();
+    // The bridge's own stop (on LCM) names the stale depth...
+    let lcm_stop = sim["stop_after_depth_s"].as_f64().unwrap();
+    assert!(sim["stop_after_depth_reasons"].as_i64().unwrap() & STOP_DEPTH_STALE != 0);
+    // ... and the Go2 gets StopMove within 100 ms of it.
+    let stop_move = first_after(&reqs, "StopMove", last_depth)
+        .unwrap_or_else(|| panic!("StopMove after the stall: {reqs:?}\n{logs}"));
+    assert!(
+        (stop_move - lcm_stop).abs() < 0.1,
+        "StopMove {stop_move:.3} s, safety stop {lcm_stop:.3} s\n{logs}"
+    );
+    assert!(
+        stop_move - last_depth < 0.3,
+        "depth deadline 0.2 s + 100 ms"
+    );
+    let moved_before = reqs
+        .iter()
+        .any(|(n, t, v)| n == "Move" && *t < last_depth && v == "accepted");
+    assert!(moved_before, "walking before the stall: {reqs:?}");
+    // Nothing moves the robot afterwards; the stop is repeated.
+    assert!(
+        !reqs.iter().any(|(n, t, _)| n == "Move" && *t > stop_move),
+        "{reqs:?}"
+    );
+    let stops = reqs
+        .iter()
+        .filter(|(n, t, _)| n == "StopMove" && *t >= stop_move)
+        .count();
+    assert!(stops >= 2, "StopMove repeated each second: {reqs:?}");
+}
+
+#[test]
+fn go2_an_estop_damps_the_go2_and_re_arming_stands_it_up_again() {
+    let rig = go2_rig("go2-estop", 9, 83);
+    let mut bridge = Kill(rig.bridge());
+    let mut mock = rig.mock_go2(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1002",
+        "--time-limit",
+        "12",
+        "--operator",
+        "4:estop,6:start",
+    ]);
+    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let sim = &out["sim"];
+    let reqs = requests(&out);
+    let ops = sim["operator"].as_array().unwrap();
+    let estop_sent = ops[0]["sent_s"].as_f64().unwrap();
+    assert!(ops[0]["first_stop_reasons"].as_i64().unwrap() & STOP_ESTOP != 0);
+    let damp = first_after(&reqs, "Damp", estop_sent)
+        .unwrap_or_else(|| panic!("Damp after the e-stop: {reqs:?}\n{logs}"));
+    assert!(
+        damp - estop_sent < 0.1,
+        "e-stop -> Damp {:.3} s",
+        damp - estop_sent
+    );
+    let start_sent = ops[1]["sent_s"].as_f64().unwrap();
+    // While e-stopped: no Move at all, and Damp once.
+    let latched: Vec<_> = reqs
+        .iter()
+        .filter(|(_, t, _)| *t > damp && *t < start_sent)
+        .collect();
+    assert!(latched.iter().all(|(n, _, _)| n != "Move"), "{latched:?}");
+    // Re-armed: StandUp, BalanceStand, then Moves, each accepted by the service.
+    let after: Vec<_> = reqs
+        .iter()
+        .filter(|(_, t, _)| *t > start_sent)
+        .map(|(n, _, v)| (n.as_str(), v.as_str()))
+        .collect();
+    let pos = |name: &str| after.iter().position(|(n, _)| *n == name);
+    let (up, stand, mv) = (pos("StandUp"), pos("BalanceStand"), pos("Move"));
+    assert!(
+        up.is_some() && up < stand && stand < mv,
+        "StandUp, BalanceStand, Move: {after:?}\n{logs}"
+    );
+    assert!(
+        after.iter().all(|(_, v)| *v == "accepted"),
+        "the service acted on each: {after:?}"
+    );
+}
+
+#[test]
+fn go2_the_bridge_stops_when_sport_mode_state_goes_silent() {
+    let rig = go2_rig("go2-silent", 10, 84);
+    let mut bridge = Kill(rig.bridge());
+    let mut mock = rig.mock_go2(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1003",
+        "--time-limit",
+        "9",
+        "--silent-after",
+        "5",
+    ]);
+    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let reqs = requests(&out);
+    assert!(out["go2"]["states_withheld"].as_u64().unwrap() > 150);
+    let moved = reqs
+        .iter()
+        .any(|(n, t, v)| n == "Move" && *t < 5.0 && v == "accepted");
+    assert!(moved, "walking before the silence: {reqs:?}\n{logs}");
+    // The state deadline (0.5 s) passes, the bridge stops and says why.
+    let stop_move = first_after(&reqs, "StopMove", 5.0)
+        .unwrap_or_else(|| panic!("StopMove after the silence: {reqs:?}\n{logs}"));
+    assert!(
+        (0.45..0.7).contains(&(stop_move - 5.0)),
+        "StopMove {:.3} s after the last state",
+        stop_move - 5.0
+    );
+    assert!(!reqs.iter().any(|(n, t, _)| n == "Move" && *t > stop_move));
+    let reasons = out["sim"]["last_command"][1].as_i64().unwrap();
+    assert!(
+        reasons & STOP_STATE_STALE != 0,
+        "stopped for stale state: {reasons}"
     );
 }

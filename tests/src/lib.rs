@@ -7,6 +7,8 @@
 //! - [`world`]: rooms, obstacles, textures, ray casting, collision and clearance.
 //! - [`render`]: depth (u16 mm, noise, dropouts) and RGB frames from the robot's camera.
 //! - [`robot`]: unicycle kinematics with limits, response lag and the Move timeout.
+//! - [`go2_sport`]: the Go2's sport service as a state machine (the mocked Go2 endpoint's
+//!   robot side; `semgeonav-bridge mock-go2` carries it over DDS).
 //! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
 //! - [`candidates`]: the candidate-source trait and the goal-knowing oracle.
 //! - [`model_source`]: model directories on disk and the learned policy as a source.
@@ -21,6 +23,7 @@ pub mod candidates;
 pub mod datagen;
 pub mod dataset;
 pub mod eval;
+pub mod go2_sport;
 pub mod model_source;
 pub mod plan;
 pub mod plot;
