@@ -12,6 +12,8 @@ command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
 # interop test.
 [ -e /usr/include/lcm/lcm.h ] || need+=(liblcm-dev)
 command -v lcm-gen >/dev/null 2>&1 || need+=(liblcm-bin)
+# tmux: the operator console's end-to-end test drives it in a tmux session.
+command -v tmux >/dev/null 2>&1 || need+=(tmux)
 
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" -ne 0 ]; then

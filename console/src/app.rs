@@ -460,9 +460,9 @@ impl App {
             if done {
                 c.acked_at = Some(at);
                 let text = format!(
-                    "bridge acknowledged {} after {:.2} s",
+                    "bridge acknowledged {} after {:.0} ms",
                     c.name(),
-                    at.duration_since(c.sent_at).as_secs_f64()
+                    at.duration_since(c.sent_at).as_secs_f64() * 1000.0
                 );
                 self.console_log(text);
             }

@@ -171,7 +171,7 @@ fn estop_pending_then_acknowledged() {
     app.handle(c, Event::Telemetry(Box::new(stopped), c.now));
     let acked = shown(&app, 80, 24);
     assert!(
-        acked.contains("E-STOP ACKNOWLEDGED by the bridge after 0.40 s"),
+        acked.contains("E-STOP ACKNOWLEDGED by the bridge after 400 ms"),
         "{acked}"
     );
     insta::assert_snapshot!("estop_acknowledged", acked);

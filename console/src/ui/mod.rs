@@ -137,6 +137,15 @@ pub fn age(v: f64) -> String {
     }
 }
 
+/// A short delay: milliseconds below a second.
+pub fn delay(v: f64) -> String {
+    if v < 1.0 {
+        format!("{:.0} ms", v * 1000.0)
+    } else {
+        age(v)
+    }
+}
+
 /// "no telemetry" with its age, when the bridge is silent.
 pub fn silence(app: &App) -> Option<String> {
     if app.fresh().is_some() {
@@ -194,8 +203,8 @@ fn banner(app: &App) -> Option<Line<'static>> {
         let span = match c.acked_at {
             Some(at) => Span::styled(
                 format!(
-                    " E-STOP ACKNOWLEDGED by the bridge after {:.2} s - s re-arms ",
-                    at.saturating_duration_since(c.sent_at).as_secs_f64()
+                    " E-STOP ACKNOWLEDGED by the bridge after {} - s re-arms ",
+                    delay(at.saturating_duration_since(c.sent_at).as_secs_f64())
                 ),
                 theme::ACK,
             ),
