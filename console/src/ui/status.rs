@@ -148,6 +148,16 @@ fn stream_name(name: &str) -> &str {
     }
 }
 
+/// The bridge reports no age for a stream whose last message is older than its 5 s rate
+/// window, even when it has had messages: that reads "> 5 s", not "never".
+fn stream_age(s: &StreamStat) -> String {
+    if s.age_s < 0.0 && s.received > 0 {
+        "> 5 s".into()
+    } else {
+        age(s.age_s)
+    }
+}
+
 fn stream_style(s: &StreamStat) -> Style {
     if !PERIODIC.contains(&s.name.as_str()) {
         return theme::TEXT;
@@ -171,7 +181,7 @@ fn streams(app: &App, area: Rect, buf: &mut Buffer) {
             rows.push(
                 Row::new([
                     stream_name(&s.name).to_owned(),
-                    age(s.age_s),
+                    stream_age(s),
                     format!("{:.1}", s.rate_hz),
                     s.received.to_string(),
                     s.malformed.to_string(),
