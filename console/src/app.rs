@@ -53,7 +53,7 @@ pub enum Event {
     Malformed(String),
     /// The LCM link failed (opening the provider, publishing).
     LinkError(String),
-    /// SIGTERM, SIGHUP or SIGINT: quit.
+    /// SIGTERM, SIGHUP or SIGINT, or the terminal is gone: quit.
     Signal,
 }
 

@@ -102,7 +102,8 @@ impl Outbox {
     }
 }
 
-/// Reads terminal events until `stop` is set or the channel closes.
+/// Reads terminal events until `stop` is set or the channel closes; a terminal that can no
+/// longer be read (a closed SSH session) ends the console with [`Event::Signal`].
 pub fn spawn_input(
     events: Sender<Event>,
     stop: Arc<AtomicBool>,
@@ -110,19 +111,21 @@ pub fn spawn_input(
     use crossterm::event::{self, Event as Term};
     spawn("input", move || {
         while !stop.load(Ordering::SeqCst) {
-            match event::poll(Duration::from_millis(100)) {
+            let read = match event::poll(Duration::from_millis(100)) {
                 Ok(false) => continue,
-                Ok(true) => {}
-                Err(e) => {
-                    let _ = events.send(Event::LinkError(format!("terminal input: {e}")));
-                    return;
-                }
-            }
-            let event = match event::read() {
+                Ok(true) => event::read(),
+                Err(e) => Err(e),
+            };
+            let event = match read {
                 Ok(Term::Key(key)) => Event::Key(key),
                 Ok(Term::Resize(..)) => Event::Resize,
                 Ok(_) => continue,
-                Err(e) => Event::LinkError(format!("terminal input: {e}")),
+                Err(_) => {
+                    // The terminal is gone (the SSH session closed): without input the
+                    // console is no use, so it quits; the bridge keeps its own state.
+                    let _ = events.send(Event::Signal);
+                    return;
+                }
             };
             if events.send(event).is_err() {
                 return;
