@@ -13,6 +13,10 @@
 //! - **Damp on an e-stop** (operator or serial): the highest-priority stop. The robot lies down,
 //!   so before it may move again it is stood up: StandUp, `stand_s` (2 s), BalanceStand,
 //!   `settle_s`, then Moves.
+//! - **The robot's reported mode wins** ([`Go2Sequencer::observe`], SportModeState `mode`):
+//!   a robot found lying (damping 7, lie-down 5: e-stopped by its own remote, or booted
+//!   lying) is stood up before anything else, and a robot found in a plain or locked stand
+//!   (0, 6) while Moves were going out is balance-stood again, since it ignores Moves there.
 
 use semgeonav_core::control::Command;
 
@@ -103,6 +107,24 @@ impl Go2Sequencer {
             cfg,
             posture: Posture::Unknown,
             last_stop: None,
+        }
+    }
+
+    /// The robot's SportModeState `mode` at `now` (see the module docs); call it with every
+    /// state received.
+    pub fn observe(&mut self, now: f64, mode: u8) {
+        const IDLE: u8 = 0;
+        const LIE_DOWN: u8 = 5;
+        const JOINT_LOCK: u8 = 6;
+        const DAMPING: u8 = 7;
+        match (self.posture, mode) {
+            (Posture::Damped | Posture::StandingUp(_), _) => {}
+            (_, DAMPING | LIE_DOWN) => {
+                self.posture = Posture::Damped;
+                self.last_stop = Some(now);
+            }
+            (Posture::Ready, IDLE | JOINT_LOCK) => self.posture = Posture::Unknown,
+            _ => {}
         }
     }
 
@@ -214,9 +236,53 @@ mod tests {
         }
         s.step(1.0, Command::STOP, reason::ESTOP);
         assert_eq!(s.step(5.0, GO, 0), vec![SportCall::StandUp]);
+        s.observe(5.1, 7);
+        assert_eq!(
+            s.step(5.2, GO, 0),
+            vec![],
+            "rising: the damping report is old news"
+        );
         assert_eq!(s.step(6.0, GO, 0), vec![]);
         assert_eq!(s.step(7.0, GO, 0), vec![SportCall::BalanceStand]);
         assert_eq!(s.step(7.2, GO, 0), vec![]);
         assert_eq!(s.step(7.5, GO, 0), vec![mv()]);
+    }
+
+    #[test]
+    fn a_robot_reported_lying_is_stood_up_first() {
+        let mut s = Go2Sequencer::new(SequencerConfig::default());
+        s.observe(0.0, 7);
+        assert_eq!(s.step(0.1, GO, 0), vec![SportCall::StandUp]);
+        assert_eq!(s.step(1.0, GO, 0), vec![]);
+        assert_eq!(s.step(2.1, GO, 0), vec![SportCall::BalanceStand]);
+        assert_eq!(s.step(2.6, GO, 0), vec![mv()]);
+        // Damped by its own remote while walking: stand up again; no Moves meanwhile.
+        s.observe(3.0, 7);
+        assert_eq!(s.step(3.03, GO, 0), vec![SportCall::StandUp]);
+        s.observe(3.1, 5);
+        assert_eq!(s.step(3.2, GO, 0), vec![]);
+    }
+
+    #[test]
+    fn a_robot_found_standing_while_moving_is_balance_stood_again() {
+        let mut s = Go2Sequencer::new(SequencerConfig::default());
+        s.step(0.0, GO, 0);
+        s.observe(0.3, 0);
+        assert_eq!(
+            s.step(0.5, GO, 0),
+            vec![mv()],
+            "settling: the stand may lag"
+        );
+        s.observe(0.6, 3);
+        assert_eq!(s.step(0.63, GO, 0), vec![mv()]);
+        s.observe(0.7, 1);
+        assert_eq!(
+            s.step(0.73, GO, 0),
+            vec![mv()],
+            "balance stand between Moves"
+        );
+        s.observe(0.8, 0);
+        assert_eq!(s.step(0.83, GO, 0), vec![SportCall::BalanceStand]);
+        assert_eq!(s.step(1.33, GO, 0), vec![mv()]);
     }
 }

@@ -577,6 +577,7 @@ fn spawn_go2(
                         }
                     }
                     while let Some(state) = d.poll_state() {
+                        seq.observe(now.duration_since(start).as_secs_f64(), state.mode);
                         let Ok(pose) = convert::sport_state_pose(&state) else {
                             shared.streams[Stream::State as usize]
                                 .malformed

@@ -759,3 +759,100 @@ fn go2_the_bridge_stops_when_sport_mode_state_goes_silent() {
         "stopped for stale state: {reasons}"
     );
 }
+
+#[test]
+fn go2_a_go2_found_lying_is_stood_up_before_it_walks() {
+    let rig = go2_rig("go2-lying", 11, 85);
+    let mut bridge = Kill(rig.bridge());
+    let mut mock = rig.mock_go2(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1004",
+        "--time-limit",
+        "8",
+        "--initial",
+        "damping",
+    ]);
+    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let reqs = requests(&out);
+    let accepted: Vec<&str> = reqs
+        .iter()
+        .filter(|(_, _, v)| v == "accepted")
+        .map(|(n, _, _)| n.as_str())
+        .collect();
+    let pos = |name: &str| accepted.iter().position(|n| *n == name);
+    let (up, stand, mv) = (pos("StandUp"), pos("BalanceStand"), pos("Move"));
+    assert!(
+        up == Some(0) && up < stand && stand < mv,
+        "StandUp, BalanceStand, then Moves: {reqs:?}\n{logs}"
+    );
+    assert!(
+        !reqs.iter().any(|(n, _, v)| n == "Move" && v != "accepted"),
+        "no Move while lying: {reqs:?}"
+    );
+    assert!(
+        out["sim"]["path_length_m"].as_f64().unwrap() > 0.5,
+        "{out:#}"
+    );
+}
+
+#[test]
+fn go2_the_link_rides_out_lost_duplicated_and_late_packets() {
+    let rig = go2_rig("go2-faults", 12, 86);
+    let mut bridge = Kill(rig.bridge());
+    let mut mock = rig.mock_go2(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1005",
+        "--time-limit",
+        "8",
+        "--drop-requests",
+        "0.3",
+        "--duplicate-requests",
+        "--delay-requests",
+        "0.05",
+        "--delay-state",
+        "0.1",
+        "--drop-state",
+        "0.2",
+    ]);
+    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let reqs = requests(&out);
+    let received = reqs
+        .iter()
+        .filter(|(_, _, v)| !v.starts_with("duplicate"))
+        .count();
+    let dropped = reqs.iter().filter(|(_, _, v)| v == "dropped").count();
+    let duplicates = reqs
+        .iter()
+        .filter(|(_, _, v)| v.starts_with("duplicate"))
+        .count();
+    let share = dropped as f64 / received as f64;
+    assert!(
+        (0.2..0.4).contains(&share),
+        "{dropped} of {received} dropped"
+    );
+    assert_eq!(
+        duplicates,
+        received - dropped,
+        "every delivered request twice"
+    );
+    let withheld = out["go2"]["states_withheld"].as_u64().unwrap() as f64;
+    let sent = out["go2"]["states_sent"].as_u64().unwrap() as f64;
+    assert!(
+        (0.1..0.3).contains(&(withheld / (withheld + sent))),
+        "{withheld} {sent}"
+    );
+    // Moves at the command rate make single losses harmless: the robot walks.
+    assert!(
+        out["sim"]["path_length_m"].as_f64().unwrap() > 1.0,
+        "{out:#}\n{logs}"
+    );
+    assert_eq!(out["sim"]["collided"], false);
+}
