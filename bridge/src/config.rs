@@ -22,11 +22,11 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("cannot read configuration {path}: {source}")]
+    #[error("cannot read configuration {}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
-        /// Why.
+        /// Why (shown by `{:#}` chains as the cause).
         source: std::io::Error,
     },
     /// Not TOML, a wrong type, or an unknown key (the message names it).

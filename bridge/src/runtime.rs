@@ -111,6 +111,8 @@ pub enum Stream {
 }
 
 const STREAM_NAMES: [&str; 6] = ["depth", "rgb", "state", "candidates", "goal", "operator"];
+/// The telemetry stream of commands handed to the robot (after [`STREAM_NAMES`]).
+pub const LINK_STREAM: &str = "robot_link";
 
 #[derive(Debug, Default)]
 struct StreamCounters {
@@ -118,11 +120,13 @@ struct StreamCounters {
     malformed: AtomicU64,
     dropped: AtomicU64,
     arrivals: Mutex<VecDeque<Instant>>,
+    last: Mutex<Option<Instant>>,
 }
 
 impl StreamCounters {
     fn good(&self, at: Instant) {
         self.received.fetch_add(1, Ordering::Relaxed);
+        *lock(&self.last) = Some(at);
         let mut a = lock(&self.arrivals);
         a.push_back(at);
         while a.len() > 512 {
@@ -144,9 +148,8 @@ impl StreamCounters {
             .count();
         msgs::StreamStat {
             name: name.to_owned(),
-            age_s: a
-                .back()
-                .map_or(-1.0, |t| now.saturating_duration_since(*t).as_secs_f64()),
+            age_s: lock(&self.last)
+                .map_or(-1.0, |t| now.saturating_duration_since(t).as_secs_f64()),
             rate_hz: last_s as f64,
             received: self.received.load(Ordering::Relaxed) as i64,
             malformed: self.malformed.load(Ordering::Relaxed) as i64,
@@ -166,6 +169,9 @@ struct Goal {
 #[derive(Debug, Default)]
 struct Shared {
     streams: [StreamCounters; 6],
+    /// Commands handed to the robot: LCM velocity commands, or Go2 requests written
+    /// (malformed: writes that failed).
+    link: StreamCounters,
     /// The latest RGB frame, the odometry pose when it arrived, and its arrival time.
     rgb: Mutex<Option<RgbSlot>>,
     pose: Mutex<Option<Pose2>>,
@@ -571,8 +577,11 @@ fn spawn_go2(
                         }
                         for call in calls {
                             match call.request(ids.next_id()).and_then(|r| d.send(&r)) {
-                                Ok(()) => {}
-                                Err(e) => tracing::warn!("Go2 request {call:?}: {e}"),
+                                Ok(()) => shared.link.good(Instant::now()),
+                                Err(e) => {
+                                    shared.link.malformed.fetch_add(1, Ordering::Relaxed);
+                                    tracing::warn!("Go2 request {call:?}: {e}");
+                                }
                             }
                         }
                     }
@@ -1227,6 +1236,9 @@ impl Geometric {
         self.publisher
             .publish(&self.cfg.lcm.channels.command, bytes)?;
         publish_rc_command(&self.cfg, &self.publisher, cmd)?;
+        if self.cfg.robot.link != LinkKind::Go2 {
+            self.shared.link.good(now);
+        }
         self.summary.commands += 1;
         self.last_command_at = Some(now);
         Ok(())
@@ -1338,6 +1350,7 @@ impl Geometric {
                 .iter()
                 .zip(&self.shared.streams)
                 .map(|(n, s)| s.stat(n, now))
+                .chain(std::iter::once(self.shared.link.stat(LINK_STREAM, now)))
                 .collect(),
             latency_p50_ms: p50,
             latency_p99_ms: p99,
@@ -1811,5 +1824,9 @@ mod tests {
         assert_eq!(s.rate_hz, 10.0);
         let none = StreamCounters::default().stat("rgb", t0);
         assert_eq!(none.age_s, -1.0);
+        // Past the 5 s rate window the age still counts from the last message.
+        let later = c.stat("depth", t0 + Duration::from_millis(20_900));
+        assert!((later.age_s - 20.0).abs() < 1e-9, "{}", later.age_s);
+        assert_eq!(later.rate_hz, 0.0);
     }
 }

@@ -612,6 +612,12 @@ fn go2_bridge_walks_the_mocked_go2_to_the_goal_balance_standing_first() {
     let t = sim["time_s"].as_f64().unwrap();
     assert!(states as f64 > 45.0 * t, "{states} states in {t:.1} s");
     assert!(sim["max_abs_v"].as_f64().unwrap() <= 0.4 + 1e-9);
+    // Telemetry counts the requests handed to the robot as its own stream.
+    let streams = sim["telemetry_malformed"].as_array().unwrap();
+    assert!(
+        streams.iter().any(|s| s[0] == "robot_link"),
+        "robot_link in telemetry: {streams:?}"
+    );
     // The request log on disk has a line per request.
     let lines = std::fs::read_to_string(&log).unwrap().lines().count();
     assert_eq!(lines, reqs.len());

@@ -232,3 +232,19 @@ fn every_view_renders_without_telemetry() {
         assert!(s.contains("NO TELEMETRY YET"), "{view:?}: {s}");
     }
 }
+
+#[test]
+fn a_bridge_without_the_link_stream_shows_the_link_from_its_stop_bit() {
+    let (mut app, base) = fed_app(0, 0.0);
+    let mut t = telemetry(1);
+    t.streams.retain(|s| s.name != "robot_link");
+    t.stop_reasons = Telemetry::STOP_ROBOT_LINK;
+    let c = at(base, 0.1);
+    app.handle(c, Event::Telemetry(Box::new(t), c.now));
+    let screen = shown(&app, 80, 24);
+    let row = screen
+        .lines()
+        .find(|l| l.contains("││robot link"))
+        .unwrap_or_else(|| panic!("{screen}"));
+    assert!(row.contains("LOST"), "{row}");
+}

@@ -12,7 +12,10 @@ use crate::app::App;
 use crate::theme;
 
 /// Streams judged by their age (the others are sporadic by nature).
-const PERIODIC: [&str; 4] = ["depth", "rgb", "state", "candidates"];
+const PERIODIC: [&str; 5] = ["depth", "rgb", "state", "candidates", LINK];
+
+/// The bridge's stream of commands handed to the robot.
+const LINK: &str = "robot_link";
 
 pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let [left, right] =
@@ -144,6 +147,7 @@ fn stream_name(name: &str) -> &str {
     match name {
         "state" => "odometry",
         "rgb" => "RGB",
+        LINK => "robot link",
         other => other,
     }
 }
@@ -191,17 +195,28 @@ fn streams(app: &App, area: Rect, buf: &mut Buffer) {
             );
         }
         let link_lost = l.msg.stop_reasons & Telemetry::STOP_ROBOT_LINK != 0;
-        rows.push(
-            Row::new([
-                "robot link".to_owned(),
-                if link_lost { "LOST" } else { "ok" }.to_owned(),
-                String::new(),
-                String::new(),
-                String::new(),
-                String::new(),
-            ])
-            .style(if link_lost { theme::BAD } else { theme::OK }),
-        );
+        if let Some(row) = rows
+            .iter_mut()
+            .zip(&l.msg.streams)
+            .find(|(_, s)| s.name == LINK)
+        {
+            if link_lost {
+                *row.0 = row.0.clone().style(theme::BAD);
+            }
+        } else {
+            // A bridge without the link stream: its stop bit alone.
+            rows.push(
+                Row::new([
+                    "robot link".to_owned(),
+                    if link_lost { "LOST" } else { "ok" }.to_owned(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                ])
+                .style(if link_lost { theme::BAD } else { theme::OK }),
+            );
+        }
     }
     let tel_style = if stale { theme::BAD } else { theme::OK };
     rows.push(

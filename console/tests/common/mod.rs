@@ -115,6 +115,7 @@ pub fn telemetry(k: i64) -> Telemetry {
             stream("candidates", 0.6, 4.0, 1200),
             stream("goal", 12.0, 1.0, 3),
             stream("operator", -1.0, 0.0, 1),
+            stream("robot_link", 0.01, 30.0, 9100),
         ],
         latency_p50_ms: 1.8,
         latency_p99_ms: 4.2,
