@@ -537,6 +537,35 @@ fn go2_rig(name: &str, port_offset: u16, domain: u16) -> Rig {
     )
 }
 
+/// One run of the bridge against the mocked Go2 in `free`, until the mock's time limit: its
+/// report, both logs, its requests (name, arrival s, verdict); the rig keeps the request log
+/// (`requests.jsonl`).
+struct Go2Run {
+    out: Value,
+    logs: String,
+    reqs: Vec<(String, f64, String)>,
+    rig: Rig,
+}
+
+fn go2_run(name: &str, port_offset: u16, domain: u16, timeout_s: u64, args: &[&str]) -> Go2Run {
+    let rig = go2_rig(name, port_offset, domain);
+    let mut bridge = Kill(rig.bridge());
+    let log = rig.dir.join("requests.jsonl");
+    let mut all = vec!["--scenario", "free", "--log", log.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let mut mock = rig.mock_go2(&all);
+    let out = outcome(&mut mock, Duration::from_secs(timeout_s), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let reqs = requests(&out);
+    Go2Run {
+        out,
+        logs,
+        reqs,
+        rig,
+    }
+}
+
 /// The mock's requests: (name, arrival s, verdict).
 fn requests(out: &Value) -> Vec<(String, f64, String)> {
     out["go2"]["requests"]
@@ -562,26 +591,17 @@ fn first_after(reqs: &[(String, f64, String)], name: &str, after: f64) -> Option
 
 #[test]
 fn go2_bridge_walks_the_mocked_go2_to_the_goal_balance_standing_first() {
-    let rig = go2_rig("go2-goal", 7, 81);
-    let mut bridge = Kill(rig.bridge());
-    let log = rig.dir.join("requests.jsonl");
-    let mut mock = rig.mock_go2(&[
-        "--scenario",
-        "free",
-        "--seed",
-        "1000",
-        "--time-limit",
-        "60",
-        "--log",
-        log.to_str().unwrap(),
-    ]);
-    let out = outcome(&mut mock, Duration::from_secs(90), &rig);
-    let _ = terminate(&mut bridge.0);
-    let logs = rig.logs();
+    let run = go2_run(
+        "go2-goal",
+        7,
+        81,
+        90,
+        &["--seed", "1000", "--time-limit", "60"],
+    );
+    let (out, logs, reqs) = (&run.out, &run.logs, &run.reqs);
     let sim = &out["sim"];
     assert_eq!(sim["success"], true, "{sim:#}\n{logs}");
     assert_eq!(sim["collided"], false);
-    let reqs = requests(&out);
     let stand = reqs
         .iter()
         .position(|(n, _, v)| n == "BalanceStand" && v == "accepted")
@@ -619,35 +639,35 @@ fn go2_bridge_walks_the_mocked_go2_to_the_goal_balance_standing_first() {
         "robot_link in telemetry: {streams:?}"
     );
     // The request log on disk has a line per request.
-    let lines = std::fs::read_to_string(&log).unwrap().lines().count();
+    let log = run.rig.dir.join("requests.jsonl");
+    let lines = std::fs::read_to_string(log).unwrap().lines().count();
     assert_eq!(lines, reqs.len());
 }
 
 #[test]
 fn go2_a_safety_stop_sends_stop_move_within_100_ms() {
-    let rig = go2_rig("go2-stop", 8, 82);
-    let mut bridge = Kill(rig.bridge());
-    let mut mock = rig.mock_go2(&[
-        "--scenario",
-        "free",
-        "--seed",
-        "1001",
-        "--time-limit",
-        "9",
-        "--depth-stop-after",
-        "6",
-    ]);
-    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
-    let _ = terminate(&mut bridge.0);
-    let logs = rig.logs();
+    let run = go2_run(
+        "go2-stop",
+        8,
+        82,
+        40,
+        &[
+            "--seed",
+            "1001",
+            "--time-limit",
+            "9",
+            "--depth-stop-after",
+            "6",
+        ],
+    );
+    let (out, logs, reqs) = (&run.out, &run.logs, &run.reqs);
     let sim = &out["sim"];
-    let reqs = requests(&out);
     let last_depth = sim["depth_stopped_at_s"].as_f64().unwrap();
     // The bridge's own stop (on LCM) names the stale depth...
     let lcm_stop = sim["stop_after_depth_s"].as_f64().unwrap();
     assert!(sim["stop_after_depth_reasons"].as_i64().unwrap() & STOP_DEPTH_STALE != 0);
     // ... and the Go2 gets StopMove within 100 ms of it.
-    let stop_move = first_after(&reqs, "StopMove", last_depth)
+    let stop_move = first_after(reqs, "StopMove", last_depth)
         .unwrap_or_else(|| panic!("StopMove after the stall: {reqs:?}\n{logs}"));
     assert!(
         (stop_move - lcm_stop).abs() < 0.1,
@@ -675,27 +695,26 @@ fn go2_a_safety_stop_sends_stop_move_within_100_ms() {
 
 #[test]
 fn go2_an_estop_damps_the_go2_and_re_arming_stands_it_up_again() {
-    let rig = go2_rig("go2-estop", 9, 83);
-    let mut bridge = Kill(rig.bridge());
-    let mut mock = rig.mock_go2(&[
-        "--scenario",
-        "free",
-        "--seed",
-        "1002",
-        "--time-limit",
-        "12",
-        "--operator",
-        "4:estop,6:start",
-    ]);
-    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
-    let _ = terminate(&mut bridge.0);
-    let logs = rig.logs();
+    let run = go2_run(
+        "go2-estop",
+        9,
+        83,
+        40,
+        &[
+            "--seed",
+            "1002",
+            "--time-limit",
+            "12",
+            "--operator",
+            "4:estop,6:start",
+        ],
+    );
+    let (out, logs, reqs) = (&run.out, &run.logs, &run.reqs);
     let sim = &out["sim"];
-    let reqs = requests(&out);
     let ops = sim["operator"].as_array().unwrap();
     let estop_sent = ops[0]["sent_s"].as_f64().unwrap();
     assert!(ops[0]["first_stop_reasons"].as_i64().unwrap() & STOP_ESTOP != 0);
-    let damp = first_after(&reqs, "Damp", estop_sent)
+    let damp = first_after(reqs, "Damp", estop_sent)
         .unwrap_or_else(|| panic!("Damp after the e-stop: {reqs:?}\n{logs}"));
     assert!(
         damp - estop_sent < 0.1,
@@ -729,29 +748,21 @@ fn go2_an_estop_damps_the_go2_and_re_arming_stands_it_up_again() {
 
 #[test]
 fn go2_the_bridge_stops_when_sport_mode_state_goes_silent() {
-    let rig = go2_rig("go2-silent", 10, 84);
-    let mut bridge = Kill(rig.bridge());
-    let mut mock = rig.mock_go2(&[
-        "--scenario",
-        "free",
-        "--seed",
-        "1003",
-        "--time-limit",
-        "9",
-        "--silent-after",
-        "5",
-    ]);
-    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
-    let _ = terminate(&mut bridge.0);
-    let logs = rig.logs();
-    let reqs = requests(&out);
+    let run = go2_run(
+        "go2-silent",
+        10,
+        84,
+        40,
+        &["--seed", "1003", "--time-limit", "9", "--silent-after", "5"],
+    );
+    let (out, logs, reqs) = (&run.out, &run.logs, &run.reqs);
     assert!(out["go2"]["states_withheld"].as_u64().unwrap() > 150);
     let moved = reqs
         .iter()
         .any(|(n, t, v)| n == "Move" && *t < 5.0 && v == "accepted");
     assert!(moved, "walking before the silence: {reqs:?}\n{logs}");
     // The state deadline (0.5 s) passes, the bridge stops and says why.
-    let stop_move = first_after(&reqs, "StopMove", 5.0)
+    let stop_move = first_after(reqs, "StopMove", 5.0)
         .unwrap_or_else(|| panic!("StopMove after the silence: {reqs:?}\n{logs}"));
     assert!(
         (0.45..0.7).contains(&(stop_move - 5.0)),
@@ -768,22 +779,21 @@ fn go2_the_bridge_stops_when_sport_mode_state_goes_silent() {
 
 #[test]
 fn go2_a_go2_found_lying_is_stood_up_before_it_walks() {
-    let rig = go2_rig("go2-lying", 11, 85);
-    let mut bridge = Kill(rig.bridge());
-    let mut mock = rig.mock_go2(&[
-        "--scenario",
-        "free",
-        "--seed",
-        "1004",
-        "--time-limit",
-        "8",
-        "--initial",
-        "damping",
-    ]);
-    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
-    let _ = terminate(&mut bridge.0);
-    let logs = rig.logs();
-    let reqs = requests(&out);
+    let run = go2_run(
+        "go2-lying",
+        11,
+        85,
+        40,
+        &[
+            "--seed",
+            "1004",
+            "--time-limit",
+            "8",
+            "--initial",
+            "damping",
+        ],
+    );
+    let (out, logs, reqs) = (&run.out, &run.logs, &run.reqs);
     let accepted: Vec<&str> = reqs
         .iter()
         .filter(|(_, _, v)| v == "accepted")
@@ -807,29 +817,28 @@ fn go2_a_go2_found_lying_is_stood_up_before_it_walks() {
 
 #[test]
 fn go2_the_link_rides_out_lost_duplicated_and_late_packets() {
-    let rig = go2_rig("go2-faults", 12, 86);
-    let mut bridge = Kill(rig.bridge());
-    let mut mock = rig.mock_go2(&[
-        "--scenario",
-        "free",
-        "--seed",
-        "1005",
-        "--time-limit",
-        "8",
-        "--drop-requests",
-        "0.3",
-        "--duplicate-requests",
-        "--delay-requests",
-        "0.05",
-        "--delay-state",
-        "0.1",
-        "--drop-state",
-        "0.2",
-    ]);
-    let out = outcome(&mut mock, Duration::from_secs(40), &rig);
-    let _ = terminate(&mut bridge.0);
-    let logs = rig.logs();
-    let reqs = requests(&out);
+    let run = go2_run(
+        "go2-faults",
+        12,
+        86,
+        40,
+        &[
+            "--seed",
+            "1005",
+            "--time-limit",
+            "8",
+            "--drop-requests",
+            "0.3",
+            "--duplicate-requests",
+            "--delay-requests",
+            "0.05",
+            "--delay-state",
+            "0.1",
+            "--drop-state",
+            "0.2",
+        ],
+    );
+    let (out, logs, reqs) = (&run.out, &run.logs, &run.reqs);
     let received = reqs
         .iter()
         .filter(|(_, _, v)| !v.starts_with("duplicate"))
