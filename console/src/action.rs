@@ -8,6 +8,7 @@
 //! | `n` / `p` | send the next / previous goal image of the directory | everywhere |
 //! | `Enter` | send the goal image under the cursor | Goals view |
 //! | `Up` `Down` `k` `j` `PageUp` `PageDown` `Home` `End` | move the goal cursor | Goals view |
+//! | `Up` `Down` `k` `j` `PageUp` `PageDown` `Home` `End` | scroll back / to the newest | Log view |
 //! | `r` | rescan the goal directory | everywhere |
 //! | `1`..`6`, `Tab`, `Shift-Tab` | switch views | everywhere |
 //! | `?`, `h`, `F1` | help overlay | everywhere |
@@ -98,6 +99,12 @@ pub enum Action {
     CursorFirst,
     /// Move the picker's cursor to the last entry.
     CursorLast,
+    /// Scroll the log back (positive) or forward by this many lines.
+    ScrollLog(i32),
+    /// Scroll the log to its oldest line.
+    LogOldest,
+    /// Scroll the log to its newest line (and follow it).
+    LogNewest,
     /// Read the goal directory again.
     RescanGoals,
     /// Show a view.
@@ -162,6 +169,7 @@ pub fn key_action(key: KeyEvent, ctx: KeyContext) -> Option<Action> {
     }
     let repeat = key.kind == KeyEventKind::Repeat;
     let goals = ctx.view == View::Goals;
+    let log = ctx.view == View::Log;
     let action = match key.code {
         KeyCode::Char('s') => Action::Start,
         KeyCode::Char('x') => Action::Stop,
@@ -184,6 +192,12 @@ pub fn key_action(key: KeyEvent, ctx: KeyContext) -> Option<Action> {
         KeyCode::PageUp if goals => return Some(Action::MoveCursor(-PAGE)),
         KeyCode::Home if goals => return Some(Action::CursorFirst),
         KeyCode::End if goals => return Some(Action::CursorLast),
+        KeyCode::Up | KeyCode::Char('k') if log => return Some(Action::ScrollLog(1)),
+        KeyCode::Down | KeyCode::Char('j') if log => return Some(Action::ScrollLog(-1)),
+        KeyCode::PageUp if log => return Some(Action::ScrollLog(PAGE)),
+        KeyCode::PageDown if log => return Some(Action::ScrollLog(-PAGE)),
+        KeyCode::Home if log => return Some(Action::LogOldest),
+        KeyCode::End if log => return Some(Action::LogNewest),
         _ => return None,
     };
     if repeat { None } else { Some(action) }
@@ -349,5 +363,22 @@ mod tests {
         for v in View::ALL {
             assert_eq!(v.next().previous(), v);
         }
+    }
+
+    #[test]
+    fn movement_keys_scroll_the_log_in_the_log_view_only() {
+        let log = in_view(View::Log);
+        let k = |c| key_action(key(c), log);
+        assert_eq!(k(KeyCode::Up), Some(Action::ScrollLog(1)));
+        assert_eq!(k(KeyCode::Char('j')), Some(Action::ScrollLog(-1)));
+        assert_eq!(k(KeyCode::PageUp), Some(Action::ScrollLog(PAGE)));
+        assert_eq!(k(KeyCode::PageDown), Some(Action::ScrollLog(-PAGE)));
+        assert_eq!(k(KeyCode::Home), Some(Action::LogOldest));
+        assert_eq!(k(KeyCode::End), Some(Action::LogNewest));
+        assert_eq!(key_action(key(KeyCode::Up), in_view(View::Status)), None);
+        assert_eq!(
+            key_action(key(KeyCode::Up), in_view(View::Goals)),
+            Some(Action::MoveCursor(-1))
+        );
     }
 }

@@ -10,7 +10,8 @@
 //! e-stop is sent again; `give_up` (10 s) how long that goes on; `goal_resend` (1 s) period at
 //! which a goal the bridge has not reported yet is sent again; `goal_bytes` (4 MiB, the
 //! bridge's `lcm.limits.goal_bytes`) the largest goal message; `source` the name put in
-//! operator commands.
+//! operator commands; `palette` (24-bit) the goal preview's colours (`main` picks the
+//! 256-colour palette unless `COLORTERM` says `truecolor` or `24bit`).
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
@@ -21,6 +22,7 @@ use semgeonav_bridge::msgs::{GoalSelection, OperatorCommand, Telemetry};
 
 use crate::action::{Action, KeyContext, View, key_action};
 use crate::goals::{self, GoalEntry, GoalImage};
+use crate::theme::Palette;
 
 /// History samples kept for sparklines and the command chart (60 s at 10 Hz).
 pub const HISTORY: usize = 600;
@@ -85,6 +87,8 @@ pub struct Settings {
     pub url: String,
     /// The goal image directory.
     pub goal_dir: Option<PathBuf>,
+    /// How the goal preview's colours reach the terminal.
+    pub palette: Palette,
 }
 
 impl Default for Settings {
@@ -98,6 +102,7 @@ impl Default for Settings {
             source: "console".into(),
             url: String::new(),
             goal_dir: None,
+            palette: Palette::TrueColor,
         }
     }
 }
@@ -273,6 +278,8 @@ pub struct App {
     pub link_error: Option<String>,
     /// The log.
     pub log: VecDeque<LogLine>,
+    /// Lines the Log view is scrolled back from the newest (0: following the newest).
+    pub log_scroll: usize,
     /// The bridge's event window of the last telemetry (to append only new events).
     pub bridge_events: Vec<String>,
     /// The last operator command sent.
@@ -310,6 +317,7 @@ impl App {
             last_malformed: None,
             link_error: None,
             log: VecDeque::new(),
+            log_scroll: 0,
             bridge_events: Vec::new(),
             command: None,
             goal: None,
@@ -380,6 +388,12 @@ impl App {
                     self.move_cursor(c as usize);
                 }
             }
+            Action::ScrollLog(by) => {
+                let back = self.log_scroll as i64 + i64::from(by);
+                self.log_scroll = back.clamp(0, self.log.len().saturating_sub(1) as i64) as usize;
+            }
+            Action::LogOldest => self.log_scroll = self.log.len().saturating_sub(1),
+            Action::LogNewest => self.log_scroll = 0,
             Action::CursorFirst => self.move_cursor(0),
             Action::CursorLast => {
                 self.move_cursor(self.picker.entries.len().saturating_sub(1));
@@ -523,6 +537,9 @@ impl App {
     fn push_log(&mut self, line: LogLine) {
         if self.log.len() == LOG_LINES {
             self.log.pop_front();
+        } else if self.log_scroll > 0 {
+            // Scrolled back: the lines on screen stay where they are.
+            self.log_scroll += 1;
         }
         self.log.push_back(line);
     }

@@ -28,6 +28,7 @@ use semgeonav_bridge::config::BridgeConfig;
 use semgeonav_bridge::transport::lcm::{LcmBus, URL_ENV};
 use semgeonav_console::app::{App, Clock, Event, Settings};
 use semgeonav_console::link::{self, Outbox};
+use semgeonav_console::theme::Palette;
 
 /// Tick period: ages on screen, re-sends of unacknowledged stops and goals.
 const TICK: Duration = Duration::from_millis(250);
@@ -147,6 +148,7 @@ fn run(cli: Cli) -> Result<()> {
             .unwrap_or_else(|| format!("console@{}", hostname())),
         url,
         goal_dir: cli.goal_dir.clone(),
+        palette: Palette::from_colorterm(std::env::var("COLORTERM").ok().as_deref()),
         ..Settings::default()
     };
     let mut app = App::new(settings, clock());

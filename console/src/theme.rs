@@ -93,3 +93,89 @@ pub enum Level {
     /// No value.
     Unknown,
 }
+
+/// How image colours reach the terminal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Palette {
+    /// 24-bit colour (`COLORTERM=truecolor` or `24bit`).
+    #[default]
+    TrueColor,
+    /// The xterm 256-colour palette: its 6x6x6 cube and grey ramp, nearest colour.
+    Xterm256,
+}
+
+/// The xterm-256 cube's channel levels.
+const CUBE: [u8; 6] = [0, 95, 135, 175, 215, 255];
+
+impl Palette {
+    /// From the terminal's `COLORTERM` (as SSH and tmux pass it on).
+    pub fn from_colorterm(colorterm: Option<&str>) -> Self {
+        match colorterm {
+            Some("truecolor" | "24bit") => Self::TrueColor,
+            _ => Self::Xterm256,
+        }
+    }
+
+    /// `rgb` in this palette.
+    pub fn color(self, rgb: [u8; 3]) -> Color {
+        match self {
+            Self::TrueColor => Color::Rgb(rgb[0], rgb[1], rgb[2]),
+            Self::Xterm256 => Color::Indexed(xterm256(rgb)),
+        }
+    }
+}
+
+/// The nearest xterm-256 colour (cube 16-231 or grey 232-255) to `rgb`.
+pub fn xterm256(rgb: [u8; 3]) -> u8 {
+    let d2 = |a: [u8; 3], b: [u8; 3]| -> u32 {
+        (0..3)
+            .map(|i| (i32::from(a[i]) - i32::from(b[i])).unsigned_abs().pow(2))
+            .sum()
+    };
+    let level = |v: u8| -> usize {
+        (0..6)
+            .min_by_key(|&i| (i32::from(CUBE[i]) - i32::from(v)).unsigned_abs())
+            .unwrap_or(0)
+    };
+    let (r, g, b) = (level(rgb[0]), level(rgb[1]), level(rgb[2]));
+    let cube = [CUBE[r], CUBE[g], CUBE[b]];
+    let cube_index = 16 + 36 * r + 6 * g + b;
+    let mean = (u32::from(rgb[0]) + u32::from(rgb[1]) + u32::from(rgb[2])) / 3;
+    // Grey ramp 232-255: 8, 18, ..., 238.
+    let step = (mean.saturating_sub(3) / 10).min(23);
+    let grey_level = (8 + 10 * step) as u8;
+    let grey = [grey_level; 3];
+    if d2(grey, rgb) < d2(cube, rgb) {
+        232 + step as u8
+    } else {
+        cube_index as u8
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn xterm256_picks_the_cube_or_the_grey_ramp() {
+        assert_eq!(xterm256([0, 0, 0]), 16);
+        assert_eq!(xterm256([255, 255, 255]), 231);
+        assert_eq!(xterm256([255, 0, 0]), 196);
+        assert_eq!(xterm256([0, 95, 135]), 16 + 6 + 2);
+        // (128, 128, 128) is nearer grey 128 (index 244) than cube 135 (index 145).
+        assert_eq!(xterm256([128, 128, 128]), 244);
+        assert_eq!(xterm256([8, 8, 8]), 232);
+    }
+
+    #[test]
+    fn the_palette_follows_colorterm() {
+        assert_eq!(
+            Palette::from_colorterm(Some("truecolor")),
+            Palette::TrueColor
+        );
+        assert_eq!(Palette::from_colorterm(Some("24bit")), Palette::TrueColor);
+        assert_eq!(Palette::from_colorterm(None), Palette::Xterm256);
+        assert_eq!(Palette::TrueColor.color([1, 2, 3]), Color::Rgb(1, 2, 3));
+        assert_eq!(Palette::Xterm256.color([255, 0, 0]), Color::Indexed(196));
+    }
+}

@@ -309,3 +309,34 @@ fn without_a_goal_directory_the_picker_says_so() {
             .contains("/nonexistent/goals")
     );
 }
+
+#[test]
+fn the_log_scrolls_back_and_holds_its_place_as_lines_arrive() {
+    let base = Instant::now();
+    let mut app = App::new(settings(), at(base, 0.0));
+    let mut t = telemetry(0);
+    t.events = (0..30).map(|i| format!("event {i}")).collect();
+    telem_at(&mut app, base, 0.1, t.clone());
+    let n = app.log.len();
+    app.handle(at(base, 0.2), key(KeyCode::Char('5')));
+    assert_eq!(app.view, View::Log);
+    app.handle(at(base, 0.3), key(KeyCode::PageUp));
+    assert_eq!(app.log_scroll, 10);
+    app.handle(at(base, 0.4), key(KeyCode::Down));
+    assert_eq!(app.log_scroll, 9);
+    // New lines while scrolled back: the same lines stay on screen.
+    t.events.push("event 30".into());
+    telem_at(&mut app, base, 0.5, t.clone());
+    assert_eq!(app.log.len(), n + 1);
+    assert_eq!(app.log_scroll, 10);
+    app.handle(at(base, 0.6), key(KeyCode::Home));
+    assert_eq!(app.log_scroll, app.log.len() - 1);
+    app.handle(at(base, 0.7), key(KeyCode::PageUp));
+    assert_eq!(
+        app.log_scroll,
+        app.log.len() - 1,
+        "no further than the oldest"
+    );
+    app.handle(at(base, 0.8), key(KeyCode::End));
+    assert_eq!(app.log_scroll, 0, "following the newest again");
+}

@@ -248,3 +248,24 @@ fn a_bridge_without_the_link_stream_shows_the_link_from_its_stop_bit() {
         .unwrap_or_else(|| panic!("{screen}"));
     assert!(row.contains("LOST"), "{row}");
 }
+
+#[test]
+fn a_scrolled_log_shows_older_lines_and_says_so() {
+    let (mut app, base) = running(View::Log);
+    let newest = shown(&app, 80, 24);
+    for _ in 0..2 {
+        app.handle(at(base, 6.1), key(KeyCode::Up));
+    }
+    let back = shown(&app, 80, 24);
+    assert!(back.contains("2 lines back (End: newest)"), "{back}");
+    assert_ne!(back, newest);
+    let last_newest = newest
+        .lines()
+        .rev()
+        .find(|l| l.contains("bridge") || l.contains("console"));
+    let last_back = back
+        .lines()
+        .rev()
+        .find(|l| l.contains("bridge") || l.contains("console"));
+    assert_ne!(last_newest, last_back, "the newest lines are off screen");
+}

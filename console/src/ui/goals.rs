@@ -3,7 +3,7 @@
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
-use ratatui::style::{Color, Style};
+use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{List, ListItem, ListState, Paragraph, StatefulWidget, Widget, Wrap};
 use semgeonav_hil::render::RgbImage;
@@ -11,13 +11,13 @@ use semgeonav_hil::render::RgbImage;
 use super::{age, block};
 use crate::app::App;
 use crate::goals::sample;
-use crate::theme;
+use crate::theme::{self, Palette};
 
 /// An RGB image drawn with `▀` cells: the foreground colours the upper half of a cell, the
 /// background the lower, so each cell shows two pixels. The image is scaled to fit the
-/// area with its aspect ratio kept and centred.
+/// area with its aspect ratio kept and centred, its colours in the given palette.
 #[derive(Debug, Clone, Copy)]
-pub struct HalfBlocks<'a>(pub &'a RgbImage);
+pub struct HalfBlocks<'a>(pub &'a RgbImage, pub Palette);
 
 impl HalfBlocks<'_> {
     /// The cells `(columns, rows)` the image takes in an area of `width` x `height` cells.
@@ -46,7 +46,7 @@ impl Widget for HalfBlocks<'_> {
         let sy = h / half_rows;
         let x0 = area.x + (area.width - cols) / 2;
         let y0 = area.y + (area.height - rows) / 2;
-        let rgb = |c: [u8; 3]| Color::Rgb(c[0], c[1], c[2]);
+        let rgb = |c: [u8; 3]| self.1.color(c);
         for row in 0..rows {
             let top = f64::from(row) * 2.0;
             for col in 0..cols {
@@ -136,7 +136,7 @@ fn preview(app: &App, area: Rect, buf: &mut Buffer) {
         Layout::vertical([Constraint::Fill(1), Constraint::Length(2)]).areas(inner);
     match app.picker.current() {
         Some(Ok(img)) => {
-            HalfBlocks(&img.image).render(image_area, buf);
+            HalfBlocks(&img.image, app.settings.palette).render(image_area, buf);
             let (w, h) = (img.image.width, img.image.height);
             let mut lines = vec![Line::from(vec![
                 Span::styled(img.name.clone(), theme::VALUE),

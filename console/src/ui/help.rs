@@ -15,7 +15,7 @@ pub const KEYS: [(&str, &str); 12] = [
     ("x", "stop"),
     ("n / p", "send the next / previous goal image"),
     ("Enter", "send the goal under the cursor (Goals)"),
-    ("Up Down j k", "move the goal cursor (Goals)"),
+    ("Up Down j k", "goal cursor (Goals), scroll back (Log)"),
     ("r", "rescan the goal directory"),
     ("1-6 Tab", "views"),
     ("? h F1", "this help"),

@@ -1,5 +1,5 @@
 //! Log: the bridge's recent events (from telemetry, each once) and the console's own, the
-//! newest at the bottom.
+//! newest at the bottom; scrolled back with Up / PageUp, forward to the newest with End.
 
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
@@ -11,12 +11,19 @@ use crate::app::{App, LogSource};
 use crate::theme;
 
 pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
-    let outer = block("Log: bridge events and console actions");
+    let title = if app.log_scroll == 0 {
+        "Log: bridge events and console actions".to_owned()
+    } else {
+        format!("Log: {} lines back (End: newest)", app.log_scroll)
+    };
+    let outer = block(&title);
     let rows = usize::from(outer.inner(area).height);
-    let skip = app.log.len().saturating_sub(rows);
+    let end = app.log.len().saturating_sub(app.log_scroll);
+    let skip = end.saturating_sub(rows);
     let lines: Vec<Line> = app
         .log
         .iter()
+        .take(end)
         .skip(skip)
         .map(|l| {
             let lower = l.text.to_lowercase();
