@@ -370,10 +370,12 @@ pub fn run(
                 command,
                 source: "sim-robot".into(),
             };
+            // Timed before the send: whatever the bridge does about it comes after.
+            let sent_s = start.elapsed().as_secs_f64();
             publisher.publish(&channels.operator, msg.encode()?)?;
             out.operator.push(OperatorResponse {
                 command,
-                sent_s: start.elapsed().as_secs_f64(),
+                sent_s,
                 ..OperatorResponse::default()
             });
         }
