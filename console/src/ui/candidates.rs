@@ -8,10 +8,10 @@ use ratatui::style::Style;
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::canvas::{Canvas, Line as CanvasLine, Points};
-use ratatui::widgets::{Paragraph, Row, Table, Widget};
+use ratatui::widgets::{Row, Table, Widget};
 use semgeonav_bridge::msgs::{Candidate, Telemetry};
 
-use super::{block, silence};
+use super::{block, latest_or_silence};
 use crate::app::App;
 use crate::theme;
 
@@ -21,14 +21,9 @@ const MIN_RANGE_M: f64 = 3.0;
 const MAX_RANGE_M: f64 = 10.0;
 
 pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
-    let Some(latest) = &app.latest else {
-        Paragraph::new(silence(app).unwrap_or_default())
-            .style(theme::ALARM)
-            .block(block("Candidates"))
-            .render(area, buf);
+    let Some(t) = latest_or_silence(app, block("Candidates"), area, buf) else {
         return;
     };
-    let t = &latest.msg;
     let (table_area, map_area) = if area.width >= 80 {
         let [a, b] = Layout::horizontal([Constraint::Length(52), Constraint::Fill(1)]).areas(area);
         (a, b)

@@ -7,7 +7,7 @@ use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Axis, Chart, Dataset, GraphType, Paragraph, Widget};
 
-use super::{block, silence};
+use super::{block, latest_or_silence, silence};
 use crate::app::App;
 use crate::theme;
 
@@ -46,16 +46,12 @@ pub fn bar(value: f64, max: f64, width: usize) -> String {
 pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let outer = block("Command");
     let inner = outer.inner(area);
+    let Some(t) = latest_or_silence(app, outer.clone(), area, buf) else {
+        return;
+    };
     outer.render(area, buf);
     let [now_area, chart_area] =
         Layout::vertical([Constraint::Length(3), Constraint::Fill(1)]).areas(inner);
-    let Some(latest) = &app.latest else {
-        Paragraph::new(silence(app).unwrap_or_default())
-            .style(theme::ALARM)
-            .render(inner, buf);
-        return;
-    };
-    let t = &latest.msg;
     let stale = app.fresh().is_none();
     let style = if stale { theme::DIM } else { theme::VALUE };
     let bar_width = usize::from(inner.width.saturating_sub(26)).min(41);

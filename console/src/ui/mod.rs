@@ -157,6 +157,26 @@ pub fn silence(app: &App) -> Option<String> {
     })
 }
 
+/// Before the first telemetry, a view is its frame with the silence line in it:
+/// `Some(latest)` when there is telemetry to show, `None` when that was drawn instead.
+fn latest_or_silence<'a>(
+    app: &'a App,
+    frame: Block<'static>,
+    area: Rect,
+    buf: &mut Buffer,
+) -> Option<&'a Telemetry> {
+    match &app.latest {
+        Some(latest) => Some(&latest.msg),
+        None => {
+            Paragraph::new(silence(app).unwrap_or_default())
+                .style(theme::ALARM)
+                .block(frame)
+                .render(area, buf);
+            None
+        }
+    }
+}
+
 fn header_line(app: &App) -> Line<'static> {
     let sep = || Span::raw(" | ");
     let mut spans = vec![Span::styled(" SemGeoNav", theme::VALUE), sep()];

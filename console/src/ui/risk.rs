@@ -4,9 +4,9 @@
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Gauge, Paragraph, Sparkline, Widget};
+use ratatui::widgets::{Gauge, Sparkline, Widget};
 
-use super::{block, metres, silence, ttc};
+use super::{block, latest_or_silence, metres, silence, ttc};
 use crate::app::{App, Sample};
 use crate::theme::{self, Level};
 
@@ -49,26 +49,64 @@ pub fn distance_level(v: f64) -> Level {
     }
 }
 
+/// What a gauge shows: a TTC (negative: not approaching) or a region distance (negative:
+/// no depth).
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    Ttc,
+    Distance,
+}
+
+impl Kind {
+    fn full(self) -> f64 {
+        match self {
+            Self::Ttc => TTC_FULL_S,
+            Self::Distance => DISTANCE_FULL_M,
+        }
+    }
+
+    /// A history sample as a sparkline bar (hundredths of the unit; none: no depth).
+    fn bar(self, v: f64) -> Option<u64> {
+        match self {
+            Self::Ttc if v < 0.0 => Some((TTC_FULL_S * 100.0) as u64),
+            Self::Ttc => Some((v.clamp(0.0, TTC_FULL_S) * 100.0).round() as u64),
+            Self::Distance => (v >= 0.0).then(|| (v.min(DISTANCE_FULL_M) * 100.0) as u64),
+        }
+    }
+}
+
 struct Metric {
     name: &'static str,
+    kind: Kind,
     value: f64,
     text: String,
     level: Level,
     ratio: f64,
-    get: fn(&Sample) -> Option<u64>,
+    /// The metric in a history sample.
+    pick: fn(&Sample) -> f64,
+}
+
+impl Metric {
+    fn distance(name: &'static str, value: f64, pick: fn(&Sample) -> f64) -> Self {
+        Self {
+            name,
+            kind: Kind::Distance,
+            value,
+            text: metres(value),
+            level: distance_level(value),
+            ratio: value / DISTANCE_FULL_M,
+            pick,
+        }
+    }
 }
 
 pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let outer = block("Risk");
     let inner = outer.inner(area);
-    outer.render(area, buf);
-    let Some(latest) = &app.latest else {
-        Paragraph::new(silence(app).unwrap_or_default())
-            .style(theme::ALARM)
-            .render(inner, buf);
+    let Some(t) = latest_or_silence(app, outer.clone(), area, buf) else {
         return;
     };
-    let t = &latest.msg;
+    outer.render(area, buf);
     let stale = app.fresh().is_none();
     let [flags, rest] = Layout::vertical([Constraint::Length(1), Constraint::Fill(1)]).areas(inner);
     let flag = |on: bool, text: &str| {
@@ -100,6 +138,7 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let metrics = [
         Metric {
             name: "TTC",
+            kind: Kind::Ttc,
             value: t.ttc_s,
             text: if t.ttc_s < 0.0 {
                 "- (not approaching)".into()
@@ -112,38 +151,11 @@ pub(super) fn render(app: &App, area: Rect, buf: &mut Buffer) {
             } else {
                 t.ttc_s / TTC_FULL_S
             },
-            get: |s| {
-                Some(if s.ttc_s < 0.0 {
-                    (TTC_FULL_S * 100.0) as u64
-                } else {
-                    (s.ttc_s.clamp(0.0, TTC_FULL_S) * 100.0).round() as u64
-                })
-            },
+            pick: |s| s.ttc_s,
         },
-        Metric {
-            name: "left",
-            value: t.left_m,
-            text: metres(t.left_m),
-            level: distance_level(t.left_m),
-            ratio: t.left_m / DISTANCE_FULL_M,
-            get: |s| (s.left_m >= 0.0).then(|| (s.left_m.min(DISTANCE_FULL_M) * 100.0) as u64),
-        },
-        Metric {
-            name: "center",
-            value: t.center_m,
-            text: metres(t.center_m),
-            level: distance_level(t.center_m),
-            ratio: t.center_m / DISTANCE_FULL_M,
-            get: |s| (s.center_m >= 0.0).then(|| (s.center_m.min(DISTANCE_FULL_M) * 100.0) as u64),
-        },
-        Metric {
-            name: "right",
-            value: t.right_m,
-            text: metres(t.right_m),
-            level: distance_level(t.right_m),
-            ratio: t.right_m / DISTANCE_FULL_M,
-            get: |s| (s.right_m >= 0.0).then(|| (s.right_m.min(DISTANCE_FULL_M) * 100.0) as u64),
-        },
+        Metric::distance("left", t.left_m, |s| s.left_m),
+        Metric::distance("center", t.center_m, |s| s.center_m),
+        Metric::distance("right", t.right_m, |s| s.right_m),
     ];
     let rows = Layout::vertical([Constraint::Ratio(1, 4); 4]).split(rest);
     for (m, r) in metrics.iter().zip(rows.iter()) {
@@ -182,15 +194,15 @@ fn metric(app: &App, m: &Metric, stale: bool, area: Rect, buf: &mut Buffer) {
     let [_, spark] = Layout::horizontal([Constraint::Length(8), Constraint::Fill(1)]).areas(spark);
     let n = usize::from(spark.width);
     let skip = app.history.len().saturating_sub(n);
-    let data: Vec<Option<u64>> = app.history.iter().skip(skip).map(m.get).collect();
-    let full = if m.name == "TTC" {
-        TTC_FULL_S
-    } else {
-        DISTANCE_FULL_M
-    };
+    let data: Vec<Option<u64>> = app
+        .history
+        .iter()
+        .skip(skip)
+        .map(|s| m.kind.bar((m.pick)(s)))
+        .collect();
     Sparkline::default()
         .data(data)
-        .max((full * 100.0) as u64)
+        .max((m.kind.full() * 100.0) as u64)
         .style(style)
         .absent_value_symbol("·")
         .absent_value_style(theme::DIM)
