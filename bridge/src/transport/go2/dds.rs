@@ -512,7 +512,7 @@ mod tests {
             ("lo".into(), vec![Ipv4Addr::LOCALHOST]),
             (
                 "eth0".into(),
-                vec![Ipv4Addr::new(192, 168, 123, 99), Ipv4Addr::new(10, 0, 0, 5)],
+                vec![Ipv4Addr::new(192, 0, 2, 99), Ipv4Addr::new(10, 0, 0, 5)],
             ),
             ("wlan0".into(), vec![]),
         ]
@@ -525,11 +525,11 @@ mod tests {
         assert!(resolve_networks_in(&[], &ifs).unwrap().is_empty());
         assert_eq!(
             resolve_networks_in(&["eth0".into()], &ifs).unwrap(),
-            vec![v4(192, 168, 123, 99), v4(10, 0, 0, 5)]
+            vec![v4(192, 0, 2, 99), v4(10, 0, 0, 5)]
         );
         assert_eq!(
-            resolve_networks_in(&["192.168.123.99".into(), " lo ".into()], &ifs).unwrap(),
-            vec![v4(192, 168, 123, 99), v4(127, 0, 0, 1)]
+            resolve_networks_in(&["192.0.2.99".into(), " lo ".into()], &ifs).unwrap(),
+            vec![v4(192, 0, 2, 99), v4(127, 0, 0, 1)]
         );
         assert_eq!(
             resolve_networks_in(&["127.0.0.1".into(), "lo".into()], &ifs).unwrap(),
@@ -541,7 +541,7 @@ mod tests {
     #[test]
     fn a_network_not_on_this_computer_is_refused_by_name() {
         let ifs = interfaces();
-        for bad in ["192.168.123.161", "eth1", "wlan0", "::1"] {
+        for bad in ["192.0.2.161", "eth1", "wlan0", "::1"] {
             let err = resolve_networks_in(&[bad.into()], &ifs).unwrap_err();
             let text = err.to_string();
             assert!(text.contains("robot.go2.networks"), "{text}");
@@ -549,7 +549,7 @@ mod tests {
         }
         let err = resolve_networks_in(&["eth1".into()], &ifs).unwrap_err();
         assert!(
-            err.to_string().contains("eth0 [192.168.123.99, 10.0.0.5]"),
+            err.to_string().contains("eth0 [192.0.2.99, 10.0.0.5]"),
             "{err}"
         );
     }
