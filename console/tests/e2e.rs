@@ -62,6 +62,28 @@ impl Rig {
         }
     }
 
+    /// Runs `command` (the console, then a marker with its exit status) in a detached tmux
+    /// session of `width` x `height` cells.
+    fn start_console(&self, width: u16, height: u16, command: &str) {
+        let (w, h) = (width.to_string(), height.to_string());
+        let out = self.tmux(&[
+            "new-session",
+            "-d",
+            "-x",
+            &w,
+            "-y",
+            &h,
+            "-s",
+            SESSION,
+            command,
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
     fn tmux(&self, args: &[&str]) -> Output {
         Command::new("tmux")
             .arg("-f")
@@ -186,22 +208,7 @@ fn operator_picks_the_goal_starts_sees_the_robot_move_and_estops() {
          echo CONSOLE-EXITED $?; sleep 600",
         goals.display()
     );
-    let out = rig.tmux(&[
-        "new-session",
-        "-d",
-        "-x",
-        "100",
-        "-y",
-        "30",
-        "-s",
-        SESSION,
-        &command,
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    rig.start_console(100, 30, &command);
     let long = Duration::from_secs(60);
 
     // Telemetry arrives: the bridge waits for the operator's goal and START.
@@ -312,22 +319,7 @@ fn a_silent_bridge_shows_no_telemetry_and_sigterm_restores_the_terminal() {
     let command = format!(
         "{CONSOLE} --lcm-url 'udpm://239.255.76.67:{port}?ttl=0'; echo CONSOLE-EXITED $?; sleep 600"
     );
-    let out = rig.tmux(&[
-        "new-session",
-        "-d",
-        "-x",
-        "80",
-        "-y",
-        "24",
-        "-s",
-        SESSION,
-        &command,
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    rig.start_console(80, 24, &command);
     let long = Duration::from_secs(30);
     rig.wait_for("no telemetry with its age", long, |s| {
         s.contains("NO TELEMETRY YET") && s.contains("SINCE START")
