@@ -6,14 +6,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/semgeonav/target}"
 bash scripts/setup.sh
-cargo bench --locked -p semgeonav-bridge --bench latency --no-run
+cargo bench --locked -p semgeonav-hil --bench latency --no-run
 cargo build --release --locked -p semgeonav-bridge
 unshare --net -- bash -c '
     set -euo pipefail
     ip link set lo up
     ip link set lo multicast on
     ip route add 224.0.0.0/4 dev lo
-    cargo bench --locked --offline -p semgeonav-bridge --bench latency
+    cargo bench --locked --offline -p semgeonav-hil --bench latency
 '
 if [ "${1:-}" = "--all" ]; then
     cargo bench --locked -p semgeonav-core

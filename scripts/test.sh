@@ -12,6 +12,13 @@ echo "== fmt"
 cargo fmt --all -- --check
 echo "== clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "== dependency direction"
+# The robot binary and library contain nothing that simulates: no simulator, no mocks.
+if cargo tree --locked -p semgeonav-bridge -e normal --prefix none | grep -q '^semgeonav-hil '; then
+    echo "semgeonav-bridge depends on semgeonav-hil (test doubles in the robot binary)" >&2
+    exit 1
+fi
+echo "semgeonav-bridge: no semgeonav-hil among its normal dependencies"
 echo "== build"
 cargo test --workspace --all-targets --locked --no-run
 

@@ -238,7 +238,7 @@ pub enum SourceKind {
     /// The learned policy in `semantic.model_dir`.
     #[default]
     Model,
-    /// The simulator's goal-knowing oracle (only in `semgeonav-bridge sim`).
+    /// The simulator's goal-knowing oracle (only in `semgeonav-hil sim`).
     Oracle,
 }
 

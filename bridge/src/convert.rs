@@ -3,7 +3,7 @@
 //! JPEG. A message that fails here counts as malformed and never reaches the planner.
 
 use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
-use semgeonav_hil::render::RgbImage;
+use semgeonav_core::image::RgbImage;
 use thiserror::Error;
 
 use crate::msgs;

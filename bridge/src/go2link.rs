@@ -21,41 +21,7 @@
 use semgeonav_core::control::Command;
 
 use crate::safety::reason;
-use crate::transport::go2::{Go2Error, Request, api_id};
-
-/// One request to the sport service.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum SportCall {
-    /// Damp (1001).
-    Damp,
-    /// BalanceStand (1002).
-    BalanceStand,
-    /// StopMove (1003).
-    StopMove,
-    /// StandUp (1004).
-    StandUp,
-    /// Move (1008): forward speed m/s, yaw rate rad/s.
-    Move {
-        /// Forward speed, m/s.
-        vx: f64,
-        /// Yaw rate, rad/s.
-        vyaw: f64,
-    },
-}
-
-impl SportCall {
-    /// The `Request_` for this call with identity `id`.
-    pub fn request(self, id: i64) -> Result<Request, Go2Error> {
-        let api = match self {
-            SportCall::Move { vx, vyaw } => return Request::move_cmd(id, vx, 0.0, vyaw),
-            SportCall::Damp => api_id::DAMP,
-            SportCall::BalanceStand => api_id::BALANCE_STAND,
-            SportCall::StopMove => api_id::STOP_MOVE,
-            SportCall::StandUp => api_id::STAND_UP,
-        };
-        Ok(Request::simple(id, api))
-    }
-}
+pub use crate::transport::go2::SportCall;
 
 /// Timing of the sequence.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,10 +79,7 @@ impl Go2Sequencer {
     /// The robot's SportModeState `mode` at `now` (see the module docs); call it with every
     /// state received.
     pub fn observe(&mut self, now: f64, mode: u8) {
-        const IDLE: u8 = 0;
-        const LIE_DOWN: u8 = 5;
-        const JOINT_LOCK: u8 = 6;
-        const DAMPING: u8 = 7;
+        use crate::transport::go2::mode::{DAMPING, IDLE, JOINT_LOCK, LIE_DOWN};
         match (self.posture, mode) {
             (Posture::Damped | Posture::StandingUp(_), _) => {}
             (_, DAMPING | LIE_DOWN) => {
@@ -164,16 +127,10 @@ impl Go2Sequencer {
             }
             Posture::Balancing(t) if now - t >= self.cfg.settle_s => {
                 self.posture = Posture::Ready;
-                vec![SportCall::Move {
-                    vx: command.v,
-                    vyaw: command.w,
-                }]
+                vec![SportCall::forward(command.v, command.w)]
             }
             Posture::StandingUp(_) | Posture::Balancing(_) => Vec::new(),
-            Posture::Ready => vec![SportCall::Move {
-                vx: command.v,
-                vyaw: command.w,
-            }],
+            Posture::Ready => vec![SportCall::forward(command.v, command.w)],
         }
     }
 }
@@ -185,10 +142,7 @@ mod tests {
     const GO: Command = Command { v: 0.3, w: -0.1 };
 
     fn mv() -> SportCall {
-        SportCall::Move {
-            vx: GO.v,
-            vyaw: GO.w,
-        }
+        SportCall::forward(GO.v, GO.w)
     }
 
     #[test]

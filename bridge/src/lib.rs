@@ -1,16 +1,21 @@
-//! SemGeoNav's on-robot runtime.
+//! SemGeoNav's on-robot runtime. Nothing here simulates: the simulator, the mocked Go2 and
+//! every other test double live in `semgeonav-hil`, which depends on this crate.
 //!
 //! - [`msgs`]: the LCM message types of `bridge/lcm/*.lcm`, encoded and decoded on bytes with
 //!   the fingerprints `lcm-gen` computes.
 //! - [`transport`]: the byte movers (LCM through liblcm).
 //! - [`convert`]: wire messages to planner and simulator types, with their checks.
 //! - [`go2link`]: the Go2 sport-request sequence around the velocity commands (pure).
+//! - [`cli`]: command-line value parsers shared by the binaries.
+//! - [`clock`]: the injected clock (system time on the robot, a manual clock in tests).
+//! - [`sync`]: the one lock helper.
 //! - [`config`]: the TOML configuration (`bridge/config/default.toml`).
 //! - [`safety`]: the safety monitor (deadlines, operator stop and e-stop, latches).
 //! - [`runtime`]: the semantic and geometric loops.
-//! - [`sim`]: the simulated robot and cameras as an LCM endpoint.
-//! - [`mock_go2`]: the mocked Go2 (the sport service over DDS) that can drive the simulator's
-//!   robot in place of LCM commands.
+//! - [`model_dir`]: model directories on disk (`model.toml` and its graphs).
+//! - [`plan`], [`png_io`]: the offline planner on a depth PNG (`semgeonav-bridge plan`).
+//! - [`dataset`]: the visualnav-transformer trajectory writer (JPEG frames + pickle).
+//! - [`logging`]: the binaries' log set-up (no colour codes unless stderr is a terminal).
 //! - [`notify`]: systemd readiness and watchdog notifications.
 //! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
 //!
@@ -20,14 +25,20 @@
 //! odometry-moved candidates, selection, smoothing, bounded (v, w)) -> safety monitor ->
 //! velocity command and telemetry out.
 
+pub mod cli;
+pub mod clock;
 pub mod config;
 pub mod convert;
+pub mod dataset;
 pub mod go2link;
-pub mod mock_go2;
+pub mod logging;
+pub mod model_dir;
 pub mod msgs;
 pub mod notify;
+pub mod plan;
+pub mod png_io;
 pub mod record;
 pub mod runtime;
 pub mod safety;
-pub mod sim;
+pub mod sync;
 pub mod transport;

@@ -1,6 +1,6 @@
 //! The dataset recorder: live RGB frames and odometry from the bridge's LCM channels,
 //! written in the visualnav-transformer format by the same writer as `semgeonav-hil
-//! datagen` ([`semgeonav_hil::dataset::TrajectoryWriter`]), for fine-tuning a platform model
+//! datagen` ([`crate::dataset::TrajectoryWriter`]), for fine-tuning a platform model
 //! (the paper fine-tuned ViNT on Go2 data).
 //!
 //! Every `1 / rate_hz` seconds the newest RGB frame and the newest odometry pose are written
@@ -17,9 +17,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use crate::dataset::{DatasetError, TrajectoryWriter, write_data_config};
+use crate::sync::lock;
 use semgeonav_core::geometry::Pose2;
-use semgeonav_hil::dataset::{DatasetError, TrajectoryWriter, write_data_config};
-use semgeonav_hil::render::RgbImage;
+use semgeonav_core::image::RgbImage;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -101,10 +102,6 @@ struct Latest {
 pub struct Recorder {
     cfg: RecordConfig,
     latest: Arc<Mutex<Latest>>,
-}
-
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 impl Recorder {

@@ -30,9 +30,9 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use semgeonav_core::control::Command;
 use semgeonav_core::geometry::{DepthFrame, ObstacleSet, Pose2, RiskEstimate, reframe};
+use semgeonav_core::image::RgbImage;
 use semgeonav_core::planner::{PlanOutput, Planner, Trajectory};
-use semgeonav_hil::candidates::{CandidateSource, Observation};
-use semgeonav_hil::render::RgbImage;
+use semgeonav_core::semantic::source::{CandidateSource, Observation};
 use serde::Serialize;
 use thiserror::Error;
 
@@ -305,7 +305,6 @@ pub struct Hooks {
 pub struct Runtime {
     cfg: BridgeConfig,
     source: Box<dyn CandidateSource + Send>,
-    oracle_goal: Option<Pose2>,
     shared: Arc<Shared>,
     tx: SyncSender<Event>,
     rx: Receiver<Event>,
@@ -313,20 +312,17 @@ pub struct Runtime {
 }
 
 impl Runtime {
-    /// A runtime for `cfg` with candidates from `source`. `oracle_goal` is the goal pose in
-    /// the odometry frame for sources that know it (the simulator's oracle); a source that
-    /// needs RGB waits for a goal image instead.
+    /// A runtime for `cfg` with candidates from `source`. A source that needs RGB waits for
+    /// a goal image.
     pub fn new(
         cfg: BridgeConfig,
         source: Box<dyn CandidateSource + Send>,
-        oracle_goal: Option<Pose2>,
     ) -> Result<Self, RuntimeError> {
         Planner::new(cfg.planner.clone()).map_err(|e| RuntimeError::Planner(e.to_string()))?;
         let (tx, rx) = mpsc::sync_channel(QUEUE);
         Ok(Self {
             cfg,
             source,
-            oracle_goal,
             shared: Arc::new(Shared::default()),
             tx,
             rx,
@@ -450,7 +446,6 @@ impl Runtime {
         let Runtime {
             cfg,
             source,
-            oracle_goal,
             shared,
             tx,
             rx,
@@ -481,7 +476,7 @@ impl Runtime {
         } else {
             None
         };
-        let semantic = spawn_semantic(source, oracle_goal, &cfg.semantic, Arc::clone(&shared), tx)?;
+        let semantic = spawn_semantic(source, &cfg.semantic, Arc::clone(&shared), tx)?;
         let mut geo = Geometric::new(&cfg, publisher, Arc::clone(&shared), epoch, needs_goal)?;
         if cfg.estop.enabled {
             // Unhealthy until the first heartbeat.
@@ -632,7 +627,6 @@ fn spawn_go2(
 
 fn spawn_semantic(
     mut source: Box<dyn CandidateSource + Send>,
-    oracle_goal: Option<Pose2>,
     cfg: &SemanticConfig,
     shared: Arc<Shared>,
     tx: SyncSender<Event>,
@@ -694,7 +688,6 @@ fn spawn_semantic(
                 let obs = Observation {
                     time_s: now.duration_since(start).as_secs_f64(),
                     pose,
-                    goal: oracle_goal.unwrap_or(pose),
                     rgb: rgb.as_ref(),
                     goal_image: goal_image.as_ref(),
                 };
@@ -1397,7 +1390,10 @@ mod tests {
             false
         }
         fn reset(&mut self, _seed: u64) {}
-        fn propose(&mut self, _obs: &Observation<'_>) -> anyhow::Result<Vec<Trajectory>> {
+        fn propose(
+            &mut self,
+            _obs: &Observation<'_>,
+        ) -> Result<Vec<Trajectory>, semgeonav_core::semantic::source::SourceError> {
             Ok((0..8)
                 .map(|k| {
                     (1..=8)
@@ -1426,12 +1422,7 @@ mod tests {
         }
 
         fn with(cfg: BridgeConfig) -> Self {
-            let rt = Runtime::new(
-                cfg.clone(),
-                Box::new(Straight),
-                Some(Pose2::new(10.0, 0.0, 0.0)),
-            )
-            .unwrap();
+            let rt = Runtime::new(cfg.clone(), Box::new(Straight)).unwrap();
             let subs = rt.subscriptions();
             let (publisher, out) = Publisher::in_memory();
             let shutdown = Arc::new(AtomicBool::new(false));

@@ -14,34 +14,38 @@
 //! | `SHUTDOWN` | the process is exiting | never |
 //! | `SERIAL_ESTOP` | the serial e-stop tripped (STOP, heartbeat lost, port lost) | latched: START, which cannot clear it while the e-stop is unhealthy (held) |
 //!
-//! The bits are the `telemetry_t.STOP_*` constants of `bridge/lcm/telemetry_t.lcm`.
+//! The bits are the `telemetry_t.STOP_*` constants of `bridge/lcm/telemetry_t.lcm`: each
+//! constant here is defined from the wire's ([`crate::msgs::Telemetry`]), and a test ties
+//! [`reason::NAMES`] to the `.lcm` file, so a new bit cannot be added on one side only.
 
 use crate::config::SafetyConfig;
 
 /// Stop-reason bits (`telemetry_t.STOP_*`).
 pub mod reason {
+    use crate::msgs::Telemetry;
+
     /// Depth stream stale.
-    pub const DEPTH_STALE: u32 = 1;
+    pub const DEPTH_STALE: u32 = Telemetry::STOP_DEPTH_STALE as u32;
     /// Candidates stale.
-    pub const CANDIDATES_STALE: u32 = 2;
+    pub const CANDIDATES_STALE: u32 = Telemetry::STOP_CANDIDATES_STALE as u32;
     /// Robot state stale.
-    pub const STATE_STALE: u32 = 4;
+    pub const STATE_STALE: u32 = Telemetry::STOP_STATE_STALE as u32;
     /// Operator e-stop (latched).
-    pub const ESTOP: u32 = 8;
+    pub const ESTOP: u32 = Telemetry::STOP_ESTOP as u32;
     /// Planner error.
-    pub const PLANNER_ERROR: u32 = 16;
+    pub const PLANNER_ERROR: u32 = Telemetry::STOP_PLANNER_ERROR as u32;
     /// Not started, or stopped by the operator.
-    pub const OPERATOR: u32 = 32;
+    pub const OPERATOR: u32 = Telemetry::STOP_OPERATOR as u32;
     /// No goal image.
-    pub const NO_GOAL: u32 = 64;
+    pub const NO_GOAL: u32 = Telemetry::STOP_NO_GOAL as u32;
     /// Exiting.
-    pub const SHUTDOWN: u32 = 128;
+    pub const SHUTDOWN: u32 = Telemetry::STOP_SHUTDOWN as u32;
     /// Robot command link lost.
-    pub const ROBOT_LINK: u32 = 256;
+    pub const ROBOT_LINK: u32 = Telemetry::STOP_ROBOT_LINK as u32;
     /// Serial e-stop (latched).
-    pub const SERIAL_ESTOP: u32 = 512;
+    pub const SERIAL_ESTOP: u32 = Telemetry::STOP_SERIAL_ESTOP as u32;
     /// Goal reached.
-    pub const GOAL_REACHED: u32 = 1024;
+    pub const GOAL_REACHED: u32 = Telemetry::STOP_GOAL_REACHED as u32;
 
     /// Every bit with its name.
     pub const NAMES: [(u32, &str); 11] = [

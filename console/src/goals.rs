@@ -16,7 +16,7 @@ use std::sync::Arc;
 
 use semgeonav_bridge::convert::{MAX_SIDE, rgb_message};
 use semgeonav_bridge::msgs::{GoalSelection, LcmMessage};
-use semgeonav_hil::render::RgbImage;
+use semgeonav_core::image::RgbImage;
 use thiserror::Error;
 
 /// Largest decoded image the console reads, bytes (before any scaling).

@@ -25,7 +25,7 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use ratatui::DefaultTerminal;
 use semgeonav_bridge::config::BridgeConfig;
-use semgeonav_bridge::transport::lcm::{LcmBus, URL_ENV};
+use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
 use semgeonav_console::app::{App, Clock, Event, Settings};
 use semgeonav_console::link::{self, Outbox};
 use semgeonav_console::theme::Palette;
@@ -66,17 +66,11 @@ fn main() -> ExitCode {
 }
 
 /// Makes liblcm use `url` in this process.
-///
-/// The `lcm` crate opens liblcm's default provider, which liblcm reads from
-/// `LCM_DEFAULT_URL`; this is the one place the process changes its environment.
 #[allow(unsafe_code)]
 fn set_lcm_url(url: &str) {
-    if std::env::var(URL_ENV).ok().as_deref() == Some(url) {
-        return;
-    }
     // SAFETY: called from `main`'s thread before the bus, the input, tick or sender threads
     // are started, so no thread can read the environment concurrently.
-    unsafe { std::env::set_var(URL_ENV, url) };
+    unsafe { set_provider_url(url) };
 }
 
 fn clock() -> Clock {

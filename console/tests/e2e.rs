@@ -1,39 +1,24 @@
-//! End to end: the console binary runs in tmux against `semgeonav-bridge sim` (the bridge
+//! End to end: the console binary runs in tmux against `semgeonav-hil sim` (the bridge
 //! and the simulated robot in one process) over liblcm's UDP multicast on loopback, and the
 //! test drives it with keys as an operator would: pick the simulator's goal image, start,
 //! watch the robot move in telemetry, e-stop, and see the bridge stop it.
 //!
-//! Needs tmux (`scripts/setup.sh` installs it) and the `semgeonav-bridge` binary next to
-//! this test's (any workspace build makes it; `SEMGEONAV_BRIDGE` names another). The test
+//! Needs tmux (`scripts/setup.sh` installs it) and the `semgeonav-hil` binary next to
+//! this test's (any workspace build makes it; `SEMGEONAV_HIL` names another). The test
 //! command runs the suite in a private network namespace with multicast routed on `lo`;
 //! the test uses a multicast port of its own. Every wait has a timeout.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
 
 const CONSOLE: &str = env!("CARGO_BIN_EXE_semgeonav-console");
 const SESSION: &str = "e2e";
 
-fn bridge_binary() -> PathBuf {
-    if let Some(p) = std::env::var_os("SEMGEONAV_BRIDGE") {
-        return PathBuf::from(p);
-    }
-    // target/debug/deps/e2e-<hash> -> target/debug/semgeonav-bridge
-    let exe = std::env::current_exe().unwrap();
-    let path = exe
-        .parent()
-        .and_then(Path::parent)
-        .unwrap()
-        .join("semgeonav-bridge");
-    assert!(
-        path.is_file(),
-        "{} is missing: build it first (cargo build -p semgeonav-bridge) or set SEMGEONAV_BRIDGE",
-        path.display()
-    );
-    path
+fn hil_binary() -> PathBuf {
+    semgeonav_hil::bins::sibling_binary("semgeonav-hil", "SEMGEONAV_HIL").unwrap()
 }
 
 struct Rig {
@@ -174,7 +159,7 @@ fn operator_picks_the_goal_starts_sees_the_robot_move_and_estops() {
     let url = format!("udpm://239.255.76.67:{port}?ttl=0");
     let goals = rig.dir.join("goals");
 
-    let sim = Command::new(bridge_binary())
+    let sim = Command::new(hil_binary())
         .args(["sim", "--scenario", "free", "--seed", "1000"])
         .args([
             "--time-limit",

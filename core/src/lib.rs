@@ -19,11 +19,13 @@ pub mod config;
 pub mod control;
 pub mod error;
 pub mod geometry;
+pub mod image;
 pub mod planner;
 pub mod semantic;
 
 pub use config::{Config, Mode};
 pub use error::{ConfigError, Error};
+pub use image::RgbImage;
 
 /// A 2D vector in the robot base frame: x forward, y left, metres.
 pub type Vec2 = nalgebra::Vector2<f64>;

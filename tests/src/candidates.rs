@@ -1,11 +1,8 @@
-//! Sources of semantic candidates for the closed loop.
+//! The simulator's oracle candidate source.
 //!
-//! [`CandidateSource`] is what the semantic module implements: given the observation at a
-//! semantic-loop tick it returns N candidate trajectories of M waypoints in the robot frame
-//! (metres, x forward, y left) at the observation's pose.
-//!
-//! [`OracleSource`] stands in until a learned model exists. It is an oracle: it knows the
-//! goal's true position, and samples NoMaD-like candidates toward it: multimodal (a left, a
+//! [`OracleSource`] implements the core's [`CandidateSource`] for simulated worlds whose goal
+//! is known. It is an oracle: it is given the goal's true position (in the odometry frame)
+//! in its constructor, and samples NoMaD-like candidates toward it: multimodal (a left, a
 //! straight and a right mode), curved (each starts off the goal bearing and bends toward
 //! it), noisy, and blind to obstacles. Sample 0 is as random as the others, so executing it
 //! (NoMaD's behaviour) is a fair baseline.
@@ -22,48 +19,14 @@
 //! | `bend_waypoints` | 3.0 | waypoints over which the offset decays toward the goal bearing |
 //! | `jitter_m` | 0.01 | per-waypoint position noise |
 
-use anyhow::Result;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 use semgeonav_core::Vec2;
 use semgeonav_core::geometry::{Pose2, wrap_angle};
 use semgeonav_core::planner::Trajectory;
+use semgeonav_core::semantic::source::{CandidateSource, Observation, SourceError};
 use serde::{Deserialize, Serialize};
-
-use crate::render::RgbImage;
-
-/// What a candidate source sees at one semantic-loop tick.
-#[derive(Debug, Clone, Copy)]
-pub struct Observation<'a> {
-    /// Simulated time, seconds.
-    pub time_s: f64,
-    /// Robot pose (ground truth in simulation; only oracles may use it).
-    pub pose: Pose2,
-    /// Goal pose (ground truth; only oracles may use it).
-    pub goal: Pose2,
-    /// The current RGB frame, when the source asked for it.
-    pub rgb: Option<&'a RgbImage>,
-    /// The goal image, when the source asked for it.
-    pub goal_image: Option<&'a RgbImage>,
-}
-
-/// A semantic module in the closed loop.
-pub trait CandidateSource {
-    /// Name for reports.
-    fn name(&self) -> &str;
-    /// Whether observations must carry RGB frames and the goal image.
-    fn needs_rgb(&self) -> bool;
-    /// Starts a new episode.
-    fn reset(&mut self, seed: u64);
-    /// Candidates in the robot frame at `obs.pose`.
-    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>>;
-    /// The predicted temporal distance to the goal at the last proposal, if the source
-    /// predicts one.
-    fn goal_distance(&self) -> Option<f64> {
-        None
-    }
-}
 
 /// Oracle settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -107,14 +70,17 @@ impl Default for OracleConfig {
 pub struct OracleSource {
     config: OracleConfig,
     rng: Pcg64Mcg,
+    goal: Pose2,
 }
 
 impl OracleSource {
-    /// An oracle with its own seeded noise.
-    pub fn new(config: OracleConfig, seed: u64) -> Self {
+    /// An oracle heading for `goal` (the goal pose in the odometry frame) with its own seeded
+    /// noise.
+    pub fn new(config: OracleConfig, seed: u64, goal: Pose2) -> Self {
         Self {
             config,
             rng: Pcg64Mcg::seed_from_u64(seed),
+            goal,
         }
     }
 }
@@ -132,9 +98,9 @@ impl CandidateSource for OracleSource {
         self.rng = Pcg64Mcg::seed_from_u64(seed ^ 0x0ac1_e000);
     }
 
-    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>> {
+    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
         let cfg = &self.config;
-        let goal = obs.pose.to_local(obs.goal.position());
+        let goal = obs.pose.to_local(self.goal.position());
         let bearing = goal.y.atan2(goal.x);
         let distance = goal.norm();
         let m = cfg.waypoints.max(1);
@@ -173,11 +139,16 @@ impl CandidateSource for OracleSource {
 mod tests {
     use super::*;
 
+    const GOAL: Pose2 = Pose2 {
+        x: 11.0,
+        y: 0.0,
+        yaw: 0.0,
+    };
+
     fn obs(pose: Pose2) -> Observation<'static> {
         Observation {
             time_s: 0.0,
             pose,
-            goal: Pose2::new(11.0, 0.0, 0.0),
             rgb: None,
             goal_image: None,
         }
@@ -185,7 +156,7 @@ mod tests {
 
     #[test]
     fn candidates_have_the_configured_shape_and_head_for_the_goal() {
-        let mut o = OracleSource::new(OracleConfig::default(), 3);
+        let mut o = OracleSource::new(OracleConfig::default(), 3, GOAL);
         let c = o.propose(&obs(Pose2::new(0.0, 0.0, 0.0))).unwrap();
         assert_eq!(c.len(), 8);
         assert!(c.iter().all(|t| t.len() == 8));
@@ -203,8 +174,8 @@ mod tests {
 
     #[test]
     fn same_seed_same_candidates_and_short_near_the_goal() {
-        let mut a = OracleSource::new(OracleConfig::default(), 9);
-        let mut b = OracleSource::new(OracleConfig::default(), 9);
+        let mut a = OracleSource::new(OracleConfig::default(), 9, GOAL);
+        let mut b = OracleSource::new(OracleConfig::default(), 9, GOAL);
         let p = Pose2::new(1.0, 0.5, 0.1);
         assert_eq!(a.propose(&obs(p)).unwrap(), b.propose(&obs(p)).unwrap());
         let c = a.propose(&obs(Pose2::new(10.6, 0.0, 0.0))).unwrap();

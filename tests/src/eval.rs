@@ -25,7 +25,9 @@ use semgeonav_core::planner::{Planner, Trajectory};
 use semgeonav_core::{Config, Mode};
 use serde::{Deserialize, Serialize};
 
-use crate::candidates::{CandidateSource, Observation, OracleConfig, OracleSource};
+use semgeonav_core::semantic::source::{CandidateSource, ModelSource, Observation};
+
+use crate::candidates::{OracleConfig, OracleSource};
 use crate::render::{RenderConfig, Renderer};
 use crate::robot::{Robot, RobotConfig};
 use crate::scenario::Scenario;
@@ -145,7 +147,6 @@ pub fn run_episode(
             let obs = Observation {
                 time_s: t,
                 pose,
-                goal: world.goal,
                 rgb: rgb.as_ref(),
                 goal_image: goal_image.as_ref(),
             };
@@ -194,7 +195,7 @@ pub fn run_episode(
 pub enum CandidateKind {
     /// [`OracleSource`].
     Oracle,
-    /// The learned policy in this model directory ([`crate::model_source::ModelSource`]).
+    /// The learned policy in this model directory ([`ModelSource`]).
     Model(std::path::PathBuf),
 }
 
@@ -276,9 +277,9 @@ pub fn run_trial(
         .world(seed)
         .with_context(|| format!("scenario {scenario}, seed {seed}"))?;
     let mut source: Box<dyn CandidateSource> = match kind {
-        CandidateKind::Oracle => Box::new(OracleSource::new(cfg.oracle.clone(), seed)),
-        CandidateKind::Model(dir) => Box::new(crate::model_source::ModelSource::new(
-            crate::model_source::load_model_dir(dir, cfg.oracle.samples)?,
+        CandidateKind::Oracle => Box::new(OracleSource::new(cfg.oracle.clone(), seed, world.goal)),
+        CandidateKind::Model(dir) => Box::new(ModelSource::new(
+            semgeonav_bridge::model_dir::load_model_dir(dir, cfg.oracle.samples)?,
         )),
     };
     run_episode(

@@ -76,7 +76,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 .clone()
                 .context("--candidates model needs --model DIR (a model directory)")?;
             // Fail early with the loader's own message.
-            semgeonav_hil::model_source::load_model_dir(&dir, 8)?;
+            semgeonav_bridge::model_dir::load_model_dir(&dir, 8)?;
             CandidateKind::Model(dir)
         }
         other => bail!("unknown candidate source `{other}`; expected oracle or model"),

@@ -1,5 +1,5 @@
 //! The Go2's sport service as a state machine: the robot side of the mocked Go2 endpoint
-//! (`semgeonav-bridge mock-go2` moves the requests in and the state out over DDS). Pure
+//! (`semgeonav-hil mock-go2` moves the requests in and the state out over DDS). Pure
 //! logic: times in seconds, requests in, a velocity and a mode out.
 //!
 //! | request | accepted in | goes to |
@@ -21,6 +21,7 @@
 //! | `move_timeout_s` | 1.0 | a Move's lifetime, seconds |
 //! | `initial` | `Standing` | the mode at power-on (a Go2 boots into a locked stand) |
 
+use semgeonav_bridge::transport::go2::{SportCall, UnknownCall, mode};
 use semgeonav_core::control::Command;
 use serde::Serialize;
 
@@ -40,15 +41,14 @@ pub enum SportMode {
 }
 
 impl SportMode {
-    /// The `SportModeState.mode` number the Go2 reports: 0 idle stand, 1 balance stand,
-    /// 3 locomotion, 6 joint lock (rising), 7 damping.
+    /// The `SportModeState.mode` number the Go2 reports ([`mode`]).
     pub fn code(self) -> u8 {
         match self {
-            Self::Standing => 0,
-            Self::BalanceStand => 1,
-            Self::Moving => 3,
-            Self::StandingUp(_) => 6,
-            Self::Damping => 7,
+            Self::Standing => mode::IDLE,
+            Self::BalanceStand => mode::BALANCE_STAND,
+            Self::Moving => mode::LOCOMOTION,
+            Self::StandingUp(_) => mode::JOINT_LOCK,
+            Self::Damping => mode::DAMPING,
         }
     }
 
@@ -62,30 +62,6 @@ impl SportMode {
             Self::Moving => "moving",
         }
     }
-}
-
-/// One request to the sport service.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub enum SportRequest {
-    /// Damp (1001).
-    Damp,
-    /// BalanceStand (1002).
-    BalanceStand,
-    /// StopMove (1003).
-    StopMove,
-    /// StandUp (1004).
-    StandUp,
-    /// Move (1008): body-frame velocity.
-    Move {
-        /// Forward, m/s.
-        vx: f64,
-        /// Left, m/s (the simulated robot has no lateral motion; kept for the log).
-        vy: f64,
-        /// Yaw rate, rad/s (positive = left).
-        vyaw: f64,
-    },
-    /// Any other api id, or a Move whose parameter did not parse.
-    Other(i64),
 }
 
 /// What the service did with a request.
@@ -164,16 +140,16 @@ impl SportService {
     }
 
     /// Handles `request` arriving at `now`.
-    pub fn request(&mut self, now: f64, request: SportRequest) -> Verdict {
+    pub fn request(&mut self, now: f64, request: Result<SportCall, UnknownCall>) -> Verdict {
         self.advance(now);
         let ready = matches!(self.mode, SportMode::BalanceStand | SportMode::Moving);
         match request {
-            SportRequest::Damp => {
+            Ok(SportCall::Damp) => {
                 self.mode = SportMode::Damping;
                 self.velocity = Command::STOP;
                 Verdict::Accepted
             }
-            SportRequest::StandUp => {
+            Ok(SportCall::StandUp) => {
                 if matches!(self.mode, SportMode::StandingUp(_)) {
                     return Verdict::Ignored("already standing up");
                 }
@@ -181,7 +157,7 @@ impl SportService {
                 self.velocity = Command::STOP;
                 Verdict::Accepted
             }
-            SportRequest::BalanceStand => match self.mode {
+            Ok(SportCall::BalanceStand) => match self.mode {
                 SportMode::Damping => Verdict::Ignored("lying down: StandUp first"),
                 SportMode::StandingUp(_) => Verdict::Ignored("still standing up"),
                 _ => {
@@ -190,13 +166,13 @@ impl SportService {
                     Verdict::Accepted
                 }
             },
-            SportRequest::StopMove if ready => {
+            Ok(SportCall::StopMove) if ready => {
                 self.mode = SportMode::BalanceStand;
                 self.velocity = Command::STOP;
                 Verdict::Accepted
             }
-            SportRequest::StopMove => Verdict::Ignored("not walking"),
-            SportRequest::Move { vx, vyaw, .. } => {
+            Ok(SportCall::StopMove) => Verdict::Ignored("not walking"),
+            Ok(SportCall::Move { vx, vyaw, .. }) => {
                 if !ready {
                     return Verdict::Ignored(match self.mode {
                         SportMode::Damping => "lying down",
@@ -212,7 +188,7 @@ impl SportService {
                 self.move_until = now + self.cfg.move_timeout_s;
                 Verdict::Accepted
             }
-            SportRequest::Other(_) => Verdict::Ignored("unsupported api_id"),
+            Err(UnknownCall { .. }) => Verdict::Ignored("unsupported api_id"),
         }
     }
 }
@@ -221,7 +197,7 @@ impl SportService {
 mod tests {
     use super::*;
 
-    const MV: SportRequest = SportRequest::Move {
+    const MV: SportCall = SportCall::Move {
         vx: 0.3,
         vy: 0.0,
         vyaw: -0.2,
@@ -231,13 +207,16 @@ mod tests {
     fn a_move_is_ignored_until_balance_stand() {
         let mut s = SportService::new(SportConfig::default());
         assert_eq!(s.mode(0.0), SportMode::Standing);
-        assert_eq!(s.request(0.0, MV), Verdict::Ignored("not in BalanceStand"));
+        assert_eq!(
+            s.request(0.0, Ok(MV)),
+            Verdict::Ignored("not in BalanceStand")
+        );
         assert_eq!(s.velocity(0.0), Command::STOP);
         assert_eq!(
-            s.request(0.1, SportRequest::BalanceStand),
+            s.request(0.1, Ok(SportCall::BalanceStand)),
             Verdict::Accepted
         );
-        assert_eq!(s.request(0.6, MV), Verdict::Accepted);
+        assert_eq!(s.request(0.6, Ok(MV)), Verdict::Accepted);
         assert_eq!(s.mode(0.6), SportMode::Moving);
         assert_eq!(s.velocity(0.7), Command { v: 0.3, w: -0.2 });
     }
@@ -245,74 +224,84 @@ mod tests {
     #[test]
     fn a_move_expires_after_its_timeout() {
         let mut s = SportService::new(SportConfig::default());
-        s.request(0.0, SportRequest::BalanceStand);
-        s.request(1.0, MV);
+        s.request(0.0, Ok(SportCall::BalanceStand));
+        s.request(1.0, Ok(MV));
         assert_eq!(s.velocity(1.99), Command { v: 0.3, w: -0.2 });
         assert_eq!(s.velocity(2.01), Command::STOP);
         assert_eq!(s.mode(2.01), SportMode::BalanceStand);
         // A newer Move renews it.
-        s.request(3.0, MV);
-        s.request(3.9, MV);
+        s.request(3.0, Ok(MV));
+        s.request(3.9, Ok(MV));
         assert_eq!(s.velocity(4.5), Command { v: 0.3, w: -0.2 });
     }
 
     #[test]
     fn stop_move_stops_at_once_and_keeps_the_balance_stand() {
         let mut s = SportService::new(SportConfig::default());
-        s.request(0.0, SportRequest::BalanceStand);
-        s.request(0.5, MV);
-        assert_eq!(s.request(0.6, SportRequest::StopMove), Verdict::Accepted);
+        s.request(0.0, Ok(SportCall::BalanceStand));
+        s.request(0.5, Ok(MV));
+        assert_eq!(s.request(0.6, Ok(SportCall::StopMove)), Verdict::Accepted);
         assert_eq!(s.velocity(0.6), Command::STOP);
         assert_eq!(s.mode(0.6), SportMode::BalanceStand);
-        assert_eq!(s.request(0.7, MV), Verdict::Accepted, "no new stand needed");
+        assert_eq!(
+            s.request(0.7, Ok(MV)),
+            Verdict::Accepted,
+            "no new stand needed"
+        );
     }
 
     #[test]
     fn damp_lies_down_and_only_stand_up_then_balance_stand_walks_again() {
         let mut s = SportService::new(SportConfig::default());
-        s.request(0.0, SportRequest::BalanceStand);
-        s.request(0.5, MV);
-        assert_eq!(s.request(0.6, SportRequest::Damp), Verdict::Accepted);
+        s.request(0.0, Ok(SportCall::BalanceStand));
+        s.request(0.5, Ok(MV));
+        assert_eq!(s.request(0.6, Ok(SportCall::Damp)), Verdict::Accepted);
         assert_eq!(s.velocity(0.6), Command::STOP);
         assert_eq!(s.mode(0.6).code(), 7);
-        assert_eq!(s.request(0.7, MV), Verdict::Ignored("lying down"));
+        assert_eq!(s.request(0.7, Ok(MV)), Verdict::Ignored("lying down"));
         assert_eq!(
-            s.request(0.8, SportRequest::BalanceStand),
+            s.request(0.8, Ok(SportCall::BalanceStand)),
             Verdict::Ignored("lying down: StandUp first")
         );
-        assert_eq!(s.request(1.0, SportRequest::StandUp), Verdict::Accepted);
+        assert_eq!(s.request(1.0, Ok(SportCall::StandUp)), Verdict::Accepted);
         assert_eq!(
-            s.request(1.5, SportRequest::BalanceStand),
+            s.request(1.5, Ok(SportCall::BalanceStand)),
             Verdict::Ignored("still standing up")
         );
         assert_eq!(s.mode(2.0), SportMode::Standing, "risen after 1 s");
-        assert_eq!(s.request(2.1, MV), Verdict::Ignored("not in BalanceStand"));
         assert_eq!(
-            s.request(2.2, SportRequest::BalanceStand),
+            s.request(2.1, Ok(MV)),
+            Verdict::Ignored("not in BalanceStand")
+        );
+        assert_eq!(
+            s.request(2.2, Ok(SportCall::BalanceStand)),
             Verdict::Accepted
         );
-        assert_eq!(s.request(2.7, MV), Verdict::Accepted);
+        assert_eq!(s.request(2.7, Ok(MV)), Verdict::Accepted);
     }
 
     #[test]
     fn unknown_requests_and_bad_moves_change_nothing() {
         let mut s = SportService::new(SportConfig::default());
-        s.request(0.0, SportRequest::BalanceStand);
+        s.request(0.0, Ok(SportCall::BalanceStand));
         assert_eq!(
-            s.request(0.1, SportRequest::Other(1015)),
+            s.request(0.1, Err(UnknownCall { api_id: 1015 })),
             Verdict::Ignored("unsupported api_id")
         );
-        let bad = SportRequest::Move {
+        let bad = SportCall::Move {
             vx: f64::NAN,
             vy: 0.0,
             vyaw: 0.0,
         };
-        assert_eq!(s.request(0.2, bad), Verdict::Ignored("non-finite velocity"));
-        assert_eq!(s.mode(0.2), SportMode::BalanceStand);
-        assert_eq!(s.request(0.3, SportRequest::StopMove), Verdict::Accepted);
-        s.request(0.4, SportRequest::Damp);
         assert_eq!(
-            s.request(0.5, SportRequest::StopMove),
+            s.request(0.2, Ok(bad)),
+            Verdict::Ignored("non-finite velocity")
+        );
+        assert_eq!(s.mode(0.2), SportMode::BalanceStand);
+        assert_eq!(s.request(0.3, Ok(SportCall::StopMove)), Verdict::Accepted);
+        s.request(0.4, Ok(SportCall::Damp));
+        assert_eq!(
+            s.request(0.5, Ok(SportCall::StopMove)),
             Verdict::Ignored("not walking")
         );
     }

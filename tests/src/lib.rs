@@ -1,34 +1,36 @@
 //! # semgeonav-hil
 //!
-//! Tools and tests that exercise the SemGeoNav stack without a robot: a simulated world and
-//! camera renderer, Go2-like robot kinematics, the paper's scenarios, candidate sources and
-//! the closed-loop evaluation that reproduces the paper's experiments.
+//! Every test double of SemGeoNav, and the tools that exercise the stack without a robot: a
+//! simulated world and camera renderer, Go2-like robot kinematics, the paper's scenarios, the
+//! goal-knowing oracle, the simulated robot as an LCM endpoint, the mocked Go2 over DDS, the
+//! main job's wiring and the closed-loop evaluation that reproduces the paper's experiments.
+//! It depends on the bridge and the core; neither depends on it.
 //!
 //! - [`world`]: rooms, obstacles, textures, ray casting, collision and clearance.
 //! - [`render`]: depth (u16 mm, noise, dropouts) and RGB frames from the robot's camera.
 //! - [`robot`]: unicycle kinematics with limits, response lag and the Move timeout.
-//! - [`go2_sport`]: the Go2's sport service as a state machine (the mocked Go2 endpoint's
-//!   robot side; `semgeonav-bridge mock-go2` carries it over DDS).
+//! - [`go2_sport`]: the Go2's sport service as a state machine (the mocked Go2's robot side).
+//! - [`mock_go2`]: the mocked Go2: that state machine over DDS (`semgeonav-hil mock-go2`).
+//! - [`sim`]: the simulated robot and cameras as an LCM endpoint (`semgeonav-hil sim-robot`,
+//!   and in-process for the main job `semgeonav-hil sim`).
+//! - [`network`]: the guard that keeps these doubles off any network that could reach a robot.
 //! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
-//! - [`candidates`]: the candidate-source trait and the goal-knowing oracle.
-//! - [`model_source`]: model directories on disk and the learned policy as a source.
-//! - [`plan`]: the offline planner on a depth PNG (`semgeonav-hil plan`, `semgeonav-bridge plan`).
-//! - [`png_io`]: PNG decoding for the command-line tools.
-//! - [`dataset`]: the visualnav-transformer trajectory writer (JPEG frames + pickle).
+//! - [`candidates`]: the goal-knowing oracle candidate source.
 //! - [`datagen`]: expert trajectories in randomized worlds for training.
 //! - [`eval`]: closed-loop episodes, batch evaluation, the paper's tables.
 //! - [`plot`]: top-down PNG maps of trials.
+//! - [`bins`]: where the workspace's binaries are, for tests that run them.
 
+pub mod bins;
 pub mod candidates;
 pub mod datagen;
-pub mod dataset;
 pub mod eval;
 pub mod go2_sport;
-pub mod model_source;
-pub mod plan;
+pub mod mock_go2;
+pub mod network;
 pub mod plot;
-pub mod png_io;
 pub mod render;
 pub mod robot;
 pub mod scenario;
+pub mod sim;
 pub mod world;

@@ -4,15 +4,19 @@
 //! - `eval`: closed-loop evaluation of the planner modes in the paper's scenarios.
 //! - `datagen`: expert trajectories for training, in the visualnav-transformer format.
 //! - `infer`, `bench-model`: the semantic module (ONNX graphs on tract) on its own.
+//! - `sim`: the main job (the bridge's runtime driving the simulated robot in this process).
+//! - `sim-robot`, `mock-go2`: the simulated robot over LCM and the mocked Go2 over DDS, as
+//!   their own processes for the hardware-in-the-loop tests.
 
 mod datagen_cli;
 mod eval_cli;
 mod model_cli;
+mod sim_cli;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use semgeonav_hil::plan;
+use semgeonav_bridge::plan;
 
 /// SemGeoNav offline tools.
 #[derive(Debug, Parser)]
@@ -34,21 +38,38 @@ enum Command {
     Infer(model_cli::InferArgs),
     /// Per-stage latency of a model directory.
     BenchModel(model_cli::BenchArgs),
+    /// The main job: the bridge's runtime drives the simulated robot (in-process LCM).
+    Sim(sim_cli::SimArgs),
+    /// Serve the simulated robot and cameras over LCM (hardware-in-the-loop tests).
+    SimRobot(sim_cli::SimRobotArgs),
+    /// The mocked Go2: the sport service over DDS ([robot.go2] of the configuration) driving
+    /// the simulated robot, with the simulated camera over LCM (hardware-in-the-loop tests).
+    MockGo2(sim_cli::MockGo2Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // The simulation's status line and summary say what the log would.
+    semgeonav_bridge::logging::init(if matches!(cli.command, Command::Sim(_)) {
+        "warn"
+    } else {
+        "info"
+    });
+    let done = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
-        Command::Plan(args) => plan::run(&args),
-        Command::Eval(args) => eval_cli::run(&args),
-        Command::Datagen(args) => datagen_cli::run(&args),
-        Command::Infer(args) => model_cli::infer(&args),
-        Command::BenchModel(args) => model_cli::bench(&args),
+        Command::Plan(args) => done(plan::run(&args)),
+        Command::Eval(args) => done(eval_cli::run(&args)),
+        Command::Datagen(args) => done(datagen_cli::run(&args)),
+        Command::Infer(args) => done(model_cli::infer(&args)),
+        Command::BenchModel(args) => done(model_cli::bench(&args)),
+        Command::Sim(args) => sim_cli::sim_main(args),
+        Command::SimRobot(args) => sim_cli::sim_robot(args),
+        Command::MockGo2(args) => sim_cli::mock_go2(args),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("semgeonav-hil: error: {e:#}");
             ExitCode::FAILURE
         }
     }

@@ -16,7 +16,8 @@ use clap::Args;
 use semgeonav_core::semantic::sampler::SeededNoise;
 use serde_json::json;
 
-use semgeonav_hil::model_source::{load_model_dir, model_input};
+use semgeonav_bridge::model_dir::load_model_dir;
+use semgeonav_core::semantic::source::model_input;
 use semgeonav_hil::render::RgbImage;
 
 /// Arguments of `infer`.
@@ -67,7 +68,7 @@ pub struct BenchArgs {
 
 /// Reads an 8-bit RGB or RGBA PNG.
 pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
-    let (info, buf) = semgeonav_hil::png_io::decode_png(
+    let (info, buf) = semgeonav_bridge::png_io::decode_png(
         path,
         png::Transformations::EXPAND | png::Transformations::STRIP_16,
     )?;

@@ -75,16 +75,7 @@ impl Default for RenderConfig {
     }
 }
 
-/// An RGB image, row-major, 3 bytes per pixel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RgbImage {
-    /// Width, pixels.
-    pub width: u32,
-    /// Height, pixels.
-    pub height: u32,
-    /// Pixels, RGB.
-    pub data: Vec<u8>,
-}
+pub use semgeonav_core::image::RgbImage;
 
 const NOISE_TABLE: usize = 1 << 18;
 

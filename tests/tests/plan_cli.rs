@@ -231,9 +231,22 @@ fn bad_input_gives_one_line_errors() {
     let mut v = p(&good, &cands);
     v.extend(["--config".into(), s(&bad_cfg).into()]);
     call(v, "ttc.tau_ttc_s");
-    let mut v = p(&good, &cands);
-    v.extend(["--mode".into(), "fast".into()]);
-    call(v, "unknown mode");
+    // An unknown mode is a usage error from the argument parser, which lists the modes.
+    let (code, _, stderr) = run(&[
+        "plan",
+        "--depth",
+        s(&good),
+        "--candidates",
+        s(&cands),
+        "--mode",
+        "fast",
+    ]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("invalid value 'fast' for '--mode")
+            && stderr.contains("full, gradient, ttc, apf, raw"),
+        "{stderr}"
+    );
     let mut v = p(&good, &cands);
     v.extend(["--intrinsics".into(), "1,2,3".into()]);
     call(v, "--intrinsics");

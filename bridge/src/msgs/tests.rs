@@ -1023,3 +1023,34 @@ fn rc_command_bytes_worked_by_hand() {
         assert!(RcCommand::decode(&bytes[..n]).is_err(), "truncated to {n}");
     }
 }
+
+#[test]
+fn every_stop_reason_is_a_telemetry_bit_of_the_lcm_file_and_back() {
+    use crate::safety::reason;
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm/telemetry_t.lcm"),
+    )
+    .unwrap();
+    let (_, _, constants) = parse_lcm(&text);
+    let wire: BTreeSet<i64> = constants
+        .iter()
+        .filter(|(_, name, _)| name.starts_with("STOP_"))
+        .map(|(_, _, v)| *v)
+        .collect();
+    let ours: BTreeSet<i64> = reason::NAMES.iter().map(|(b, _)| i64::from(*b)).collect();
+    assert_eq!(
+        ours, wire,
+        "safety::reason::NAMES against telemetry_t.STOP_*"
+    );
+    assert_eq!(ours.len(), reason::NAMES.len(), "one name per bit");
+    let all = reason::NAMES.iter().fold(0, |acc, (b, _)| acc | b);
+    assert_eq!(
+        all.count_ones() as usize,
+        reason::NAMES.len(),
+        "one bit each"
+    );
+    assert_eq!(
+        reason::describe(reason::DEPTH_STALE | reason::ESTOP),
+        "depth stale, e-stop"
+    );
+}

@@ -47,6 +47,22 @@ pub const LIBLCM_DEFAULT_URL: &str = "udpm://239.255.76.67:7667?ttl=0";
 /// Environment variable liblcm reads its provider from.
 pub const URL_ENV: &str = "LCM_DEFAULT_URL";
 
+/// Makes liblcm use `url` as this process's provider (liblcm reads it from
+/// [`URL_ENV`] when an instance is created).
+///
+/// # Safety
+/// The caller must be the process's only thread: call it from `main` before any thread (the
+/// bus, signal handling threads, loggers that spawn threads) is started, since changing the
+/// environment while another thread reads it is undefined behaviour.
+#[allow(unsafe_code)]
+pub unsafe fn set_provider_url(url: &str) {
+    if std::env::var(URL_ENV).ok().as_deref() == Some(url) {
+        return;
+    }
+    // SAFETY: the caller guarantees no other thread exists (see the function's contract).
+    unsafe { std::env::set_var(URL_ENV, url) };
+}
+
 /// How long the bus thread waits in liblcm before it looks at the outgoing queue again.
 const POLL: Duration = Duration::from_millis(1);
 

@@ -6,7 +6,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{List, ListItem, ListState, Paragraph, StatefulWidget, Widget, Wrap};
-use semgeonav_hil::render::RgbImage;
+use semgeonav_core::image::RgbImage;
 
 use super::{age, block};
 use crate::app::App;

@@ -8,6 +8,8 @@
 //!   candidates.
 //! - [`schedule`]: `squaredcos_cap_v2` constants and one reverse step.
 //! - [`sampler`]: the K-step loop over N batched samples and the action decoding.
+//! - [`source`]: the candidate-source interface of the loops and the learned policy as a
+//!   source.
 //! - [`preprocess`]: RGB -> model input (crop, resize, ImageNet normalization) and the
 //!   context queue.
 
@@ -16,6 +18,7 @@ pub mod preprocess;
 pub mod runtime;
 pub mod sampler;
 pub mod schedule;
+pub mod source;
 
 use thiserror::Error;
 

@@ -15,3 +15,8 @@ pub fn hil(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// The `semgeonav-bridge` binary (`SEMGEONAV_BRIDGE`, else the workspace build's).
+pub fn bridge_binary() -> std::path::PathBuf {
+    semgeonav_hil::bins::sibling_binary("semgeonav-bridge", "SEMGEONAV_BRIDGE").unwrap()
+}

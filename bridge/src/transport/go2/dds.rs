@@ -91,11 +91,15 @@ pub fn resolve_networks(networks: &[String]) -> Result<Vec<IpAddr>, Go2Error> {
     if networks.is_empty() {
         return Ok(Vec::new());
     }
-    let interfaces: Vec<(String, Vec<Ipv4Addr>)> = netdev::get_interfaces()
+    resolve_networks_in(networks, &host_interfaces())
+}
+
+/// This computer's network interfaces with their IPv4 addresses (name, addresses).
+pub fn host_interfaces() -> Vec<(String, Vec<Ipv4Addr>)> {
+    netdev::get_interfaces()
         .into_iter()
         .map(|i| (i.name, i.ipv4.iter().map(|n| n.addr()).collect()))
-        .collect();
-    resolve_networks_in(networks, &interfaces)
+        .collect()
 }
 
 /// [`resolve_networks`] over a given interface list (name, IPv4 addresses).

@@ -15,6 +15,8 @@
 //! in XCDR1 by default (rustdds reads only XCDR1 / `CDR_LE`, `CDR_BE`).
 //!
 //! - [`types`]: the IDL structs, the API ids, the request builders, CDR helpers.
+//! - [`sport`]: the sport vocabulary ([`SportCall`], the reported [`mode`] numbers), shared
+//!   by the bridge's link and the mocked Go2.
 //! - [`dds`]: [`Go2Dds`] (the bridge's side: requests out, state in) and [`Go2Endpoint`]
 //!   (the robot's side, for a mock robot: requests in, state out).
 //!
@@ -31,9 +33,11 @@
 //! being acted on by an unknown peer; leave time between them or check the state.
 
 pub mod dds;
+pub mod sport;
 pub mod types;
 
-pub use dds::{Go2Dds, Go2Endpoint, LOOPBACK, resolve_networks};
+pub use dds::{Go2Dds, Go2Endpoint, LOOPBACK, host_interfaces, resolve_networks};
+pub use sport::{SportCall, UnknownCall, api_name, mode};
 pub use types::{
     ImuState, MoveParams, PathPoint, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, RequestHeader,
     RequestIdentity, RequestIds, RequestLease, RequestPolicy, SPORT_MODE_STATE_TOPIC,

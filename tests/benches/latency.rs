@@ -10,7 +10,7 @@
 //!
 //! ```text
 //! bash scripts/bench.sh                      # builds, then runs this in a private netns
-//! cargo bench -p semgeonav-bridge --bench latency   (needs multicast on lo)
+//! cargo bench -p semgeonav-hil --bench latency   (needs multicast on lo)
 //! ```
 //! Without `--bench` (as `cargo test --all-targets` runs it) it measures for 2 s only;
 //! `SEMGEONAV_BENCH_SECONDS` sets the measurement time (a soak for the memory figures). It also
@@ -129,13 +129,16 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
     };
     let bus = LcmBus::start(Some(URL), subs)?;
     let publisher = bus.publisher();
-    let mut bridge = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
-        .args(["run", "--config"])
-        .arg(&config)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .context("starting the bridge")?;
+    let mut bridge = Command::new(
+        semgeonav_hil::bins::sibling_binary("semgeonav-bridge", "SEMGEONAV_BRIDGE")
+            .map_err(anyhow::Error::msg)?,
+    )
+    .args(["run", "--config"])
+    .arg(&config)
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .spawn()
+    .context("starting the bridge")?;
 
     let start = Instant::now();
     let mut published: Vec<(i64, Instant)> = Vec::new();

@@ -1,8 +1,8 @@
 //! The mocked Go2: a DDS participant that plays the robot's sport service for
-//! hardware-in-the-loop tests (`semgeonav-bridge mock-go2`). It takes `rt/api/sport/request`
+//! hardware-in-the-loop tests (`semgeonav-hil mock-go2`). It takes `rt/api/sport/request`
 //! through [`Go2Endpoint`] (the same DDS types and QoS the bridge's link uses against the
 //! real robot), runs each request through the sport service's state machine
-//! ([`semgeonav_hil::go2_sport::SportService`]), hands the resulting velocity to the
+//! ([`crate::go2_sport::SportService`]), hands the resulting velocity to the
 //! simulator's robot, and publishes `rt/sportmodestate` from the robot's pose at `state_hz`.
 //! Every request is logged with its arrival time, what the service did with it and the mode
 //! before and after. The simulator (`sim::run`) can serve the camera over LCM beside it.
@@ -25,15 +25,18 @@
 use std::collections::VecDeque;
 use std::net::IpAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
+use crate::go2_sport::{SportConfig, SportMode, SportService, Verdict};
 use semgeonav_core::control::Command;
-use semgeonav_hil::go2_sport::{SportConfig, SportMode, SportRequest, SportService, Verdict};
 use serde::Serialize;
 
-use crate::transport::go2::{Go2Endpoint, Go2Error, Request, SportModeState, TimeSpec, api_id};
+use semgeonav_bridge::sync::lock;
+use semgeonav_bridge::transport::go2::{
+    Go2Endpoint, Go2Error, Request, SportCall, SportModeState, TimeSpec, api_name,
+};
 
 /// Faults to inject (see the module docs).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -153,10 +156,6 @@ struct Shared {
     report: MockGo2Report,
 }
 
-fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
-    m.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 /// The mocked Go2, running on its own thread until [`MockGo2::finish`].
 pub struct MockGo2 {
     shared: Arc<Mutex<Shared>>,
@@ -178,42 +177,6 @@ impl Draws {
         z ^= z >> 31;
         (z >> 11) as f64 / (1u64 << 53) as f64
     }
-}
-
-/// The state machine's request for a DDS request.
-pub fn sport_request(r: &Request) -> SportRequest {
-    match r.header.identity.api_id {
-        api_id::DAMP => SportRequest::Damp,
-        api_id::BALANCE_STAND => SportRequest::BalanceStand,
-        api_id::STOP_MOVE => SportRequest::StopMove,
-        api_id::STAND_UP => SportRequest::StandUp,
-        api_id::MOVE => match r.move_params() {
-            Ok(p) => SportRequest::Move {
-                vx: p.x,
-                vy: p.y,
-                vyaw: p.z,
-            },
-            Err(_) => SportRequest::Other(api_id::MOVE),
-        },
-        other => SportRequest::Other(other),
-    }
-}
-
-fn api_name(api: i64) -> String {
-    match api {
-        api_id::DAMP => "Damp".into(),
-        api_id::BALANCE_STAND => "BalanceStand".into(),
-        api_id::STOP_MOVE => "StopMove".into(),
-        api_id::STAND_UP => "StandUp".into(),
-        api_id::MOVE => "Move".into(),
-        other => other.to_string(),
-    }
-}
-
-fn utime_now() -> i64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
 }
 
 /// The SportModeState the Go2 would send for `body` in `mode` at wall time `utime`.
@@ -330,11 +293,12 @@ fn serve(
             let mode = service.mode(t).name();
             let entry = LoggedRequest {
                 t_s: t,
-                utime: utime_now(),
+                utime: semgeonav_bridge::clock::utime_now(),
                 acted_s: None,
                 id: r.header.identity.id,
                 api_id: r.header.identity.api_id,
-                name: api_name(r.header.identity.api_id),
+                name: api_name(r.header.identity.api_id)
+                    .map_or_else(|| r.header.identity.api_id.to_string(), str::to_owned),
                 parameter: r.parameter.clone(),
                 verdict: String::new(),
                 mode_before: mode,
@@ -363,7 +327,7 @@ fn serve(
                 break;
             };
             let before = service.mode(t).name();
-            let verdict = service.request(t, sport_request(&r));
+            let verdict = service.request(t, SportCall::from_request(&r));
             let after = service.mode(t).name();
             let mut g = lock(shared);
             if let Some(e) = g.report.requests.get_mut(index) {
@@ -397,7 +361,8 @@ fn serve(
             if withheld {
                 lock(shared).report.states_withheld += 1;
             } else {
-                let state = sport_state(&body, service.mode(t), utime_now());
+                let state =
+                    sport_state(&body, service.mode(t), semgeonav_bridge::clock::utime_now());
                 let copies = if faults.duplicate_state { 2 } else { 1 };
                 for _ in 0..copies {
                     states.push_back((t + faults.delay_state_s, state.clone()));
@@ -423,34 +388,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn requests_map_to_the_service_by_api_id() {
-        assert_eq!(
-            sport_request(&Request::simple(1, api_id::DAMP)),
-            SportRequest::Damp
-        );
-        assert_eq!(
-            sport_request(&Request::simple(2, api_id::STOP_MOVE)),
-            SportRequest::StopMove
-        );
-        let mv = Request::move_cmd(3, 0.25, 0.0, -0.5).unwrap();
-        assert_eq!(
-            sport_request(&mv),
-            SportRequest::Move {
-                vx: 0.25,
-                vy: 0.0,
-                vyaw: -0.5
-            }
-        );
-        let mut bad = mv.clone();
-        bad.parameter = "{\"x\":".into();
-        assert_eq!(sport_request(&bad), SportRequest::Other(api_id::MOVE));
-        assert_eq!(
-            sport_request(&Request::simple(4, 1015)),
-            SportRequest::Other(1015)
-        );
-    }
-
-    #[test]
     fn the_state_carries_the_body_as_the_bridge_reads_it() {
         let body = Body {
             x: 3.5,
@@ -462,7 +399,7 @@ mod tests {
         let s = sport_state(&body, SportMode::Moving, 1_700_000_000_250_000);
         assert_eq!(s.mode, 3);
         assert_eq!((s.stamp.sec, s.stamp.nanosec), (1_700_000_000, 250_000_000));
-        let pose = crate::convert::sport_state_pose(&s).unwrap();
+        let pose = semgeonav_bridge::convert::sport_state_pose(&s).unwrap();
         assert!((pose.x - 3.5).abs() < 1e-6 && (pose.y + 1.25).abs() < 1e-6);
         assert!((pose.yaw - 0.5).abs() < 1e-6);
         // World-frame velocity: 0.4 m/s along a heading of 0.5 rad.
@@ -503,7 +440,7 @@ mod tests {
 
     #[test]
     fn the_mock_walks_only_after_balance_stand_over_dds() {
-        use crate::transport::go2::{Go2Dds, LOOPBACK};
+        use semgeonav_bridge::transport::go2::{Go2Dds, LOOPBACK};
         let domain = 72;
         let cfg = MockGo2Config {
             domain_id: domain,
@@ -518,7 +455,7 @@ mod tests {
         std::thread::sleep(Duration::from_millis(200));
         assert_eq!(mock.velocity(), Command::STOP, "Move before BalanceStand");
         bridge
-            .send(&Request::simple(2, api_id::BALANCE_STAND))
+            .send(&SportCall::BalanceStand.request(2).unwrap())
             .unwrap();
         std::thread::sleep(Duration::from_millis(200));
         bridge.send(&mv(3)).unwrap();

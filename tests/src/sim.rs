@@ -5,8 +5,8 @@
 //! advances the robot, checks for the goal and for collisions, and publishes a depth frame,
 //! the odometry (ground truth) and, at `rgb_hz`, an RGB frame; with `publish_goal` it sends
 //! the goal image (rendered at the goal pose) once a second. The same code runs in the
-//! bridge's process for `semgeonav-bridge sim` (in-process `memq://` provider) and as its own
-//! process (`semgeonav-bridge sim-robot`) for the hardware-in-the-loop tests.
+//! bridge's process for `semgeonav-hil sim` (in-process `memq://` provider) and as its own
+//! process (`semgeonav-hil sim-robot`) for the hardware-in-the-loop tests.
 //!
 //! | key | default | what |
 //! |---|---|---|
@@ -22,19 +22,19 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::{Duration, Instant};
 
+use crate::eval::EvalConfig;
+use crate::render::Renderer;
+use crate::robot::Robot;
+use crate::world::World;
 use anyhow::{Context, Result};
 use semgeonav_core::control::Command;
-use semgeonav_hil::eval::EvalConfig;
-use semgeonav_hil::render::Renderer;
-use semgeonav_hil::robot::Robot;
-use semgeonav_hil::world::World;
 use serde::Serialize;
 
-use crate::config::Channels;
-use crate::convert;
 use crate::mock_go2::{Body, MockGo2};
-use crate::msgs::{self, LcmMessage};
-use crate::transport::lcm::{Publisher, Subscription};
+use semgeonav_bridge::config::Channels;
+use semgeonav_bridge::convert;
+use semgeonav_bridge::msgs::{self, LcmMessage};
+use semgeonav_bridge::transport::lcm::{Publisher, Subscription};
 
 /// Endpoint settings.
 #[derive(Debug, Clone)]
@@ -242,7 +242,7 @@ pub fn write_goal_image(
     let image = renderer.rgb(world, &world.goal);
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let path = dir.join("goal.png");
-    semgeonav_hil::png_io::write_rgb_png(&path, image.width, image.height, &image.data)?;
+    semgeonav_bridge::png_io::write_rgb_png(&path, image.width, image.height, &image.data)?;
     Ok(path)
 }
 

@@ -22,7 +22,7 @@ use jpeg_encoder::{ColorType, Encoder, SamplingFactor};
 use semgeonav_core::geometry::Pose2;
 use thiserror::Error;
 
-use crate::render::RgbImage;
+use semgeonav_core::image::RgbImage;
 
 /// Name of the per-trajectory pickle.
 pub const TRAJ_DATA: &str = "traj_data.pkl";

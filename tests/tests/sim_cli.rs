@@ -1,4 +1,4 @@
-//! The main job's path: `semgeonav-bridge sim` runs the runtime and the simulated robot in
+//! The main job's path: `semgeonav-hil sim` runs the runtime and the simulated robot in
 //! one process over liblcm's in-process provider (`memq://`, no network at all).
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -7,7 +7,7 @@ use std::process::Command;
 
 #[test]
 fn sim_runs_the_runtime_against_the_simulator_in_process() {
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
         .args([
             "sim",
             "--scenario",
@@ -47,7 +47,7 @@ fn sim_runs_the_runtime_against_the_simulator_in_process() {
 
 #[test]
 fn sim_names_a_bad_scenario_file() {
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
         .args(["sim", "--world", "/nonexistent/world.toml", "--quiet"])
         .output()
         .unwrap();
@@ -60,7 +60,7 @@ fn sim_names_a_bad_scenario_file() {
 fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
     let dir = std::env::temp_dir().join(format!("semgeonav-goal-dir-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
         .args([
             "sim",
             "--scenario",
@@ -85,7 +85,7 @@ fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
     let reasons = v["sim"]["last_command"][1].as_i64().unwrap();
     assert_ne!(reasons & 32, 0, "stopped for the operator: {v:#}");
     let (info, _) =
-        semgeonav_hil::png_io::decode_png(&dir.join("goal.png"), png::Transformations::IDENTITY)
+        semgeonav_bridge::png_io::decode_png(&dir.join("goal.png"), png::Transformations::IDENTITY)
             .unwrap();
     assert_eq!(
         (info.width, info.height),

@@ -44,8 +44,8 @@ pub struct PlanArgs {
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
     /// Planner mode: full, gradient, ttc, apf or raw (overrides the configuration).
-    #[arg(long)]
-    mode: Option<String>,
+    #[arg(long, value_parser = crate::cli::mode_parser())]
+    mode: Option<Mode>,
     /// Goal direction x,y in the robot frame (default: the candidates' consensus).
     #[arg(long, value_name = "x,y")]
     goal_direction: Option<String>,
@@ -254,8 +254,8 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         }
         None => Config::default(),
     };
-    if let Some(m) = &args.mode {
-        cfg.mode = m.parse::<Mode>()?;
+    if let Some(m) = args.mode {
+        cfg.mode = m;
     }
     let mut intr = cfg.camera.intrinsics;
     if let Some(text) = &args.intrinsics {

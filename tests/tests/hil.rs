@@ -1,10 +1,10 @@
 //! Hardware-in-the-loop tests over real LCM: the `semgeonav-bridge` binary and the simulated
-//! camera + robot (`semgeonav-bridge sim-robot`) run as separate processes and talk only
+//! camera + robot (`semgeonav-hil sim-robot`) run as separate processes and talk only
 //! through liblcm's UDP multicast on loopback (the test command runs the suite in a private
 //! network namespace with multicast routed on `lo`). Each test uses its own multicast port,
 //! so tests run in parallel without hearing each other. Every wait has a timeout.
 //!
-//! The `go2_*` tests drive the robot through the mocked Go2 (`semgeonav-bridge mock-go2`):
+//! The `go2_*` tests drive the robot through the mocked Go2 (`semgeonav-hil mock-go2`):
 //! the bridge runs with `[robot] link = "go2"` on DDS over loopback (each test its own DDS
 //! domain), the mock's sport service moves the simulated robot and reports SportModeState,
 //! and the camera still comes over LCM. The request log the mock prints is checked against
@@ -19,7 +19,10 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-const BRIDGE: &str = env!("CARGO_BIN_EXE_semgeonav-bridge");
+mod common;
+
+/// The simulated robot and the mocked Go2.
+const HIL: &str = env!("CARGO_BIN_EXE_semgeonav-hil");
 
 /// Stop-reason bits (telemetry_t.STOP_*).
 const STOP_DEPTH_STALE: i64 = 1;
@@ -50,7 +53,7 @@ impl Rig {
 
     fn bridge(&self) -> Child {
         let log = std::fs::File::create(self.dir.join("bridge.log")).unwrap();
-        Command::new(BRIDGE)
+        Command::new(common::bridge_binary())
             .args(["run", "--config"])
             .arg(&self.config)
             .stdout(Stdio::null())
@@ -71,7 +74,7 @@ impl Rig {
 
     fn endpoint(&self, command: &str, args: &[&str]) -> Child {
         let log = std::fs::File::create(self.dir.join("sim-robot.log")).unwrap();
-        Command::new(BRIDGE)
+        Command::new(HIL)
             .args([command, "--config"])
             .arg(&self.config)
             .args(args)
@@ -271,7 +274,7 @@ fn stop_follows_a_stalled_depth_stream_and_sigterm_sends_an_explicit_stop() {
 fn a_bad_configuration_exits_non_zero_naming_the_key() {
     let rig = Rig::new("config", 2, "[safety]\ndepth_timeout_s = -1\n");
     for cmd in ["run", "check-config"] {
-        let mut c = Command::new(BRIDGE);
+        let mut c = Command::new(common::bridge_binary());
         c.arg(cmd);
         if cmd == "run" {
             c.arg("--config");
@@ -283,7 +286,7 @@ fn a_bad_configuration_exits_non_zero_naming_the_key() {
     }
     let unknown = rig.dir.join("unknown.toml");
     std::fs::write(&unknown, "[runtime]\ncommand_rate = 30\n").unwrap();
-    let out = Command::new(BRIDGE)
+    let out = Command::new(common::bridge_binary())
         .arg("check-config")
         .arg(&unknown)
         .output()
@@ -296,7 +299,7 @@ fn a_bad_configuration_exits_non_zero_naming_the_key() {
         "[semantic]\nmodel_dir = \"/nonexistent/model\"\n",
     )
     .unwrap();
-    let out = Command::new(BRIDGE)
+    let out = Command::new(common::bridge_binary())
         .args(["run", "--config"])
         .arg(&no_model)
         .output()
@@ -304,9 +307,9 @@ fn a_bad_configuration_exits_non_zero_naming_the_key() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("semantic.model_dir"), "{err}");
-    let ok = Command::new(BRIDGE)
+    let ok = Command::new(common::bridge_binary())
         .arg("check-config")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/default.toml"))
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../bridge/config/default.toml"))
         .output()
         .unwrap();
     assert!(
@@ -327,7 +330,7 @@ fn the_service_reports_readiness_watchdog_and_stopping_to_systemd() {
         .unwrap();
     let log = std::fs::File::create(rig.dir.join("bridge.log")).unwrap();
     let mut bridge = Kill(
-        Command::new(BRIDGE)
+        Command::new(common::bridge_binary())
             .args(["run", "--config"])
             .arg(&rig.config)
             .env("NOTIFY_SOCKET", &socket_path)
@@ -395,7 +398,7 @@ fn a_corrupt_model_is_refused_with_a_clear_error_and_stop_commands() {
     // The simulated robot listens for the bridge's commands.
     let mut sim = rig.sim_robot(&["--scenario", "free", "--no-goal", "--time-limit", "4"]);
     std::thread::sleep(Duration::from_millis(800));
-    let out = Command::new(BRIDGE)
+    let out = Command::new(common::bridge_binary())
         .args(["run", "--config"])
         .arg(&rig.config)
         .output()
@@ -469,7 +472,7 @@ fn the_recorder_writes_live_rgb_and_odometry_as_a_dataset() {
     let out_dir = rig.dir.join("dataset");
     // The simulated robot stands at the start and serves its cameras for 2.5 s.
     let mut sim = rig.sim_robot(&["--scenario", "free", "--no-goal", "--time-limit", "2.5"]);
-    let rec = Command::new(BRIDGE)
+    let rec = Command::new(common::bridge_binary())
         .args(["record", "--config"])
         .arg(&rig.config)
         .arg("--out")
@@ -505,7 +508,7 @@ fn the_recorder_writes_live_rgb_and_odometry_as_a_dataset() {
     // The pickle is the writer's, with the robot's (standing) odometry pose in every row.
     let world = semgeonav_hil::scenario::Scenario::Free.world(1000).unwrap();
     let pickle = std::fs::read(traj.join("traj_data.pkl")).unwrap();
-    let expected = semgeonav_hil::dataset::traj_data_pickle(
+    let expected = semgeonav_bridge::dataset::traj_data_pickle(
         &vec![[world.start.x, world.start.y]; frames],
         &vec![world.start.yaw; frames],
     );
