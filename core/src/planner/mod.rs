@@ -13,13 +13,15 @@
 //! ```
 //!
 //! Submodules: [`footprint`] (B(q_i), delta_i), [`cost`] (the five terms), [`optimizer`]
-//! (L-BFGS), [`reshape`] (TTC reshaping), [`smoothing`], [`apf`] (the APF-Only baseline).
+//! (L-BFGS), [`reshape`] (TTC reshaping), [`selection`] (the argmin of eq. 14),
+//! [`smoothing`], [`apf`] (the APF-Only baseline).
 
 pub mod apf;
 pub mod cost;
 pub mod footprint;
 pub mod optimizer;
 pub mod reshape;
+pub mod selection;
 pub mod smoothing;
 
 use crate::Vec2;
@@ -32,6 +34,7 @@ use crate::geometry::{
 use cost::{CostBreakdown, Objective};
 use footprint::Footprint;
 use optimizer::minimize;
+use selection::select_argmin;
 use smoothing::Smoother;
 
 /// A trajectory: M waypoints in the robot frame (x forward, y left), metres.
@@ -82,11 +85,6 @@ pub struct PlanOutput {
     pub goal_direction: Vec2,
     /// |P_t|.
     pub obstacle_points: usize,
-}
-
-/// A non-finite cost ranks last.
-fn finite_or_inf(c: f64) -> f64 {
-    if c.is_finite() { c } else { f64::INFINITY }
 }
 
 /// Checks that there is at least one candidate, all have the same non-zero length, and every
@@ -311,12 +309,7 @@ impl Planner {
                 (0, path)
             }
             Mode::Full | Mode::Gradient | Mode::Ttc => {
-                let best = reports
-                    .iter()
-                    .min_by(|a, b| {
-                        finite_or_inf(a.cost.total).total_cmp(&finite_or_inf(b.cost.total))
-                    })
-                    .map_or(0, |r| r.index);
+                let best = select_argmin(reports.iter().map(|r| r.cost.total));
                 (best, reports[best].refined.clone())
             }
         };
