@@ -5,7 +5,8 @@
 //! the approach speed is `v_t = (z_{t-1} - z_t) / dt` and, for `v_t > 0`,
 //! `TTC_t = z_t / v_t`. The planner enters emergency mode when `TTC_t < tau_ttc` or the
 //! centre decile is below `d_safe`, and suppresses lateral motion toward a side whose decile
-//! is below `d_side`.
+//! is below `d_side`. What the planner does in emergency mode and with side suppression, and
+//! where, is listed in [`crate::planner::emergency`].
 //!
 //! Beyond the paper: a sample is valid when it passes the same range and height-band filter
 //! as back-projection (the floor is not an obstacle), a region needs `min_samples` samples to

@@ -14,10 +14,12 @@
 //!
 //! Submodules: [`footprint`] (B(q_i), delta_i), [`cost`] (the five terms), [`optimizer`]
 //! (L-BFGS), [`reshape`] (TTC reshaping), [`selection`] (the argmin of eq. 14),
-//! [`smoothing`], [`apf`] (the APF-Only baseline).
+//! [`smoothing`], [`emergency`] (every effect of emergency mode and side suppression, with
+//! its keys), [`apf`] (the APF-Only baseline).
 
 pub mod apf;
 pub mod cost;
+pub mod emergency;
 pub mod footprint;
 pub mod optimizer;
 pub mod reshape;
@@ -317,8 +319,7 @@ impl Planner {
         let k = cfg.control.waypoint_index.min(m - 1);
         let mut waypoint = trajectory[k];
         if emergency && let Some(r) = reports.get(selected) {
-            // Refinement may move waypoints but never back into forward motion.
-            waypoint.x = waypoint.x.min(r.reshaped[k].x);
+            waypoint = emergency::clamp_forward(waypoint, r.reshaped[k]);
         }
         let (smoothed_waypoint, command) = if mode.uses_smoothing() {
             let s = self

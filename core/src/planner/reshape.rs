@@ -7,6 +7,9 @@
 //! - Side suppression: when a side's free space is below d_side, every waypoint's lateral
 //!   component toward that side is multiplied by `side_scale`.
 //!
+//! These are two of the effects of emergency mode and side suppression; all of them, with
+//! their thresholds, are listed in [`super::emergency`].
+//!
 //! # Configuration (`[reshape]`)
 //! | key | default | why |
 //! |---|---|---|

@@ -3,7 +3,8 @@
 //! `w^_t = beta w^_{t-1} + (1 - beta) w_t`. In emergency mode, and for `emergency_hold_s`
 //! after it, the lateral component is smoothed with the stronger `emergency_beta` (the
 //! paper's "temporally smoothed over a short horizon"), while the forward component follows
-//! a decrease at once: smoothing never delays braking.
+//! a decrease at once: smoothing never delays braking. Every effect of emergency mode, here
+//! and elsewhere, is listed in [`super::emergency`].
 //!
 //! After the controller, each step's change of (v, w) is limited: v may rise by at most
 //! `max_dv_up` and fall by at most `max_dv_down` per step, w may change by at most `max_dw`.

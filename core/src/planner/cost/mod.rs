@@ -234,7 +234,7 @@ pub struct Objective<'a> {
     pub original: &'a [Vec2],
     /// Unit goal direction for R_p.
     pub goal: Vec2,
-    /// Whether R_p takes part (off in emergency mode).
+    /// Whether R_p takes part (off in emergency mode, see [`crate::planner::emergency`]).
     pub progress_enabled: bool,
 }
 
