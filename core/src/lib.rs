@@ -4,7 +4,9 @@
 //! back-projection into a 2D obstacle set indexed by a KD-tree, TTC-based risk estimation
 //! with emergency mode and side suppression, gradient-based refinement of the semantic
 //! candidates under the five-term cost, argmin selection, temporal smoothing with increment
-//! limits, and the waypoint -> (v, w) controller bounded by 0.4 m/s and 0.8 rad/s.
+//! limits, and the waypoint -> (v, w) controller bounded by 0.4 m/s and 0.8 rad/s. Items are
+//! tagged with the paper's equation numbers (eq. 1-15); `ARCHITECTURE.md` maps each equation
+//! to its file and function.
 //!
 //! It also holds the model-independent parts of the semantic module (section 3.1): the DDPM
 //! schedule and sampler, NoMaD's action decoding and image preprocessing ([`semantic`]).

@@ -17,6 +17,7 @@ fn clearance_to_points(out: &semgeonav_core::planner::PlanOutput) -> f64 {
     out.candidates[out.selected].cost.min_clearance_m
 }
 
+/// The argmin of eq. 14 over refined candidates keeps the d_s of eq. 12.
 #[test]
 fn selected_trajectory_keeps_d_s_when_a_candidate_crosses_an_obstacle() {
     // A 0.6 m wide box 1.0 m in front of the camera (1.3 m from the base centre).
@@ -76,6 +77,7 @@ fn refinement_pushes_a_colliding_candidate_away_from_the_obstacle() {
     assert!(r.cost.min_clearance_m > 0.2, "{}", r.cost.min_clearance_m);
 }
 
+/// Emergency mode's d_safe trigger (see `planner::emergency`).
 #[test]
 fn emergency_suppresses_forward_motion() {
     // A wall 0.45 m ahead: centre decile below d_safe = 0.5 m.
@@ -96,6 +98,7 @@ fn emergency_suppresses_forward_motion() {
     assert!(out.command.v > 0.3);
 }
 
+/// Eq. 8-9 on rendered frames: 1.2 m -> 1.1 m in 0.1 s is 1 m/s and TTC 1.1 s.
 #[test]
 fn closing_in_triggers_ttc_emergency() {
     let at = |d: f64, t: f64| {
@@ -184,6 +187,7 @@ fn apf_mode_follows_the_potential_field() {
     assert!(out.trajectory[7].y < -0.01, "{:?}", out.trajectory);
 }
 
+/// Eq. 15 and the increment limits through the whole planner.
 #[test]
 fn temporal_smoothing_and_increment_limits_shape_the_command() {
     let frame = render(&[], 0.0);

@@ -1,5 +1,5 @@
-//! Depth back-projection into the robot frame (paper eq. 6-7) and reduction to a compact
-//! obstacle set P_t.
+//! Depth back-projection into the robot frame (paper eq. 6) and reduction to a compact
+//! obstacle set P_t (eq. 7).
 //!
 //! The paper's approximation for a pixel `(u, v)` with depth `z` is `x = z`,
 //! `y = -(u - cx) z / fx`. We use the full pinhole model with the camera mount, which reduces
@@ -143,7 +143,8 @@ pub struct RobotPoint {
     pub height: f64,
 }
 
-/// Back-projects pixel `(u, v)` with depth `z_m` (metres along the optical axis).
+/// Eq. 6: back-projects pixel `(u, v)` with depth `z_m` (metres along the optical axis),
+/// with the full pinhole and mount model of the module docs.
 pub fn back_project_pixel(
     u: f64,
     v: f64,
@@ -262,7 +263,8 @@ impl RowGeometry {
     }
 }
 
-/// Back-projects a depth frame into the compact obstacle set P_t (robot frame, metres).
+/// Back-projects a depth frame into the compact obstacle set P_t of eq. 7 (robot frame,
+/// metres).
 ///
 /// Invalid pixels (0), pixels outside the range limits and pixels outside the height band are
 /// dropped; each column band keeps at most `points_per_band` nearest supported points.
@@ -350,7 +352,7 @@ mod tests {
     }
 
     #[test]
-    fn pixel_matches_paper_equation_for_level_camera_at_origin() {
+    fn eq6_pixel_matches_the_paper_for_a_level_camera_at_origin() {
         // u = 420, cx = 320, fx = 385, z = 2 m:
         // x = 2, y = -(420 - 320) * 2 / 385 = -0.519480..., h = -(300 - 240) * 2 / 385.
         let p = back_project_pixel(

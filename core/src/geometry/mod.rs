@@ -2,11 +2,12 @@
 //! "TTC-Based Risk Estimation").
 //!
 //! - [`frame`]: depth frames (u16 millimetres, 0 = invalid), pinhole intrinsics, camera mount.
-//! - [`backproject`]: pixels -> robot-frame ground-plane obstacle points P_t.
+//! - [`backproject`]: pixels -> robot-frame ground-plane obstacle points P_t (eq. 6-7).
 //! - [`memory`]: short-term obstacle memory in the odometry frame (beyond the paper).
-//! - [`obstacles`]: P_t indexed by a kiddo KD-tree for nearest-point queries.
+//! - [`obstacles`]: P_t (eq. 7) indexed by a kiddo KD-tree for nearest-point queries.
 //! - [`pose`]: planar poses and moving robot-frame points between poses.
-//! - [`ttc`]: region deciles, approach speed, TTC, emergency mode and side suppression.
+//! - [`ttc`]: region deciles, approach speed (eq. 8), TTC (eq. 9), emergency mode and side
+//!   suppression.
 
 pub mod backproject;
 pub mod frame;

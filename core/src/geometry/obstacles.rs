@@ -1,4 +1,4 @@
-//! The local obstacle set P_t = {p_j} (paper eq. 8) in the robot frame, indexed by a kiddo
+//! The local obstacle set P_t = {p_j} (paper eq. 7) in the robot frame, indexed by a kiddo
 //! KD-tree for the nearest-obstacle queries of the collision and clearance terms.
 //!
 //! An empty set is valid and means "no obstacle": every distance is `f64::INFINITY`.

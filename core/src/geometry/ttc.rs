@@ -1,9 +1,9 @@
-//! TTC-based risk estimation (paper eq. 9-10).
+//! TTC-based risk estimation (paper eq. 8-9).
 //!
 //! The image is split into a centre region and two side regions. For each, the first decile
 //! of the valid obstacle depth samples is the robust distance statistic `z`. From two frames
-//! the approach speed is `v_t = (z_{t-1} - z_t) / dt` and, for `v_t > 0`,
-//! `TTC_t = z_t / v_t`. The planner enters emergency mode when `TTC_t < tau_ttc` or the
+//! the approach speed is `v_t = (z_{t-1} - z_t) / dt` (eq. 8) and, for `v_t > 0`,
+//! `TTC_t = z_t / v_t` (eq. 9). The planner enters emergency mode when `TTC_t < tau_ttc` or the
 //! centre decile is below `d_safe`, and suppresses lateral motion toward a side whose decile
 //! is below `d_side`. What the planner does in emergency mode and with side suppression, and
 //! where, is listed in [`crate::planner::emergency`].
@@ -279,8 +279,8 @@ impl TtcEstimator {
         self.assess(frame.stamp_s(), depths)
     }
 
-    /// Updates the approach speed with the centre depth at `stamp_s` and evaluates TTC,
-    /// emergency mode and side suppression.
+    /// Updates the approach speed (eq. 8, filtered) with the centre depth at `stamp_s` and
+    /// evaluates TTC (eq. 9), emergency mode and side suppression.
     pub fn assess(&mut self, stamp_s: f64, depths: RegionDepths) -> RiskEstimate {
         let cfg = &self.config;
         let blind = depths.center.is_none()
@@ -382,7 +382,7 @@ mod tests {
     }
 
     #[test]
-    fn ttc_of_known_frame_pair() {
+    fn eq8_eq9_ttc_of_known_frame_pair() {
         // z: 2.0 m at t = 0, 1.9 m at t = 0.1 s -> v = 1.0 m/s, TTC = 1.9 s.
         let mut est = TtcEstimator::new(TtcConfig::default());
         let a = est.update(&frame(|_, _| 2000, 0.0), &BackProjectionConfig::default());
@@ -412,6 +412,7 @@ mod tests {
         assert!(c.ttc_triggered && c.emergency && !c.distance_triggered);
     }
 
+    /// Eq. 9 holds only for `v_t > 0`; the d_safe trigger.
     #[test]
     fn receding_or_stale_gives_no_ttc_and_near_gives_emergency() {
         let cfg = TtcConfig::default();

@@ -1,4 +1,4 @@
-//! The robot footprint and the clearance profile delta_i of a trajectory (paper eq. 14):
+//! The robot footprint and the clearance profile delta_i of a trajectory (paper eq. 13):
 //! `delta_i = min_{b in B(q_i)} min_{p in P_t} ||b - p||`, with B(q_i) the sampled body points
 //! of the footprint placed at waypoint q_i along the local heading.
 //!
@@ -129,7 +129,8 @@ impl Footprint {
     }
 }
 
-/// delta_i of one waypoint and its gradient with respect to the waypoints it depends on.
+/// delta_i (eq. 13) of one waypoint and its gradient with respect to the waypoints it
+/// depends on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WaypointClearance {
     /// delta_i, metres (infinite when there are no obstacles). When the profile was built
@@ -160,7 +161,7 @@ pub fn headings(q: &[Vec2]) -> Vec<(f64, Vec2)> {
     out
 }
 
-/// The clearance profile of `q` against `obstacles`.
+/// The clearance profile of `q` against `obstacles`: delta_i of eq. 13 for every waypoint.
 ///
 /// `cutoff`: a waypoint with no obstacle point within `cutoff + radius` of its centre gets
 /// `delta = cutoff` (a lower bound) and zero gradient; no enabled term changes past the
@@ -303,7 +304,7 @@ mod tests {
     }
 
     #[test]
-    fn delta_of_known_layout() {
+    fn eq13_delta_of_known_layout() {
         // One waypoint heading +x at (1, 0): footprint corners at x = 1.35, y = +-0.155.
         // Obstacle at (2, 0): nearest body point is the front mid point (1.35, 0) -> 0.65.
         let f = Footprint::new(&FootprintConfig::default());
@@ -341,6 +342,7 @@ mod tests {
         }
     }
 
+    /// The signed extension of eq. 13 (beyond the paper), by hand.
     #[test]
     fn obstacle_inside_the_footprint_gives_negative_delta_pushing_it_out() {
         // Waypoint (1, 0) heading +x, point at (1.1, -0.1): 0.055 m from the right side,

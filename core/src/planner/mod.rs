@@ -1,6 +1,7 @@
 //! The geometric planner (paper section 3.2): TTC reshaping, gradient-based refinement of
-//! every semantic candidate under C(q), argmin selection, temporal smoothing, increment
-//! limits and the bounded (v, w) command, switched by [`Mode`] for the ablations.
+//! every semantic candidate under C(q) (eq. 10), argmin selection (eq. 14), temporal
+//! smoothing (eq. 15), increment limits and the bounded (v, w) command, switched by [`Mode`]
+//! for the ablations.
 //!
 //! One call of [`Planner::plan`] per depth frame:
 //!
@@ -12,10 +13,10 @@
 //!                 (v, w) <--bounds-- increment limits <-- PD rule <-- smoothing <--+ w_t
 //! ```
 //!
-//! Submodules: [`footprint`] (B(q_i), delta_i), [`cost`] (the five terms), [`optimizer`]
-//! (L-BFGS), [`reshape`] (TTC reshaping), [`selection`] (the argmin of eq. 14),
-//! [`smoothing`], [`emergency`] (every effect of emergency mode and side suppression, with
-//! its keys), [`apf`] (the APF-Only baseline).
+//! Submodules: [`footprint`] (B(q_i), delta_i: eq. 13), [`cost`] (the five terms of eq. 10),
+//! [`optimizer`] (L-BFGS), [`reshape`] (TTC reshaping), [`selection`] (the argmin of
+//! eq. 14), [`smoothing`] (eq. 15), [`emergency`] (every effect of emergency mode and side
+//! suppression, with its keys), [`apf`] (the APF-Only baseline).
 
 pub mod apf;
 pub mod cost;

@@ -1,5 +1,6 @@
-//! Gradient-based refinement: limited-memory BFGS with a monotone Armijo backtracking line
-//! search (EGO-Planner refines its trajectories with L-BFGS too).
+//! Gradient-based refinement (paper section 3.2, "Gradient-Based Optimizer"): each candidate
+//! is refined under C(q) of eq. 10 by limited-memory BFGS with a monotone Armijo backtracking
+//! line search (EGO-Planner refines its trajectories with L-BFGS too).
 //!
 //! Every accepted step lowers C, so the refined trajectory never scores worse than its
 //! input. A step is scaled so that no waypoint moves more than `max_step_m` per iteration:

@@ -1,4 +1,4 @@
-//! Temporal smoothing of the selected waypoint (paper eq. 16) and command increment limits.
+//! Temporal smoothing of the selected waypoint (paper eq. 15) and command increment limits.
 //!
 //! `w^_t = beta w^_{t-1} + (1 - beta) w_t`. In emergency mode, and for `emergency_hold_s`
 //! after it, the lateral component is smoothed with the stronger `emergency_beta` (the
@@ -104,7 +104,8 @@ impl Smoother {
         *self = Self::default();
     }
 
-    /// Smooths the selected waypoint `w` at time `stamp_s`.
+    /// Eq. 15: smooths the selected waypoint `w` at time `stamp_s` (with the emergency
+    /// handling of the module docs).
     pub fn smooth_waypoint(
         &mut self,
         w: Vec2,
@@ -164,7 +165,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn exponential_smoothing_of_known_sequence() {
+    fn eq15_exponential_smoothing_of_known_sequence() {
         let cfg = SmoothingConfig {
             beta: 0.5,
             ..SmoothingConfig::default()
@@ -185,6 +186,7 @@ mod tests {
         );
     }
 
+    /// Eq. 15 with `emergency_beta` on y and the braking rule on x, by hand.
     #[test]
     fn emergency_brakes_at_once_and_smooths_lateral_harder() {
         let cfg = SmoothingConfig {

@@ -279,7 +279,8 @@ impl NomadModel {
     }
 
     /// Context c_t from the stacked observation frames [3 (P + 1), H, W] (oldest first) and
-    /// the goal image [3, H, W], both preprocessed. The goal is always used (mask 0).
+    /// the goal image [3, H, W], both preprocessed: the encoders of eq. 1 and the transformer
+    /// of eq. 2, in the ONNX graphs. The goal is always used (mask 0).
     pub fn context(&mut self, obs: &[f32], goal: &[f32]) -> Result<Vec<f32>, SemanticError> {
         let [w, h] = self.config.image_size;
         let p1 = self.config.context_size + 1;
@@ -336,7 +337,7 @@ impl NomadModel {
         Ok(ctx)
     }
 
-    /// The temporal distance to the goal predicted from the context.
+    /// The temporal distance to the goal predicted from the context (d^_t of eq. 5).
     pub fn distance(&self, context: &[f32]) -> Result<f32, SemanticError> {
         let d = self.config.encoding_size;
         let out = self
@@ -347,7 +348,8 @@ impl NomadModel {
             .ok_or_else(|| model_err("distance.onnx", "empty output"))
     }
 
-    /// N candidates in metres after the K-step reverse process.
+    /// N candidates in metres: samples of p(w_t | c_t) (eq. 3) after the K-step reverse
+    /// process (eq. 4).
     pub fn candidates(
         &mut self,
         context: &[f32],

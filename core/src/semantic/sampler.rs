@@ -1,4 +1,5 @@
-//! The diffusion head's inference loop (paper eq. 4) and NoMaD's action decoding.
+//! The diffusion head's inference loop (paper eq. 4, drawing the samples of p(w_t | c_t),
+//! eq. 3) and NoMaD's action decoding.
 //!
 //! Sampling: `x_K ~ N(0, I)` of shape [N, T, 2]; for t = K-1 .. 0 the noise network
 //! predicts eps from (x_t, t, context) and [`DdpmSchedule::step`] gives x_{t-1}. The network
@@ -58,8 +59,9 @@ impl NoiseSource for SeededNoise {
     }
 }
 
-/// Runs the reverse process: N samples of T waypoints, normalized deltas in [-1, 1]
-/// (row-major [N, T, 2]).
+/// Runs the reverse process, eq. 4 from `w^K ~ N(0, I)` down to `w^0`: N samples of
+/// p(w_t | c_t) (eq. 3), T waypoints each, normalized deltas in [-1, 1] (row-major
+/// [N, T, 2]).
 pub fn sample(
     predictor: &mut dyn NoisePredictor,
     schedule: &DdpmSchedule,
@@ -181,6 +183,7 @@ mod tests {
         assert!(decode_actions(&[0.0; 3], 1, 2, &ActionStats::default(), 0.1).is_err());
     }
 
+    /// Eq. 4 iterated over all K steps.
     #[test]
     fn sampler_runs_every_step_and_follows_the_schedule() {
         let s = DdpmSchedule::new(BetaSchedule::SquaredcosCapV2, 10, true).unwrap();

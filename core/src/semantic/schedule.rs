@@ -110,7 +110,7 @@ impl DdpmSchedule {
         self.steps.get(t)
     }
 
-    /// One reverse step at timestep `t`: `x` (updated in place) from the predicted noise
+    /// Eq. 4, one reverse step at timestep `t`: `x` (updated in place) from the predicted noise
     /// `eps` and standard normal noise `z` (ignored at t = 0). Slices must have equal length.
     pub fn step(&self, t: usize, x: &mut [f32], eps: &[f32], z: &[f32]) {
         let Some(k) = self.steps.get(t) else {
@@ -154,6 +154,7 @@ mod tests {
         (0.999000, 2.4e-05, 0.155064, 0.030862, 0.987399),
     ];
 
+    /// The constants behind eq. 4's alpha_k, gamma_k and sigma_k against diffusers.
     #[test]
     fn schedule_matches_the_reference_constants() {
         let s = DdpmSchedule::new(BetaSchedule::SquaredcosCapV2, 10, true).unwrap();
@@ -173,7 +174,7 @@ mod tests {
     }
 
     #[test]
-    fn one_step_by_hand() {
+    fn eq4_one_step_by_hand() {
         let s = DdpmSchedule::new(BetaSchedule::SquaredcosCapV2, 10, true).unwrap();
         let k = *s.constants(5).unwrap();
         // x = 0.5, eps = 0.1, z = -1: x0 = (0.5 - sqrt(1 - abar) 0.1) / sqrt(abar).

@@ -1,4 +1,5 @@
-//! Clearance reward R_c: encourages larger clearance from nearby obstacles.
+//! Clearance reward R_c (a term of paper eq. 10): encourages larger clearance from nearby
+//! obstacles.
 //!
 //! The paper names the term without a formula; we use the saturated sum
 //! `R_c(q) = sum_{i=1..M} min(delta_i, c_max)`, so a waypoint gains by moving away from an
@@ -27,6 +28,7 @@ pub fn clearance_gradient(profile: &[WaypointClearance], cap: f64, scale: f64, g
 mod tests {
     use super::*;
 
+    /// R_c of eq. 10 (our formula), by hand.
     #[test]
     fn clearance_reward_of_known_clearances() {
         // cap 0.5: deltas 0.1, 0.7, inf -> 0.1 + 0.5 + 0.5 = 1.1.

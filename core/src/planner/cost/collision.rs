@@ -1,4 +1,4 @@
-//! Collision cost (paper eq. 13): `J_c(q) = sum_{i=1..M} max(0, d_s - delta_i)^3`.
+//! Collision cost (paper eq. 12): `J_c(q) = sum_{i=1..M} max(0, d_s - delta_i)^3`.
 //!
 //! Gradient: `dJ_c/dq = sum_i -3 max(0, d_s - delta_i)^2 d delta_i / dq`. The cubic is zero
 //! with zero slope and curvature at `delta_i = d_s`, so the cost switches on smoothly.
@@ -7,7 +7,7 @@ use super::add_delta_gradient;
 use crate::Vec2;
 use crate::planner::footprint::WaypointClearance;
 
-/// J_c for a clearance profile.
+/// J_c (eq. 12) for a clearance profile.
 pub fn collision_cost(profile: &[WaypointClearance], d_s: f64) -> f64 {
     profile
         .iter()
@@ -30,7 +30,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn collision_cost_of_known_clearances() {
+    fn eq12_collision_cost_of_known_clearances() {
         // d_s = 0.25; deltas 0.05, 0.25, 1.0 -> 0.2^3 + 0 + 0 = 0.008.
         let p: Vec<WaypointClearance> = [0.05, 0.25, 1.0]
             .iter()

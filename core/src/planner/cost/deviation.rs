@@ -1,6 +1,6 @@
-//! Deviation cost J_d: how far the refined trajectory has moved from the original semantic
-//! candidate. The paper names the term without a formula; we use the squared distance
-//! `J_d(q) = sum_{i=1..M} ||q_i - q_i^0||^2`, gradient `2 (q_i - q_i^0)`.
+//! Deviation cost J_d (a term of paper eq. 10): how far the refined trajectory has moved
+//! from the original semantic candidate. The paper names the term without a formula; we use
+//! the squared distance `J_d(q) = sum_{i=1..M} ||q_i - q_i^0||^2`, gradient `2 (q_i - q_i^0)`.
 
 use crate::Vec2;
 
@@ -20,6 +20,7 @@ pub fn deviation_gradient(q: &[Vec2], q0: &[Vec2], scale: f64, grad: &mut [Vec2]
 mod tests {
     use super::*;
 
+    /// J_d of eq. 10 (our formula), by hand.
     #[test]
     fn deviation_of_known_pair() {
         // Offsets (0.3, 0.4) and (0, -1): 0.25 + 1 = 1.25; gradient 2 * offset.

@@ -1,4 +1,4 @@
-//! The unified objective of the gradient-based optimizer (paper eq. 11):
+//! The unified objective of the gradient-based optimizer (paper eq. 10):
 //!
 //! `C(q) = a_c J_c(q) + a_s J_s(q) + a_d J_d(q) - a_p R_p(q) - a_r R_c(q)`
 //!
@@ -220,8 +220,8 @@ pub(crate) fn add_delta_gradient(c: &WaypointClearance, scale: f64, grad: &mut [
     }
 }
 
-/// C(q) for one candidate: the configured terms against one obstacle set, the original
-/// candidate q^0 and the goal direction.
+/// C(q) (eq. 10) for one candidate: the configured terms against one obstacle set, the
+/// original candidate q^0 and the goal direction.
 #[derive(Debug)]
 pub struct Objective<'a> {
     /// Term settings.
@@ -255,7 +255,8 @@ impl Objective<'_> {
         self.config.progress.enabled && self.progress_enabled
     }
 
-    /// C(q); when `grad` is given (and as long as `q`) it is overwritten with dC/dq.
+    /// C(q) of eq. 10; when `grad` is given (and as long as `q`) it is overwritten with
+    /// dC/dq.
     pub fn evaluate(&self, q: &[Vec2], grad: Option<&mut [Vec2]>) -> f64 {
         let profile = self.profile(q, false);
         let cfg = self.config;
@@ -411,7 +412,7 @@ mod tests {
     }
 
     #[test]
-    fn total_is_the_weighted_sum_of_terms() {
+    fn eq10_total_is_the_weighted_sum_of_terms() {
         let fp = Footprint::new(&FootprintConfig::default());
         let obs = ObstacleSet::new(vec![[1.0, 0.45]]).unwrap();
         let q = trajectory();

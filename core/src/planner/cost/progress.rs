@@ -1,6 +1,7 @@
-//! Progress reward R_p: forward progress toward the goal. The paper names the term without a
-//! formula; we use the displacement of the trajectory along the unit goal direction g,
-//! `R_p(q) = g . (q_M - q_0) = g . q_M` (q_0 is the robot at the origin), gradient `g` on q_M.
+//! Progress reward R_p (a term of paper eq. 10): forward progress toward the goal. The paper
+//! names the term without a formula; we use the displacement of the trajectory along the unit
+//! goal direction g, `R_p(q) = g . (q_M - q_0) = g . q_M` (q_0 is the robot at the origin),
+//! gradient `g` on q_M.
 //!
 //! With an image goal there is no metric goal position: the planner takes g from the caller
 //! when it has one, else from the semantic candidates' consensus (see
@@ -24,6 +25,7 @@ pub fn progress_gradient(q: &[Vec2], g: &Vec2, scale: f64, grad: &mut [Vec2]) {
 mod tests {
     use super::*;
 
+    /// R_p of eq. 10 (our formula), by hand.
     #[test]
     fn progress_of_known_trajectory() {
         // Final waypoint (2, 1) along g = (0.6, 0.8): 1.2 + 0.8 = 2.0.

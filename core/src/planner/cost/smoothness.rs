@@ -1,4 +1,4 @@
-//! Smoothness cost (paper eq. 12): `J_s(q) = sum_{i=2..M-1} ||q_{i+1} - 2 q_i + q_{i-1}||^2`
+//! Smoothness cost (paper eq. 11): `J_s(q) = sum_{i=2..M-1} ||q_{i+1} - 2 q_i + q_{i-1}||^2`
 //! over the trajectory's own waypoints q_1..q_M (1-based, as in the paper).
 //!
 //! Gradient: with `e_i = q_{i+1} - 2 q_i + q_{i-1}`, `e_i` adds `2 e_i` to q_{i+1} and
@@ -6,7 +6,7 @@
 
 use crate::Vec2;
 
-/// J_s of `q`.
+/// J_s (eq. 11) of `q`.
 pub fn smoothness_cost(q: &[Vec2]) -> f64 {
     q.windows(3)
         .map(|w| (w[2] - 2.0 * w[1] + w[0]).norm_squared())
@@ -31,7 +31,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn smoothness_of_known_trajectory() {
+    fn eq11_smoothness_of_known_trajectory() {
         // (0,0) (1,0) (2,1) (3,1): e_2 = (0, 1), e_3 = (0, -1) -> J_s = 2.
         let q = [
             Vec2::new(0.0, 0.0),
