@@ -5,14 +5,16 @@ exactly the 645 parameter names and shapes of the official `nomad.pth` (checked 
 `test_state_dict.py` against `shared/nomad/state_dict_keys.tsv`), so an official checkpoint
 loads with `strict=True`.
 
-Parts:
-- `NoMaDViNT`: EfficientNet-B0 observation encoder (3 channels, per frame) and goal encoder
-  (6 channels: current frame + goal), BatchNorm replaced by GroupNorm with 16 channels per
-  group, 1280 -> D projections, fixed sinusoidal positional encoding over P + 2 tokens, a
-  pre-norm GELU TransformerEncoder, mean over tokens -> context [B, D]. The goal mask is
-  supported for checkpoint compatibility; SemGeoNav always passes 0 (use the goal).
-- `ConditionalUnet1D` (diffusion_policy): FiLM-bias conditioned 1D U-Net over [N, T, 2].
-- `DenseNetwork`: the temporal distance head D -> D/4 -> D/16 -> 1.
+Parts (with the paper's equation numbers, section 3.1):
+- `NoMaDViNT`: EfficientNet-B0 observation encoder psi (3 channels, per frame) and goal
+  encoder phi (6 channels: current frame + goal) of eq. 1, BatchNorm replaced by GroupNorm
+  with 16 channels per group, 1280 -> D projections, fixed sinusoidal positional encoding
+  over P + 2 tokens, a pre-norm GELU TransformerEncoder (F_theta of eq. 2), mean over
+  tokens -> context c_t [B, D]. The goal mask is supported for checkpoint compatibility;
+  SemGeoNav always passes 0 (use the goal).
+- `ConditionalUnet1D` (diffusion_policy): FiLM-bias conditioned 1D U-Net over [N, T, 2], the
+  noise network epsilon_theta(c_t, w^k, k) of eq. 4-5 that models p(w_t | c_t) (eq. 3).
+- `DenseNetwork`: the temporal distance head D -> D/4 -> D/16 -> 1, d^_t of eq. 5.
 
 A small configuration (`NoMaDConfig.small()`) swaps EfficientNet-B0 for a compact CNN
 with the same interface, for test fixtures and the simulator model, where a 4 M-parameter
@@ -136,7 +138,8 @@ class PositionalEncoding(nn.Module):
 
 
 class NoMaDViNT(nn.Module):
-    """Observation + goal encoders and the transformer fusion -> context [B, D]."""
+    """Observation + goal encoders (eq. 1) and the transformer fusion (eq. 2) -> context
+    c_t [B, D]."""
 
     def __init__(self, cfg: NoMaDConfig):
         super().__init__()
@@ -188,18 +191,20 @@ class NoMaDViNT(nn.Module):
         return encoder._dropout(f)
 
     def encode_obs(self, frames: torch.Tensor) -> torch.Tensor:
-        """[K, 3, H, W] frames -> [K, D] per-frame encodings."""
+        """Eq. 1, z_i = psi(o_i): [K, 3, H, W] frames -> [K, D] per-frame encodings."""
         return self.compress_obs_enc(self.encode(self.obs_encoder, frames))
 
     def encode_goal(self, current: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
-        """Current frame [B, 3, H, W] and goal [B, 3, H, W] -> [B, D]."""
+        """Eq. 1, z_g = phi(o_g): current frame [B, 3, H, W] and goal [B, 3, H, W] -> [B, D].
+        As in NoMaD, phi sees the goal stacked on the current frame."""
         obsgoal = torch.cat([current, goal], dim=1)
         return self.compress_goal_enc(self.encode(self.goal_encoder, obsgoal))
 
     def fuse(
         self, obs_tokens: torch.Tensor, goal_token: torch.Tensor, goal_mask: torch.Tensor
     ) -> torch.Tensor:
-        """[B, P+1, D] observation tokens and [B, D] goal -> context [B, D]."""
+        """Eq. 2, c_t = F_theta([z..., z_g]): [B, P+1, D] observation tokens and [B, D] goal
+        -> context [B, D]."""
         tokens = torch.cat([obs_tokens, goal_token.unsqueeze(1)], dim=1)
         mask_index = goal_mask.long()
         padding = torch.index_select(self.all_masks.to(tokens.device), 0, mask_index)
@@ -288,7 +293,8 @@ class Upsample1d(nn.Module):
 
 
 class ConditionalUnet1D(nn.Module):
-    """diffusion_policy's ConditionalUnet1D: [N, T, input_dim] -> predicted noise."""
+    """diffusion_policy's ConditionalUnet1D: [N, T, input_dim] -> predicted noise
+    epsilon_theta(c_t, w^k, k) (eq. 4-5; the diffusion policy p(w_t | c_t) of eq. 3)."""
 
     def __init__(
         self,
@@ -358,7 +364,7 @@ class ConditionalUnet1D(nn.Module):
 
 
 class DenseNetwork(nn.Module):
-    """Temporal distance head: D -> D/4 -> D/16 -> 1."""
+    """Temporal distance head: D -> D/4 -> D/16 -> 1, the d^_t of eq. 5."""
 
     def __init__(self, embedding_dim: int):
         super().__init__()

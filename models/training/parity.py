@@ -53,6 +53,7 @@ def schedule(train_steps: int = STEPS):
 
 
 def ddpm(noise_fn, x: np.ndarray, zs: np.ndarray) -> np.ndarray:
+    """Eq. 4 for all K steps, from w^K = x; zs are the eta draws of steps K-1 .. 1."""
     sch = schedule()
     x = x.astype(np.float64)
     for t in reversed(range(STEPS)):

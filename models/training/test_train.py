@@ -24,6 +24,7 @@ HIL = os.environ.get("SEMGEONAV_HIL")
 
 
 def test_schedule_matches_the_reference_table():
+    """abar_k behind eq. 4-5 against diffusers' float64 table."""
     abar = train.alphas_cumprod()
     assert abar.shape == (10,)
     for t, want in [(0, 0.972093), (4, 0.493844), (9, 2.4e-05)]:

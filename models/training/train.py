@@ -5,8 +5,8 @@
                     [--resume]
     python train.py --out RUN_DIR --export MODEL_DIR --export-only   # from RUN_DIR/last.pt
 
-Objective (the paper's L_sem): epsilon-prediction DDPM loss on normalized waypoint deltas
-plus lambda_d times the MSE of the temporal distance head. The goal mask is off: every
+Objective (the paper's L_sem, eq. 5): epsilon-prediction DDPM loss on normalized waypoint
+deltas plus lambda_d times the MSE of the temporal distance head. The goal mask is off: every
 sample is conditioned on its goal image (SemGeoNav drops NoMaD's exploration mode).
 
 Data pipeline (NoMaD's ViNT dataset sampling):
@@ -60,7 +60,8 @@ DIFFUSION_STEPS = 10
 
 
 def alphas_cumprod(steps: int = DIFFUSION_STEPS) -> torch.Tensor:
-    """squaredcos_cap_v2 (diffusers' betas_for_alpha_bar, beta capped at 0.999)."""
+    """squaredcos_cap_v2 (diffusers' betas_for_alpha_bar, beta capped at 0.999): abar_k of
+    the forward process behind eq. 4-5."""
 
     def abar(t: float) -> float:
         return math.cos((t + 0.008) / 1.008 * math.pi / 2) ** 2
@@ -172,6 +173,9 @@ def normalize(u8: torch.Tensor) -> torch.Tensor:
 
 
 def losses(model: NoMaD, batch, abar: torch.Tensor, lambda_d: float):
+    """Eq. 5, L_sem = ||eta - eps_theta(c_t, w^k, k)||^2 + lambda_d l_d(d^_t, d_t): returns
+    (total, diffusion term, distance term). The squared error is averaged over the waypoint
+    values and over the samples that keep an action label; l_d is the MSE."""
     obs, goal, actions, dist, amask = batch
     b = obs.shape[0]
     mask = torch.zeros(b, dtype=torch.long)  # goal mask off
