@@ -1,6 +1,7 @@
 //! The geometric planner (paper section 3.2): TTC reshaping, gradient-based refinement of
-//! every semantic candidate under C(q), argmin selection, temporal smoothing, increment
-//! limits and the bounded (v, w) command, switched by [`Mode`] for the ablations.
+//! every semantic candidate under C(q) (eq. 10), argmin selection (eq. 14), temporal
+//! smoothing (eq. 15), increment limits and the bounded (v, w) command, switched by [`Mode`]
+//! for the ablations.
 //!
 //! One call of [`Planner::plan`] per depth frame:
 //!
@@ -12,14 +13,18 @@
 //!                 (v, w) <--bounds-- increment limits <-- PD rule <-- smoothing <--+ w_t
 //! ```
 //!
-//! Submodules: [`footprint`] (B(q_i), delta_i), [`cost`] (the five terms), [`optimizer`]
-//! (L-BFGS), [`reshape`] (TTC reshaping), [`smoothing`], [`apf`] (the APF-Only baseline).
+//! Submodules: [`footprint`] (B(q_i), delta_i: eq. 13), [`cost`] (the five terms of eq. 10),
+//! [`optimizer`] (L-BFGS), [`reshape`] (TTC reshaping), [`selection`] (the argmin of
+//! eq. 14), [`smoothing`] (eq. 15), [`emergency`] (every effect of emergency mode and side
+//! suppression, with its keys), [`apf`] (the APF-Only baseline).
 
 pub mod apf;
 pub mod cost;
+pub mod emergency;
 pub mod footprint;
 pub mod optimizer;
 pub mod reshape;
+pub mod selection;
 pub mod smoothing;
 
 use crate::Vec2;
@@ -32,6 +37,7 @@ use crate::geometry::{
 use cost::{CostBreakdown, Objective};
 use footprint::Footprint;
 use optimizer::minimize;
+use selection::select_argmin;
 use smoothing::Smoother;
 
 /// A trajectory: M waypoints in the robot frame (x forward, y left), metres.
@@ -82,11 +88,6 @@ pub struct PlanOutput {
     pub goal_direction: Vec2,
     /// |P_t|.
     pub obstacle_points: usize,
-}
-
-/// A non-finite cost ranks last.
-fn finite_or_inf(c: f64) -> f64 {
-    if c.is_finite() { c } else { f64::INFINITY }
 }
 
 /// Checks that there is at least one candidate, all have the same non-zero length, and every
@@ -311,12 +312,7 @@ impl Planner {
                 (0, path)
             }
             Mode::Full | Mode::Gradient | Mode::Ttc => {
-                let best = reports
-                    .iter()
-                    .min_by(|a, b| {
-                        finite_or_inf(a.cost.total).total_cmp(&finite_or_inf(b.cost.total))
-                    })
-                    .map_or(0, |r| r.index);
+                let best = select_argmin(reports.iter().map(|r| r.cost.total));
                 (best, reports[best].refined.clone())
             }
         };
@@ -324,8 +320,7 @@ impl Planner {
         let k = cfg.control.waypoint_index.min(m - 1);
         let mut waypoint = trajectory[k];
         if emergency && let Some(r) = reports.get(selected) {
-            // Refinement may move waypoints but never back into forward motion.
-            waypoint.x = waypoint.x.min(r.reshaped[k].x);
+            waypoint = emergency::clamp_forward(waypoint, r.reshaped[k]);
         }
         let (smoothed_waypoint, command) = if mode.uses_smoothing() {
             let s = self
