@@ -17,6 +17,8 @@ pub trait Clock: Send + Sync {
     fn now(&self) -> Instant;
     /// Wall-clock time, microseconds since the Unix epoch (message stamps).
     fn utime(&self) -> i64;
+    /// Waits `d` on this clock (a manual clock moves forward by `d` instead).
+    fn sleep(&self, d: Duration);
 }
 
 /// The computer's clocks.
@@ -30,6 +32,10 @@ impl Clock for SystemClock {
 
     fn utime(&self) -> i64 {
         utime_now()
+    }
+
+    fn sleep(&self, d: Duration) {
+        std::thread::sleep(d);
     }
 }
 
@@ -97,6 +103,10 @@ impl Clock for ManualClock {
     fn utime(&self) -> i64 {
         let t = lock(&self.inner);
         t.start_utime + i64::try_from(t.elapsed.as_micros()).unwrap_or(i64::MAX)
+    }
+
+    fn sleep(&self, d: Duration) {
+        self.advance(d);
     }
 }
 

@@ -1,0 +1,623 @@
+//! The geometric loop: the safety monitor and the planner on every depth frame.
+//!
+//! On each depth frame the latest candidates are moved by odometry into the current frame,
+//! the planner refines and selects, and the command is published at once, then handed to the
+//! robot link. Between frames the command is re-sent at `runtime.command_hz`, and the loop
+//! wakes at the safety monitor's next deadline, so a stale stream turns into a stop command
+//! right when it expires. Telemetry goes out at `runtime.telemetry_hz` and on every change of
+//! the stop reasons.
+//!
+//! [`Geometric::step`] handles a batch of events and does what is due at the clock's time;
+//! [`Geometric::next_wake`] says when the loop must look again. The thread's loop
+//! ([`Geometric::run`]) waits on the queue until then; unit tests call the two directly on a
+//! manual clock.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::{Duration, Instant};
+
+use semgeonav_core::control::Command;
+use semgeonav_core::geometry::{DepthFrame, ObstacleSet, Pose2, RiskEstimate, reframe};
+use semgeonav_core::planner::{PlanOutput, Planner, Trajectory};
+
+use super::inputs::{Event, Shared, Stream};
+use super::link::{Commanded, RobotLink};
+use super::{CandidateSet, Hooks, RunSummary, RuntimeError, STOPS_KEPT};
+use crate::clock::Clock;
+use crate::config::BridgeConfig;
+use crate::msgs::{self, LcmMessage};
+use crate::safety::{OperatorInput, SafetyMonitor, reason};
+use crate::transport::estop::EstopEvent;
+use crate::transport::lcm::Publisher;
+
+/// Latency samples kept for the percentiles.
+const LATENCY_WINDOW: usize = 256;
+/// Recent events kept for telemetry.
+pub(super) const EVENTS_KEPT: usize = 16;
+/// Obstacle points sent in telemetry at most.
+const TELEMETRY_POINTS: usize = 400;
+/// A deadline is looked at this long after it passes, so the check sees it expired.
+pub(super) const DEADLINE_MARGIN: Duration = Duration::from_micros(200);
+/// Pause between the exit stop commands.
+const EXIT_STOP_GAP: Duration = Duration::from_millis(5);
+
+/// The last planning cycle, for telemetry.
+pub(super) struct LastPlan {
+    pub(super) output: Option<PlanOutput>,
+    pub(super) risk: RiskEstimate,
+    pub(super) points: Vec<[f64; 2]>,
+}
+
+/// The loop's state.
+pub(super) struct Geometric {
+    pub(super) cfg: BridgeConfig,
+    pub(super) planner: Planner,
+    pub(super) safety: SafetyMonitor,
+    pub(super) publisher: Publisher,
+    pub(super) link: Box<dyn RobotLink>,
+    pub(super) shared: Arc<Shared>,
+    pub(super) clock: Arc<dyn Clock>,
+    pub(super) epoch: Instant,
+    pub(super) pose: Option<Pose2>,
+    pub(super) candidates: Option<CandidateSet>,
+    pub(super) command: Command,
+    pub(super) reasons: u32,
+    pub(super) was_running: bool,
+    pub(super) last_command_at: Option<Instant>,
+    pub(super) last_telemetry_at: Option<Instant>,
+    pub(super) command_seq: i64,
+    pub(super) telemetry_seq: i64,
+    pub(super) latencies: VecDeque<f64>,
+    pub(super) events: VecDeque<String>,
+    pub(super) last: LastPlan,
+    pub(super) goal: Option<(i64, String)>,
+    pub(super) last_semantic_error: Option<Instant>,
+    pub(super) estops_seen: u64,
+    pub(super) serial_trips_seen: u64,
+    pub(super) summary: RunSummary,
+}
+
+impl Geometric {
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn new(
+        cfg: &BridgeConfig,
+        publisher: Publisher,
+        link: Box<dyn RobotLink>,
+        shared: Arc<Shared>,
+        clock: Arc<dyn Clock>,
+        epoch: Instant,
+        needs_goal: bool,
+    ) -> Result<Self, RuntimeError> {
+        let planner = Planner::new(cfg.planner.clone())?;
+        let mut safety =
+            SafetyMonitor::new(cfg.safety.clone(), !cfg.runtime.require_start, needs_goal);
+        if cfg.estop.enabled {
+            // Unhealthy until the first heartbeat.
+            safety.hold(reason::SERIAL_ESTOP, true);
+        }
+        Ok(Self {
+            cfg: cfg.clone(),
+            planner,
+            safety,
+            publisher,
+            link,
+            shared,
+            clock,
+            epoch,
+            pose: None,
+            candidates: None,
+            command: Command::STOP,
+            reasons: u32::MAX,
+            was_running: false,
+            last_command_at: None,
+            last_telemetry_at: None,
+            command_seq: 0,
+            telemetry_seq: 0,
+            latencies: VecDeque::with_capacity(LATENCY_WINDOW),
+            events: VecDeque::with_capacity(EVENTS_KEPT),
+            last: LastPlan {
+                output: None,
+                risk: RiskEstimate::default(),
+                points: Vec::new(),
+            },
+            goal: None,
+            last_semantic_error: None,
+            estops_seen: 0,
+            serial_trips_seen: 0,
+            summary: RunSummary::default(),
+        })
+    }
+
+    /// Seconds since the runtime's start on the monotonic clock (the safety monitor's time).
+    pub(super) fn secs(&self, at: Instant) -> f64 {
+        at.saturating_duration_since(self.epoch).as_secs_f64()
+    }
+
+    fn command_period(&self) -> Duration {
+        Duration::from_secs_f64(1.0 / self.cfg.runtime.command_hz)
+    }
+
+    fn telemetry_period(&self) -> Duration {
+        Duration::from_secs_f64(1.0 / self.cfg.runtime.telemetry_hz)
+    }
+
+    pub(super) fn event(&mut self, text: String) {
+        let line = format!("{:8.3} s {text}", self.secs(self.clock.now()));
+        if self.events.len() == EVENTS_KEPT {
+            self.events.pop_front();
+        }
+        self.events.push_back(line);
+    }
+
+    /// When the loop must look again after `now`: the next command re-send, the next
+    /// telemetry message, or just past the safety monitor's next deadline, whichever comes
+    /// first.
+    pub(super) fn next_wake(&self, now: Instant) -> Instant {
+        let mut wake = self
+            .last_command_at
+            .map_or(now, |t| t + self.command_period());
+        if let Some(t) = self.last_telemetry_at {
+            wake = wake.min(t + self.telemetry_period());
+        }
+        if let Some(d) = self.safety.next_deadline(self.secs(now)) {
+            wake = wake.min(self.epoch + Duration::from_secs_f64(d) + DEADLINE_MARGIN);
+        }
+        wake
+    }
+
+    /// The first look at the inputs: the initial stop reasons, command and telemetry.
+    pub(super) fn begin(&mut self, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        let now = self.clock.now();
+        self.update_reasons(now, hooks)
+    }
+
+    /// Handles `events` (in order; only the newest depth frame is planned on), then does what
+    /// is due at the clock's time: stop reasons, the command re-send and telemetry.
+    pub(super) fn step(
+        &mut self,
+        events: impl IntoIterator<Item = Event>,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        self.handle_all(events, hooks)?;
+        let now = self.clock.now();
+        self.update_reasons(now, hooks)?;
+        if self
+            .last_command_at
+            .is_none_or(|t| now.saturating_duration_since(t) >= self.command_period())
+        {
+            self.publish_command(now)?;
+        }
+        if self
+            .last_telemetry_at
+            .is_none_or(|t| now.saturating_duration_since(t) >= self.telemetry_period())
+        {
+            self.publish_telemetry(now, hooks)?;
+        }
+        Ok(())
+    }
+
+    /// The thread's loop until `shutdown`, then the exit stops, which are sent whatever ended
+    /// the loop (a shutdown request, a closed queue or an error).
+    pub(super) fn run(
+        &mut self,
+        rx: &Receiver<Event>,
+        shutdown: &AtomicBool,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        let result = self.run_loop(rx, shutdown, hooks);
+        if let Err(e) = &result {
+            tracing::error!("runtime error: {e}");
+        }
+        result.and(self.finish(hooks))
+    }
+
+    fn run_loop(
+        &mut self,
+        rx: &Receiver<Event>,
+        shutdown: &AtomicBool,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        self.begin(hooks)?;
+        loop {
+            if shutdown.load(Ordering::SeqCst) {
+                break;
+            }
+            let now = self.clock.now();
+            let timeout = self.next_wake(now).saturating_duration_since(now);
+            let mut batch = Vec::new();
+            match rx.recv_timeout(timeout) {
+                Ok(event) => {
+                    batch.push(event);
+                    batch.extend(rx.try_iter());
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+            self.step(batch, hooks)?;
+            if let Some(f) = hooks.on_tick.as_mut() {
+                f();
+            }
+        }
+        Ok(())
+    }
+
+    /// The exit: `runtime.exit_stop_repeats` explicit stops and a last telemetry message.
+    pub(super) fn finish(&mut self, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        self.safety.shutdown();
+        self.event("shutting down: stop sent".into());
+        tracing::info!("shutting down: sending stop");
+        let now = self.clock.now();
+        self.reasons_changed(self.safety.reasons(self.secs(now)));
+        let mut sent = Ok(());
+        for _ in 0..self.cfg.runtime.exit_stop_repeats.max(1) {
+            sent = sent.and(self.publish_command(self.clock.now()));
+            self.clock.sleep(EXIT_STOP_GAP);
+        }
+        let _ = self.publish_telemetry(self.clock.now(), hooks);
+        sent
+    }
+
+    /// Handles `events` in order, except that only the newest depth frame is planned on:
+    /// older ones count as received but are skipped, so a slow cycle never leaves the loop
+    /// planning on a backlog of old frames.
+    fn handle_all(
+        &mut self,
+        events: impl IntoIterator<Item = Event>,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        let mut depth: Option<(Box<DepthFrame>, i64, Instant)> = None;
+        for event in events {
+            match event {
+                Event::Depth(frame, utime, at) => {
+                    self.summary.depth_frames += 1;
+                    self.safety.depth(self.secs(at));
+                    if depth.replace((frame, utime, at)).is_some() {
+                        self.summary.depth_skipped += 1;
+                    }
+                }
+                other => self.handle(other, hooks)?,
+            }
+        }
+        if let Some((frame, utime, at)) = depth {
+            self.on_depth(&frame, utime, at, hooks)?;
+        }
+        Ok(())
+    }
+
+    /// Every event but depth frames (which [`Self::handle_all`] keeps for planning).
+    fn handle(&mut self, event: Event, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        match event {
+            Event::Depth(..) => {}
+            Event::State(pose, at) => {
+                self.safety.state(self.secs(at));
+                self.pose = Some(pose);
+            }
+            Event::Candidates(set, at) => {
+                let current_goal = self.goal.as_ref().map_or(-1, |g| g.0);
+                if set.goal_id != current_goal {
+                    // Made for the previous goal while the goal changed.
+                    return Ok(());
+                }
+                self.shared.streams[Stream::Candidates as usize].good(at);
+                self.safety.candidates(self.secs(at));
+                self.candidates = Some(*set);
+            }
+            Event::SemanticError(e) => {
+                let now = self.clock.now();
+                if self
+                    .last_semantic_error
+                    .is_none_or(|t| now.saturating_duration_since(t) > Duration::from_secs(1))
+                {
+                    tracing::error!("semantic module: {e}");
+                    self.event(format!("semantic error: {e}"));
+                    self.last_semantic_error = Some(now);
+                }
+            }
+            Event::Operator(input, source, estop) => {
+                let what = match input {
+                    OperatorInput::Start => "start",
+                    OperatorInput::Stop => "stop",
+                    OperatorInput::Estop => "E-STOP",
+                };
+                tracing::warn!(source = %source, "operator {what}");
+                self.event(format!("operator {what} ({source})"));
+                if input == OperatorInput::Estop {
+                    // Already applied when the fast path saw it.
+                    self.estops_seen = self.estops_seen.max(estop);
+                }
+                self.safety.operator(input);
+                if input != OperatorInput::Start {
+                    // Stop now, not at the next tick.
+                    let now = self.clock.now();
+                    self.update_reasons(now, hooks)?;
+                    self.publish_command(now)?;
+                }
+            }
+            Event::Estop(EstopEvent::Tripped(trip), n) => {
+                tracing::error!("serial e-stop: {trip}");
+                self.event(format!("SERIAL E-STOP: {trip}"));
+                self.serial_trips_seen = self.serial_trips_seen.max(n);
+                self.safety.latch(reason::SERIAL_ESTOP);
+                let now = self.clock.now();
+                self.update_reasons(now, hooks)?;
+                self.publish_command(now)?;
+            }
+            Event::Estop(EstopEvent::Healthy(healthy), _) => {
+                let text = if healthy {
+                    "serial e-stop healthy (START re-arms)"
+                } else {
+                    "serial e-stop unhealthy"
+                };
+                tracing::warn!("{text}");
+                self.event(text.into());
+                self.safety.hold(reason::SERIAL_ESTOP, !healthy);
+            }
+            Event::Goal(id, name) => {
+                tracing::info!(goal_id = id, name = %name, "new goal");
+                self.event(format!("goal {id}: {name}"));
+                self.goal = Some((id, name));
+                self.candidates = None;
+                self.safety.goal(true);
+            }
+        }
+        Ok(())
+    }
+
+    fn on_depth(
+        &mut self,
+        frame: &DepthFrame,
+        utime: i64,
+        received: Instant,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        let now = self.clock.now();
+        self.update_reasons(now, hooks)?;
+        let Some(pose) = self.pose else {
+            self.command = Command::STOP;
+            return self.finish_frame(utime, received, hooks);
+        };
+        match self.planner.perceive(frame, Some(&pose)) {
+            Ok((obstacles, risk)) => {
+                self.last.risk = risk;
+                self.last.points = subsample(&obstacles);
+                self.command = self.plan_on(&obstacles, risk, frame.stamp_s(), &pose);
+            }
+            Err(e) => self.planner_failed(&e),
+        }
+        self.finish_frame(utime, received, hooks)
+    }
+
+    fn plan_on(
+        &mut self,
+        obstacles: &ObstacleSet,
+        risk: RiskEstimate,
+        stamp_s: f64,
+        pose: &Pose2,
+    ) -> Command {
+        let Some(set) = self.candidates.as_ref() else {
+            self.last.output = None;
+            return Command::STOP;
+        };
+        let current: Vec<Trajectory> = set
+            .trajectories
+            .iter()
+            .map(|c| reframe(c, &set.pose, pose))
+            .collect();
+        match self
+            .planner
+            .plan_on(obstacles, risk, stamp_s, &current, None)
+        {
+            Ok(out) => {
+                self.safety.planner_result(true);
+                self.summary.frames_planned += 1;
+                let cmd = out.command;
+                self.last.output = Some(out);
+                cmd
+            }
+            Err(e) => {
+                self.planner_failed(&e);
+                Command::STOP
+            }
+        }
+    }
+
+    fn planner_failed(&mut self, why: &semgeonav_core::Error) {
+        self.summary.planner_errors += 1;
+        self.safety.planner_result(false);
+        self.planner.reset();
+        self.last.output = None;
+        if self.reasons & reason::PLANNER_ERROR == 0 {
+            tracing::error!("planner error: {why}");
+            self.event(format!("planner error: {why}"));
+        }
+    }
+
+    fn finish_frame(
+        &mut self,
+        utime: i64,
+        received: Instant,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
+        // Deadlines are checked again after planning, which took time.
+        let now = self.clock.now();
+        self.update_reasons(now, hooks)?;
+        self.publish(now, utime)?;
+        let ms = self
+            .clock
+            .now()
+            .saturating_duration_since(received)
+            .as_secs_f64()
+            * 1e3;
+        if self.latencies.len() == LATENCY_WINDOW {
+            self.latencies.pop_front();
+        }
+        self.latencies.push_back(ms);
+        Ok(())
+    }
+
+    fn update_reasons(&mut self, now: Instant, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        let r = self.safety.reasons(self.secs(now));
+        if r != self.reasons {
+            self.reasons_changed(r);
+            self.publish_command(now)?;
+            self.publish_telemetry(now, hooks)?;
+        }
+        Ok(())
+    }
+
+    fn reasons_changed(&mut self, r: u32) {
+        let old = self.reasons;
+        self.reasons = r;
+        if r == 0 {
+            tracing::info!("running");
+            self.event("running".into());
+            // Smoothing and TTC history from before the stop no longer describe the motion.
+            self.planner.reset();
+            self.was_running = true;
+        } else {
+            let text = reason::describe(r);
+            if old == 0 || old == u32::MAX {
+                tracing::warn!(reasons = %text, "stopped");
+            } else {
+                tracing::info!(reasons = %text, "stop reasons changed");
+            }
+            self.event(format!("stop: {text}"));
+            if old == 0 && self.was_running && r != reason::SHUTDOWN {
+                self.summary.stop_count += 1;
+                if self.summary.stops.len() < STOPS_KEPT {
+                    self.summary.stops.push(text);
+                }
+            }
+        }
+    }
+
+    fn publish_command(&mut self, now: Instant) -> Result<(), RuntimeError> {
+        self.publish(now, 0)
+    }
+
+    /// Publishes the current command (a stop while any reason is active) and hands it to the
+    /// robot link; `depth_utime` is the capture time of the frame it was planned on, 0
+    /// between frames.
+    fn publish(&mut self, now: Instant, depth_utime: i64) -> Result<(), RuntimeError> {
+        let estops = self.shared.estops.load(Ordering::SeqCst);
+        if estops > self.estops_seen {
+            // An e-stop still in the queue: apply it now.
+            self.estops_seen = estops;
+            self.safety.operator(OperatorInput::Estop);
+            tracing::warn!("operator E-STOP");
+            self.reasons_changed(self.safety.reasons(self.secs(now)));
+        }
+        let trips = self.shared.serial_trips.load(Ordering::SeqCst);
+        if trips > self.serial_trips_seen {
+            self.serial_trips_seen = trips;
+            self.safety.latch(reason::SERIAL_ESTOP);
+            self.safety.hold(reason::SERIAL_ESTOP, true);
+            tracing::error!("serial e-stop tripped");
+            self.reasons_changed(self.safety.reasons(self.secs(now)));
+        }
+        let stop = self.reasons != 0;
+        if stop {
+            // What was planned before a stop must not go out when it ends.
+            self.command = Command::STOP;
+        }
+        let cmd = if stop { Command::STOP } else { self.command };
+        self.command_seq += 1;
+        publish_velocity(
+            &self.cfg,
+            &self.publisher,
+            self.clock.utime(),
+            self.command_seq,
+            depth_utime,
+            cmd,
+            self.reasons,
+        )?;
+        self.link.send(Commanded {
+            command: cmd,
+            reasons: self.reasons,
+            at: now,
+        })?;
+        self.summary.commands += 1;
+        self.last_command_at = Some(now);
+        Ok(())
+    }
+
+    fn publish_telemetry(&mut self, now: Instant, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        let msg = self.telemetry(now);
+        let bytes = msg.encode().map_err(|source| RuntimeError::Encode {
+            what: "telemetry",
+            source,
+        })?;
+        self.publisher
+            .publish(&self.cfg.lcm.channels.telemetry, bytes)?;
+        self.last_telemetry_at = Some(now);
+        if let Some(f) = hooks.on_telemetry.as_mut() {
+            f(&msg);
+        }
+        Ok(())
+    }
+
+    /// Median and 99th percentile of the recent depth -> command latencies, ms.
+    pub(super) fn latency(&self) -> (f64, f64) {
+        let mut v: Vec<f64> = self.latencies.iter().copied().collect();
+        v.sort_by(f64::total_cmp);
+        (percentile(&v, 0.5), percentile(&v, 0.99))
+    }
+
+    /// What the run did so far.
+    pub(super) fn summary(&self) -> RunSummary {
+        let mut s = self.summary.clone();
+        let (p50, p99) = self.latency();
+        s.latency_p50_ms = p50;
+        s.latency_p99_ms = p99;
+        for (i, c) in self.shared.streams.iter().enumerate() {
+            s.malformed[i] = c.malformed.load(Ordering::Relaxed);
+            s.dropped += c.dropped.load(Ordering::Relaxed);
+        }
+        s
+    }
+}
+
+/// One `velocity_command_t` on `lcm.channels.command`.
+pub(super) fn publish_velocity(
+    cfg: &BridgeConfig,
+    publisher: &Publisher,
+    utime: i64,
+    seq: i64,
+    depth_utime: i64,
+    cmd: Command,
+    reasons: u32,
+) -> Result<(), RuntimeError> {
+    let msg = msgs::VelocityCommand {
+        utime,
+        seq,
+        depth_utime,
+        v: cmd.v,
+        w: cmd.w,
+        stop: reasons != 0,
+        stop_reasons: reasons as i32,
+    };
+    let bytes = msg.encode().map_err(|source| RuntimeError::Encode {
+        what: "velocity command",
+        source,
+    })?;
+    publisher.publish(&cfg.lcm.channels.command, bytes)?;
+    Ok(())
+}
+
+/// The nearest-rank `q` quantile of `sorted` (0 for none).
+pub(super) fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+/// At most [`TELEMETRY_POINTS`] evenly strided obstacle points.
+fn subsample(obstacles: &ObstacleSet) -> Vec<[f64; 2]> {
+    let pts = obstacles.points();
+    let stride = pts.len().div_ceil(TELEMETRY_POINTS).max(1);
+    pts.iter().step_by(stride).copied().collect()
+}

@@ -1,0 +1,385 @@
+//! The runtime's inputs: the LCM bus handlers, the stream accounting, and the state the
+//! handlers share with the loops.
+//!
+//! Each handler checks the packet's size against `[lcm.limits]`, decodes it
+//! ([`crate::msgs`], [`crate::convert`]), counts what is malformed, and passes the result on:
+//! depth frames, odometry, operator input and goal changes go into the geometric loop's
+//! queue; the latest RGB frame, pose and goal image wait in single slots for the semantic
+//! loop. E-stops also bump a counter the geometric loop reads before every command, so an
+//! e-stop never waits behind other messages in the queue.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use semgeonav_core::geometry::{DepthFrame, Pose2};
+use semgeonav_core::image::RgbImage;
+use thiserror::Error;
+
+use super::CandidateSet;
+use crate::config::BridgeConfig;
+use crate::convert;
+use crate::msgs::{self, LcmMessage};
+use crate::safety::OperatorInput;
+use crate::sync::lock;
+use crate::transport::estop::EstopEvent;
+use crate::transport::lcm::Subscription;
+
+/// Why an input packet was dropped.
+#[derive(Debug, Error)]
+pub(super) enum Malformed {
+    /// Not a valid encoding of the channel's type.
+    #[error(transparent)]
+    Codec(#[from] msgs::CodecError),
+    /// Decoded, but unusable.
+    #[error(transparent)]
+    Input(#[from] convert::InputError),
+    /// Larger than the channel's limit.
+    #[error("{size} bytes, the limit is {limit}")]
+    TooLarge {
+        /// Packet size.
+        size: usize,
+        /// `[lcm.limits]` for the channel.
+        limit: usize,
+    },
+    /// An operator command code the protocol does not define.
+    #[error("unknown operator command {0}")]
+    UnknownOperatorCommand(i8),
+}
+
+/// The input streams, in telemetry order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stream {
+    /// Depth frames.
+    Depth = 0,
+    /// RGB frames.
+    Rgb = 1,
+    /// Robot state.
+    State = 2,
+    /// Candidates from the semantic loop.
+    Candidates = 3,
+    /// Goal selections.
+    Goal = 4,
+    /// Operator commands.
+    Operator = 5,
+}
+
+/// The streams' names in telemetry, in [`Stream`] order.
+pub(super) const STREAM_NAMES: [&str; 6] =
+    ["depth", "rgb", "state", "candidates", "goal", "operator"];
+/// The telemetry stream of commands handed to the robot (after the input streams).
+pub const LINK_STREAM: &str = "robot_link";
+/// Arrival times kept per stream for the rate.
+const ARRIVALS_KEPT: usize = 512;
+/// Longest goal name or operator source kept, bytes.
+pub(super) const MAX_LABEL: usize = 128;
+
+/// Counters of one stream.
+#[derive(Debug, Default)]
+pub(super) struct StreamCounters {
+    pub(super) received: AtomicU64,
+    pub(super) malformed: AtomicU64,
+    pub(super) dropped: AtomicU64,
+    arrivals: Mutex<VecDeque<Instant>>,
+    last: Mutex<Option<Instant>>,
+}
+
+impl StreamCounters {
+    /// Counts a good message that arrived `at`.
+    pub(super) fn good(&self, at: Instant) {
+        self.received.fetch_add(1, Ordering::Relaxed);
+        *lock(&self.last) = Some(at);
+        let mut a = lock(&self.arrivals);
+        a.push_back(at);
+        while a.len() > ARRIVALS_KEPT {
+            a.pop_front();
+        }
+    }
+
+    /// Age, rate over the last second and counts at `now`, for telemetry.
+    pub(super) fn stat(&self, name: &str, now: Instant) -> msgs::StreamStat {
+        let mut a = lock(&self.arrivals);
+        while a
+            .front()
+            .is_some_and(|t| now.saturating_duration_since(*t) > Duration::from_secs(5))
+        {
+            a.pop_front();
+        }
+        let last_s = a
+            .iter()
+            .filter(|t| now.saturating_duration_since(**t) <= Duration::from_secs(1))
+            .count();
+        msgs::StreamStat {
+            name: name.to_owned(),
+            age_s: lock(&self.last)
+                .map_or(-1.0, |t| now.saturating_duration_since(t).as_secs_f64()),
+            rate_hz: last_s as f64,
+            received: self.received.load(Ordering::Relaxed) as i64,
+            malformed: self.malformed.load(Ordering::Relaxed) as i64,
+            dropped: self.dropped.load(Ordering::Relaxed) as i64,
+        }
+    }
+}
+
+/// A goal image.
+#[derive(Debug, Clone)]
+pub(super) struct Goal {
+    pub(super) id: i64,
+    pub(super) image: RgbImage,
+}
+
+/// The latest RGB frame, the odometry pose when it arrived, and its arrival time.
+#[derive(Debug, Clone)]
+pub(super) struct RgbSlot {
+    pub(super) image: RgbImage,
+    pub(super) pose: Option<Pose2>,
+    pub(super) at: Instant,
+}
+
+/// State shared between the bus handlers, the semantic loop, the robot link and the
+/// geometric loop.
+#[derive(Debug, Default)]
+pub(super) struct Shared {
+    pub(super) streams: [StreamCounters; 6],
+    /// Commands handed to the robot: LCM velocity commands, or Go2 requests written
+    /// (malformed: writes that failed).
+    pub(super) link: StreamCounters,
+    pub(super) rgb: Mutex<Option<RgbSlot>>,
+    pub(super) pose: Mutex<Option<Pose2>>,
+    pub(super) goal: Mutex<Option<Goal>>,
+    /// E-stops received so far: set by the bus thread the moment one arrives, read by the
+    /// geometric loop before every command.
+    pub(super) estops: AtomicU64,
+    /// Serial e-stop trips so far (the same fast path).
+    pub(super) serial_trips: AtomicU64,
+    /// Set when the runtime ends: the other threads finish.
+    pub(super) stop: AtomicBool,
+}
+
+impl Shared {
+    /// Counts a good message of `stream` and passes its event on. Operator input and goal
+    /// changes are rare and must not be lost: they wait for room in the queue (the geometric
+    /// loop drains it at every wake-up); sensor data is dropped instead when it is full.
+    pub(super) fn deliver(
+        &self,
+        stream: Stream,
+        at: Instant,
+        event: Option<Event>,
+        tx: &SyncSender<Event>,
+    ) {
+        let counters = &self.streams[stream as usize];
+        counters.good(at);
+        let lost = match event {
+            Some(e @ (Event::Operator(..) | Event::Goal(..))) => tx.send(e).is_err(),
+            Some(e) => matches!(tx.try_send(e), Err(TrySendError::Full(_))),
+            None => false,
+        };
+        if lost {
+            counters.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Passes a serial e-stop event on: a trip bumps the fast-path counter first.
+    pub(super) fn serial_estop(&self, e: EstopEvent, tx: &SyncSender<Event>) {
+        let n = match e {
+            EstopEvent::Tripped(_) => self.serial_trips.fetch_add(1, Ordering::SeqCst) + 1,
+            EstopEvent::Healthy(_) => 0,
+        };
+        // Rare and never to be lost: wait for room in the queue.
+        let _ = tx.send(Event::Estop(e, n));
+    }
+}
+
+/// What reaches the geometric loop.
+pub(super) enum Event {
+    /// A depth frame, its capture time (µs) and its arrival.
+    Depth(Box<DepthFrame>, i64, Instant),
+    /// Odometry and its arrival.
+    State(Pose2, Instant),
+    /// Operator input; e-stops carry their number in `Shared::estops`.
+    Operator(OperatorInput, String, u64),
+    /// A new goal: id and name.
+    Goal(i64, String),
+    /// Candidates and when their input was taken.
+    Candidates(Box<CandidateSet>, Instant),
+    /// The semantic module failed on a cycle.
+    SemanticError(String),
+    /// The serial e-stop; trips carry their number in `Shared::serial_trips`.
+    Estop(EstopEvent, u64),
+}
+
+/// `text`, cut to [`MAX_LABEL`] bytes on a character boundary.
+pub(super) fn label(text: String) -> String {
+    if text.len() <= MAX_LABEL {
+        return text;
+    }
+    let mut end = MAX_LABEL;
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}...", &text[..end])
+}
+
+/// The bus handlers: one per input channel of `cfg`.
+pub(super) fn subscriptions(
+    cfg: &BridgeConfig,
+    shared: &Arc<Shared>,
+    tx: &SyncSender<Event>,
+) -> Vec<Subscription> {
+    let ch = &cfg.lcm.channels;
+    let limits = &cfg.lcm.limits;
+    let handler =
+        |channel: &str, stream, limit, decode| handler(shared, tx, channel, stream, limit, decode);
+    vec![
+        handler(
+            &ch.depth,
+            Stream::Depth,
+            limits.depth_bytes,
+            Box::new(|m, at, _| {
+                let msg = msgs::DepthImage::decode(m)?;
+                let frame = convert::depth_frame(&msg)?;
+                Ok(Some(Event::Depth(Box::new(frame), msg.utime, at)))
+            }),
+        ),
+        handler(
+            &ch.rgb,
+            Stream::Rgb,
+            limits.rgb_bytes,
+            Box::new(|m, at, shared| {
+                let msg = msgs::RgbImage::decode(m)?;
+                let image = convert::rgb_image(&msg)?;
+                let pose = *lock(&shared.pose);
+                *lock(&shared.rgb) = Some(RgbSlot { image, pose, at });
+                Ok(None)
+            }),
+        ),
+        handler(
+            &ch.state,
+            Stream::State,
+            limits.small_bytes,
+            Box::new(|m, at, shared| {
+                let msg = msgs::RobotState::decode(m)?;
+                let pose = convert::pose(&msg)?;
+                *lock(&shared.pose) = Some(pose);
+                Ok(Some(Event::State(pose, at)))
+            }),
+        ),
+        handler(
+            &ch.goal,
+            Stream::Goal,
+            limits.goal_bytes,
+            Box::new(|m, _, shared| {
+                let msg = msgs::GoalSelection::decode(m)?;
+                // Senders repeat the current goal; only a new id is decoded and applied.
+                if lock(&shared.goal)
+                    .as_ref()
+                    .is_some_and(|g| g.id == msg.goal_id)
+                {
+                    return Ok(None);
+                }
+                let image = convert::rgb_image(&msg.image)?;
+                *lock(&shared.goal) = Some(Goal {
+                    id: msg.goal_id,
+                    image,
+                });
+                Ok(Some(Event::Goal(msg.goal_id, label(msg.name))))
+            }),
+        ),
+        handler(
+            &ch.operator,
+            Stream::Operator,
+            limits.small_bytes,
+            Box::new(|m, _, shared| {
+                let msg = msgs::OperatorCommand::decode(m)?;
+                let input = match msg.command {
+                    msgs::OperatorCommand::START => OperatorInput::Start,
+                    msgs::OperatorCommand::STOP => OperatorInput::Stop,
+                    msgs::OperatorCommand::ESTOP => OperatorInput::Estop,
+                    other => return Err(Malformed::UnknownOperatorCommand(other)),
+                };
+                let n = if input == OperatorInput::Estop {
+                    shared.estops.fetch_add(1, Ordering::SeqCst) + 1
+                } else {
+                    0
+                };
+                Ok(Some(Event::Operator(input, label(msg.source), n)))
+            }),
+        ),
+    ]
+}
+
+/// Decodes one packet into the event to pass on (if any).
+type Decode = Box<dyn Fn(&[u8], Instant, &Shared) -> Result<Option<Event>, Malformed> + Send>;
+
+fn handler(
+    shared: &Arc<Shared>,
+    tx: &SyncSender<Event>,
+    channel: &str,
+    stream: Stream,
+    limit: usize,
+    decode: Decode,
+) -> Subscription {
+    let shared = Arc::clone(shared);
+    let tx = tx.clone();
+    let name = STREAM_NAMES[stream as usize];
+    let mut last_warning: Option<Instant> = None;
+    Subscription::new(channel, move |bytes: &[u8], at: Instant| {
+        let counters = &shared.streams[stream as usize];
+        let result = if bytes.len() > limit {
+            Err(Malformed::TooLarge {
+                size: bytes.len(),
+                limit,
+            })
+        } else {
+            decode(bytes, at, &shared)
+        };
+        match result {
+            Ok(event) => shared.deliver(stream, at, event, &tx),
+            Err(why) => {
+                counters.malformed.fetch_add(1, Ordering::Relaxed);
+                if last_warning
+                    .is_none_or(|t| at.saturating_duration_since(t) > Duration::from_secs(1))
+                {
+                    tracing::warn!(stream = name, "dropped a malformed message: {why}");
+                    last_warning = Some(at);
+                }
+            }
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_are_truncated_on_a_character_boundary() {
+        assert_eq!(label("goal".into()), "goal");
+        let long = "é".repeat(100);
+        let l = label(long);
+        assert!(l.len() <= MAX_LABEL + 3 && l.ends_with("..."), "{l}");
+    }
+
+    #[test]
+    fn stream_stats_report_age_rate_and_counts() {
+        let c = StreamCounters::default();
+        let t0 = Instant::now();
+        for i in 0..10 {
+            c.good(t0 + Duration::from_millis(100 * i));
+        }
+        c.malformed.fetch_add(2, Ordering::Relaxed);
+        let s = c.stat("depth", t0 + Duration::from_millis(1000));
+        assert_eq!(s.received, 10);
+        assert_eq!(s.malformed, 2);
+        assert!((s.age_s - 0.1).abs() < 1e-9);
+        assert_eq!(s.rate_hz, 10.0);
+        let none = StreamCounters::default().stat("rgb", t0);
+        assert_eq!(none.age_s, -1.0);
+        // Past the 5 s rate window the age still counts from the last message.
+        let later = c.stat("depth", t0 + Duration::from_millis(20_900));
+        assert!((later.age_s - 20.0).abs() < 1e-9, "{}", later.age_s);
+        assert_eq!(later.rate_hz, 0.0);
+    }
+}

@@ -1,0 +1,323 @@
+//! The robot links: where the runtime's commands go, chosen by `[robot] link`.
+//!
+//! Every command the geometric loop decides goes out as `velocity_command_t` on
+//! `lcm.channels.command` (the bridge's record of what it commanded, which the console and
+//! the benchmarks read), and is then handed to the one [`RobotLink`] of the configuration:
+//!
+//! | `[robot] link` | link | what the robot gets |
+//! |---|---|---|
+//! | `lcm` | [`LcmCommandLink`] | the `velocity_command_t` itself (a driver on the robot reads it) |
+//! | `rc_command` | [`RcCommandLink`] | `rc_command_lcmt` sticks on `[robot.rc_command] channel` as well |
+//! | `go2` | [`Go2Link`] | the Go2's sport requests over DDS, sequenced by [`crate::go2link`] on a thread of its own, with SportModeState back as odometry |
+
+use std::sync::atomic::Ordering;
+use std::sync::mpsc::SyncSender;
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use semgeonav_core::control::Command;
+
+use super::RuntimeError;
+use super::inputs::{Event, Shared, Stream};
+use crate::clock::Clock;
+use crate::config::{BridgeConfig, Go2LinkConfig, LinkKind, RcCommandConfig};
+use crate::convert;
+use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
+use crate::msgs::{self, LcmMessage};
+use crate::safety::reason;
+use crate::sync::lock;
+use crate::transport::go2::{Go2Dds, RequestIds, resolve_networks};
+use crate::transport::lcm::Publisher;
+
+/// A command handed to the robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Commanded {
+    /// The velocity (zero while stopped).
+    pub command: Command,
+    /// The active stop reasons (0: running).
+    pub reasons: u32,
+    /// When it was decided.
+    pub at: Instant,
+}
+
+/// Where commands go on the robot.
+pub trait RobotLink: Send {
+    /// Hands `cmd` (just published as `velocity_command_t`) to the robot.
+    fn send(&mut self, cmd: Commanded) -> Result<(), RuntimeError>;
+    /// Ends the link after the exit stops (a link with a thread sends its last stop and
+    /// joins it).
+    fn close(&mut self) {}
+}
+
+/// Opens the link `cfg` names.
+pub(super) fn open(
+    cfg: &BridgeConfig,
+    publisher: &Publisher,
+    shared: &Arc<Shared>,
+    tx: &SyncSender<Event>,
+    clock: &Arc<dyn Clock>,
+) -> Result<Box<dyn RobotLink>, RuntimeError> {
+    Ok(match cfg.robot.link {
+        LinkKind::Lcm => Box::new(LcmCommandLink {
+            shared: Some(Arc::clone(shared)),
+        }),
+        LinkKind::RcCommand => Box::new(RcCommandLink {
+            cfg: cfg.robot.rc_command.clone(),
+            publisher: publisher.clone(),
+            shared: Some(Arc::clone(shared)),
+        }),
+        LinkKind::Go2 => Box::new(Go2Link::start(
+            &cfg.robot.go2,
+            cfg.runtime.command_hz,
+            Arc::clone(shared),
+            tx.clone(),
+            Arc::clone(clock),
+        )?),
+    })
+}
+
+/// The link for stop commands when the runtime cannot start: the LCM outputs only (a Go2
+/// link needs the runtime's thread; the Go2 stops on its own when Moves cease).
+pub(super) fn open_for_stops(cfg: &BridgeConfig, publisher: &Publisher) -> Box<dyn RobotLink> {
+    match cfg.robot.link {
+        LinkKind::RcCommand => Box::new(RcCommandLink {
+            cfg: cfg.robot.rc_command.clone(),
+            publisher: publisher.clone(),
+            shared: None,
+        }),
+        LinkKind::Lcm | LinkKind::Go2 => Box::new(LcmCommandLink { shared: None }),
+    }
+}
+
+/// `[robot] link = "lcm"`: the robot's driver reads `velocity_command_t`.
+pub struct LcmCommandLink {
+    shared: Option<Arc<Shared>>,
+}
+
+impl RobotLink for LcmCommandLink {
+    fn send(&mut self, cmd: Commanded) -> Result<(), RuntimeError> {
+        if let Some(s) = &self.shared {
+            s.link.good(cmd.at);
+        }
+        Ok(())
+    }
+}
+
+/// `[robot] link = "rc_command"`: each command also as walk-these-ways' `rc_command_lcmt`
+/// (a stop is all zeros: the stack's own joystick-released state).
+pub struct RcCommandLink {
+    cfg: RcCommandConfig,
+    publisher: Publisher,
+    shared: Option<Arc<Shared>>,
+}
+
+impl RobotLink for RcCommandLink {
+    fn send(&mut self, cmd: Commanded) -> Result<(), RuntimeError> {
+        let c = if cmd.reasons != 0 {
+            Command::STOP
+        } else {
+            cmd.command
+        };
+        let msg =
+            msgs::RcCommand::velocity(c.v, c.w, self.cfg.forward_scale_mps, self.cfg.yaw_scale_rps);
+        let bytes = msg.encode().map_err(|source| RuntimeError::Encode {
+            what: "rc_command",
+            source,
+        })?;
+        self.publisher.publish(&self.cfg.channel, bytes)?;
+        if let Some(s) = &self.shared {
+            s.link.good(cmd.at);
+        }
+        Ok(())
+    }
+}
+
+/// The latest command for the Go2 thread, and a wake-up for every new one.
+#[derive(Debug, Default)]
+struct CommandSlot {
+    latest: Mutex<Option<Commanded>>,
+    changed: Condvar,
+}
+
+/// `[robot] link = "go2"`: the Go2's sport service over DDS.
+///
+/// Every command period the sequencer's sport calls for the latest command go out over DDS,
+/// and SportModeState comes back as odometry (same checks and stream accounting as LCM
+/// odometry). Before the robot's request reader is matched nothing is sent (requests are
+/// volatile: they would be lost). A new stop wakes the thread at once. A command older than
+/// three periods (a stalled geometric loop) counts as a stop. On exit the last command (the
+/// exit stop) is sequenced once more, so StopMove is the final request.
+pub struct Go2Link {
+    slot: Arc<CommandSlot>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Go2Link {
+    fn start(
+        cfg: &Go2LinkConfig,
+        command_hz: f64,
+        shared: Arc<Shared>,
+        tx: SyncSender<Event>,
+        clock: Arc<dyn Clock>,
+    ) -> Result<Self, RuntimeError> {
+        // A network that is not on this computer is a configuration error: refuse to start.
+        let networks = resolve_networks(&cfg.networks)?;
+        let domain = cfg.domain_id;
+        let period = Duration::from_secs_f64(1.0 / command_hz);
+        let slot = Arc::new(CommandSlot::default());
+        let thread_slot = Arc::clone(&slot);
+        let thread = std::thread::Builder::new()
+            .name("go2-link".into())
+            .spawn(move || {
+                let mut dds: Option<Go2Dds> = None;
+                go2_loop(
+                    &mut dds,
+                    domain,
+                    &networks,
+                    period,
+                    &shared,
+                    &tx,
+                    &thread_slot,
+                    &*clock,
+                );
+            })
+            .map_err(RuntimeError::Thread)?;
+        Ok(Self {
+            slot,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl RobotLink for Go2Link {
+    fn send(&mut self, cmd: Commanded) -> Result<(), RuntimeError> {
+        *lock(&self.slot.latest) = Some(cmd);
+        self.slot.changed.notify_all();
+        Ok(())
+    }
+
+    fn close(&mut self) {
+        self.slot.changed.notify_all();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn go2_loop(
+    dds: &mut Option<Go2Dds>,
+    domain: u16,
+    networks: &[std::net::IpAddr],
+    period: Duration,
+    shared: &Shared,
+    tx: &SyncSender<Event>,
+    slot: &CommandSlot,
+    clock: &dyn Clock,
+) {
+    let start = clock.now();
+    let mut matched = false;
+    let mut ids = RequestIds::new();
+    let mut seq = Go2Sequencer::new(SequencerConfig::default());
+    let mut next = start;
+    let mut last_error: Option<Instant> = None;
+    let mut next_create = start;
+    let mut last_reasons = reason::SHUTDOWN;
+    loop {
+        let stopping = shared.stop.load(Ordering::SeqCst);
+        let now = clock.now();
+        if dds.is_none() && now >= next_create {
+            // A failed participant is retried once a second, not every period.
+            next_create = now + Duration::from_secs(1);
+            match Go2Dds::new(domain, networks) {
+                Ok(d) => *dds = Some(d),
+                Err(e) => {
+                    if last_error
+                        .is_none_or(|t| now.saturating_duration_since(t) > Duration::from_secs(5))
+                    {
+                        tracing::error!("Go2 DDS link: {e}");
+                        last_error = Some(now);
+                    }
+                }
+            }
+        }
+        if let Some(d) = dds.as_mut() {
+            if !matched && d.request_readers() > 0 {
+                matched = true;
+                tracing::info!("Go2 sport service matched");
+            }
+            let now = clock.now();
+            let latest = (*lock(&slot.latest)).unwrap_or(Commanded {
+                command: Command::STOP,
+                reasons: reason::SHUTDOWN,
+                at: now,
+            });
+            let mut reasons = latest.reasons;
+            last_reasons = reasons;
+            if now.saturating_duration_since(latest.at) > period * 3 {
+                reasons |= reason::ROBOT_LINK;
+            }
+            if matched {
+                let t = now.saturating_duration_since(start).as_secs_f64();
+                let mut calls = seq.step(t, latest.command, reasons);
+                let estop = reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0;
+                if stopping && !estop && !calls.contains(&SportCall::StopMove) {
+                    // The last request on exit is always an explicit stop.
+                    calls.push(SportCall::StopMove);
+                }
+                for call in calls {
+                    match call.request(ids.next_id()).and_then(|r| d.send(&r)) {
+                        Ok(()) => shared.link.good(clock.now()),
+                        Err(e) => {
+                            shared.link.malformed.fetch_add(1, Ordering::Relaxed);
+                            tracing::warn!("Go2 request {call:?}: {e}");
+                        }
+                    }
+                }
+            }
+            while let Some(state) = d.poll_state() {
+                seq.observe(
+                    now.saturating_duration_since(start).as_secs_f64(),
+                    state.mode,
+                );
+                let Ok(pose) = convert::sport_state_pose(&state) else {
+                    shared.streams[Stream::State as usize]
+                        .malformed
+                        .fetch_add(1, Ordering::Relaxed);
+                    continue;
+                };
+                let at = clock.now();
+                *lock(&shared.pose) = Some(pose);
+                shared.deliver(Stream::State, at, Some(Event::State(pose, at)), tx);
+            }
+        }
+        if stopping {
+            break;
+        }
+        next += period;
+        let now = clock.now();
+        if next <= now {
+            next = now;
+            continue;
+        }
+        // Sleep to the next period, but wake for a new stop reason: a stop goes out as soon
+        // as the geometric loop decides it, not a period later.
+        let mut guard = lock(&slot.latest);
+        loop {
+            let now = clock.now();
+            if now >= next || shared.stop.load(Ordering::SeqCst) {
+                break;
+            }
+            let reasons = guard.as_ref().map_or(reason::SHUTDOWN, |c| c.reasons);
+            if matched && reasons != last_reasons && reasons != 0 {
+                next = now;
+                break;
+            }
+            guard = match slot.changed.wait_timeout(guard, next - now) {
+                Ok((g, _)) => g,
+                Err(e) => e.into_inner().0,
+            };
+        }
+    }
+}

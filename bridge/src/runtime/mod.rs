@@ -1,0 +1,328 @@
+//! The bridge's runtime: a geometric safety loop on every depth frame and a semantic loop on
+//! the latest RGB frame, joined by bounded queues, with the safety monitor in front of every
+//! command.
+//!
+//! | module | concern |
+//! |---|---|
+//! | [`inputs`] | the LCM bus handlers (size limits, decoding, malformed counters), stream accounting, the state shared between the threads |
+//! | [`semantic`] | the semantic loop: the candidate source at `semantic.rate_hz` on the latest RGB frame |
+//! | [`geometric`] | the geometric loop: safety monitor, planner, command re-sends, deadlines, exit stops |
+//! | [`telemetry`] | the loop's state as `telemetry_t` |
+//! | [`link`] | the [`RobotLink`] of `[robot] link`: `velocity_command_t` only, `rc_command_lcmt`, or the Go2 over DDS |
+//!
+//! Threads: the LCM bus thread ([`crate::transport::lcm::LcmBus`]) runs the handlers; the
+//! semantic loop and (with `link = "go2"`) the Go2 link have a thread each; the geometric
+//! loop runs on the caller's thread in [`Runtime::run`]. Depth frames, odometry, operator
+//! input and goal changes reach the geometric loop through its queue (bounded,
+//! [`QUEUE`]); the latest RGB frame, pose and goal image wait in single slots.
+//!
+//! Time: every loop reads one [`Clock`] that the caller injects ([`Runtime::with_clock`];
+//! [`Runtime::new`] uses the system clock). The unit tests drive the loops step by step on a
+//! [`crate::clock::ManualClock`] and assert exact deadlines without sleeping.
+//!
+//! On shutdown (the flag given to [`Runtime::run`], set by SIGINT / SIGTERM) the loop sends
+//! `runtime.exit_stop_repeats` explicit stop commands and a last telemetry message.
+
+mod geometric;
+mod inputs;
+mod link;
+mod semantic;
+mod telemetry;
+
+#[cfg(test)]
+mod tests;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, SyncSender};
+use std::time::Instant;
+
+use semgeonav_core::control::Command;
+use semgeonav_core::geometry::Pose2;
+use semgeonav_core::planner::{Planner, Trajectory};
+use semgeonav_core::semantic::source::CandidateSource;
+use serde::Serialize;
+use thiserror::Error;
+
+pub use inputs::{LINK_STREAM, Stream};
+pub use link::{Commanded, Go2Link, LcmCommandLink, RcCommandLink, RobotLink};
+pub use semantic::RGB_MAX_AGE_S;
+
+use crate::clock::{Clock, SystemClock};
+use crate::config::BridgeConfig;
+use crate::msgs;
+use crate::transport::estop;
+use crate::transport::lcm::{Publisher, Subscription, TransportError};
+use geometric::Geometric;
+use inputs::{Event, Shared};
+use semantic::SemanticLoop;
+
+/// Depth of the geometric loop's queue.
+pub const QUEUE: usize = 64;
+/// Stops listed in the run summary (all are counted).
+pub const STOPS_KEPT: usize = 32;
+
+/// Runtime failures. When [`Runtime::run`] returns one, it has already tried to send the
+/// exit stops.
+#[derive(Debug, Error)]
+pub enum RuntimeError {
+    /// The transport failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// A message could not be encoded.
+    #[error("cannot encode the {what}")]
+    Encode {
+        /// Which message.
+        what: &'static str,
+        /// Why.
+        #[source]
+        source: msgs::CodecError,
+    },
+    /// The planner configuration was rejected.
+    #[error("planner")]
+    Planner(#[from] semgeonav_core::Error),
+    /// A thread could not be started.
+    #[error("cannot start a thread")]
+    Thread(#[source] std::io::Error),
+    /// The Go2 link's configuration (for example a network that is not on this computer).
+    #[error(transparent)]
+    Go2(#[from] crate::transport::go2::Go2Error),
+}
+
+/// Candidates from the semantic loop.
+#[derive(Debug, Clone)]
+struct CandidateSet {
+    trajectories: Vec<Trajectory>,
+    /// Odometry pose the candidates' frame is at (the pose when their RGB frame arrived).
+    pose: Pose2,
+    /// The goal they head for (-1: a source without goal images).
+    goal_id: i64,
+    distance: Option<f64>,
+    cycle_ms: f64,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RunSummary {
+    /// Depth frames received.
+    pub depth_frames: u64,
+    /// Depth frames skipped because a newer one was already queued.
+    pub depth_skipped: u64,
+    /// Frames the planner planned on.
+    pub frames_planned: u64,
+    /// Planner errors.
+    pub planner_errors: u64,
+    /// Velocity commands published.
+    pub commands: u64,
+    /// Times the robot was stopped after running.
+    pub stop_count: u64,
+    /// The reasons of the first [`STOPS_KEPT`] of them.
+    pub stops: Vec<String>,
+    /// Depth frame received -> command queued, milliseconds: median.
+    pub latency_p50_ms: f64,
+    /// The same, 99th percentile.
+    pub latency_p99_ms: f64,
+    /// Malformed packets per stream (depth, rgb, state, candidates, goal, operator).
+    pub malformed: [u64; 6],
+    /// Messages dropped because a queue was full.
+    pub dropped: u64,
+    /// Semantic cycles.
+    pub semantic_cycles: u64,
+    /// Mean semantic cycle, milliseconds.
+    pub semantic_mean_ms: f64,
+}
+
+/// A telemetry observer.
+pub type TelemetryHook = Box<dyn FnMut(&msgs::Telemetry) + Send>;
+
+/// Hooks the binary attaches to the geometric loop.
+#[derive(Default)]
+pub struct Hooks {
+    /// Called once the loops run (service readiness).
+    pub on_ready: Option<Box<dyn FnMut() + Send>>,
+    /// Called on every loop wake-up (service watchdog).
+    pub on_tick: Option<Box<dyn FnMut() + Send>>,
+    /// Called with every telemetry message published.
+    pub on_telemetry: Option<TelemetryHook>,
+}
+
+/// The runtime before it runs: configuration, candidate source, clock and the inputs' state.
+pub struct Runtime {
+    cfg: BridgeConfig,
+    source: Box<dyn CandidateSource + Send>,
+    shared: Arc<Shared>,
+    tx: SyncSender<Event>,
+    rx: Receiver<Event>,
+    clock: Arc<dyn Clock>,
+    epoch: Instant,
+}
+
+/// The loops of a runtime, built but not running: what [`Runtime::run`] starts threads for,
+/// and what unit tests step by hand.
+struct Loops {
+    geometric: Geometric,
+    semantic: SemanticLoop,
+}
+
+impl Runtime {
+    /// A runtime for `cfg` with candidates from `source`, on the system clock. A source that
+    /// needs RGB waits for a goal image.
+    pub fn new(
+        cfg: BridgeConfig,
+        source: Box<dyn CandidateSource + Send>,
+    ) -> Result<Self, RuntimeError> {
+        Self::with_clock(cfg, source, Arc::new(SystemClock))
+    }
+
+    /// A runtime whose loops read time from `clock`.
+    pub fn with_clock(
+        cfg: BridgeConfig,
+        source: Box<dyn CandidateSource + Send>,
+        clock: Arc<dyn Clock>,
+    ) -> Result<Self, RuntimeError> {
+        Planner::new(cfg.planner.clone())?;
+        let (tx, rx) = mpsc::sync_channel(QUEUE);
+        let epoch = clock.now();
+        Ok(Self {
+            cfg,
+            source,
+            shared: Arc::new(Shared::default()),
+            tx,
+            rx,
+            clock,
+            epoch,
+        })
+    }
+
+    /// The handlers for the bus: one per input channel.
+    pub fn subscriptions(&self) -> Vec<Subscription> {
+        inputs::subscriptions(&self.cfg, &self.shared, &self.tx)
+    }
+
+    /// Builds the loops and the robot link (which may start the Go2 link's thread).
+    fn loops(
+        cfg: &BridgeConfig,
+        source: Box<dyn CandidateSource + Send>,
+        publisher: Publisher,
+        shared: &Arc<Shared>,
+        tx: &SyncSender<Event>,
+        clock: &Arc<dyn Clock>,
+        epoch: Instant,
+    ) -> Result<Loops, RuntimeError> {
+        let needs_goal = source.needs_rgb();
+        let link = link::open(cfg, &publisher, shared, tx, clock)?;
+        let geometric = Geometric::new(
+            cfg,
+            publisher,
+            link,
+            Arc::clone(shared),
+            Arc::clone(clock),
+            epoch,
+            needs_goal,
+        )?;
+        let semantic = SemanticLoop::new(
+            source,
+            &cfg.semantic,
+            Arc::clone(shared),
+            tx.clone(),
+            Arc::clone(clock),
+        );
+        Ok(Loops {
+            geometric,
+            semantic,
+        })
+    }
+
+    /// Runs until `shutdown` is set, publishing through `publisher`.
+    pub fn run(
+        self,
+        publisher: Publisher,
+        shutdown: Arc<AtomicBool>,
+        mut hooks: Hooks,
+    ) -> Result<RunSummary, RuntimeError> {
+        let Runtime {
+            cfg,
+            source,
+            shared,
+            tx,
+            rx,
+            clock,
+            epoch,
+        } = self;
+        let estop = if cfg.estop.enabled {
+            let (shared, tx) = (Arc::clone(&shared), tx.clone());
+            let stop = Arc::new(AtomicBool::new(false));
+            let thread = estop::spawn(cfg.estop.clone(), Arc::clone(&stop), move |e| {
+                shared.serial_estop(e, &tx);
+            })
+            .map_err(RuntimeError::Thread)?;
+            Some((thread, stop))
+        } else {
+            None
+        };
+        let Loops {
+            mut geometric,
+            semantic,
+        } = Self::loops(&cfg, source, publisher, &shared, &tx, &clock, epoch)?;
+        drop(tx);
+        let semantic = std::thread::Builder::new()
+            .name("semantic".into())
+            .spawn(move || semantic.run())
+            .map_err(RuntimeError::Thread)?;
+        if let Some(f) = hooks.on_ready.as_mut() {
+            f();
+        }
+        tracing::info!(
+            mode = cfg.planner.mode.name(),
+            command_hz = cfg.runtime.command_hz,
+            link = ?cfg.robot.link,
+            "bridge running"
+        );
+        let result = geometric.run(&rx, &shutdown, &mut hooks);
+        shared.stop.store(true, Ordering::SeqCst);
+        geometric.link.close();
+        if let Some((thread, stop)) = estop {
+            stop.store(true, Ordering::SeqCst);
+            // Unblocks a reader waiting for room in the queue.
+            drop(rx);
+            let _ = thread.join();
+        }
+        let sem_stats = semantic.join().unwrap_or_default();
+        let mut summary = geometric.summary();
+        summary.semantic_cycles = sem_stats.0;
+        summary.semantic_mean_ms = sem_stats.1;
+        result.map(|()| summary)
+    }
+}
+
+/// Publishes `repeats` explicit stop commands with `reasons` on the configured command
+/// channel (and the rc_command output where configured): what the process sends when it
+/// cannot run at all (for example a model that does not load), so the robot is told to stop
+/// rather than left on its last command.
+pub fn send_stops(
+    cfg: &BridgeConfig,
+    publisher: &Publisher,
+    reasons: u32,
+    repeats: u32,
+) -> Result<(), RuntimeError> {
+    let clock = SystemClock;
+    let mut link = link::open_for_stops(cfg, publisher);
+    for seq in 0..repeats.max(1) {
+        geometric::publish_velocity(
+            cfg,
+            publisher,
+            clock.utime(),
+            i64::from(seq) + 1,
+            0,
+            Command::STOP,
+            reasons,
+        )?;
+        link.send(Commanded {
+            command: Command::STOP,
+            reasons,
+            at: clock.now(),
+        })?;
+        clock.sleep(std::time::Duration::from_millis(5));
+    }
+    Ok(())
+}

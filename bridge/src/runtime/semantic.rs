@@ -1,0 +1,175 @@
+//! The semantic loop: the candidate source at `semantic.rate_hz` on the latest RGB frame.
+//!
+//! Each cycle takes the newest RGB frame (no older than [`RGB_MAX_AGE_S`]) with the odometry
+//! pose it arrived at, and the goal image; a new goal resets the source. The candidates go
+//! to the geometric loop with that pose, so they are moved by odometry into whatever frame
+//! the robot is in when they are used. A slow model only makes candidates older: it never
+//! holds a command. The loop's thread runs at niceness `semantic.nice`.
+//!
+//! [`SemanticLoop::poll`] is one step on the injected clock (what the unit tests drive);
+//! [`SemanticLoop::run`] is the thread's loop around it.
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::sync::mpsc::{SyncSender, TrySendError};
+use std::time::{Duration, Instant};
+
+use semgeonav_core::image::RgbImage;
+use semgeonav_core::semantic::source::{CandidateSource, Observation};
+
+use super::CandidateSet;
+use super::inputs::{Event, RgbSlot, Shared, Stream};
+use crate::clock::Clock;
+use crate::config::SemanticConfig;
+use crate::sync::lock;
+
+/// RGB frames older than this are not used, seconds.
+pub const RGB_MAX_AGE_S: f64 = 1.0;
+/// The longest the thread sleeps at once, so it sees the end of the run soon.
+const NAP: Duration = Duration::from_millis(20);
+
+/// The loop's state.
+pub(super) struct SemanticLoop {
+    source: Box<dyn CandidateSource + Send>,
+    shared: Arc<Shared>,
+    tx: SyncSender<Event>,
+    clock: Arc<dyn Clock>,
+    period: Duration,
+    seed: u64,
+    nice: i32,
+    start: Instant,
+    next: Instant,
+    goal_id: Option<i64>,
+    goal_image: Option<RgbImage>,
+    cycles: u64,
+    total_ms: f64,
+}
+
+impl SemanticLoop {
+    pub(super) fn new(
+        mut source: Box<dyn CandidateSource + Send>,
+        cfg: &SemanticConfig,
+        shared: Arc<Shared>,
+        tx: SyncSender<Event>,
+        clock: Arc<dyn Clock>,
+    ) -> Self {
+        let now = clock.now();
+        source.reset(cfg.seed);
+        Self {
+            source,
+            shared,
+            tx,
+            clock,
+            period: Duration::from_secs_f64(1.0 / cfg.rate_hz),
+            seed: cfg.seed,
+            nice: cfg.nice,
+            start: now,
+            next: now,
+            goal_id: None,
+            goal_image: None,
+            cycles: 0,
+            total_ms: 0.0,
+        }
+    }
+
+    /// Runs a cycle if one is due now; returns when the next one is due.
+    pub(super) fn poll(&mut self) -> Instant {
+        let now = self.clock.now();
+        if now < self.next {
+            return self.next;
+        }
+        self.next = (self.next + self.period).max(now);
+        if let Some(event) = self.cycle(now)
+            && let Err(TrySendError::Full(_)) = self.tx.try_send(event)
+        {
+            self.shared.streams[Stream::Candidates as usize]
+                .dropped
+                .fetch_add(1, Ordering::Relaxed);
+        }
+        self.next
+    }
+
+    /// One cycle at `now`: the candidates (or the error) to post, none without inputs.
+    fn cycle(&mut self, now: Instant) -> Option<Event> {
+        let needs_rgb = self.source.needs_rgb();
+        // The candidates' frame is the robot's pose when their input was taken, and their
+        // age counts from then.
+        let (rgb, pose, taken) = if needs_rgb {
+            let slot = lock(&self.shared.rgb).clone();
+            match slot {
+                Some(RgbSlot {
+                    image,
+                    pose: Some(pose),
+                    at,
+                }) if now.saturating_duration_since(at).as_secs_f64() <= RGB_MAX_AGE_S => {
+                    (Some(image), pose, at)
+                }
+                _ => return None,
+            }
+        } else {
+            let pose = (*lock(&self.shared.pose))?;
+            (None, pose, now)
+        };
+        if needs_rgb {
+            let goal = lock(&self.shared.goal).clone()?;
+            if self.goal_id != Some(goal.id) {
+                self.source.reset(self.seed ^ goal.id as u64);
+                self.goal_id = Some(goal.id);
+                self.goal_image = Some(goal.image);
+            }
+        }
+        let obs = Observation {
+            time_s: now.saturating_duration_since(self.start).as_secs_f64(),
+            pose,
+            rgb: rgb.as_ref(),
+            goal_image: self.goal_image.as_ref(),
+        };
+        let t0 = self.clock.now();
+        let result = self.source.propose(&obs);
+        let cycle_ms = self.clock.now().saturating_duration_since(t0).as_secs_f64() * 1e3;
+        self.cycles += 1;
+        self.total_ms += cycle_ms;
+        Some(match result {
+            Ok(trajectories) => Event::Candidates(
+                Box::new(CandidateSet {
+                    trajectories,
+                    pose,
+                    goal_id: self.goal_id.unwrap_or(-1),
+                    distance: self.source.goal_distance(),
+                    cycle_ms,
+                }),
+                taken,
+            ),
+            Err(e) => Event::SemanticError(format!("{e:#}")),
+        })
+    }
+
+    /// The thread's loop, until the runtime ends: (cycles, mean cycle in ms).
+    pub(super) fn run(mut self) -> (u64, f64) {
+        // Linux niceness is per thread: this one yields to the geometric loop.
+        if self.nice != 0 {
+            let tid = rustix::thread::gettid();
+            if let Err(e) = rustix::process::setpriority_process(Some(tid), self.nice) {
+                tracing::warn!("cannot lower the semantic thread's priority: {e}");
+            }
+        }
+        while !self.shared.stop.load(Ordering::SeqCst) {
+            let next = self.poll();
+            let now = self.clock.now();
+            if next > now {
+                self.clock.sleep((next - now).min(NAP));
+            }
+        }
+        self.stats()
+    }
+
+    /// (cycles, mean cycle in ms).
+    pub(super) fn stats(&self) -> (u64, f64) {
+        let mean = if self.cycles > 0 {
+            self.total_ms / self.cycles as f64
+        } else {
+            0.0
+        };
+        (self.cycles, mean)
+    }
+}

@@ -1,0 +1,110 @@
+//! Telemetry: the geometric loop's state as one `telemetry_t` (state, stop reasons, risk,
+//! candidates with their cost terms, the command, pose, goal, stream statistics, latency and
+//! the recent events), for the operator console and the logs.
+
+use std::time::Instant;
+
+use semgeonav_core::control::Command;
+
+use super::geometric::Geometric;
+use super::inputs::{LINK_STREAM, STREAM_NAMES};
+use crate::msgs;
+use crate::safety::reason;
+
+impl Geometric {
+    /// The telemetry message at `now` (numbered: each call is one message).
+    pub(super) fn telemetry(&mut self, now: Instant) -> msgs::Telemetry {
+        self.telemetry_seq += 1;
+        let risk = &self.last.risk;
+        let state = if self.reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0 {
+            msgs::Telemetry::STATE_ESTOP
+        } else if self.reasons == 0 {
+            msgs::Telemetry::STATE_RUNNING
+        } else if self.was_running {
+            msgs::Telemetry::STATE_STOPPED
+        } else {
+            msgs::Telemetry::STATE_IDLE
+        };
+        let f32s = |t: &[semgeonav_core::Vec2], x: bool| -> Vec<f32> {
+            t.iter().map(|p| if x { p.x } else { p.y } as f32).collect()
+        };
+        let (candidates, selected) = match &self.last.output {
+            Some(out) => (
+                out.candidates
+                    .iter()
+                    .map(|c| msgs::Candidate {
+                        index: c.index as i32,
+                        input_x: f32s(&c.reshaped, true),
+                        input_y: f32s(&c.reshaped, false),
+                        refined_x: f32s(&c.refined, true),
+                        refined_y: f32s(&c.refined, false),
+                        collision: c.cost.collision,
+                        smoothness: c.cost.smoothness,
+                        deviation: c.cost.deviation,
+                        progress: c.cost.progress,
+                        clearance: c.cost.clearance,
+                        total: c.cost.total,
+                        min_clearance_m: if c.cost.min_clearance_m.is_finite() {
+                            c.cost.min_clearance_m
+                        } else {
+                            -1.0
+                        },
+                        iterations: c.iterations as i32,
+                    })
+                    .collect(),
+                out.selected as i32,
+            ),
+            None => (Vec::new(), -1),
+        };
+        let pose = self.pose.unwrap_or_default();
+        let (p50, p99) = self.latency();
+        let cmd = if self.reasons != 0 {
+            Command::STOP
+        } else {
+            self.command
+        };
+        msgs::Telemetry {
+            utime: self.clock.utime(),
+            seq: self.telemetry_seq,
+            state,
+            planner_mode: self.cfg.planner.mode.name().to_owned(),
+            stop_reasons: self.reasons as i32,
+            latched_reasons: self.safety.latched() as i32,
+            ttc_s: risk.ttc_s.unwrap_or(-1.0),
+            center_m: risk.depths.center.unwrap_or(-1.0),
+            left_m: risk.depths.left.unwrap_or(-1.0),
+            right_m: risk.depths.right.unwrap_or(-1.0),
+            approach_speed_mps: risk.approach_speed_mps.unwrap_or(0.0),
+            emergency: risk.emergency,
+            suppress_left: risk.suppress_left,
+            suppress_right: risk.suppress_right,
+            blind: risk.blind,
+            v: cmd.v,
+            w: cmd.w,
+            selected,
+            candidates,
+            points_x: self.last.points.iter().map(|p| p[0] as f32).collect(),
+            points_y: self.last.points.iter().map(|p| p[1] as f32).collect(),
+            x: pose.x,
+            y: pose.y,
+            yaw: pose.yaw,
+            goal_id: self.goal.as_ref().map_or(-1, |g| g.0),
+            goal_name: self.goal.as_ref().map(|g| g.1.clone()).unwrap_or_default(),
+            goal_distance: self
+                .candidates
+                .as_ref()
+                .and_then(|c| c.distance)
+                .unwrap_or(-1.0),
+            streams: STREAM_NAMES
+                .iter()
+                .zip(&self.shared.streams)
+                .map(|(n, s)| s.stat(n, now))
+                .chain(std::iter::once(self.shared.link.stat(LINK_STREAM, now)))
+                .collect(),
+            latency_p50_ms: p50,
+            latency_p99_ms: p99,
+            semantic_cycle_ms: self.candidates.as_ref().map_or(-1.0, |c| c.cycle_ms),
+            events: self.events.iter().cloned().collect(),
+        }
+    }
+}

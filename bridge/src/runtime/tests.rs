@@ -1,0 +1,492 @@
+//! The runtime's loops on a manual clock: every input goes in through the bus handlers, the
+//! loops are woken exactly when their threads would wake, and the commands are read from an
+//! in-memory publisher with the time they went out. No test sleeps.
+
+use std::sync::mpsc::Receiver;
+use std::time::Duration;
+
+use semgeonav_core::Vec2;
+use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
+use semgeonav_core::semantic::source::{Observation, SourceError};
+
+use super::*;
+use crate::clock::ManualClock;
+use crate::config::LinkKind;
+use crate::convert;
+use crate::msgs::LcmMessage;
+use crate::safety::reason;
+use crate::transport::estop::{EstopEvent, Trip};
+use crate::transport::lcm::Outgoing;
+
+/// Eight straight candidates, no RGB needed.
+struct Straight;
+
+impl CandidateSource for Straight {
+    fn name(&self) -> &str {
+        "straight"
+    }
+    fn needs_rgb(&self) -> bool {
+        false
+    }
+    fn reset(&mut self, _seed: u64) {}
+    fn propose(&mut self, _obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
+        Ok((0..8)
+            .map(|k| {
+                (1..=8)
+                    .map(|j| Vec2::new(0.2 * j as f64, 0.01 * (k as f64 - 3.5)))
+                    .collect()
+            })
+            .collect())
+    }
+}
+
+const FRAME: Duration = Duration::from_micros(33_333);
+
+/// The runtime's loops, stepped by hand on a manual clock.
+struct Harness {
+    clock: ManualClock,
+    cfg: BridgeConfig,
+    subs: Vec<Subscription>,
+    shared: Arc<Shared>,
+    tx: SyncSender<Event>,
+    rx: Receiver<Event>,
+    loops: Loops,
+    hooks: Hooks,
+    out: Receiver<Outgoing>,
+    /// Everything published so far, with the clock's time when it went out.
+    sent: Vec<(Outgoing, Duration)>,
+    semantic_next: Instant,
+    seq: i64,
+}
+
+impl Harness {
+    fn new(require_start: bool) -> Self {
+        let mut cfg = BridgeConfig::default();
+        cfg.runtime.require_start = require_start;
+        Self::with(cfg)
+    }
+
+    fn with(cfg: BridgeConfig) -> Self {
+        Self::with_source(cfg, Box::new(Straight))
+    }
+
+    fn with_source(cfg: BridgeConfig, source: Box<dyn CandidateSource + Send>) -> Self {
+        let clock = ManualClock::new(1_700_000_000_000_000);
+        let rt = Runtime::with_clock(cfg.clone(), source, Arc::new(clock.clone())).unwrap();
+        let subs = rt.subscriptions();
+        let (publisher, out) = Publisher::in_memory();
+        let Runtime {
+            source,
+            shared,
+            tx,
+            rx,
+            clock: dyn_clock,
+            epoch,
+            ..
+        } = rt;
+        let mut loops =
+            Runtime::loops(&cfg, source, publisher, &shared, &tx, &dyn_clock, epoch).unwrap();
+        let mut hooks = Hooks::default();
+        loops.geometric.begin(&mut hooks).unwrap();
+        let semantic_next = clock.now();
+        let mut h = Self {
+            clock,
+            cfg,
+            subs,
+            shared,
+            tx,
+            rx,
+            loops,
+            hooks,
+            out,
+            sent: Vec::new(),
+            semantic_next,
+            seq: 0,
+        };
+        h.collect();
+        h
+    }
+
+    fn now(&self) -> Duration {
+        self.clock.elapsed()
+    }
+
+    fn collect(&mut self) {
+        let t = self.now();
+        self.sent.extend(self.out.try_iter().map(|o| (o, t)));
+    }
+
+    fn feed(&mut self, channel: &str, bytes: &[u8]) {
+        let at = self.clock.now();
+        let sub = self.subs.iter_mut().find(|s| s.channel == channel).unwrap();
+        (sub.handler)(bytes, at);
+    }
+
+    /// What both loops' threads would do at the current time.
+    fn pump(&mut self) {
+        if self.clock.now() >= self.semantic_next {
+            self.semantic_next = self.loops.semantic.poll();
+        }
+        let batch: Vec<Event> = self.rx.try_iter().collect();
+        self.loops.geometric.step(batch, &mut self.hooks).unwrap();
+        self.collect();
+    }
+
+    /// Moves the clock to `until` (since the start), waking the loops at every instant their
+    /// threads would wake on the way.
+    fn run_until(&mut self, until: Duration) {
+        loop {
+            let now = self.clock.now();
+            let wake = self
+                .loops
+                .geometric
+                .next_wake(now)
+                .min(self.semantic_next)
+                .max(now);
+            let wake_at = wake - self.clock.start();
+            if wake_at > until {
+                break;
+            }
+            self.clock.set_elapsed(wake_at);
+            self.pump();
+            if wake == now && self.clock.now() == now {
+                // Due now and done: the next wake-up is later.
+                if self.loops.geometric.next_wake(now) <= now && self.semantic_next <= now {
+                    break;
+                }
+            }
+        }
+        self.clock.set_elapsed(until);
+        self.pump();
+    }
+
+    /// One depth frame (a far wall: no obstacle in range) and one odometry state; the frame's
+    /// capture time.
+    fn frame(&mut self) -> i64 {
+        let state = msgs::RobotState::default().encode().unwrap();
+        let ch = self.cfg.lcm.channels.state.clone();
+        self.feed(&ch, &state);
+        self.seq += 1;
+        let intr = Intrinsics {
+            width: 80,
+            height: 60,
+            fx: 48.0,
+            fy: 48.0,
+            cx: 40.0,
+            cy: 30.0,
+        };
+        let utime = 1_000_000 + self.seq * 33_333;
+        let frame =
+            DepthFrame::new(vec![8000; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
+        let bytes = convert::depth_message(&frame, utime, self.seq)
+            .encode()
+            .unwrap();
+        let ch = self.cfg.lcm.channels.depth.clone();
+        self.feed(&ch, &bytes);
+        self.pump();
+        utime
+    }
+
+    /// 30 Hz frames for `secs`; the last frame's capture time.
+    fn run_frames(&mut self, secs: f64) -> i64 {
+        let end = self.now() + Duration::from_secs_f64(secs);
+        let mut last = 0;
+        while self.now() + FRAME <= end {
+            let next = self.now() + FRAME;
+            self.run_until(next);
+            last = self.frame();
+        }
+        last
+    }
+
+    fn operator(&mut self, command: i8) {
+        let msg = msgs::OperatorCommand {
+            utime: 0,
+            command,
+            source: "test".into(),
+        };
+        let ch = self.cfg.lcm.channels.operator.clone();
+        self.feed(&ch, &msg.encode().unwrap());
+    }
+
+    /// The velocity commands sent since the last call, with when they went out.
+    fn commands(&mut self) -> Vec<(msgs::VelocityCommand, Duration)> {
+        let ch = self.cfg.lcm.channels.command.clone();
+        std::mem::take(&mut self.sent)
+            .into_iter()
+            .filter(|(o, _)| o.channel == ch)
+            .map(|(o, t)| (msgs::VelocityCommand::decode(&o.bytes).unwrap(), t))
+            .collect()
+    }
+
+    fn moving(cmds: &[(msgs::VelocityCommand, Duration)]) -> bool {
+        cmds.iter().any(|(c, _)| !c.stop && c.v > 0.05)
+    }
+
+    fn finish(mut self) -> RunSummary {
+        self.loops.geometric.finish(&mut self.hooks).unwrap();
+        self.collect();
+        self.loops.geometric.summary()
+    }
+}
+
+#[test]
+fn stale_depth_stops_exactly_at_the_deadline_and_recovery_waits_for_a_fresh_plan() {
+    let mut h = Harness::new(false);
+    h.run_frames(1.5);
+    assert!(Harness::moving(&h.commands()), "moving before the stall");
+    let last_frame = h.now();
+    h.run_until(last_frame + Duration::from_millis(600));
+    let stalled = h.commands();
+    let deadline = last_frame + Duration::from_secs_f64(h.cfg.safety.depth_timeout_s);
+    // Re-sends at the command rate keep going until the deadline, then the stop goes out
+    // the moment the loop wakes just past it.
+    assert!(
+        stalled
+            .iter()
+            .filter(|(_, t)| *t < deadline)
+            .all(|(c, _)| !c.stop),
+        "{stalled:?}"
+    );
+    let (first_stop, at) = stalled.iter().find(|(c, _)| c.stop).unwrap();
+    assert!(first_stop.stop_reasons as u32 & reason::DEPTH_STALE != 0);
+    let late = at.as_secs_f64() - deadline.as_secs_f64();
+    assert!(
+        (late - geometric::DEADLINE_MARGIN.as_secs_f64()).abs() < 2e-6,
+        "the stop went out {late} s after the deadline"
+    );
+    // Between frames the command is re-sent at exactly runtime.command_hz.
+    let before: Vec<Duration> = stalled
+        .iter()
+        .filter(|(_, t)| *t < deadline)
+        .map(|(_, t)| *t)
+        .collect();
+    let period = 1.0 / h.cfg.runtime.command_hz;
+    for pair in before.windows(2) {
+        let gap = (pair[1] - pair[0]).as_secs_f64();
+        assert!((gap - period).abs() < 1e-6, "re-send gap {gap}");
+    }
+    // Depth returns: no command planned before the stall goes out again; the first moving
+    // command is planned on a frame sent after the stall.
+    let first_fresh = h.frame();
+    h.run_frames(0.5);
+    let first_moving = h
+        .commands()
+        .into_iter()
+        .find(|(c, _)| !c.stop && (c.v != 0.0 || c.w != 0.0))
+        .map(|(c, _)| c)
+        .expect("moving again");
+    assert!(first_moving.depth_utime >= first_fresh, "{first_moving:?}");
+    let summary = h.finish();
+    assert_eq!(summary.stop_count, 1);
+    assert_eq!(summary.stops[0], "depth stale");
+}
+
+/// Straight candidates for `good` cycles, then errors.
+struct Failing {
+    good: usize,
+}
+
+impl CandidateSource for Failing {
+    fn name(&self) -> &str {
+        "failing"
+    }
+    fn needs_rgb(&self) -> bool {
+        false
+    }
+    fn reset(&mut self, _seed: u64) {}
+    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
+        if self.good == 0 {
+            return Err(SourceError::MissingInput {
+                source_name: "failing",
+                input: "a working model",
+            });
+        }
+        self.good -= 1;
+        Straight.propose(obs)
+    }
+}
+
+#[test]
+fn candidates_go_stale_exactly_at_their_deadline() {
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    // 8 good cycles at 4 Hz, then errors; the depth and odometry keep coming.
+    let mut h = Harness::with_source(cfg, Box::new(Failing { good: 8 }));
+    h.run_frames(4.0);
+    let cmds = h.commands();
+    assert!(Harness::moving(&cmds));
+    // No odometry before the first frame: the first good cycle is at 0.25 s, the 8th at 2 s.
+    let last_good = Duration::from_secs(2);
+    let deadline = last_good + Duration::from_secs_f64(h.cfg.safety.candidates_timeout_s);
+    let moved = cmds.iter().position(|(c, _)| !c.stop).expect("moving");
+    let (stop, at) = cmds[moved..].iter().find(|(c, _)| c.stop).expect("stopped");
+    assert_eq!(
+        stop.stop_reasons as u32,
+        reason::CANDIDATES_STALE,
+        "{stop:?}"
+    );
+    let late = at.as_secs_f64() - deadline.as_secs_f64();
+    assert!(
+        (late - geometric::DEADLINE_MARGIN.as_secs_f64()).abs() < 2e-6,
+        "stopped {late} s after the deadline"
+    );
+    assert!(
+        cmds[moved..]
+            .iter()
+            .filter(|(_, t)| *t < deadline)
+            .all(|(c, _)| !c.stop),
+        "running until the deadline"
+    );
+    let summary = h.finish();
+    assert_eq!(summary.stops, ["candidates stale"]);
+}
+
+#[test]
+fn estop_goes_out_with_the_next_command_and_latches_until_start() {
+    let mut h = Harness::new(true);
+    h.run_frames(0.5);
+    assert!(h.commands().iter().all(|(c, _)| c.stop), "not started");
+    h.operator(msgs::OperatorCommand::START);
+    h.run_frames(1.0);
+    assert!(Harness::moving(&h.commands()));
+    h.operator(msgs::OperatorCommand::ESTOP);
+    h.pump();
+    // The first command after the e-stop arrived is a stop that names it.
+    let cmds = h.commands();
+    let (first, _) = cmds.first().expect("a command at once");
+    assert!(
+        first.stop && first.stop_reasons as u32 & reason::ESTOP != 0,
+        "{first:?}"
+    );
+    h.run_frames(0.5);
+    assert!(h.commands().iter().all(|(c, _)| c.stop), "latched");
+    h.operator(msgs::OperatorCommand::START);
+    h.run_frames(1.0);
+    assert!(Harness::moving(&h.commands()), "re-armed");
+    let summary = h.finish();
+    assert_eq!(summary.malformed, [0; 6]);
+}
+
+#[test]
+fn the_serial_estop_stops_latches_and_rearms_only_while_healthy() {
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    cfg.estop.enabled = true;
+    let mut h = Harness::with(cfg);
+    h.run_frames(0.6);
+    let before = h.commands();
+    assert!(
+        before.iter().all(|(c, _)| c.stop),
+        "no motion before the first heartbeat"
+    );
+    assert!(
+        before
+            .iter()
+            .any(|(c, _)| c.stop_reasons as u32 & reason::SERIAL_ESTOP != 0)
+    );
+    // The heartbeat arrives: the unhealthy start is not a latched trip.
+    h.shared
+        .serial_estop(EstopEvent::Healthy(true), &h.tx.clone());
+    h.run_frames(1.2);
+    assert!(Harness::moving(&h.commands()), "moving");
+    // A trip stops the very next command.
+    h.shared
+        .serial_estop(EstopEvent::Tripped(Trip::HeartbeatLost), &h.tx.clone());
+    h.shared
+        .serial_estop(EstopEvent::Healthy(false), &h.tx.clone());
+    h.pump();
+    let cmds = h.commands();
+    let (first, _) = cmds.first().expect("a command at once");
+    assert!(first.stop && first.stop_reasons as u32 & reason::SERIAL_ESTOP != 0);
+    // START while unhealthy does not re-arm.
+    h.operator(msgs::OperatorCommand::START);
+    h.run_frames(0.3);
+    assert!(
+        h.commands().iter().all(|(c, _)| c.stop),
+        "not re-armed while unhealthy"
+    );
+    // Healthy again, but the trip is latched until START.
+    h.shared
+        .serial_estop(EstopEvent::Healthy(true), &h.tx.clone());
+    h.run_frames(0.6);
+    assert!(h.commands().iter().all(|(c, _)| c.stop), "latched");
+    h.operator(msgs::OperatorCommand::START);
+    h.run_frames(1.0);
+    assert!(Harness::moving(&h.commands()), "re-armed");
+    h.finish();
+}
+
+#[test]
+fn the_rc_command_link_mirrors_every_command_as_sticks() {
+    let mut cfg = BridgeConfig::default();
+    cfg.robot.link = LinkKind::RcCommand;
+    cfg.robot.rc_command.forward_scale_mps = 0.8;
+    cfg.robot.rc_command.yaw_scale_rps = 2.0;
+    cfg.runtime.require_start = false;
+    let mut h = Harness::with(cfg.clone());
+    h.run_frames(1.5);
+    let summary_sent = {
+        let mut hh = h;
+        hh.loops.geometric.finish(&mut hh.hooks).unwrap();
+        hh.collect();
+        hh.sent
+    };
+    let (command, rc) = (&cfg.lcm.channels.command, &cfg.robot.rc_command.channel);
+    let out: Vec<Outgoing> = summary_sent
+        .into_iter()
+        .map(|(o, _)| o)
+        .filter(|o| o.channel == *command || o.channel == *rc)
+        .collect();
+    // Each velocity command is followed by its rc_command_lcmt.
+    assert!(out.len() > 40, "{}", out.len());
+    assert_eq!(out.len() % 2, 0);
+    let mut moving = 0;
+    for pair in out.chunks(2) {
+        assert_eq!((&pair[0].channel, &pair[1].channel), (command, rc));
+        let c = msgs::VelocityCommand::decode(&pair[0].bytes).unwrap();
+        let r = msgs::RcCommand::decode(&pair[1].bytes).unwrap();
+        assert_eq!(r, msgs::RcCommand::velocity(c.v, c.w, 0.8, 2.0));
+        assert!((f64::from(r.left_stick[1]) * 0.8 - c.v).abs() < 1e-6);
+        assert!((-f64::from(r.right_stick[0]) * 2.0 - c.w).abs() < 1e-6);
+        moving += usize::from(c.v > 0.05);
+    }
+    assert!(moving > 10, "the robot was driven: {moving}");
+    // The exit stops are released sticks.
+    let last = msgs::RcCommand::decode(&out[out.len() - 1].bytes).unwrap();
+    assert_eq!(last, msgs::RcCommand::default());
+}
+
+#[test]
+fn telemetry_goes_out_at_its_rate_and_at_every_change_of_the_stop_reasons() {
+    let mut h = Harness::new(true);
+    h.run_frames(2.0);
+    let ch = h.cfg.lcm.channels.telemetry.clone();
+    // From 0.5 s on the stop reasons no longer change (streams up, not started).
+    let times: Vec<Duration> = h
+        .sent
+        .iter()
+        .filter(|(o, t)| o.channel == ch && *t >= Duration::from_millis(500))
+        .map(|(_, t)| *t)
+        .collect();
+    assert_eq!(times.len(), 15, "{times:?}");
+    let period = 1.0 / h.cfg.runtime.telemetry_hz;
+    // Stopped throughout (not started): only the rate, exactly.
+    for pair in times.windows(2) {
+        let gap = (pair[1] - pair[0]).as_secs_f64();
+        assert!((gap - period).abs() < 1e-6, "gap {gap}: {times:?}");
+    }
+    h.sent.clear();
+    h.operator(msgs::OperatorCommand::START);
+    h.pump();
+    let at_once = h.sent.iter().filter(|(o, _)| o.channel == ch).count();
+    assert!(at_once >= 1, "telemetry at the change to running");
+}
+
+#[test]
+fn percentiles_pick_nearest_ranks() {
+    let v: Vec<f64> = (1..=100).map(f64::from).collect();
+    assert_eq!(geometric::percentile(&v, 0.5), 51.0);
+    assert_eq!(geometric::percentile(&v, 0.99), 99.0);
+    assert_eq!(geometric::percentile(&[], 0.5), 0.0);
+}

@@ -1,0 +1,190 @@
+//! The runtime's Go2 link against a robot-side DDS endpoint on loopback, in real time: the
+//! runtime runs on its own thread with the system clock, depth frames go in through its bus
+//! handlers, and the endpoint plays the robot (odometry out, requests in).
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use semgeonav_bridge::config::{BridgeConfig, LinkKind};
+use semgeonav_bridge::convert;
+use semgeonav_bridge::msgs::{self, LcmMessage};
+use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime, RuntimeError};
+use semgeonav_bridge::transport::lcm::{Outgoing, Publisher, Subscription};
+use semgeonav_core::Vec2;
+use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
+use semgeonav_core::planner::Trajectory;
+use semgeonav_core::semantic::source::{CandidateSource, Observation, SourceError};
+
+/// Eight straight candidates, no RGB needed.
+struct Straight;
+
+impl CandidateSource for Straight {
+    fn name(&self) -> &str {
+        "straight"
+    }
+    fn needs_rgb(&self) -> bool {
+        false
+    }
+    fn reset(&mut self, _seed: u64) {}
+    fn propose(&mut self, _obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
+        Ok((0..8)
+            .map(|k| {
+                (1..=8)
+                    .map(|j| Vec2::new(0.2 * j as f64, 0.01 * (k as f64 - 3.5)))
+                    .collect()
+            })
+            .collect())
+    }
+}
+
+/// The runtime on its own thread, fed through its bus handlers.
+struct Harness {
+    subs: Vec<Subscription>,
+    _out: Receiver<Outgoing>,
+    shutdown: Arc<AtomicBool>,
+    thread: Option<JoinHandle<Result<RunSummary, RuntimeError>>>,
+    cfg: BridgeConfig,
+    seq: i64,
+}
+
+impl Harness {
+    fn with(cfg: BridgeConfig) -> Self {
+        let rt = Runtime::new(cfg.clone(), Box::new(Straight)).unwrap();
+        let subs = rt.subscriptions();
+        let (publisher, out) = Publisher::in_memory();
+        let shutdown = Arc::new(AtomicBool::new(false));
+        let flag = Arc::clone(&shutdown);
+        let thread = std::thread::spawn(move || rt.run(publisher, flag, Hooks::default()));
+        Self {
+            subs,
+            _out: out,
+            shutdown,
+            thread: Some(thread),
+            cfg,
+            seq: 0,
+        }
+    }
+
+    fn feed(&mut self, channel: &str, bytes: &[u8]) {
+        let sub = self.subs.iter_mut().find(|s| s.channel == channel).unwrap();
+        (sub.handler)(bytes, Instant::now());
+    }
+
+    /// One depth frame without odometry (odometry comes over DDS).
+    fn frame_depth_only(&mut self) {
+        self.seq += 1;
+        let intr = Intrinsics {
+            width: 80,
+            height: 60,
+            fx: 48.0,
+            fy: 48.0,
+            cx: 40.0,
+            cy: 30.0,
+        };
+        let frame =
+            DepthFrame::new(vec![8000; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
+        let bytes = convert::depth_message(&frame, 1_000_000 + self.seq * 33_333, self.seq)
+            .encode()
+            .unwrap();
+        let ch = self.cfg.lcm.channels.depth.clone();
+        self.feed(&ch, &bytes);
+    }
+
+    fn operator(&mut self, command: i8) {
+        let msg = msgs::OperatorCommand {
+            utime: 0,
+            command,
+            source: "test".into(),
+        };
+        let ch = self.cfg.lcm.channels.operator.clone();
+        self.feed(&ch, &msg.encode().unwrap());
+    }
+
+    fn stop(mut self) -> RunSummary {
+        self.shutdown.store(true, Ordering::SeqCst);
+        self.thread.take().unwrap().join().unwrap().unwrap()
+    }
+}
+
+#[test]
+fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
+    use semgeonav_bridge::transport::go2::{Go2Endpoint, LOOPBACK, SportModeState, api_id};
+    let domain = 71;
+    let mut endpoint = Go2Endpoint::new(domain, &LOOPBACK).unwrap();
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    cfg.robot.link = LinkKind::Go2;
+    cfg.robot.go2.domain_id = domain;
+    cfg.robot.go2.networks = vec!["127.0.0.1".into()];
+    let mut h = Harness::with(cfg);
+    assert!(
+        endpoint.wait_matched(Duration::from_secs(10)).unwrap(),
+        "DDS match"
+    );
+    let mut requests = Vec::new();
+    // The robot's odometry comes over DDS; the depth frames over the bus handlers.
+    let run = |h: &mut Harness,
+               endpoint: &mut Go2Endpoint,
+               requests: &mut Vec<semgeonav_bridge::transport::go2::Request>,
+               secs: f64,
+               depth: bool| {
+        let start = Instant::now();
+        while start.elapsed().as_secs_f64() < secs {
+            let state = SportModeState {
+                position: [1.0, 2.0, 0.3],
+                ..Default::default()
+            };
+            endpoint.publish_state(&state).unwrap();
+            if depth {
+                h.frame_depth_only();
+            }
+            requests.extend(endpoint.take_requests());
+            std::thread::sleep(Duration::from_millis(33));
+        }
+    };
+    run(&mut h, &mut endpoint, &mut requests, 2.5, true);
+    let ids: Vec<i64> = requests.iter().map(|r| r.header.identity.api_id).collect();
+    let first_move = ids.iter().position(|&a| a == api_id::MOVE).expect("Moves");
+    // Stopped at start (no streams yet): StopMove; then BalanceStand before any Move.
+    let stand = ids
+        .iter()
+        .position(|&a| a == api_id::BALANCE_STAND)
+        .expect("BalanceStand");
+    assert!(stand < first_move, "no Move before BalanceStand: {ids:?}");
+    assert!(
+        ids[..stand].iter().all(|&a| a == api_id::STOP_MOVE),
+        "{ids:?}"
+    );
+    let moving = requests[first_move..]
+        .iter()
+        .filter(|r| r.header.identity.api_id == api_id::MOVE)
+        .filter_map(|r| r.move_params().ok())
+        .any(|p| p.x > 0.05);
+    assert!(moving, "{ids:?}");
+    // Depth stalls: StopMove.
+    let before = requests.len();
+    run(&mut h, &mut endpoint, &mut requests, 0.6, false);
+    assert!(
+        requests[before..]
+            .iter()
+            .any(|r| r.header.identity.api_id == api_id::STOP_MOVE),
+        "StopMove after the depth stall"
+    );
+    // E-stop: Damp.
+    h.operator(msgs::OperatorCommand::ESTOP);
+    let before = requests.len();
+    run(&mut h, &mut endpoint, &mut requests, 0.5, true);
+    let after: Vec<i64> = requests[before..]
+        .iter()
+        .map(|r| r.header.identity.api_id)
+        .collect();
+    assert!(after.contains(&api_id::DAMP), "{after:?}");
+    assert!(!after.contains(&api_id::MOVE), "{after:?}");
+    let summary = h.stop();
+    assert_eq!(summary.malformed, [0; 6]);
+}
