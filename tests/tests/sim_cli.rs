@@ -94,3 +94,70 @@ fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Runs `script` in a network namespace of its own with a LAN-like interface: one end of a
+/// veth pair whose other end stays in the same namespace, with a documentation address (it
+/// reaches nothing). That is what a double sees on a robot's LAN.
+fn in_a_namespace_with_a_lan(script: &str) -> std::process::Output {
+    Command::new("unshare")
+        .args(["--net", "--", "bash", "-c"])
+        .arg(format!(
+            "set -e; ip link set lo up; ip link add lan0 type veth peer name lan1; \
+             ip addr add 192.0.2.10/24 dev lan0; ip link set lan0 up; {script}"
+        ))
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_doubles_refuse_a_network_that_could_reach_a_robot() {
+    let hil = env!("CARGO_BIN_EXE_semgeonav-hil");
+    let dir = std::env::temp_dir().join(format!("semgeonav-refuse-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("bridge.toml");
+    std::fs::write(
+        &cfg,
+        "[lcm]\nurl = \"udpm://239.255.76.67:7667?ttl=0\"\n[robot.go2]\nnetworks = []\n",
+    )
+    .unwrap();
+    let cfg = cfg.display().to_string();
+    for (cmd, setting) in [
+        (format!("{hil} sim-robot --config {cfg}"), "lcm.url"),
+        (
+            format!("{hil} mock-go2 --config {cfg} --no-camera"),
+            "robot.go2.networks",
+        ),
+        (
+            format!("{hil} sim --quiet --lcm-url udpm://239.255.76.67:7667?ttl=0"),
+            "--lcm-url",
+        ),
+    ] {
+        let out = in_a_namespace_with_a_lan(&cmd);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{cmd}: {stderr}");
+        assert!(
+            stderr.contains(setting)
+                && stderr.contains("lan0 [192.0.2.10]")
+                && stderr.contains("--allow-network"),
+            "{cmd}: {stderr}"
+        );
+        assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+    }
+    // Loopback-only DDS is allowed even beside a LAN (the mock then runs until its time
+    // limit: 0.5 s here).
+    std::fs::write(
+        dir.join("lo.toml"),
+        "[lcm]\nurl = \"memq://\"\n[robot.go2]\nnetworks = [\"lo\"]\n",
+    )
+    .unwrap();
+    let lo = dir.join("lo.toml").display().to_string();
+    let out = in_a_namespace_with_a_lan(&format!(
+        "{hil} mock-go2 --config {lo} --no-camera --time-limit 0.5"
+    ));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
