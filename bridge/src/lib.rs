@@ -16,6 +16,7 @@
 //! - [`plan`], [`png_io`]: the offline planner on a depth PNG (`semgeonav-bridge plan`).
 //! - [`dataset`]: the visualnav-transformer trajectory writer (JPEG frames + pickle).
 //! - [`logging`]: the binaries' log set-up (no colour codes unless stderr is a terminal).
+//! - [`signals`]: the SIGINT / SIGTERM shutdown flag.
 //! - [`notify`]: systemd readiness and watchdog notifications.
 //! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
 //!
@@ -40,5 +41,6 @@ pub mod png_io;
 pub mod record;
 pub mod runtime;
 pub mod safety;
+pub mod signals;
 pub mod sync;
 pub mod transport;

@@ -130,16 +130,7 @@ fn set_lcm_url(url: &str) {
 }
 
 fn shutdown_flag() -> Result<Arc<AtomicBool>> {
-    let flag = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&flag))
-            .with_context(|| format!("cannot handle signal {sig}"))?;
-    }
-    Ok(flag)
-}
-
-fn model_source(cfg: &BridgeConfig) -> Result<Box<dyn CandidateSource + Send>> {
-    Ok(Box::new(learned_source(&cfg.semantic)?))
+    semgeonav_bridge::signals::shutdown_flag().context("cannot handle SIGINT / SIGTERM")
 }
 
 fn run(cfg: BridgeConfig) -> Result<ExitCode> {
@@ -148,11 +139,11 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
     }
     set_lcm_url(&cfg.lcm.url);
     let shutdown = shutdown_flag()?;
-    let source = match model_source(&cfg) {
-        Ok(s) => s,
+    let source: Box<dyn CandidateSource + Send> = match learned_source(&cfg.semantic) {
+        Ok(s) => Box::new(s),
         Err(e) => {
             fail_safe(&cfg);
-            return Err(e);
+            return Err(e.into());
         }
     };
     let runtime = match Runtime::new(cfg.clone(), source) {

@@ -162,16 +162,7 @@ fn set_lcm_url(url: &str) {
 }
 
 fn shutdown_flag() -> Result<Arc<AtomicBool>> {
-    let flag = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&flag))
-            .with_context(|| format!("cannot handle signal {sig}"))?;
-    }
-    Ok(flag)
-}
-
-fn model_source(cfg: &BridgeConfig) -> Result<Box<dyn CandidateSource + Send>> {
-    Ok(Box::new(learned_source(&cfg.semantic)?))
+    semgeonav_bridge::signals::shutdown_flag().context("cannot handle SIGINT / SIGTERM")
 }
 
 fn world_of(args: &WorldArgs) -> Result<World> {
@@ -224,7 +215,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
             cfg.semantic.samples,
             cfg.semantic.rate_hz
         );
-        model_source(&cfg)?
+        Box::new(learned_source(&cfg.semantic)?)
     } else {
         eprintln!(
             "candidates: the simulator's oracle ({})",

@@ -15,32 +15,8 @@ use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
 use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime, RuntimeError};
 use semgeonav_bridge::transport::lcm::{Outgoing, Publisher, Subscription};
-use semgeonav_core::Vec2;
-use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
-use semgeonav_core::planner::Trajectory;
-use semgeonav_core::semantic::source::{CandidateSource, Observation, SourceError};
-
-/// Eight straight candidates, no RGB needed.
-struct Straight;
-
-impl CandidateSource for Straight {
-    fn name(&self) -> &str {
-        "straight"
-    }
-    fn needs_rgb(&self) -> bool {
-        false
-    }
-    fn reset(&mut self, _seed: u64) {}
-    fn propose(&mut self, _obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
-        Ok((0..8)
-            .map(|k| {
-                (1..=8)
-                    .map(|j| Vec2::new(0.2 * j as f64, 0.01 * (k as f64 - 3.5)))
-                    .collect()
-            })
-            .collect())
-    }
-}
+use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
+use semgeonav_hil::candidates::OracleSource;
 
 /// The runtime on its own thread, fed through its bus handlers.
 struct Harness {
@@ -54,7 +30,9 @@ struct Harness {
 
 impl Harness {
     fn with(cfg: BridgeConfig) -> Self {
-        let rt = Runtime::new(cfg.clone(), Box::new(Straight)).unwrap();
+        // The oracle heads for a goal 10 m ahead in the odometry frame.
+        let oracle = OracleSource::new(Default::default(), 1, Pose2::new(10.0, 0.0, 0.0));
+        let rt = Runtime::new(cfg.clone(), Box::new(oracle)).unwrap();
         let subs = rt.subscriptions();
         let (publisher, out) = Publisher::in_memory();
         let shutdown = Arc::new(AtomicBool::new(false));
