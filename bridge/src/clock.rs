@@ -41,9 +41,15 @@ impl Clock for SystemClock {
 
 /// The wall-clock time now, microseconds since the Unix epoch (0 before 1970).
 pub fn utime_now() -> i64 {
+    unix_nanos_now() / 1000
+}
+
+/// The wall-clock time now, nanoseconds since the Unix epoch (0 before 1970); the stamp
+/// unitree_sdk2 uses for request ids.
+pub fn unix_nanos_now() -> i64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| i64::try_from(d.as_micros()).unwrap_or(i64::MAX))
+        .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
 }
 
 /// A clock that moves only when told to; clones share the same time.

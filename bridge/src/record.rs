@@ -15,7 +15,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use crate::dataset::{DatasetError, TrajectoryWriter, write_data_config};
 use crate::sync::lock;
@@ -165,9 +165,7 @@ impl Recorder {
             source,
         })?;
         write_data_config(&cfg.out, &cfg.name, cfg.max_speed_mps / cfg.rate_hz)?;
-        let session = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
+        let session = crate::clock::utime_now() / 1_000_000;
         let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
         let gap = Duration::from_secs_f64(cfg.max_gap_s);
         let mut summary = RecordSummary::default();

@@ -19,7 +19,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
@@ -74,12 +74,9 @@ fn set_lcm_url(url: &str) {
 }
 
 fn clock() -> Clock {
-    let utime = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| i64::try_from(d.as_micros()).unwrap_or(i64::MAX));
     Clock {
         now: Instant::now(),
-        utime,
+        utime: semgeonav_bridge::clock::utime_now(),
     }
 }
 

@@ -22,11 +22,13 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
+use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::lcm::{LcmBus, Subscription, URL_ENV};
 use semgeonav_core::geometry::Pose2;
 use semgeonav_hil::render::Renderer;
@@ -48,12 +50,6 @@ fn main() -> Result<()> {
         measure = s;
     }
     run(Duration::from_secs(warmup), Duration::from_secs(measure))
-}
-
-fn utime_now() -> i64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as i64)
 }
 
 fn run(warmup: Duration, measure: Duration) -> Result<()> {
@@ -104,24 +100,20 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
                 if let Ok(c) = msgs::VelocityCommand::decode(b)
                     && c.depth_utime != 0
                 {
-                    let mut r = received.lock().unwrap_or_else(|e| e.into_inner());
+                    let mut r = lock(&received);
                     r.entry(c.depth_utime).or_insert(at);
                 }
             }),
             Subscription::new(channels.telemetry.clone(), move |b: &[u8], _| {
                 if let Ok(t) = msgs::Telemetry::decode(b) {
-                    let mut r = running.lock().unwrap_or_else(|e| e.into_inner());
+                    let mut r = lock(&running);
                     r.1 += 1;
-                    *inside.lock().unwrap_or_else(|e| e.into_inner()) =
-                        (t.latency_p50_ms, t.latency_p99_ms);
+                    *lock(&inside) = (t.latency_p50_ms, t.latency_p99_ms);
                     if t.state == msgs::Telemetry::STATE_RUNNING {
                         r.0 += 1;
                     }
                     if t.semantic_cycle_ms > 0.0 {
-                        semantic
-                            .lock()
-                            .unwrap_or_else(|e| e.into_inner())
-                            .push(t.semantic_cycle_ms);
+                        lock(&semantic).push(t.semantic_cycle_ms);
                     }
                 }
             }),
@@ -191,7 +183,7 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
     bus.shutdown();
     let _ = std::fs::remove_dir_all(&dir);
 
-    let received = received.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    let received = lock(&received).clone();
     let mut ms: Vec<f64> = published
         .iter()
         .filter_map(|(u, sent)| {
@@ -208,9 +200,9 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
             published.len()
         );
     }
-    let sem = semantic.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    let sem = lock(&semantic).clone();
     let sem_mean = sem.iter().sum::<f64>() / sem.len().max(1) as f64;
-    let (run, tele) = *running.lock().unwrap_or_else(|e| e.into_inner());
+    let (run, tele) = *lock(&running);
     println!(
         "depth published -> command received over LCM loopback ({} of {} frames matched)",
         ms.len(),
@@ -226,7 +218,7 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
         "  semantic loop busy: {} cycles seen, {sem_mean:.1} ms mean cycle; running in {run} of {tele} telemetry messages",
         sem.len()
     );
-    let (in50, in99) = *inside.lock().unwrap_or_else(|e| e.into_inner());
+    let (in50, in99) = *lock(&inside);
     println!(
         "  inside the bridge (packet received -> command sent, last 256 frames): p50 {in50:.3} ms   p99 {in99:.3} ms"
     );

@@ -22,7 +22,7 @@ use semgeonav_core::control::Command;
 use semgeonav_core::geometry::{DepthFrame, ObstacleSet, Pose2, RiskEstimate, reframe};
 use semgeonav_core::planner::{PlanOutput, Planner, Trajectory};
 
-use super::inputs::{Event, Shared, Stream};
+use super::inputs::{Event, Input, Shared, Stream};
 use super::link::{Commanded, RobotLink};
 use super::{CandidateSet, Hooks, RunSummary, RuntimeError, STOPS_KEPT};
 use crate::clock::Clock;
@@ -277,7 +277,7 @@ impl Geometric {
                         self.summary.depth_skipped += 1;
                     }
                 }
-                other => self.handle(other, hooks)?,
+                Event::Input(input) => self.handle(input, hooks)?,
             }
         }
         if let Some((frame, utime, at)) = depth {
@@ -286,15 +286,14 @@ impl Geometric {
         Ok(())
     }
 
-    /// Every event but depth frames (which [`Self::handle_all`] keeps for planning).
-    fn handle(&mut self, event: Event, hooks: &mut Hooks) -> Result<(), RuntimeError> {
-        match event {
-            Event::Depth(..) => {}
-            Event::State(pose, at) => {
+    /// Every input but depth frames (which [`Self::handle_all`] keeps for planning).
+    fn handle(&mut self, input: Input, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        match input {
+            Input::State(pose, at) => {
                 self.safety.state(self.secs(at));
                 self.pose = Some(pose);
             }
-            Event::Candidates(set, at) => {
+            Input::Candidates(set, at) => {
                 let current_goal = self.goal.as_ref().map_or(-1, |g| g.0);
                 if set.goal_id != current_goal {
                     // Made for the previous goal while the goal changed.
@@ -304,7 +303,7 @@ impl Geometric {
                 self.safety.candidates(self.secs(at));
                 self.candidates = Some(*set);
             }
-            Event::SemanticError(e) => {
+            Input::SemanticError(e) => {
                 let now = self.clock.now();
                 if self
                     .last_semantic_error
@@ -315,7 +314,7 @@ impl Geometric {
                     self.last_semantic_error = Some(now);
                 }
             }
-            Event::Operator(input, source, estop) => {
+            Input::Operator(input, source, estop) => {
                 let what = match input {
                     OperatorInput::Start => "start",
                     OperatorInput::Stop => "stop",
@@ -335,7 +334,7 @@ impl Geometric {
                     self.publish_command(now)?;
                 }
             }
-            Event::Estop(EstopEvent::Tripped(trip), n) => {
+            Input::Estop(EstopEvent::Tripped(trip), n) => {
                 tracing::error!("serial e-stop: {trip}");
                 self.event(format!("SERIAL E-STOP: {trip}"));
                 self.serial_trips_seen = self.serial_trips_seen.max(n);
@@ -344,7 +343,7 @@ impl Geometric {
                 self.update_reasons(now, hooks)?;
                 self.publish_command(now)?;
             }
-            Event::Estop(EstopEvent::Healthy(healthy), _) => {
+            Input::Estop(EstopEvent::Healthy(healthy), _) => {
                 let text = if healthy {
                     "serial e-stop healthy (START re-arms)"
                 } else {
@@ -354,7 +353,7 @@ impl Geometric {
                 self.event(text.into());
                 self.safety.hold(reason::SERIAL_ESTOP, !healthy);
             }
-            Event::Goal(id, name) => {
+            Input::Goal(id, name) => {
                 tracing::info!(goal_id = id, name = %name, "new goal");
                 self.event(format!("goal {id}: {name}"));
                 self.goal = Some((id, name));

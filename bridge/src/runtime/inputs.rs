@@ -172,7 +172,7 @@ impl Shared {
         let counters = &self.streams[stream as usize];
         counters.good(at);
         let lost = match event {
-            Some(e @ (Event::Operator(..) | Event::Goal(..))) => tx.send(e).is_err(),
+            Some(e @ Event::Input(Input::Operator(..) | Input::Goal(..))) => tx.send(e).is_err(),
             Some(e) => matches!(tx.try_send(e), Err(TrySendError::Full(_))),
             None => false,
         };
@@ -188,14 +188,27 @@ impl Shared {
             EstopEvent::Healthy(_) => 0,
         };
         // Rare and never to be lost: wait for room in the queue.
-        let _ = tx.send(Event::Estop(e, n));
+        let _ = tx.send(Input::Estop(e, n).into());
     }
 }
 
-/// What reaches the geometric loop.
+/// What reaches the geometric loop: depth frames, which it plans on (only the newest of a
+/// batch), and every other input, which it handles in order.
 pub(super) enum Event {
     /// A depth frame, its capture time (µs) and its arrival.
     Depth(Box<DepthFrame>, i64, Instant),
+    /// Anything else.
+    Input(Input),
+}
+
+impl From<Input> for Event {
+    fn from(i: Input) -> Self {
+        Self::Input(i)
+    }
+}
+
+/// The geometric loop's inputs other than depth frames.
+pub(super) enum Input {
     /// Odometry and its arrival.
     State(Pose2, Instant),
     /// Operator input; e-stops carry their number in `Shared::estops`.
@@ -263,7 +276,7 @@ pub(super) fn subscriptions(
                 let msg = msgs::RobotState::decode(m)?;
                 let pose = convert::pose(&msg)?;
                 *lock(&shared.pose) = Some(pose);
-                Ok(Some(Event::State(pose, at)))
+                Ok(Some(Input::State(pose, at).into()))
             }),
         ),
         handler(
@@ -284,7 +297,7 @@ pub(super) fn subscriptions(
                     id: msg.goal_id,
                     image,
                 });
-                Ok(Some(Event::Goal(msg.goal_id, label(msg.name))))
+                Ok(Some(Input::Goal(msg.goal_id, label(msg.name)).into()))
             }),
         ),
         handler(
@@ -304,7 +317,7 @@ pub(super) fn subscriptions(
                 } else {
                     0
                 };
-                Ok(Some(Event::Operator(input, label(msg.source), n)))
+                Ok(Some(Input::Operator(input, label(msg.source), n).into()))
             }),
         ),
     ]

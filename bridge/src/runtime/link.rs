@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use semgeonav_core::control::Command;
 
 use super::RuntimeError;
-use super::inputs::{Event, Shared, Stream};
+use super::inputs::{Event, Input, Shared, Stream};
 use crate::clock::Clock;
 use crate::config::{BridgeConfig, Go2LinkConfig, LinkKind, RcCommandConfig};
 use crate::convert;
@@ -289,7 +289,7 @@ fn go2_loop(
                 };
                 let at = clock.now();
                 *lock(&shared.pose) = Some(pose);
-                shared.deliver(Stream::State, at, Some(Event::State(pose, at)), tx);
+                shared.deliver(Stream::State, at, Some(Input::State(pose, at).into()), tx);
             }
         }
         if stopping {

@@ -18,7 +18,7 @@ use semgeonav_core::image::RgbImage;
 use semgeonav_core::semantic::source::{CandidateSource, Observation};
 
 use super::CandidateSet;
-use super::inputs::{Event, RgbSlot, Shared, Stream};
+use super::inputs::{Event, Input, RgbSlot, Shared, Stream};
 use crate::clock::Clock;
 use crate::config::SemanticConfig;
 use crate::sync::lock;
@@ -130,7 +130,7 @@ impl SemanticLoop {
         self.cycles += 1;
         self.total_ms += cycle_ms;
         Some(match result {
-            Ok(trajectories) => Event::Candidates(
+            Ok(trajectories) => Event::Input(Input::Candidates(
                 Box::new(CandidateSet {
                     trajectories,
                     pose,
@@ -139,8 +139,8 @@ impl SemanticLoop {
                     cycle_ms,
                 }),
                 taken,
-            ),
-            Err(e) => Event::SemanticError(format!("{e:#}")),
+            )),
+            Err(e) => Input::SemanticError(format!("{e:#}")).into(),
         })
     }
 

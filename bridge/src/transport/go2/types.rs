@@ -8,8 +8,6 @@
 //! Also the sport API ids and the [`Request`] builders, and [`RequestIds`] for the
 //! `identity.id` stamps.
 
-use std::time::{SystemTime, UNIX_EPOCH};
-
 use rustdds::RepresentationIdentifier;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -177,10 +175,7 @@ impl RequestIds {
 
     /// The next id: `max(now_ns, previous + 1)`.
     pub fn next_id(&mut self) -> i64 {
-        let now = SystemTime::now()
-            .duration_since(UNIX_EPOCH)
-            .map(|d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
-            .unwrap_or(0);
+        let now = crate::clock::unix_nanos_now();
         self.last = now.max(self.last.saturating_add(1));
         self.last
     }
