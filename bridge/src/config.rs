@@ -30,8 +30,8 @@ pub enum ConfigError {
         source: std::io::Error,
     },
     /// Not TOML, a wrong type, or an unknown key (the message names it).
-    #[error("invalid configuration: {0}")]
-    Parse(String),
+    #[error("invalid configuration")]
+    Parse(#[source] toml::de::Error),
     /// A value out of range.
     #[error("invalid configuration `{key}`: {message}")]
     Invalid {
@@ -360,7 +360,7 @@ fn check_channel(key: &str, name: &str) -> Result<(), ConfigError> {
 impl BridgeConfig {
     /// Parses and validates TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let cfg: Self = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let cfg: Self = toml::from_str(text).map_err(ConfigError::Parse)?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -552,18 +552,36 @@ mod tests {
     #[test]
     fn errors_name_the_key() {
         let err = BridgeConfig::from_toml_str("[safety]\ndepth_timeout_s = -1\n").unwrap_err();
-        assert!(err.to_string().contains("safety.depth_timeout_s"), "{err}");
+        assert!(
+            semgeonav_core::error::chain(&err).contains("safety.depth_timeout_s"),
+            "{err}"
+        );
         let err = BridgeConfig::from_toml_str("[runtime]\ncommand_hz = 100\n").unwrap_err();
-        assert!(err.to_string().contains("runtime.command_hz"), "{err}");
+        assert!(
+            semgeonav_core::error::chain(&err).contains("runtime.command_hz"),
+            "{err}"
+        );
         let err = BridgeConfig::from_toml_str("[safety]\ndepth_timeout = 1\n").unwrap_err();
-        assert!(err.to_string().contains("depth_timeout"), "{err}");
+        assert!(
+            semgeonav_core::error::chain(&err).contains("depth_timeout"),
+            "{err}"
+        );
         let err = BridgeConfig::from_toml_str("[planner.ttc]\ntau_ttc_s = -1\n").unwrap_err();
-        assert!(err.to_string().contains("planner.ttc.tau_ttc_s"), "{err}");
+        assert!(
+            semgeonav_core::error::chain(&err).contains("planner.ttc.tau_ttc_s"),
+            "{err}"
+        );
         let err =
             BridgeConfig::from_toml_str("[lcm.channels]\nrgb = \"SEMGEONAV_DEPTH\"\n").unwrap_err();
-        assert!(err.to_string().contains("lcm.channels.rgb"), "{err}");
+        assert!(
+            semgeonav_core::error::chain(&err).contains("lcm.channels.rgb"),
+            "{err}"
+        );
         let err = BridgeConfig::from_toml_str("[lcm]\nurl = \"tcp://x\"\n").unwrap_err();
-        assert!(err.to_string().contains("lcm.url"), "{err}");
+        assert!(
+            semgeonav_core::error::chain(&err).contains("lcm.url"),
+            "{err}"
+        );
     }
 
     #[test]

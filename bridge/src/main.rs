@@ -192,11 +192,17 @@ fn fail_safe(cfg: &BridgeConfig) {
                 reasons,
                 cfg.runtime.exit_stop_repeats,
             ) {
-                tracing::error!("could not send the stop commands: {e}");
+                tracing::error!(
+                    "could not send the stop commands: {}",
+                    semgeonav_core::error::chain(&e)
+                );
             }
             bus.shutdown();
         }
-        Err(e) => tracing::error!("could not open LCM to send a stop: {e}"),
+        Err(e) => tracing::error!(
+            "could not open LCM to send a stop: {}",
+            semgeonav_core::error::chain(&e)
+        ),
     }
 }
 

@@ -153,14 +153,14 @@ pub struct Config {
 impl Config {
     /// Parses TOML (missing keys take their defaults) and validates the result.
     pub fn from_toml_str(s: &str) -> Result<Self, Error> {
-        let cfg: Config = toml::from_str(s).map_err(|e| Error::ConfigParse(e.to_string()))?;
+        let cfg: Config = toml::from_str(s).map_err(Error::ConfigParse)?;
         cfg.validate()?;
         Ok(cfg)
     }
 
     /// Serializes to TOML (every key, with its current value).
     pub fn to_toml_string(&self) -> Result<String, Error> {
-        toml::to_string(self).map_err(|e| Error::ConfigParse(e.to_string()))
+        toml::to_string(self).map_err(Error::ConfigPrint)
     }
 
     /// Checks every section; the error names the first offending key.
@@ -214,15 +214,21 @@ mod tests {
     #[test]
     fn bad_values_and_unknown_keys_are_named() {
         let err = Config::from_toml_str("[ttc]\ntau_ttc_s = -1.0\n").unwrap_err();
-        assert!(err.to_string().contains("ttc.tau_ttc_s"), "{err}");
+        assert!(crate::error::chain(&err).contains("ttc.tau_ttc_s"), "{err}");
         let err = Config::from_toml_str("[control]\nmax_v_mps = 1.0\n").unwrap_err();
-        assert!(err.to_string().contains("control.max_v_mps"), "{err}");
+        assert!(
+            crate::error::chain(&err).contains("control.max_v_mps"),
+            "{err}"
+        );
         let err = Config::from_toml_str("[ttc]\ntau = 1.0\n").unwrap_err();
-        assert!(err.to_string().contains("tau"), "{err}");
+        assert!(crate::error::chain(&err).contains("tau"), "{err}");
         let err = Config::from_toml_str("mode = \"fast\"\n").unwrap_err();
-        assert!(err.to_string().contains("fast"), "{err}");
+        assert!(crate::error::chain(&err).contains("fast"), "{err}");
         let err = Config::from_toml_str("[cost.smoothness]\nweight = nan\n").unwrap_err();
-        assert!(err.to_string().contains("cost.smoothness.weight"), "{err}");
+        assert!(
+            crate::error::chain(&err).contains("cost.smoothness.weight"),
+            "{err}"
+        );
     }
 
     #[test]

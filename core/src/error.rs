@@ -78,6 +78,22 @@ pub enum Error {
     #[error(transparent)]
     Config(#[from] ConfigError),
     /// TOML that does not parse into the configuration schema.
-    #[error("configuration does not parse: {0}")]
-    ConfigParse(String),
+    #[error("configuration does not parse")]
+    ConfigParse(#[source] toml::de::Error),
+    /// The configuration could not be written as TOML.
+    #[error("configuration cannot be written as TOML")]
+    ConfigPrint(#[source] toml::ser::Error),
+}
+
+/// `e` and its sources, joined by ": " (what anyhow's `{:#}` prints), for messages that
+/// carry an error as text.
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        source = s.source();
+    }
+    text
 }

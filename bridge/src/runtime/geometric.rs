@@ -208,7 +208,7 @@ impl Geometric {
     ) -> Result<(), RuntimeError> {
         let result = self.run_loop(rx, shutdown, hooks);
         if let Err(e) = &result {
-            tracing::error!("runtime error: {e}");
+            tracing::error!("runtime error: {}", semgeonav_core::error::chain(e));
         }
         result.and(self.finish(hooks))
     }
@@ -309,6 +309,7 @@ impl Geometric {
                     .last_semantic_error
                     .is_none_or(|t| now.saturating_duration_since(t) > Duration::from_secs(1))
                 {
+                    let e = semgeonav_core::error::chain(&e);
                     tracing::error!("semantic module: {e}");
                     self.event(format!("semantic error: {e}"));
                     self.last_semantic_error = Some(now);

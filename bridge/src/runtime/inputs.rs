@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 
 use semgeonav_core::geometry::{DepthFrame, Pose2};
 use semgeonav_core::image::RgbImage;
+use semgeonav_core::semantic::source::SourceError;
 use thiserror::Error;
 
 use super::CandidateSet;
@@ -218,7 +219,7 @@ pub(super) enum Input {
     /// Candidates and when their input was taken.
     Candidates(Box<CandidateSet>, Instant),
     /// The semantic module failed on a cycle.
-    SemanticError(String),
+    SemanticError(SourceError),
     /// The serial e-stop; trips carry their number in `Shared::serial_trips`.
     Estop(EstopEvent, u64),
 }

@@ -236,7 +236,7 @@ fn go2_loop(
                     if last_error
                         .is_none_or(|t| now.saturating_duration_since(t) > Duration::from_secs(5))
                     {
-                        tracing::error!("Go2 DDS link: {e}");
+                        tracing::error!("Go2 DDS link: {}", semgeonav_core::error::chain(&e));
                         last_error = Some(now);
                     }
                 }
@@ -271,7 +271,10 @@ fn go2_loop(
                         Ok(()) => shared.link.good(clock.now()),
                         Err(e) => {
                             shared.link.malformed.fetch_add(1, Ordering::Relaxed);
-                            tracing::warn!("Go2 request {call:?}: {e}");
+                            tracing::warn!(
+                                "Go2 request {call:?}: {}",
+                                semgeonav_core::error::chain(&e)
+                            );
                         }
                     }
                 }

@@ -140,7 +140,7 @@ impl SemanticLoop {
                 }),
                 taken,
             )),
-            Err(e) => Input::SemanticError(format!("{e:#}")).into(),
+            Err(e) => Input::SemanticError(e).into(),
         })
     }
 

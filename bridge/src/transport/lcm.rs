@@ -95,8 +95,11 @@ pub enum TransportError {
     #[error("the LCM bus has stopped")]
     Closed,
     /// The bus thread failed.
-    #[error("LCM bus thread failed: {0}")]
-    Thread(String),
+    #[error("cannot start the LCM bus thread")]
+    Thread(#[source] std::io::Error),
+    /// The bus thread ended while starting.
+    #[error("the LCM bus thread exited during start")]
+    ThreadExited,
 }
 
 /// Called in the bus thread for every packet on a subscribed channel, with the payload
@@ -281,7 +284,7 @@ impl LcmBus {
                     let _ = ready_tx.send(Ok(()));
                     bus_loop(&mut lcm, &rx, &stop, &stats);
                 })
-                .map_err(|e| TransportError::Thread(e.to_string()))?
+                .map_err(TransportError::Thread)?
         };
         match ready_rx.recv() {
             Ok(Ok(())) => {}
@@ -291,9 +294,7 @@ impl LcmBus {
             }
             Err(_) => {
                 let _ = thread.join();
-                return Err(TransportError::Thread(
-                    "bus thread exited during start".into(),
-                ));
+                return Err(TransportError::ThreadExited);
             }
         }
         let direct = shown_url.starts_with("udpm://");

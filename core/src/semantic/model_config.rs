@@ -132,7 +132,7 @@ impl Default for ModelConfig {
 impl ModelConfig {
     /// Parses and validates `model.toml` text.
     pub fn from_toml_str(text: &str) -> Result<Self, Error> {
-        let cfg: Self = toml::from_str(text).map_err(|e| Error::ConfigParse(e.to_string()))?;
+        let cfg: Self = toml::from_str(text).map_err(Error::ConfigParse)?;
         cfg.validate()?;
         Ok(cfg)
     }

@@ -165,14 +165,15 @@ impl NomadModel {
         mut read: impl FnMut(&str) -> Result<Vec<u8>, SemanticError>,
         samples: usize,
     ) -> Result<Self, SemanticError> {
-        let config = ModelConfig::from_toml_str(model_toml)
-            .map_err(|e| SemanticError::Model(format!("model.toml: {e}")))?;
+        let config = ModelConfig::from_toml_str(model_toml).map_err(|e| {
+            SemanticError::Model(format!("model.toml: {}", crate::error::chain(&e)))
+        })?;
         if samples == 0 || samples > 256 {
             return Err(SemanticError::Shape("samples must be 1-256".into()));
         }
-        let schedule = config
-            .schedule()
-            .map_err(|e| SemanticError::Model(format!("model.toml: {e}")))?;
+        let schedule = config.schedule().map_err(|e| {
+            SemanticError::Model(format!("model.toml: {}", crate::error::chain(&e)))
+        })?;
         let [w, h] = config.image_size;
         let d = config.encoding_size;
         let p1 = config.context_size + 1;
