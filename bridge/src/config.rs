@@ -540,6 +540,8 @@ impl BridgeConfig {
 
 #[cfg(test)]
 mod tests {
+    use semgeonav_core::error::chain;
+
     use super::*;
 
     #[test]
@@ -552,36 +554,18 @@ mod tests {
     #[test]
     fn errors_name_the_key() {
         let err = BridgeConfig::from_toml_str("[safety]\ndepth_timeout_s = -1\n").unwrap_err();
-        assert!(
-            semgeonav_core::error::chain(&err).contains("safety.depth_timeout_s"),
-            "{err}"
-        );
+        assert!(chain(&err).contains("safety.depth_timeout_s"), "{err}");
         let err = BridgeConfig::from_toml_str("[runtime]\ncommand_hz = 100\n").unwrap_err();
-        assert!(
-            semgeonav_core::error::chain(&err).contains("runtime.command_hz"),
-            "{err}"
-        );
+        assert!(chain(&err).contains("runtime.command_hz"), "{err}");
         let err = BridgeConfig::from_toml_str("[safety]\ndepth_timeout = 1\n").unwrap_err();
-        assert!(
-            semgeonav_core::error::chain(&err).contains("depth_timeout"),
-            "{err}"
-        );
+        assert!(chain(&err).contains("depth_timeout"), "{err}");
         let err = BridgeConfig::from_toml_str("[planner.ttc]\ntau_ttc_s = -1\n").unwrap_err();
-        assert!(
-            semgeonav_core::error::chain(&err).contains("planner.ttc.tau_ttc_s"),
-            "{err}"
-        );
+        assert!(chain(&err).contains("planner.ttc.tau_ttc_s"), "{err}");
         let err =
             BridgeConfig::from_toml_str("[lcm.channels]\nrgb = \"SEMGEONAV_DEPTH\"\n").unwrap_err();
-        assert!(
-            semgeonav_core::error::chain(&err).contains("lcm.channels.rgb"),
-            "{err}"
-        );
+        assert!(chain(&err).contains("lcm.channels.rgb"), "{err}");
         let err = BridgeConfig::from_toml_str("[lcm]\nurl = \"tcp://x\"\n").unwrap_err();
-        assert!(
-            semgeonav_core::error::chain(&err).contains("lcm.url"),
-            "{err}"
-        );
+        assert!(chain(&err).contains("lcm.url"), "{err}");
     }
 
     #[test]

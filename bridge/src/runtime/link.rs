@@ -27,7 +27,9 @@ use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
 use crate::msgs::{self, LcmMessage};
 use crate::safety::reason;
 use crate::sync::lock;
-use crate::transport::go2::{Go2Dds, RequestIds, resolve_networks};
+use crate::transport::go2::{
+    Go2Dds, Go2Error, Request, RequestIds, SportModeState, resolve_networks,
+};
 use crate::transport::lcm::Publisher;
 
 /// A command handed to the robot.
@@ -205,6 +207,122 @@ impl RobotLink for Go2Link {
     }
 }
 
+/// What the Go2 link needs of the sport service's transport ([`Go2Dds`] on the robot).
+pub(super) trait SportTransport {
+    /// Matched request readers (the robot's sport service).
+    fn request_readers(&mut self) -> i32;
+    /// Writes one request.
+    fn send(&mut self, request: &Request) -> Result<(), Go2Error>;
+    /// The next SportModeState received, if any.
+    fn poll_state(&mut self) -> Option<SportModeState>;
+}
+
+impl SportTransport for Go2Dds {
+    fn request_readers(&mut self) -> i32 {
+        Go2Dds::request_readers(self)
+    }
+
+    fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
+        Go2Dds::send(self, request)
+    }
+
+    fn poll_state(&mut self) -> Option<SportModeState> {
+        Go2Dds::poll_state(self)
+    }
+}
+
+/// One period of the Go2 link: the sequencer's calls for the latest command, and the robot's
+/// states back as odometry. Pure but for the transport, on the injected clock.
+pub(super) struct Go2Cycle {
+    start: Instant,
+    period: Duration,
+    matched: bool,
+    ids: RequestIds,
+    seq: Go2Sequencer,
+    /// The stop reasons of the command last acted on.
+    last_reasons: u32,
+}
+
+impl Go2Cycle {
+    pub(super) fn new(start: Instant, period: Duration) -> Self {
+        Self {
+            start,
+            period,
+            matched: false,
+            ids: RequestIds::new(),
+            seq: Go2Sequencer::new(SequencerConfig::default()),
+            last_reasons: reason::SHUTDOWN,
+        }
+    }
+
+    /// Acts at `now` on `latest` (none yet: a stop); with `stopping`, the last request is an
+    /// explicit stop.
+    pub(super) fn run(
+        &mut self,
+        transport: &mut dyn SportTransport,
+        now: Instant,
+        latest: Option<Commanded>,
+        stopping: bool,
+        shared: &Shared,
+        tx: &SyncSender<Event>,
+    ) {
+        if !self.matched && transport.request_readers() > 0 {
+            self.matched = true;
+            tracing::info!("Go2 sport service matched");
+        }
+        let latest = latest.unwrap_or(Commanded {
+            command: Command::STOP,
+            reasons: reason::SHUTDOWN,
+            at: now,
+        });
+        let mut reasons = latest.reasons;
+        self.last_reasons = reasons;
+        if now.saturating_duration_since(latest.at) > self.period * 3 {
+            reasons |= reason::ROBOT_LINK;
+        }
+        let t = now.saturating_duration_since(self.start).as_secs_f64();
+        if self.matched {
+            let mut calls = self.seq.step(t, latest.command, reasons);
+            let estop = reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0;
+            if stopping && !estop && !calls.contains(&SportCall::StopMove) {
+                // The last request on exit is always an explicit stop.
+                calls.push(SportCall::StopMove);
+            }
+            for call in calls {
+                match call
+                    .request(self.ids.next_id())
+                    .and_then(|r| transport.send(&r))
+                {
+                    Ok(()) => shared.link.good(now),
+                    Err(e) => {
+                        shared.link.malformed.fetch_add(1, Ordering::Relaxed);
+                        tracing::warn!(
+                            "Go2 request {call:?}: {}",
+                            semgeonav_core::error::chain(&e)
+                        );
+                    }
+                }
+            }
+        }
+        while let Some(state) = transport.poll_state() {
+            self.seq.observe(t, state.mode);
+            let Ok(pose) = convert::sport_state_pose(&state) else {
+                shared.streams[Stream::State as usize]
+                    .malformed
+                    .fetch_add(1, Ordering::Relaxed);
+                continue;
+            };
+            *lock(&shared.pose) = Some(pose);
+            shared.deliver(Stream::State, now, Some(Input::State(pose, now).into()), tx);
+        }
+    }
+
+    /// Whether a new stop in `reasons` must go out before the next period.
+    fn stop_is_new(&self, reasons: u32) -> bool {
+        self.matched && reasons != self.last_reasons && reasons != 0
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn go2_loop(
     dds: &mut Option<Go2Dds>,
@@ -217,13 +335,10 @@ fn go2_loop(
     clock: &dyn Clock,
 ) {
     let start = clock.now();
-    let mut matched = false;
-    let mut ids = RequestIds::new();
-    let mut seq = Go2Sequencer::new(SequencerConfig::default());
+    let mut cycle = Go2Cycle::new(start, period);
     let mut next = start;
     let mut last_error: Option<Instant> = None;
     let mut next_create = start;
-    let mut last_reasons = reason::SHUTDOWN;
     loop {
         let stopping = shared.stop.load(Ordering::SeqCst);
         let now = clock.now();
@@ -243,57 +358,8 @@ fn go2_loop(
             }
         }
         if let Some(d) = dds.as_mut() {
-            if !matched && d.request_readers() > 0 {
-                matched = true;
-                tracing::info!("Go2 sport service matched");
-            }
-            let now = clock.now();
-            let latest = (*lock(&slot.latest)).unwrap_or(Commanded {
-                command: Command::STOP,
-                reasons: reason::SHUTDOWN,
-                at: now,
-            });
-            let mut reasons = latest.reasons;
-            last_reasons = reasons;
-            if now.saturating_duration_since(latest.at) > period * 3 {
-                reasons |= reason::ROBOT_LINK;
-            }
-            if matched {
-                let t = now.saturating_duration_since(start).as_secs_f64();
-                let mut calls = seq.step(t, latest.command, reasons);
-                let estop = reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0;
-                if stopping && !estop && !calls.contains(&SportCall::StopMove) {
-                    // The last request on exit is always an explicit stop.
-                    calls.push(SportCall::StopMove);
-                }
-                for call in calls {
-                    match call.request(ids.next_id()).and_then(|r| d.send(&r)) {
-                        Ok(()) => shared.link.good(clock.now()),
-                        Err(e) => {
-                            shared.link.malformed.fetch_add(1, Ordering::Relaxed);
-                            tracing::warn!(
-                                "Go2 request {call:?}: {}",
-                                semgeonav_core::error::chain(&e)
-                            );
-                        }
-                    }
-                }
-            }
-            while let Some(state) = d.poll_state() {
-                seq.observe(
-                    now.saturating_duration_since(start).as_secs_f64(),
-                    state.mode,
-                );
-                let Ok(pose) = convert::sport_state_pose(&state) else {
-                    shared.streams[Stream::State as usize]
-                        .malformed
-                        .fetch_add(1, Ordering::Relaxed);
-                    continue;
-                };
-                let at = clock.now();
-                *lock(&shared.pose) = Some(pose);
-                shared.deliver(Stream::State, at, Some(Input::State(pose, at).into()), tx);
-            }
+            let latest = *lock(&slot.latest);
+            cycle.run(d, clock.now(), latest, stopping, shared, tx);
         }
         if stopping {
             break;
@@ -313,7 +379,7 @@ fn go2_loop(
                 break;
             }
             let reasons = guard.as_ref().map_or(reason::SHUTDOWN, |c| c.reasons);
-            if matched && reasons != last_reasons && reasons != 0 {
+            if cycle.stop_is_new(reasons) {
                 next = now;
                 break;
             }

@@ -490,3 +490,147 @@ fn percentiles_pick_nearest_ranks() {
     assert_eq!(geometric::percentile(&v, 0.99), 99.0);
     assert_eq!(geometric::percentile(&[], 0.5), 0.0);
 }
+
+/// The robot's side of the sport service, in memory.
+#[derive(Default)]
+struct FakeSport {
+    readers: i32,
+    sent: Vec<crate::transport::go2::Request>,
+    states: std::collections::VecDeque<crate::transport::go2::SportModeState>,
+}
+
+impl link::SportTransport for FakeSport {
+    fn request_readers(&mut self) -> i32 {
+        self.readers
+    }
+    fn send(
+        &mut self,
+        request: &crate::transport::go2::Request,
+    ) -> Result<(), crate::transport::go2::Go2Error> {
+        self.sent.push(request.clone());
+        Ok(())
+    }
+    fn poll_state(&mut self) -> Option<crate::transport::go2::SportModeState> {
+        self.states.pop_front()
+    }
+}
+
+impl FakeSport {
+    fn calls(&mut self) -> Vec<crate::transport::go2::SportCall> {
+        std::mem::take(&mut self.sent)
+            .iter()
+            .map(|r| crate::transport::go2::SportCall::from_request(r).unwrap())
+            .collect()
+    }
+}
+
+#[test]
+fn the_go2_link_waits_for_the_robot_stands_then_moves_at_the_settle_time_and_stops_last() {
+    use crate::transport::go2::SportCall;
+    let clock = ManualClock::new(0);
+    let period = Duration::from_millis(20);
+    let mut cycle = link::Go2Cycle::new(clock.now(), period);
+    let shared = Shared::default();
+    let (tx, rx) = mpsc::sync_channel(QUEUE);
+    let mut robot = FakeSport::default();
+    let go = |at| Commanded {
+        command: Command { v: 0.3, w: 0.1 },
+        reasons: 0,
+        at,
+    };
+    // Not matched yet: nothing is sent (requests are volatile).
+    cycle.run(
+        &mut robot,
+        clock.now(),
+        Some(go(clock.now())),
+        false,
+        &shared,
+        &tx,
+    );
+    assert!(robot.sent.is_empty());
+    robot.readers = 1;
+    let mut calls = Vec::new();
+    let mut first_move = None;
+    for _ in 0..40 {
+        cycle.run(
+            &mut robot,
+            clock.now(),
+            Some(go(clock.now())),
+            false,
+            &shared,
+            &tx,
+        );
+        let now_calls = robot.calls();
+        if first_move.is_none()
+            && now_calls
+                .iter()
+                .any(|c| matches!(c, SportCall::Move { .. }))
+        {
+            first_move = Some(clock.elapsed());
+        }
+        calls.extend(now_calls);
+        clock.advance(period);
+    }
+    assert_eq!(calls[0], SportCall::BalanceStand, "{calls:?}");
+    // BalanceStand went out at 0 s; the first Move exactly one settle time later.
+    let settle = crate::go2link::SequencerConfig::default().settle_s;
+    assert_eq!(
+        first_move,
+        Some(Duration::from_secs_f64(settle)),
+        "{calls:?}"
+    );
+    assert!(calls.contains(&SportCall::forward(0.3, 0.1)));
+    // A command older than three periods (a stalled geometric loop) is a stop.
+    let stale = go(clock.now());
+    clock.advance(period * 3 + Duration::from_millis(1));
+    cycle.run(&mut robot, clock.now(), Some(stale), false, &shared, &tx);
+    assert_eq!(robot.calls(), [SportCall::StopMove]);
+    // On exit the last request is an explicit stop.
+    cycle.run(
+        &mut robot,
+        clock.now(),
+        Some(go(clock.now())),
+        true,
+        &shared,
+        &tx,
+    );
+    assert_eq!(robot.calls().last(), Some(&SportCall::StopMove));
+    drop(rx);
+}
+
+#[test]
+fn the_go2_link_damps_on_an_estop_and_turns_states_into_odometry() {
+    use crate::transport::go2::{SportCall, SportModeState};
+    let clock = ManualClock::new(0);
+    let mut cycle = link::Go2Cycle::new(clock.now(), Duration::from_millis(20));
+    let shared = Shared::default();
+    let (tx, rx) = mpsc::sync_channel(QUEUE);
+    let mut robot = FakeSport {
+        readers: 1,
+        ..Default::default()
+    };
+    robot.states.push_back(SportModeState {
+        position: [1.0, 2.0, 0.3],
+        ..Default::default()
+    });
+    let estop = Commanded {
+        command: Command::STOP,
+        reasons: reason::ESTOP,
+        at: clock.now(),
+    };
+    cycle.run(&mut robot, clock.now(), Some(estop), true, &shared, &tx);
+    // Damp, and no StopMove after it on exit: a damped robot stays down.
+    assert_eq!(robot.calls(), [SportCall::Damp]);
+    let pose = (*crate::sync::lock(&shared.pose)).unwrap();
+    assert_eq!((pose.x, pose.y), (1.0, 2.0));
+    assert!(matches!(
+        rx.try_recv(),
+        Ok(Event::Input(inputs::Input::State(..)))
+    ));
+    assert_eq!(
+        shared.streams[Stream::State as usize]
+            .received
+            .load(Ordering::Relaxed),
+        1
+    );
+}
