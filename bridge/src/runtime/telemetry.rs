@@ -16,6 +16,7 @@ impl Geometric {
     pub(super) fn telemetry(&mut self, now: Instant) -> msgs::Telemetry {
         self.telemetry_seq += 1;
         let risk = &self.last.risk;
+        let ttc_applies = self.cfg.planner.mode.uses_ttc();
         let state = if self.reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0 {
             msgs::Telemetry::STATE_ESTOP
         } else if self.reasons == 0 {
@@ -75,9 +76,15 @@ impl Geometric {
             left_m: risk.depths.left.unwrap_or(-1.0),
             right_m: risk.depths.right.unwrap_or(-1.0),
             approach_speed_mps: risk.approach_speed_mps.unwrap_or(0.0),
-            emergency: risk.emergency,
-            suppress_left: risk.suppress_left,
-            suppress_right: risk.suppress_right,
+            // What the planner applied: the risk estimate is computed in every mode, but
+            // only the modes that use TTC act on it.
+            emergency: self
+                .last
+                .output
+                .as_ref()
+                .map_or(risk.emergency && ttc_applies, |o| o.emergency),
+            suppress_left: risk.suppress_left && ttc_applies,
+            suppress_right: risk.suppress_right && ttc_applies,
             blind: risk.blind,
             v: cmd.v,
             w: cmd.w,

@@ -163,6 +163,11 @@ impl Harness {
     /// One depth frame (a far wall: no obstacle in range) and one odometry state; the frame's
     /// capture time.
     fn frame(&mut self) -> i64 {
+        self.frame_at(8000)
+    }
+
+    /// One frame of a flat wall `depth_mm` ahead, and one odometry state.
+    fn frame_at(&mut self, depth_mm: u16) -> i64 {
         let state = msgs::RobotState::default().encode().unwrap();
         let ch = self.cfg.lcm.channels.state.clone();
         self.feed(&ch, &state);
@@ -177,7 +182,7 @@ impl Harness {
         };
         let utime = 1_000_000 + self.seq * 33_333;
         let frame =
-            DepthFrame::new(vec![8000; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
+            DepthFrame::new(vec![depth_mm; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
         let bytes = convert::depth_message(&frame, utime, self.seq)
             .encode()
             .unwrap();
@@ -633,4 +638,38 @@ fn the_go2_link_damps_on_an_estop_and_turns_states_into_odometry() {
             .load(Ordering::Relaxed),
         1
     );
+}
+
+#[test]
+fn telemetry_shows_emergency_mode_only_where_the_planner_applies_it() {
+    for (mode, applied) in [
+        (semgeonav_core::Mode::Full, true),
+        (semgeonav_core::Mode::Raw, false),
+    ] {
+        let mut cfg = BridgeConfig::default();
+        cfg.runtime.require_start = false;
+        cfg.planner.mode = mode;
+        let mut h = Harness::with(cfg);
+        h.run_frames(1.0);
+        // A wall 0.3 m ahead: closer than d_safe, so the risk estimate says emergency.
+        for _ in 0..5 {
+            let next = h.now() + FRAME;
+            h.run_until(next);
+            h.frame_at(300);
+        }
+        let ch = h.cfg.lcm.channels.telemetry.clone();
+        let last = h
+            .sent
+            .iter()
+            .rev()
+            .find(|(o, _)| o.channel == ch)
+            .map(|(o, _)| msgs::Telemetry::decode(&o.bytes).unwrap())
+            .unwrap();
+        assert_eq!(last.emergency, applied, "{mode:?}");
+        assert!(
+            last.center_m > 0.0 && last.center_m < 0.5,
+            "{}",
+            last.center_m
+        );
+    }
 }
