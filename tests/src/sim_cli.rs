@@ -178,6 +178,7 @@ fn world_of(args: &WorldArgs) -> Result<World> {
 /// The shipped default configuration, with the model directory taken from this source tree.
 fn shipped_config() -> Result<BridgeConfig> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../bridge/config/default.toml");
+    let path = std::fs::canonicalize(&path).unwrap_or(path);
     Ok(BridgeConfig::load(&path)?)
 }
 
