@@ -9,13 +9,15 @@
 //! | `tau_v_s` | 0.20 | forward response time constant of the Go2's gait controller |
 //! | `tau_w_s` | 0.12 | yaw response time constant |
 //! | `command_timeout_s` | 1.0 | a Move does not latch: the Go2 stops about 1 s after the last one |
-//! | `length_m`, `width_m` | 0.70, 0.31 | footprint used for collisions |
+//! | `length_m`, `width_m` | 0.70, 0.31 | footprint used for collisions (`GO2_LENGTH_M`, `GO2_WIDTH_M` of the core) |
 
 use semgeonav_core::control::Command;
 use semgeonav_core::geometry::{Pose2, wrap_angle};
 use serde::{Deserialize, Serialize};
 
-use crate::world::{ROBOT_LENGTH_M, ROBOT_WIDTH_M, Rect};
+use semgeonav_core::planner::footprint::{GO2_LENGTH_M, GO2_WIDTH_M};
+
+use crate::world::Rect;
 
 /// Robot settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -45,8 +47,8 @@ impl Default for RobotConfig {
             tau_v_s: 0.20,
             tau_w_s: 0.12,
             command_timeout_s: 1.0,
-            length_m: ROBOT_LENGTH_M,
-            width_m: ROBOT_WIDTH_M,
+            length_m: GO2_LENGTH_M,
+            width_m: GO2_WIDTH_M,
         }
     }
 }

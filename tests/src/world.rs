@@ -39,6 +39,7 @@ use std::path::Path;
 
 use semgeonav_core::Vec2;
 use semgeonav_core::geometry::Pose2;
+use semgeonav_core::planner::footprint::{GO2_LENGTH_M, GO2_WIDTH_M};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -399,11 +400,6 @@ pub struct World {
     pub palette: usize,
 }
 
-/// Footprint used to check that start and goal are free: the Go2's 0.70 x 0.31 m.
-pub const ROBOT_LENGTH_M: f64 = 0.70;
-/// See [`ROBOT_LENGTH_M`].
-pub const ROBOT_WIDTH_M: f64 = 0.31;
-
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PoseFile {
@@ -577,10 +573,11 @@ impl World {
         Ok(world)
     }
 
-    /// Checks that the start and goal footprints are inside the room and clear of obstacles.
+    /// Checks that the start and goal footprints (the Go2's, [`GO2_LENGTH_M`] x
+    /// [`GO2_WIDTH_M`]) are inside the room and clear of obstacles.
     pub fn check_free(&self, file: &str) -> Result<(), WorldError> {
         for (key, pose) in [("start", self.start), ("goal", self.goal)] {
-            let r = Rect::footprint(&pose, ROBOT_LENGTH_M, ROBOT_WIDTH_M);
+            let r = Rect::footprint(&pose, GO2_LENGTH_M, GO2_WIDTH_M);
             if self.wall_clearance(&r) <= 0.0 {
                 return Err(WorldError {
                     file: file.into(),
@@ -793,7 +790,9 @@ height = 1.0
     #[test]
     fn collision_and_clearance() {
         let w = World::from_toml_str(EXAMPLE, "e").unwrap();
-        let at = |x: f64, y: f64, yaw: f64| Rect::footprint(&Pose2::new(x, y, yaw), 0.7, 0.31);
+        let at = |x: f64, y: f64, yaw: f64| {
+            Rect::footprint(&Pose2::new(x, y, yaw), GO2_LENGTH_M, GO2_WIDTH_M)
+        };
         // Nose 0.05 m before the box face at 4.7.
         assert!(!w.collides(&at(4.3, 0.0, 0.0)));
         assert!((w.clearance(&at(4.3, 0.0, 0.0)) - 0.05).abs() < 1e-9);

@@ -20,7 +20,7 @@
 //! | `attractive_gain` | 1.0 | unit attraction |
 //! | `repulsive_gain` | 0.05 | repulsion equals attraction at about 0.3 m from a single point |
 //! | `influence_m` | 1.0 | rho_0: obstacles beyond 1 m of the body do not push |
-//! | `body_radius_m` | 0.155 | r_body: half the Go2's width |
+//! | `body_radius_m` | 0.155 | r_body: half the Go2's width (`GO2_WIDTH_M / 2`) |
 //! | `min_distance_m` | 0.02 | rho_min: bounds the force at contact |
 
 use serde::{Deserialize, Serialize};
@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 use crate::Vec2;
 use crate::error::ConfigError;
 use crate::geometry::ObstacleSet;
+use crate::planner::footprint::GO2_WIDTH_M;
 
 /// APF settings (TOML section `[apf]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -51,7 +52,7 @@ impl Default for ApfConfig {
             attractive_gain: 1.0,
             repulsive_gain: 0.05,
             influence_m: 1.0,
-            body_radius_m: 0.155,
+            body_radius_m: GO2_WIDTH_M / 2.0,
             min_distance_m: 0.02,
         }
     }

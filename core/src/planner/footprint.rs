@@ -21,8 +21,8 @@
 //! # Configuration (`[cost.footprint]`)
 //! | key | default | why |
 //! |---|---|---|
-//! | `length_m` | 0.70 | Go2 body length with head |
-//! | `width_m` | 0.31 | Go2 body width at the hips |
+//! | `length_m` | 0.70 | Go2 body length with head ([`GO2_LENGTH_M`]) |
+//! | `width_m` | 0.31 | Go2 body width at the hips ([`GO2_WIDTH_M`]) |
 //! | `samples_length` | 5 | points along each long side: 0.175 m spacing |
 //! | `samples_width` | 3 | points along each short side: 0.155 m spacing |
 
@@ -31,6 +31,13 @@ use serde::{Deserialize, Serialize};
 use crate::Vec2;
 use crate::error::ConfigError;
 use crate::geometry::ObstacleSet;
+
+/// The Go2's body length with the head, metres: the footprint's default length, and the
+/// simulated robot's.
+pub const GO2_LENGTH_M: f64 = 0.70;
+/// The Go2's body width at the hips, metres: the footprint's default width, and the
+/// simulated robot's.
+pub const GO2_WIDTH_M: f64 = 0.31;
 
 /// Footprint settings (TOML section `[cost.footprint]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,8 +56,8 @@ pub struct FootprintConfig {
 impl Default for FootprintConfig {
     fn default() -> Self {
         Self {
-            length_m: 0.70,
-            width_m: 0.31,
+            length_m: GO2_LENGTH_M,
+            width_m: GO2_WIDTH_M,
             samples_length: 5,
             samples_width: 3,
         }
