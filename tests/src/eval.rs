@@ -7,7 +7,8 @@
 //! candidates; between ticks the latest candidates are moved by odometry into the current
 //! robot frame; the planner turns frame + candidates into a command; the robot integrates it
 //! in two substeps. The episode ends on reaching the goal (centre within the tolerance),
-//! on a collision (footprint overlapping an obstacle or wall), or at the time limit.
+//! on a collision (footprint overlapping an obstacle or wall), or at the time limit; that
+//! bookkeeping is [`crate::episode::Episode`]'s, shared with the real-time [`crate::sim`].
 //!
 //! # Configuration (`EvalConfig`)
 //! | key | default | why |
@@ -28,8 +29,9 @@ use serde::{Deserialize, Serialize};
 use semgeonav_core::semantic::source::{CandidateSource, ModelSource, Observation};
 
 use crate::candidates::{OracleConfig, OracleSource};
+use crate::episode::Episode;
 use crate::render::{RenderConfig, Renderer};
-use crate::robot::{Robot, RobotConfig};
+use crate::robot::RobotConfig;
 use crate::scenario::Scenario;
 use crate::world::World;
 
@@ -109,39 +111,17 @@ pub fn run_episode(
 ) -> Result<TrialResult> {
     let mut renderer = Renderer::new(cfg.render.clone(), seed ^ 0xde97_4000)?;
     let mut planner = Planner::new(planner_config.clone())?;
-    let mut robot = Robot::new(cfg.robot.clone(), world.start);
+    let mut episode = Episode::new(world, cfg);
     source.reset(seed);
     let goal_image = source.needs_rgb().then(|| renderer.rgb(world, &world.goal));
     let frame_dt = 1.0 / cfg.camera_hz;
     let semantic_dt = 1.0 / cfg.semantic_hz;
-    let substeps = cfg.substeps.max(1);
     let mut next_semantic = 0.0;
     let mut candidates: Option<(Vec<Trajectory>, Pose2)> = None;
-    let mut result = TrialResult {
-        seed,
-        success: false,
-        time_s: None,
-        collided: false,
-        timed_out: false,
-        min_clearance_m: world.clearance(&robot.footprint()),
-        path_length_m: 0.0,
-        planner_errors: 0,
-        simulated_s: 0.0,
-        path: vec![robot.pose()],
-        world: Some(world.clone()),
-    };
-    loop {
-        let t = robot.time();
-        let pose = robot.pose();
-        if (pose.position() - world.goal.position()).norm() <= cfg.goal_tolerance_m {
-            result.success = true;
-            result.time_s = Some(t);
-            break;
-        }
-        if t >= cfg.time_limit_s {
-            result.timed_out = true;
-            break;
-        }
+    let mut planner_errors = 0;
+    while episode.check_end().is_none() {
+        let t = episode.time_s();
+        let pose = episode.robot().pose();
         if t + 1e-9 >= next_semantic {
             let rgb = source.needs_rgb().then(|| renderer.rgb(world, &pose));
             let obs = Observation {
@@ -161,7 +141,7 @@ pub fn run_episode(
                 match planner.plan_with_pose(&frame, &pose, &current, None) {
                     Ok(out) => out.command,
                     Err(_) => {
-                        result.planner_errors += 1;
+                        planner_errors += 1;
                         planner.reset();
                         Command::STOP
                     }
@@ -169,25 +149,23 @@ pub fn run_episode(
             }
             None => Command::STOP,
         };
-        robot.command(command);
-        for _ in 0..substeps {
-            robot.step(frame_dt / substeps as f64);
-            if world.collides(&robot.footprint()) {
-                result.collided = true;
-                break;
-            }
-        }
-        result.min_clearance_m = result
-            .min_clearance_m
-            .min(world.clearance(&robot.footprint()));
-        result.path.push(robot.pose());
-        if result.collided {
-            break;
-        }
+        episode.command(command);
+        episode.step(frame_dt);
     }
-    result.path_length_m = robot.odometer_m();
-    result.simulated_s = robot.time();
-    Ok(result)
+    let time_s = episode.time_s();
+    Ok(TrialResult {
+        seed,
+        success: episode.success(),
+        time_s: episode.success().then_some(time_s),
+        collided: episode.collided(),
+        timed_out: episode.timed_out(),
+        min_clearance_m: episode.min_clearance_m(),
+        path_length_m: episode.path_length_m(),
+        planner_errors,
+        simulated_s: time_s,
+        path: episode.into_path(),
+        world: Some(world.clone()),
+    })
 }
 
 /// Where candidates come from.

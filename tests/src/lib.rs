@@ -17,6 +17,7 @@
 //! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
 //! - [`candidates`]: the goal-knowing oracle candidate source.
 //! - [`datagen`]: expert trajectories in randomized worlds for training.
+//! - [`episode`]: one episode's stepping and end conditions (goal, time limit, collision).
 //! - [`eval`]: closed-loop episodes, batch evaluation, the paper's tables.
 //! - [`plot`]: top-down PNG maps of trials.
 //! - [`bins`]: where the workspace's binaries are, for tests that run them.
@@ -24,6 +25,7 @@
 pub mod bins;
 pub mod candidates;
 pub mod datagen;
+pub mod episode;
 pub mod eval;
 pub mod go2_sport;
 pub mod mock_go2;

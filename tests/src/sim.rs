@@ -2,9 +2,10 @@
 //! and Go2 model, run in real time and spoken to only through the bridge's channels.
 //!
 //! Every camera period it takes the latest velocity command from the command channel,
-//! advances the robot, checks for the goal and for collisions, and publishes a depth frame,
-//! the odometry (ground truth) and, at `rgb_hz`, an RGB frame; with `publish_goal` it sends
-//! the goal image (rendered at the goal pose) once a second. The same code runs in the
+//! advances the robot, checks for the goal and for collisions (the evaluation's [`Episode`]
+//! bookkeeping, in real time), and publishes a depth frame, the odometry (ground truth) and,
+//! at `rgb_hz`, an RGB frame; with `publish_goal` it sends the goal image (rendered at the
+//! goal pose) once a second. The same code runs in the
 //! bridge's process for `semgeonav-hil sim` (in-process `memq://` provider) and as its own
 //! process (`semgeonav-hil sim-robot`) for the hardware-in-the-loop tests.
 //!
@@ -22,9 +23,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::{Duration, Instant};
 
+use crate::episode::{End, Episode};
 use crate::eval::EvalConfig;
 use crate::render::Renderer;
-use crate::robot::Robot;
 use crate::world::World;
 use anyhow::{Context, Result};
 use semgeonav_core::control::Command;
@@ -268,7 +269,7 @@ pub fn run(
 ) -> Result<SimOutcome> {
     let eval = &cfg.eval;
     let mut renderer = episode_renderer(eval, cfg.seed)?;
-    let mut robot = Robot::new(eval.robot.clone(), world.start);
+    let mut episode = Episode::new(world, eval);
     let frame_dt = 1.0 / eval.camera_hz;
     let rgb_dt = 1.0 / cfg.rgb_hz;
     let start_utime = std::time::SystemTime::now()
@@ -282,17 +283,14 @@ pub fn run(
         image: convert::rgb_message(&goal_image, start_utime, 0),
     };
     let goal_bytes = goal_msg.encode().context("encoding the goal")?;
-    let mut out = SimOutcome {
-        min_clearance_m: world.clearance(&robot.footprint()),
-        ..SimOutcome::default()
-    };
+    let mut out = SimOutcome::default();
     let start = go2.map_or_else(Instant::now, MockGo2::epoch);
     let (mut next_rgb, mut next_goal) = (0.0, 0.0);
     let mut seq = 0i64;
     let mut tick = 0u64;
     let mut last_depth_s = 0.0;
     loop {
-        let t = robot.time();
+        let t = episode.time_s();
         for r in commands.try_iter() {
             match r {
                 Received::Command(c, at) => {
@@ -327,7 +325,7 @@ pub fn run(
                         }
                     }
                     if go2.is_none() {
-                        robot.command(Command { v: c.v, w: c.w });
+                        episode.command(Command { v: c.v, w: c.w });
                     }
                 }
                 Received::Telemetry(tm) => {
@@ -341,20 +339,16 @@ pub fn run(
                 Received::Bad(_) => out.bad_commands += 1,
             }
         }
+        let robot = episode.robot();
         let pose = robot.pose();
-        let goal_distance_m = (pose.position() - world.goal.position()).norm();
+        let velocity = robot.velocity();
         status(&SimStatus {
             time_s: t,
-            goal_distance_m,
-            clearance_m: world.clearance(&robot.footprint()),
+            goal_distance_m: episode.goal_distance_m(),
+            clearance_m: episode.clearance_m(),
             command: robot.active_command(),
         });
-        if goal_distance_m <= eval.goal_tolerance_m {
-            out.success = true;
-            break;
-        }
-        if t >= eval.time_limit_s {
-            out.timed_out = true;
+        if episode.check_end().is_some() {
             break;
         }
         if shutdown.load(Ordering::SeqCst) {
@@ -385,8 +379,8 @@ pub fn run(
                 x: pose.x,
                 y: pose.y,
                 yaw: pose.yaw,
-                v: robot.velocity().v,
-                w: robot.velocity().w,
+                v: velocity.v,
+                w: velocity.w,
             });
         } else {
             let state = msgs::RobotState {
@@ -394,9 +388,9 @@ pub fn run(
                 x: pose.x,
                 y: pose.y,
                 yaw: pose.yaw,
-                vx: robot.velocity().v,
+                vx: velocity.v,
                 vy: 0.0,
-                yaw_rate: robot.velocity().w,
+                yaw_rate: velocity.w,
                 mode: 0,
                 error_code: 0,
             };
@@ -441,20 +435,11 @@ pub fn run(
             std::thread::sleep(wait);
         }
         let now_s = start.elapsed().as_secs_f64();
-        let dt = (now_s - robot.time()).max(0.0);
+        let dt = (now_s - episode.time_s()).max(0.0);
         if let Some(mock) = go2 {
-            robot.command(mock.velocity());
+            episode.command(mock.velocity());
         }
-        let substeps = eval.substeps.max(1);
-        for _ in 0..substeps {
-            robot.step(dt / substeps as f64);
-            if world.collides(&robot.footprint()) {
-                out.collided = true;
-                break;
-            }
-        }
-        out.min_clearance_m = out.min_clearance_m.min(world.clearance(&robot.footprint()));
-        if out.collided {
+        if episode.step(dt) == Some(End::Collision) {
             break;
         }
     }
@@ -465,7 +450,11 @@ pub fn run(
             out.last_command = Some((c.stop, c.stop_reasons));
         }
     }
-    out.time_s = robot.time();
-    out.path_length_m = robot.odometer_m();
+    out.success = episode.success();
+    out.collided = episode.collided();
+    out.timed_out = episode.timed_out();
+    out.time_s = episode.time_s();
+    out.min_clearance_m = episode.min_clearance_m();
+    out.path_length_m = episode.path_length_m();
     Ok(out)
 }
