@@ -6,14 +6,19 @@ use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
 use semgeonav_core::image::RgbImage;
 use thiserror::Error;
 
+use crate::image_codec::{self, ImageError, SizeLimit};
 use crate::msgs;
 use crate::transport::go2::SportModeState;
 
 /// Largest image side accepted, pixels.
 pub const MAX_SIDE: i32 = 4096;
 
+/// The largest image accepted, [`MAX_SIDE`] a side, for decoders of image files that feed the
+/// same planner and model (`plan`, `infer`).
+pub const SIZE_LIMIT: SizeLimit = SizeLimit::new(MAX_SIDE as u32, MAX_SIDE as u32);
+
 /// A decoded message whose content is unusable.
-#[derive(Debug, Error, PartialEq)]
+#[derive(Debug, Error)]
 pub enum InputError {
     /// Width or height out of range.
     #[error("image size {width}x{height} is out of range (1..={MAX_SIDE})")]
@@ -40,9 +45,12 @@ pub enum InputError {
     /// Intrinsics, mount or pose values that are not usable.
     #[error("{0}")]
     Invalid(String),
-    /// An unknown encoding or an undecodable JPEG.
+    /// An unknown encoding, or a JPEG of another size than the message's.
     #[error("{0}")]
     Encoding(String),
+    /// An undecodable JPEG payload, or one larger than the message says.
+    #[error(transparent)]
+    Jpeg(#[from] ImageError),
 }
 
 fn check_size(width: i32, height: i32) -> Result<(usize, usize), InputError> {
@@ -148,31 +156,16 @@ pub fn rgb_image(m: &msgs::RgbImage) -> Result<RgbImage, InputError> {
 }
 
 fn decode_jpeg(bytes: &[u8], w: usize, h: usize) -> Result<Vec<u8>, InputError> {
-    let mut dec = jpeg_decoder::Decoder::new(bytes);
-    // The header is checked against the message before any pixel buffer is allocated, and
-    // the decoder may not allocate more than the message's size needs.
-    dec.set_max_decoding_buffer_size(w * h * 3);
-    dec.read_info()
-        .map_err(|e| InputError::Encoding(format!("JPEG: {e}")))?;
-    let info = dec
-        .info()
-        .ok_or_else(|| InputError::Encoding("JPEG without a frame header".into()))?;
-    if usize::from(info.width) != w || usize::from(info.height) != h {
+    // The header is checked against the message's size before any pixel buffer is
+    // allocated: no JPEG larger than the message says is decoded.
+    let image = image_codec::decode_jpeg_rgb(bytes, SizeLimit::new(w as u32, h as u32))?;
+    if (image.width as usize, image.height as usize) != (w, h) {
         return Err(InputError::Encoding(format!(
             "JPEG is {}x{}, the message says {w}x{h}",
-            info.width, info.height
+            image.width, image.height
         )));
     }
-    let pixels = dec
-        .decode()
-        .map_err(|e| InputError::Encoding(format!("JPEG: {e}")))?;
-    match info.pixel_format {
-        jpeg_decoder::PixelFormat::RGB24 => Ok(pixels),
-        jpeg_decoder::PixelFormat::L8 => Ok(pixels.iter().flat_map(|&g| [g, g, g]).collect()),
-        other => Err(InputError::Encoding(format!(
-            "JPEG pixel format {other:?} is not RGB or grey"
-        ))),
-    }
+    Ok(image.data)
 }
 
 /// The wire form of an RGB image (raw RGB8).
@@ -274,7 +267,7 @@ mod tests {
         assert!(matches!(rgb_image(&bad), Err(InputError::Payload { .. })));
         let mut bad = m;
         bad.encoding = msgs::RgbImage::ENCODING_JPEG;
-        assert!(matches!(rgb_image(&bad), Err(InputError::Encoding(_))));
+        assert!(matches!(rgb_image(&bad), Err(InputError::Jpeg(_))));
     }
 
     #[test]
@@ -301,6 +294,22 @@ mod tests {
             "{:?}",
             &img.data[..3]
         );
+        // A JPEG larger than the message says is refused from its header; a smaller one
+        // does not fill the message.
+        let mut small = m.clone();
+        small.width = 8;
+        assert!(matches!(
+            rgb_image(&small),
+            Err(InputError::Jpeg(ImageError::Size {
+                width: 16,
+                max_width: 8,
+                ..
+            }))
+        ));
+        let mut large = m;
+        large.height = 9;
+        let e = rgb_image(&large).unwrap_err();
+        assert_eq!(e.to_string(), "JPEG is 16x8, the message says 16x9");
     }
 
     #[test]

@@ -5,6 +5,7 @@
 //!   the fingerprints `lcm-gen` computes.
 //! - [`transport`]: the byte movers (LCM through liblcm).
 //! - [`convert`]: wire messages to planner and simulator types, with their checks.
+//! - [`image_codec`]: PNG and JPEG decoding to RGB (and 16-bit grey), size-limited.
 //! - [`go2link`]: the Go2 sport-request sequence around the velocity commands (pure).
 //! - [`cli`]: command-line value parsers shared by the binaries.
 //! - [`clock`]: the injected clock (system time on the robot, a manual clock in tests).
@@ -31,6 +32,7 @@ pub mod config;
 pub mod convert;
 pub mod dataset;
 pub mod go2link;
+pub mod image_codec;
 pub mod logging;
 pub mod model_dir;
 pub mod msgs;

@@ -72,26 +72,11 @@ fn parse_floats<const N: usize>(text: &str, what: &str) -> Result<[f64; N]> {
     Ok(out)
 }
 
-/// Reads a 16-bit grayscale PNG as millimetres; returns (width, height, pixels).
+/// Reads a 16-bit grayscale PNG as millimetres (at most [`crate::convert::SIZE_LIMIT`]); returns
+/// (width, height, pixels).
 pub fn read_depth_png(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
-    let (info, bytes) = crate::png_io::decode_png(path, png::Transformations::IDENTITY)?;
-    let (w, h) = (info.width, info.height);
-    if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
-        bail!(
-            "{}: depth must be a 16-bit grayscale PNG in millimetres, got {:?} {}-bit",
-            path.display(),
-            info.color_type,
-            info.bit_depth as u8
-        );
-    }
-    let pixels: Vec<u16> = bytes
-        .chunks_exact(2)
-        .map(|b| u16::from_be_bytes([b[0], b[1]]))
-        .collect();
-    if pixels.len() != w as usize * h as usize {
-        bail!("{}: unexpected PNG row layout", path.display());
-    }
-    Ok((w, h, pixels))
+    let depth = crate::png_io::read_png_grey16(path, crate::convert::SIZE_LIMIT)?;
+    Ok((depth.width, depth.height, depth.data))
 }
 
 fn load_frame(path: &Path, intr: &Intrinsics, cfg: &Config, stamp_s: f64) -> Result<DepthFrame> {

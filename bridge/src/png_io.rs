@@ -1,31 +1,26 @@
-//! PNG decoding shared by the CLI commands: one place for opening, decoding and the error
-//! messages naming the file.
+//! PNG files for the CLI commands: one place for opening them, decoding them with
+//! [`crate::image_codec`] and the error messages naming the file.
 
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use semgeonav_core::image::RgbImage;
 
-/// Decodes `path` with `transformations`; returns the frame info and its bytes.
-pub fn decode_png(
-    path: &Path,
-    transformations: png::Transformations,
-) -> Result<(png::OutputInfo, Vec<u8>)> {
-    let file =
-        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
-    decoder.set_transformations(transformations);
-    let mut reader = decoder
-        .read_info()
-        .with_context(|| format!("{} is not a readable PNG", path.display()))?;
-    let size = reader
-        .output_buffer_size()
-        .with_context(|| format!("{}: image too large", path.display()))?;
-    let mut buf = vec![0u8; size];
-    let info = reader
-        .next_frame(&mut buf)
-        .with_context(|| format!("{}: corrupt PNG data", path.display()))?;
-    buf.truncate(info.buffer_size());
-    Ok((info, buf))
+use crate::image_codec::{self, Grey16Image, SizeLimit};
+
+fn read(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).with_context(|| format!("cannot open {}", path.display()))
+}
+
+/// Reads the PNG `path` as RGB ([`image_codec::decode_png_rgb`]): any colour type, at most
+/// `limit`.
+pub fn read_png_rgb(path: &Path, limit: SizeLimit) -> Result<RgbImage> {
+    image_codec::decode_png_rgb(&read(path)?, limit).with_context(|| path.display().to_string())
+}
+
+/// Reads the 16-bit grey PNG `path` ([`image_codec::decode_png_grey16`]), at most `limit`.
+pub fn read_png_grey16(path: &Path, limit: SizeLimit) -> Result<Grey16Image> {
+    image_codec::decode_png_grey16(&read(path)?, limit).with_context(|| path.display().to_string())
 }
 
 /// Writes an 8-bit RGB image (`data` row-major, 3 bytes per pixel) to `path` as PNG.
@@ -57,10 +52,21 @@ mod tests {
         let path = dir.join("rgb.png");
         let data: Vec<u8> = (0..4 * 3 * 3).map(|i| (i * 7) as u8).collect();
         write_rgb_png(&path, 4, 3, &data).unwrap();
-        let (info, back) = decode_png(&path, png::Transformations::IDENTITY).unwrap();
-        assert_eq!((info.width, info.height), (4, 3));
-        assert_eq!(info.color_type, png::ColorType::Rgb);
-        assert_eq!(back, data);
+        let back = read_png_rgb(&path, SizeLimit::new(4, 3)).unwrap();
+        assert_eq!((back.width, back.height), (4, 3));
+        assert_eq!(back.data, data);
+        let e = read_png_rgb(&path, SizeLimit::new(3, 3)).unwrap_err();
+        assert!(
+            format!("{e:#}").contains("rgb.png: image size 4x3"),
+            "{e:#}"
+        );
+        let e = read_png_grey16(&path, SizeLimit::new(4, 3)).unwrap_err();
+        assert!(
+            format!("{e:#}").contains("expected a 16-bit grayscale PNG"),
+            "{e:#}"
+        );
+        let e = read_png_rgb(&dir.join("missing.png"), SizeLimit::new(4, 3)).unwrap_err();
+        assert!(e.to_string().starts_with("cannot open"), "{e:#}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -602,7 +602,7 @@ impl App {
             Err(e) => {
                 self.picker.entries.clear();
                 self.picker.cursor = 0;
-                self.picker.error = Some(e.to_string());
+                self.picker.error = Some(e.message());
             }
         }
         self.picker.preview = None;
@@ -626,7 +626,7 @@ impl App {
             self.picker.preview = None;
             return;
         };
-        let result = goals::load(&entry.path, self.settings.goal_bytes).map_err(|e| e.to_string());
+        let result = goals::load(&entry.path, self.settings.goal_bytes).map_err(|e| e.message());
         self.picker.preview = Some((i, result));
     }
 

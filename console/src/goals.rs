@@ -6,7 +6,9 @@
 //! message fits `lcm.limits.goal_bytes` (default 4 MiB): the model centre-crops it to 4:3
 //! and resizes it to its input size itself. An image larger than either limit is scaled
 //! down here (area averaging, aspect ratio kept) and the picker says so; an image that
-//! cannot be read says why. Nothing here panics on a bad file.
+//! cannot be read says why. Files are decoded by the bridge's `image_codec`, up to
+//! [`DECODE_LIMIT`] (checked on the file's header before decoding). Nothing here panics on a
+//! bad file.
 //!
 //! Files are listed in natural order (`2.jpg` before `10.jpg`), so a route recorded by
 //! `semgeonav-bridge record` (numbered frames) reads in driving order.
@@ -15,34 +17,47 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use semgeonav_bridge::convert::{MAX_SIDE, rgb_message};
+use semgeonav_bridge::image_codec::{self, ImageError, SizeLimit};
 use semgeonav_bridge::msgs::{GoalSelection, LcmMessage};
 use semgeonav_core::image::RgbImage;
 use thiserror::Error;
 
-/// Largest decoded image the console reads, bytes (before any scaling).
-pub const MAX_DECODED_BYTES: usize = 256 << 20;
+/// Largest image file the console decodes (before any scaling), pixels: 256 MiB as RGBA.
+pub const DECODE_LIMIT: SizeLimit = SizeLimit::new(8192, 8192);
 
 /// File extensions listed by the picker (compared case-insensitively).
 pub const EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
 
-/// Why a goal image cannot be used.
-#[derive(Debug, Error, PartialEq)]
+/// Why a goal image cannot be used. [`GoalError::message`] is the text for the operator,
+/// with the causes.
+#[derive(Debug, Error)]
 pub enum GoalError {
     /// The directory cannot be listed.
-    #[error("cannot list {path}: {message}")]
+    #[error("cannot list {path}")]
     Directory {
         /// The directory.
         path: PathBuf,
         /// The system's reason.
-        message: String,
+        #[source]
+        source: std::io::Error,
     },
-    /// The file cannot be read or decoded.
-    #[error("{path}: {message}")]
+    /// The file cannot be read (the cause says why).
+    #[error("{path}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file cannot be decoded (the cause says why).
+    #[error("{path}")]
     Decode {
         /// The file.
         path: PathBuf,
         /// What went wrong.
-        message: String,
+        #[source]
+        source: ImageError,
     },
     /// The image cannot be made to fit the bridge's limits.
     #[error("{path}: {message}")]
@@ -52,6 +67,20 @@ pub enum GoalError {
         /// What limit.
         message: String,
     },
+}
+
+impl GoalError {
+    /// The error and its causes on one line, `: `-separated.
+    pub fn message(&self) -> String {
+        let mut text = self.to_string();
+        let mut cause = std::error::Error::source(self);
+        while let Some(e) = cause {
+            text.push_str(": ");
+            text.push_str(&e.to_string());
+            cause = e.source();
+        }
+        text
+    }
 }
 
 /// One file of the goal directory.
@@ -65,9 +94,9 @@ pub struct GoalEntry {
 
 /// The image files of `dir`, in natural order of their names.
 pub fn list_dir(dir: &Path) -> Result<Vec<GoalEntry>, GoalError> {
-    let err = |e: std::io::Error| GoalError::Directory {
+    let err = |source: std::io::Error| GoalError::Directory {
         path: dir.to_owned(),
-        message: e.to_string(),
+        source,
     };
     let mut entries = Vec::new();
     for item in std::fs::read_dir(dir).map_err(err)? {
@@ -169,88 +198,17 @@ pub fn load(path: &Path, goal_bytes: usize) -> Result<Arc<GoalImage>, GoalError>
     }))
 }
 
-/// Decodes a PNG or JPEG file (by its content, not its name) to RGB8.
+/// Decodes a PNG or JPEG file (by its content, not its name) to RGB8, at most
+/// [`DECODE_LIMIT`].
 pub fn decode(path: &Path) -> Result<RgbImage, GoalError> {
-    let fail = |message: String| GoalError::Decode {
+    let bytes = std::fs::read(path).map_err(|source| GoalError::Read {
         path: path.to_owned(),
-        message,
-    };
-    let bytes = std::fs::read(path).map_err(|e| fail(e.to_string()))?;
-    if bytes.starts_with(b"\x89PNG") {
-        decode_png(&bytes).map_err(fail)
-    } else if bytes.starts_with(&[0xFF, 0xD8]) {
-        decode_jpeg(&bytes).map_err(fail)
-    } else {
-        Err(fail("not a PNG or JPEG file".into()))
-    }
-}
-
-fn decode_png(bytes: &[u8]) -> Result<RgbImage, String> {
-    let mut decoder = png::Decoder::new_with_limits(
-        std::io::Cursor::new(bytes),
-        png::Limits {
-            bytes: MAX_DECODED_BYTES,
-        },
-    );
-    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-    let mut reader = decoder
-        .read_info()
-        .map_err(|e| format!("not a readable PNG: {e}"))?;
-    let size = reader
-        .output_buffer_size()
-        .ok_or_else(|| "PNG too large".to_owned())?;
-    let mut buf = vec![0u8; size];
-    let info = reader
-        .next_frame(&mut buf)
-        .map_err(|e| format!("corrupt PNG data: {e}"))?;
-    buf.truncate(info.buffer_size());
-    let channels = match info.color_type {
-        png::ColorType::Grayscale => 1,
-        png::ColorType::GrayscaleAlpha => 2,
-        png::ColorType::Rgb => 3,
-        png::ColorType::Rgba => 4,
-        png::ColorType::Indexed => return Err("indexed PNG was not expanded".into()),
-    };
-    Ok(RgbImage {
-        width: info.width,
-        height: info.height,
-        data: to_rgb(&buf, channels),
+        source,
+    })?;
+    image_codec::decode_rgb(&bytes, DECODE_LIMIT).map_err(|source| GoalError::Decode {
+        path: path.to_owned(),
+        source,
     })
-}
-
-fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, String> {
-    let mut dec = jpeg_decoder::Decoder::new(bytes);
-    dec.set_max_decoding_buffer_size(MAX_DECODED_BYTES);
-    let pixels = dec.decode().map_err(|e| format!("JPEG: {e}"))?;
-    let info = dec
-        .info()
-        .ok_or_else(|| "JPEG without a frame header".to_owned())?;
-    let data = match info.pixel_format {
-        jpeg_decoder::PixelFormat::RGB24 => pixels,
-        jpeg_decoder::PixelFormat::L8 => to_rgb(&pixels, 1),
-        other => return Err(format!("JPEG pixel format {other:?} is not RGB or grey")),
-    };
-    Ok(RgbImage {
-        width: u32::from(info.width),
-        height: u32::from(info.height),
-        data,
-    })
-}
-
-/// Grey, grey + alpha, RGB or RGBA pixels to RGB (alpha dropped).
-fn to_rgb(pixels: &[u8], channels: usize) -> Vec<u8> {
-    match channels {
-        1 => pixels.iter().flat_map(|&g| [g, g, g]).collect(),
-        2 => pixels
-            .chunks_exact(2)
-            .flat_map(|p| [p[0], p[0], p[0]])
-            .collect(),
-        4 => pixels
-            .chunks_exact(4)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect(),
-        _ => pixels.to_vec(),
-    }
 }
 
 /// Bytes a `goal_selection_t` named `name` takes besides its pixels.
@@ -484,9 +442,34 @@ mod tests {
             ("trunc.jpg", "JPEG"),
             ("missing.png", "missing.png"),
         ] {
-            let e = load(&dir.join(file), 4 << 20).unwrap_err().to_string();
+            let e = load(&dir.join(file), 4 << 20).unwrap_err().message();
             assert!(e.contains(words) && e.contains(file), "{file}: {e}");
         }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_image_above_the_decode_limit_is_refused_from_its_header() {
+        let dir = scratch("limit");
+        let wide = dir.join("wide.png");
+        write_png(&wide, 9000, 1, png::ColorType::Grayscale, &[0; 9000]);
+        let e = load(&wide, 4 << 20).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                GoalError::Decode {
+                    source: ImageError::Size { width: 9000, .. },
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(
+            e.message()
+                .ends_with("wide.png: image size 9000x1 is out of range (1..=8192 x 1..=8192)"),
+            "{}",
+            e.message()
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

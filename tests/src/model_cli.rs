@@ -6,7 +6,7 @@
 //! ```
 //!
 //! `--obs` takes the context frames oldest first (P + 1 of them; fewer are padded with the
-//! oldest, as at start-up). Images are 8-bit RGB or RGBA PNGs of any size.
+//! oldest, as at start-up). Images are PNGs of any colour type, up to 4096 pixels a side.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -66,28 +66,9 @@ pub struct BenchArgs {
     json: bool,
 }
 
-/// Reads an 8-bit RGB or RGBA PNG.
+/// Reads a PNG (any colour type) as RGB, at most [`semgeonav_bridge::convert::SIZE_LIMIT`].
 pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
-    let (info, buf) = semgeonav_bridge::png_io::decode_png(
-        path,
-        png::Transformations::EXPAND | png::Transformations::STRIP_16,
-    )?;
-    let (w, h) = (info.width, info.height);
-    let px = w as usize * h as usize;
-    let data: Vec<u8> = match info.color_type {
-        png::ColorType::Rgb => buf[..px * 3].to_vec(),
-        png::ColorType::Rgba => buf[..px * 4]
-            .chunks_exact(4)
-            .flat_map(|c| [c[0], c[1], c[2]])
-            .collect(),
-        png::ColorType::Grayscale => buf[..px].iter().flat_map(|&g| [g, g, g]).collect(),
-        other => bail!("{}: unsupported PNG colour type {other:?}", path.display()),
-    };
-    Ok(RgbImage {
-        width: w,
-        height: h,
-        data,
-    })
+    semgeonav_bridge::png_io::read_png_rgb(path, semgeonav_bridge::convert::SIZE_LIMIT)
 }
 
 fn ms(d: std::time::Duration) -> f64 {

@@ -84,11 +84,13 @@ fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
     assert!(v["sim"]["commands"].as_u64().unwrap() > 10, "{v:#}");
     let reasons = v["sim"]["last_command"][1].as_i64().unwrap();
     assert_ne!(reasons & 32, 0, "stopped for the operator: {v:#}");
-    let (info, _) =
-        semgeonav_bridge::png_io::decode_png(&dir.join("goal.png"), png::Transformations::IDENTITY)
-            .unwrap();
+    let goal = semgeonav_bridge::png_io::read_png_rgb(
+        &dir.join("goal.png"),
+        semgeonav_bridge::convert::SIZE_LIMIT,
+    )
+    .unwrap();
     assert_eq!(
-        (info.width, info.height),
+        (goal.width, goal.height),
         (160, 120),
         "the renderer's RGB size"
     );
