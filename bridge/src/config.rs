@@ -231,14 +231,14 @@ impl Default for SafetyConfig {
     }
 }
 
-/// Where candidates come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+/// Where candidates come from (`semantic.source`, and `semgeonav-hil eval --candidates`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum SourceKind {
-    /// The learned policy in `semantic.model_dir`.
+    /// The learned policy of a model directory (`semantic.model_dir`, `eval --model`).
     #[default]
     Model,
-    /// The simulator's goal-knowing oracle (only in `semgeonav-hil sim`).
+    /// The simulator's goal-knowing oracle (only in `semgeonav-hil`).
     Oracle,
 }
 

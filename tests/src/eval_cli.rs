@@ -2,7 +2,7 @@
 //! scenarios.
 //!
 //! ```text
-//! semgeonav-hil eval --scenario free|single|multi|FILE.toml
+//! semgeonav-hil eval (--scenario free|single|multi | --world FILE.toml)
 //!     --method full|gradient|ttc|apf|raw|all --trials N --seed S
 //!     [--candidates oracle|model [--model DIR]] [--config FILE.toml] [--goal-tolerance M]
 //!     [--time-limit S] [--workers K] [--json] [--plot DIR]
@@ -14,30 +14,36 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use semgeonav_core::{Config, Mode};
+use semgeonav_bridge::config::SourceKind;
+use semgeonav_core::Config;
 
 use semgeonav_hil::eval::{CandidateKind, EvalConfig, evaluate, table};
 use semgeonav_hil::plot;
 use semgeonav_hil::scenario::Scenario;
 
+use crate::cli_args::{Methods, ScenarioName, methods_parser};
+
 /// Arguments of `eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// free, single, multi, or a world file (TOML).
-    #[arg(long)]
-    scenario: String,
+    /// Generated scenario.
+    #[arg(long, value_enum, required_unless_present = "world")]
+    scenario: Option<ScenarioName>,
+    /// A world file instead of a generated scenario (the same world for every seed).
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "scenario")]
+    world: Option<PathBuf>,
     /// Planner mode, or `all` for every mode side by side.
-    #[arg(long, default_value = "all")]
-    method: String,
+    #[arg(long, value_parser = methods_parser(), default_value = "all")]
+    method: Methods,
     /// Trials per method (seeds S, S+1, ...).
     #[arg(long, default_value_t = 10)]
     trials: usize,
     /// First seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Candidate source: oracle (goal-knowing sampler) or model (the learned policy).
-    #[arg(long, default_value = "oracle")]
-    candidates: String,
+    /// Candidate source.
+    #[arg(long, value_enum, default_value_t = SourceKind::Oracle)]
+    candidates: SourceKind,
     /// Model directory for --candidates model.
     #[arg(long, value_name = "DIR")]
     model: Option<PathBuf>,
@@ -63,14 +69,10 @@ pub struct EvalArgs {
 
 /// Runs `eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
-    let methods: Vec<Mode> = if args.method == "all" {
-        Mode::ALL.to_vec()
-    } else {
-        vec![args.method.parse::<Mode>()?]
-    };
-    let kind = match args.candidates.as_str() {
-        "oracle" => CandidateKind::Oracle,
-        "model" => {
+    let methods = args.method.modes();
+    let kind = match args.candidates {
+        SourceKind::Oracle => CandidateKind::Oracle,
+        SourceKind::Model => {
             let dir = args
                 .model
                 .clone()
@@ -79,7 +81,6 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             semgeonav_bridge::model_dir::load_model_dir(&dir, 8)?;
             CandidateKind::Model(dir)
         }
-        other => bail!("unknown candidate source `{other}`; expected oracle or model"),
     };
     if args.trials == 0 {
         bail!("--trials must be at least 1");
@@ -92,7 +93,11 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         }
         None => Config::default(),
     };
-    let scenario: Scenario = args.scenario.parse()?;
+    let scenario = match (&args.world, args.scenario) {
+        (Some(path), _) => Scenario::File(path.clone()),
+        (None, Some(name)) => name.into(),
+        (None, None) => bail!("give --scenario NAME or --world FILE"),
+    };
     // Fail early on a bad world file, with its own message.
     scenario.world(args.seed)?;
     if !(args.goal_tolerance.is_finite() && args.goal_tolerance > 0.0) {

@@ -8,6 +8,7 @@
 //! - `sim-robot`, `mock-go2`: the simulated robot over LCM and the mocked Go2 over DDS, as
 //!   their own processes for the hardware-in-the-loop tests.
 
+mod cli_args;
 mod datagen_cli;
 mod eval_cli;
 mod model_cli;

@@ -14,7 +14,6 @@
 use std::collections::VecDeque;
 use std::fmt;
 use std::path::PathBuf;
-use std::str::FromStr;
 
 use anyhow::{Result, bail};
 use rand::{RngExt, SeedableRng};
@@ -38,19 +37,6 @@ pub enum Scenario {
     Multi,
     /// A world file (the same world for every seed).
     File(PathBuf),
-}
-
-impl FromStr for Scenario {
-    type Err = std::convert::Infallible;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Ok(match s {
-            "free" => Scenario::Free,
-            "single" => Scenario::Single,
-            "multi" => Scenario::Multi,
-            other => Scenario::File(PathBuf::from(other)),
-        })
-    }
 }
 
 impl fmt::Display for Scenario {

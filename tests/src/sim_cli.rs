@@ -41,26 +41,7 @@ use semgeonav_hil::scenario::Scenario;
 use semgeonav_hil::sim::{self, SimConfig, SimOutcome};
 use semgeonav_hil::world::World;
 
-/// The generated scenarios.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ScenarioName {
-    /// Obstacle-free.
-    Free,
-    /// One static obstacle.
-    Single,
-    /// Several static obstacles.
-    Multi,
-}
-
-impl From<ScenarioName> for Scenario {
-    fn from(s: ScenarioName) -> Self {
-        match s {
-            ScenarioName::Free => Scenario::Free,
-            ScenarioName::Single => Scenario::Single,
-            ScenarioName::Multi => Scenario::Multi,
-        }
-    }
-}
+use crate::cli_args::ScenarioName;
 
 /// The sport service's mode at power-on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

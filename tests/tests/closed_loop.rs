@@ -64,7 +64,7 @@ fn eval_cli_json_table_plots_and_errors() {
     let plots = dir.join("plots");
     let (code, out, err) = hil(&[
         "eval",
-        "--scenario",
+        "--world",
         world.to_str().unwrap(),
         "--method",
         "full",
@@ -99,7 +99,7 @@ fn eval_cli_json_table_plots_and_errors() {
     // The paper's table layout for two methods.
     let (code, out, err) = hil(&[
         "eval",
-        "--scenario",
+        "--world",
         world.to_str().unwrap(),
         "--method",
         "all",
@@ -113,7 +113,7 @@ fn eval_cli_json_table_plots_and_errors() {
     );
     // Errors.
     std::fs::write(dir.join("bad.toml"), "name = \"x\"\n").unwrap();
-    let (code, _, err) = hil(&["eval", "--scenario", dir.join("bad.toml").to_str().unwrap()]);
+    let (code, _, err) = hil(&["eval", "--world", dir.join("bad.toml").to_str().unwrap()]);
     assert_ne!(code, 0);
     assert!(err.contains("bad.toml") && err.contains("start"), "{err}");
     let (code, _, err) = hil(&["eval", "--scenario", "free", "--candidates", "model"]);
