@@ -356,7 +356,11 @@ fn handler(
                 if last_warning
                     .is_none_or(|t| at.saturating_duration_since(t) > Duration::from_secs(1))
                 {
-                    tracing::warn!(stream = name, "dropped a malformed message: {why}");
+                    tracing::warn!(
+                        stream = name,
+                        "dropped a malformed message: {}",
+                        semgeonav_core::error::chain(&why)
+                    );
                     last_warning = Some(at);
                 }
             }
