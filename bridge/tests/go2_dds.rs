@@ -19,9 +19,10 @@ use std::time::{Duration, Instant};
 
 use semgeonav_bridge::transport::go2::types::encode_cdr_le;
 use semgeonav_bridge::transport::go2::{
-    Go2Dds, Go2Endpoint, ImuState, LOOPBACK, PathPoint, REQUEST_TYPE_NAME, Request, RequestIds,
-    SportModeState, TimeSpec, api_id,
+    Go2Dds, ImuState, LOOPBACK, PathPoint, REQUEST_TYPE_NAME, Request, RequestIds, SportModeState,
+    TimeSpec, api_id,
 };
+use semgeonav_hil::go2_endpoint::Go2Endpoint;
 
 /// Each test must be over by then (the whole file must take < 30 s).
 const DEADLINE: Duration = Duration::from_secs(25);

@@ -10,6 +10,7 @@
 //! - [`render`]: depth (u16 mm, noise, dropouts) and RGB frames from the robot's camera.
 //! - [`robot`]: unicycle kinematics with limits, response lag and the Move timeout.
 //! - [`go2_sport`]: the Go2's sport service as a state machine (the mocked Go2's robot side).
+//! - [`go2_endpoint`]: the robot's side of the sport service over DDS (the mock's endpoint).
 //! - [`mock_go2`]: the mocked Go2: that state machine over DDS (`semgeonav-hil mock-go2`).
 //! - [`sim`]: the simulated robot and cameras as an LCM endpoint (`semgeonav-hil sim-robot`,
 //!   and in-process for the main job `semgeonav-hil sim`).
@@ -27,6 +28,7 @@ pub mod candidates;
 pub mod datagen;
 pub mod episode;
 pub mod eval;
+pub mod go2_endpoint;
 pub mod go2_sport;
 pub mod mock_go2;
 pub mod network;

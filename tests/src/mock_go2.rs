@@ -33,9 +33,10 @@ use crate::go2_sport::{SportConfig, SportMode, SportService, Verdict};
 use semgeonav_core::control::Command;
 use serde::Serialize;
 
+use crate::go2_endpoint::Go2Endpoint;
 use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::go2::{
-    Go2Endpoint, Go2Error, Request, SportCall, SportModeState, TimeSpec, api_name,
+    Go2Error, Request, SportCall, SportModeState, TimeSpec, api_name,
 };
 
 /// Faults to inject (see the module docs).

@@ -91,7 +91,8 @@ impl Harness {
 
 #[test]
 fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
-    use semgeonav_bridge::transport::go2::{Go2Endpoint, LOOPBACK, SportModeState, api_id};
+    use semgeonav_bridge::transport::go2::{LOOPBACK, SportModeState, api_id};
+    use semgeonav_hil::go2_endpoint::Go2Endpoint;
     let domain = 71;
     let mut endpoint = Go2Endpoint::new(domain, &LOOPBACK).unwrap();
     let mut cfg = BridgeConfig::default();

@@ -1,11 +1,13 @@
 //! rustdds endpoints for the Go2's sport service: [`Go2Dds`] for the bridge (requests out,
-//! state in) and [`Go2Endpoint`] for a mock robot (requests in, state out).
+//! state in), and the building blocks both sides use (participant restricted to networks,
+//! keyless readers and writers with Cyclone-default QoS, match tracking, draining). The
+//! robot's side, for the mocked Go2, is built from the same blocks in `semgeonav-hil`.
 //!
-//! Each owns its own `DomainParticipant` (its own discovery and event-loop threads, started
-//! by rustdds) and is `Send` but takes `&mut self` for everything: hand each to the one
-//! thread that uses it. Nothing here blocks except [`Go2Dds::wait_matched`] and
-//! [`Go2Endpoint::wait_matched`], which poll for at most their timeout (writes go into a
-//! KeepLast history and never wait for acknowledgements).
+//! [`Go2Dds`] owns its own `DomainParticipant` (its own discovery and event-loop threads,
+//! started by rustdds) and is `Send` but takes `&mut self` for everything: hand it to the
+//! one thread that uses it. Nothing here blocks except [`Go2Dds::wait_matched`], which polls
+//! for at most its timeout (writes go into a KeepLast history and never wait for
+//! acknowledgements).
 
 use std::net::{IpAddr, Ipv4Addr};
 use std::time::{Duration, Instant};
@@ -43,7 +45,7 @@ const MATCH_POLL: Duration = Duration::from_millis(5);
 const MAX_TAKES: usize = 1024;
 
 /// Reliable, Volatile, KeepLast(`depth`).
-fn reliable_qos(depth: i32) -> QosPolicies {
+pub fn reliable_qos(depth: i32) -> QosPolicies {
     QosPolicyBuilder::new()
         .reliability(Reliability::Reliable {
             max_blocking_time: MAX_BLOCKING,
@@ -54,7 +56,7 @@ fn reliable_qos(depth: i32) -> QosPolicies {
 }
 
 /// BestEffort, Volatile, KeepLast(`depth`).
-fn best_effort_qos(depth: i32) -> QosPolicies {
+pub fn best_effort_qos(depth: i32) -> QosPolicies {
     QosPolicyBuilder::new()
         .reliability(Reliability::BestEffort)
         .durability(Durability::Volatile)
@@ -70,7 +72,7 @@ pub const LOOPBACK: [IpAddr; 1] = [IpAddr::V4(Ipv4Addr::LOCALHOST)];
 /// are restricted to them (rustdds's `with_only_networks`; its unicast sockets still bind the
 /// wildcard address, so keep the robot LAN behind a firewall where nothing else may reach
 /// them). Empty: every interface.
-fn participant(domain_id: u16, networks: &[IpAddr]) -> Result<DomainParticipant, Go2Error> {
+pub fn participant(domain_id: u16, networks: &[IpAddr]) -> Result<DomainParticipant, Go2Error> {
     let mut builder = DomainParticipantBuilder::new(domain_id).same_host_loopback(true);
     if !networks.is_empty() {
         builder = builder.with_only_networks(networks.iter().copied());
@@ -173,7 +175,7 @@ fn no_key_topic(
 }
 
 /// A keyless writer of `D` on `topic` / `type_name`.
-fn writer<D: serde::Serialize>(
+pub fn writer<D: serde::Serialize>(
     dp: &DomainParticipant,
     topic: &str,
     type_name: &str,
@@ -188,7 +190,7 @@ fn writer<D: serde::Serialize>(
 }
 
 /// A keyless reader of `D` on `topic` / `type_name`.
-fn reader<D: DeserializeOwned + 'static>(
+pub fn reader<D: DeserializeOwned + 'static>(
     dp: &DomainParticipant,
     topic: &str,
     type_name: &str,
@@ -204,20 +206,20 @@ fn reader<D: DeserializeOwned + 'static>(
 
 /// What the status events of an endpoint pair said so far.
 #[derive(Debug, Default)]
-struct MatchState {
+pub struct MatchState {
     /// Remote readers matched with our writer now.
-    readers: i32,
+    pub readers: i32,
     /// Remote writers matched with our reader now.
-    writers: i32,
+    pub writers: i32,
     /// Remote endpoints refused for incompatible QoS.
-    incompatible: u64,
+    pub incompatible: u64,
 }
 
 impl MatchState {
     /// Consumes the pending status events of `writer` (rustdds 0.15's
     /// `get_matched_subscriptions` panics on keyless writers, so the count comes from the
     /// events).
-    fn update_writer<D: serde::Serialize>(&mut self, writer: &DataWriter<D>, topic: &str) {
+    pub fn update_writer<D: serde::Serialize>(&mut self, writer: &DataWriter<D>, topic: &str) {
         while let Some(event) = writer.try_recv_status() {
             match event {
                 DataWriterStatus::PublicationMatched { current, .. } => {
@@ -238,7 +240,7 @@ impl MatchState {
     }
 
     /// Consumes the pending status events of `reader`.
-    fn update_reader<D: DeserializeOwned + 'static>(
+    pub fn update_reader<D: DeserializeOwned + 'static>(
         &mut self,
         reader: &DataReader<D>,
         topic: &str,
@@ -264,7 +266,7 @@ impl MatchState {
 }
 
 /// Calls `poll` every [`MATCH_POLL`] until it says true or `timeout` has passed.
-fn poll_until(timeout: Duration, mut poll: impl FnMut() -> bool) -> bool {
+pub fn poll_until(timeout: Duration, mut poll: impl FnMut() -> bool) -> bool {
     let start = Instant::now();
     loop {
         if poll() {
@@ -281,7 +283,7 @@ fn poll_until(timeout: Duration, mut poll: impl FnMut() -> bool) -> bool {
 /// Takes every available sample of `reader`, in reception order. Samples that do not decode
 /// (for example what a reader may get when a remote writer leaves) are skipped and counted in
 /// `skipped`; dispose / unregister notifications never reach the caller.
-fn drain<D: DeserializeOwned + 'static>(
+pub fn drain<D: DeserializeOwned + 'static>(
     reader: &mut DataReader<D>,
     topic: &str,
     skipped: &mut u64,
@@ -402,103 +404,6 @@ impl Go2Dds {
     }
 }
 
-/// The robot's side, for a mock robot: a Reliable reader on `rt/api/sport/request` and a
-/// Reliable writer (Cyclone's default, KeepLast(1)) on `rt/sportmodestate`.
-pub struct Go2Endpoint {
-    requests: DataReader<Request>,
-    state: DataWriter<SportModeState>,
-    matched: MatchState,
-    skipped: u64,
-    // Dropped last: the endpoints above belong to it.
-    _participant: DomainParticipant,
-}
-
-impl Go2Endpoint {
-    /// Joins DDS domain `domain_id` and creates the endpoints; `networks` as for
-    /// [`Go2Dds::new`].
-    ///
-    /// # Errors
-    /// [`Go2Error::Create`] if rustdds cannot create an entity.
-    pub fn new(domain_id: u16, networks: &[IpAddr]) -> Result<Self, Go2Error> {
-        let dp = participant(domain_id, networks)?;
-        let requests = reader(
-            &dp,
-            REQUEST_TOPIC,
-            REQUEST_TYPE_NAME,
-            reliable_qos(REQUEST_READER_DEPTH),
-        )?;
-        let state = writer(
-            &dp,
-            SPORT_MODE_STATE_TOPIC,
-            SPORT_MODE_STATE_TYPE_NAME,
-            reliable_qos(STATE_WRITER_DEPTH),
-        )?;
-        Ok(Self {
-            requests,
-            state,
-            matched: MatchState::default(),
-            skipped: 0,
-            _participant: dp,
-        })
-    }
-
-    /// Waits until a bridge is matched both ways (a remote request writer with our request
-    /// reader, a remote state reader with our state writer); `Ok(false)` if not within
-    /// `timeout`.
-    ///
-    /// # Errors
-    /// None at present.
-    pub fn wait_matched(&mut self, timeout: Duration) -> Result<bool, Go2Error> {
-        Ok(poll_until(timeout, || {
-            self.request_writers() > 0 && self.state_readers() > 0
-        }))
-    }
-
-    /// Remote request writers matched now (non-blocking).
-    pub fn request_writers(&mut self) -> i32 {
-        self.matched.update_reader(&self.requests, REQUEST_TOPIC);
-        self.matched.writers
-    }
-
-    /// Remote state readers matched now (non-blocking).
-    pub fn state_readers(&mut self) -> i32 {
-        self.matched
-            .update_writer(&self.state, SPORT_MODE_STATE_TOPIC);
-        self.matched.readers
-    }
-
-    /// Remote endpoints refused so far for incompatible QoS.
-    pub fn incompatible_qos(&mut self) -> u64 {
-        self.matched.update_reader(&self.requests, REQUEST_TOPIC);
-        self.matched
-            .update_writer(&self.state, SPORT_MODE_STATE_TOPIC);
-        self.matched.incompatible
-    }
-
-    /// Every request received since the last call, in order (non-blocking).
-    pub fn take_requests(&mut self) -> Vec<Request> {
-        drain(&mut self.requests, REQUEST_TOPIC, &mut self.skipped)
-    }
-
-    /// Publishes `state`.
-    ///
-    /// # Errors
-    /// [`Go2Error::Write`] if rustdds refuses it.
-    pub fn publish_state(&mut self, state: &SportModeState) -> Result<(), Go2Error> {
-        self.state
-            .write(state.clone(), None)
-            .map_err(|e| Go2Error::Write {
-                topic: SPORT_MODE_STATE_TOPIC,
-                reason: e.to_string(),
-            })
-    }
-
-    /// Request samples skipped because they did not decode.
-    pub fn skipped_samples(&self) -> u64 {
-        self.skipped
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -506,9 +411,8 @@ mod tests {
     fn assert_send<T: Send>() {}
 
     #[test]
-    fn endpoints_are_send() {
+    fn the_link_endpoint_is_send() {
         assert_send::<Go2Dds>();
-        assert_send::<Go2Endpoint>();
     }
 
     fn interfaces() -> Vec<(String, Vec<Ipv4Addr>)> {
