@@ -218,6 +218,8 @@ pub struct SafetyConfig {
     pub state_timeout_s: f64,
     /// This many planner errors in a row latch a stop until the operator's START.
     pub planner_error_latch: u32,
+    /// `[safety.depth]`: frames that do not show the world stop the robot.
+    pub depth: semgeonav_core::geometry::DepthCheckConfig,
 }
 
 impl Default for SafetyConfig {
@@ -227,6 +229,7 @@ impl Default for SafetyConfig {
             candidates_timeout_s: 1.0,
             state_timeout_s: 0.5,
             planner_error_latch: 10,
+            depth: semgeonav_core::geometry::DepthCheckConfig::default(),
         }
     }
 }
@@ -449,6 +452,13 @@ impl BridgeConfig {
                 ));
             }
         }
+        self.safety
+            .depth
+            .validate("safety.depth")
+            .map_err(|e| ConfigError::Invalid {
+                key: e.key,
+                message: e.message,
+            })?;
         if self.safety.planner_error_latch == 0 {
             return Err(ConfigError::invalid(
                 "safety.planner_error_latch",

@@ -12,6 +12,7 @@
 //! | `OPERATOR` | not started (`runtime.require_start`) or operator STOP | operator START |
 //! | `NO_GOAL` | the semantic module has no goal image | a goal |
 //! | `SHUTDOWN` | the process is exiting | never |
+//! | `DEPTH_BLIND` | the depth frame fails `[safety.depth]` (no floor where a healthy camera sees one, every return at one depth, or beyond the sensor's range; `semgeonav_core::geometry::health`) | the next healthy frame |
 //! | `SERIAL_ESTOP` | the serial e-stop tripped (STOP, heartbeat lost, port lost) | latched: START, which cannot clear it while the e-stop is unhealthy (held) |
 //!
 //! The bits are the `telemetry_t.STOP_*` constants of `bridge/lcm/telemetry_t.lcm`: each
@@ -46,9 +47,11 @@ pub mod reason {
     pub const SERIAL_ESTOP: u32 = Telemetry::STOP_SERIAL_ESTOP as u32;
     /// Goal reached.
     pub const GOAL_REACHED: u32 = Telemetry::STOP_GOAL_REACHED as u32;
+    /// Depth frames that do not show the world (covered, dead or implausible camera).
+    pub const DEPTH_BLIND: u32 = Telemetry::STOP_DEPTH_BLIND as u32;
 
     /// Every bit with its name.
-    pub const NAMES: [(u32, &str); 11] = [
+    pub const NAMES: [(u32, &str); 12] = [
         (DEPTH_STALE, "depth stale"),
         (CANDIDATES_STALE, "candidates stale"),
         (STATE_STALE, "robot state stale"),
@@ -60,6 +63,7 @@ pub mod reason {
         (ROBOT_LINK, "robot link lost"),
         (SERIAL_ESTOP, "serial e-stop"),
         (GOAL_REACHED, "goal reached"),
+        (DEPTH_BLIND, "depth blind"),
     ];
 
     /// "depth stale, e-stop" (empty for 0).
@@ -187,6 +191,11 @@ impl SafetyMonitor {
     /// The process is exiting: stop for good.
     pub fn shutdown(&mut self) {
         self.shutdown = true;
+    }
+
+    /// The reasons held as active conditions ([`Self::hold`]).
+    pub fn held(&self) -> u32 {
+        self.held
     }
 
     /// Latched reasons (cleared only by START).

@@ -14,6 +14,7 @@
 //! | `rgb_hz` | 10 | RGB frame rate |
 //! | `publish_goal` | true | send the goal image |
 //! | `depth_stop_after_s` | none | fault injection: no depth frames after this time |
+//! | `blind_after_s` | none | fault injection: all-zero depth frames (a covered camera) from this time |
 //! | `malformed_at_s` | none | fault injection: malformed packets on the input channels |
 //! | `operator` | none | operator commands to send at given times |
 //! | `eval` | `EvalConfig::default()` | camera rate, goal tolerance, time limit, renderer, robot |
@@ -29,6 +30,7 @@ use crate::render::Renderer;
 use crate::world::World;
 use anyhow::{Context, Result};
 use semgeonav_core::control::Command;
+use semgeonav_core::geometry::DepthFrame;
 use serde::Serialize;
 
 use crate::mock_go2::{Body, MockGo2};
@@ -48,6 +50,8 @@ pub struct SimConfig {
     pub publish_goal: bool,
     /// Fault injection: stop the depth stream after this many seconds.
     pub depth_stop_after_s: Option<f64>,
+    /// Fault injection: from this time on, every depth frame is all zeros (a covered lens).
+    pub blind_after_s: Option<f64>,
     /// Fault injection: at this time, publish malformed packets (wrong fingerprint,
     /// truncated, oversized, garbage) on the depth, state and operator channels.
     pub malformed_at_s: Option<f64>,
@@ -68,6 +72,7 @@ impl Default for SimConfig {
             rgb_hz: 10.0,
             publish_goal: true,
             depth_stop_after_s: None,
+            blind_after_s: None,
             malformed_at_s: None,
             operator: Vec::new(),
             oversized_bytes: 5 << 20,
@@ -104,6 +109,12 @@ pub struct SimOutcome {
     pub max_abs_w: f64,
     /// Depth frames published.
     pub depth_frames: u64,
+    /// When the first all-zero depth frame was published, seconds (with `blind_after_s`).
+    pub blind_from_s: Option<f64>,
+    /// The first stop command received after that, seconds.
+    pub stop_after_blind_s: Option<f64>,
+    /// Its stop reasons.
+    pub stop_after_blind_reasons: i32,
     /// When the last depth frame was published, seconds (with `depth_stop_after_s`).
     pub depth_stopped_at_s: Option<f64>,
     /// The first stop command received after that, seconds.
@@ -307,6 +318,14 @@ pub fn run(
                         out.stop_after_depth_s = Some(at_s);
                         out.stop_after_depth_reasons = c.stop_reasons;
                     }
+                    if let Some(blind) = out.blind_from_s
+                        && c.stop
+                        && at_s >= blind
+                        && out.stop_after_blind_s.is_none()
+                    {
+                        out.stop_after_blind_s = Some(at_s);
+                        out.stop_after_blind_reasons = c.stop_reasons;
+                    }
                     if out.malformed_sent > 0 && !c.stop && c.v > 0.0 {
                         out.moving_after_malformed = true;
                     }
@@ -411,7 +430,18 @@ pub fn run(
         if !cfg.cameras {
             // No depth stream to stop.
         } else if cfg.depth_stop_after_s.is_none_or(|s| t < s) {
-            let frame = renderer.depth(world, &pose, t)?;
+            let mut frame = renderer.depth(world, &pose, t)?;
+            if cfg.blind_after_s.is_some_and(|b| t >= b) {
+                frame = DepthFrame::new(
+                    vec![0; frame.depth_mm().len()],
+                    *frame.intrinsics(),
+                    *frame.mount(),
+                    frame.stamp_s(),
+                )?;
+                if out.blind_from_s.is_none() {
+                    out.blind_from_s = Some(start.elapsed().as_secs_f64());
+                }
+            }
             let m = convert::depth_message(&frame, utime(start_utime, t), seq);
             let bytes = m.encode()?;
             if cfg.malformed_at_s.is_some_and(|at| t >= at) && out.malformed_sent == 0 {

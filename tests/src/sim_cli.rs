@@ -117,6 +117,9 @@ pub struct SimRobotArgs {
     /// Fault injection: stop the depth stream after this many seconds.
     #[arg(long, value_name = "SECONDS")]
     depth_stop_after: Option<f64>,
+    /// Fault injection: all-zero depth frames (a covered camera) from this many seconds on.
+    #[arg(long, value_name = "SECONDS")]
+    blind_after: Option<f64>,
     /// Fault injection: publish malformed packets at this time, seconds.
     #[arg(long, value_name = "SECONDS")]
     inject_malformed_at: Option<f64>,
@@ -580,6 +583,7 @@ fn sim_robot_with(
         seed: args.world.seed,
         publish_goal: !args.no_goal,
         depth_stop_after_s: args.depth_stop_after,
+        blind_after_s: args.blind_after,
         malformed_at_s: args.inject_malformed_at,
         operator: args
             .operator

@@ -64,8 +64,9 @@ impl Harness {
             cx: 40.0,
             cy: 30.0,
         };
-        let frame =
-            DepthFrame::new(vec![8000; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
+        // A far wall, sloping 1 mm per column (the depth check refuses a perfectly flat one).
+        let depth = (0..80 * 60).map(|i| 8000 + (i % 80) as u16).collect();
+        let frame = DepthFrame::new(depth, intr, CameraMount::default(), 0.0).unwrap();
         let bytes = convert::depth_message(&frame, 1_000_000 + self.seq * 33_333, self.seq)
             .encode()
             .unwrap();

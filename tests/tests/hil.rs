@@ -27,6 +27,7 @@ const HIL: &str = env!("CARGO_BIN_EXE_semgeonav-hil");
 /// Stop-reason bits (telemetry_t.STOP_*).
 const STOP_DEPTH_STALE: i64 = 1;
 const STOP_SHUTDOWN: i64 = 128;
+const STOP_DEPTH_BLIND: i64 = 2048;
 
 struct Rig {
     dir: PathBuf,
@@ -215,6 +216,50 @@ fn bridge_drives_the_simulated_robot_to_the_goal_and_survives_malformed_packets(
     );
     let status = terminate(&mut bridge.0).expect("bridge did not exit on SIGTERM");
     assert!(status.success(), "{status:?}\n{}", rig.logs());
+}
+
+#[test]
+fn a_covered_camera_stops_the_robot_within_one_deadline_naming_depth_blind() {
+    let rig = Rig::new("blind", 13, "");
+    let mut bridge = Kill(rig.bridge());
+    let mut sim = rig.sim_robot(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1002",
+        "--time-limit",
+        "9",
+        "--blind-after",
+        "6",
+    ]);
+    let out = outcome(&mut sim, Duration::from_secs(30), &rig);
+    let logs = rig.logs();
+    assert!(
+        out["max_abs_v"].as_f64().unwrap() > 0.3,
+        "the robot was walking in open space before the camera was covered: {out:#}\n{logs}"
+    );
+    let covered = out["blind_from_s"].as_f64().expect("covered");
+    let stop = out["stop_after_blind_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no stop after the camera was covered\n{out:#}\n{logs}"));
+    let reasons = out["stop_after_blind_reasons"].as_i64().unwrap();
+    assert!(reasons & STOP_DEPTH_BLIND != 0, "reasons {reasons}\n{logs}");
+    let delay = stop - covered;
+    eprintln!("first covered frame -> stop command: {:.1} ms", delay * 1e3);
+    // Within one depth deadline (200 ms): the first covered frame is itself the stop.
+    assert!(
+        delay <= 0.2,
+        "stop {delay:.3} s after the camera was covered\n{logs}"
+    );
+    // Covered to the end: the robot never moved again.
+    let last = out["last_command"]
+        .as_array()
+        .expect("a last command")
+        .clone();
+    assert_eq!(last[0], true, "{last:?}");
+    assert!(logs.contains("depth blind"), "{logs}");
+    let status = terminate(&mut bridge.0).expect("bridge did not exit on SIGTERM");
+    assert!(status.success(), "{status:?}\n{logs}");
 }
 
 #[test]

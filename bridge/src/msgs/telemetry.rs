@@ -334,6 +334,9 @@ impl Telemetry {
     pub const STOP_SERIAL_ESTOP: i32 = 512;
     /// Stop reason bit: the goal is reached.
     pub const STOP_GOAL_REACHED: i32 = 1024;
+    /// Stop reason bit: the depth camera sees nothing where it must see the floor, or frames
+    /// that are physically implausible.
+    pub const STOP_DEPTH_BLIND: i32 = 2048;
 }
 
 impl LcmMessage for Telemetry {

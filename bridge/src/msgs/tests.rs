@@ -402,6 +402,12 @@ fn constants_match_the_lcm_files() {
             "STOP_GOAL_REACHED",
             Telemetry::STOP_GOAL_REACHED.into(),
         ),
+        (
+            "telemetry_t",
+            "int32_t",
+            "STOP_DEPTH_BLIND",
+            Telemetry::STOP_DEPTH_BLIND.into(),
+        ),
     ]
     .into_iter()
     .collect();

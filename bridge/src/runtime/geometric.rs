@@ -372,9 +372,11 @@ impl Geometric {
         received: Instant,
         hooks: &mut Hooks,
     ) -> Result<(), RuntimeError> {
+        let health = semgeonav_core::geometry::health::assess(frame, &self.cfg.safety.depth);
+        self.depth_health(health);
         let now = self.clock.now();
         self.update_reasons(now, hooks)?;
-        let Some(pose) = self.pose else {
+        let Some(pose) = self.pose.filter(|_| health.is_ok()) else {
             self.command = Command::STOP;
             return self.finish_frame(utime, received, hooks);
         };
@@ -387,6 +389,29 @@ impl Geometric {
             Err(e) => self.planner_failed(&e),
         }
         self.finish_frame(utime, received, hooks)
+    }
+
+    /// Holds `depth blind` while frames fail the depth check; logs the first of a run.
+    fn depth_health(&mut self, health: Result<(), semgeonav_core::geometry::DepthFault>) {
+        let was_blind = self.safety.held() & reason::DEPTH_BLIND != 0;
+        match health {
+            Err(fault) => {
+                if !was_blind {
+                    tracing::error!("{fault}");
+                    self.event(fault.to_string());
+                    // The TTC history and smoothing no longer describe what is ahead.
+                    self.planner.reset();
+                }
+                self.safety.hold(reason::DEPTH_BLIND, true);
+            }
+            Ok(()) => {
+                if was_blind {
+                    tracing::warn!("depth camera sees again");
+                    self.event("depth camera sees again".into());
+                }
+                self.safety.hold(reason::DEPTH_BLIND, false);
+            }
+        }
     }
 
     fn plan_on(

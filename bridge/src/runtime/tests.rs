@@ -160,13 +160,15 @@ impl Harness {
         self.pump();
     }
 
-    /// One depth frame (a far wall: no obstacle in range) and one odometry state; the frame's
-    /// capture time.
+    /// One depth frame (a far wall, 8 m: no obstacle in range) and one odometry state; the
+    /// frame's capture time.
     fn frame(&mut self) -> i64 {
         self.frame_at(8000)
     }
 
-    /// One frame of a flat wall `depth_mm` ahead, and one odometry state.
+    /// One frame of a wall `depth_mm` ahead (sloping 1 mm per column, as no real wall is
+    /// flat to the millimetre, so the depth check finds it plausible), and one odometry
+    /// state; 0 gives an all-zero frame (a covered camera).
     fn frame_at(&mut self, depth_mm: u16) -> i64 {
         let state = msgs::RobotState::default().encode().unwrap();
         let ch = self.cfg.lcm.channels.state.clone();
@@ -181,8 +183,16 @@ impl Harness {
             cy: 30.0,
         };
         let utime = 1_000_000 + self.seq * 33_333;
-        let frame =
-            DepthFrame::new(vec![depth_mm; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
+        let depth = (0..80 * 60)
+            .map(|i| {
+                if depth_mm == 0 {
+                    0
+                } else {
+                    depth_mm + (i % 80) as u16
+                }
+            })
+            .collect();
+        let frame = DepthFrame::new(depth, intr, CameraMount::default(), 0.0).unwrap();
         let bytes = convert::depth_message(&frame, utime, self.seq)
             .encode()
             .unwrap();
@@ -190,6 +200,27 @@ impl Harness {
         self.feed(&ch, &bytes);
         self.pump();
         utime
+    }
+
+    /// One depth frame at exactly `depth_mm` everywhere (no odometry): a stuck image.
+    fn feed_flat_frame(&mut self, depth_mm: u16) {
+        self.seq += 1;
+        let intr = Intrinsics {
+            width: 80,
+            height: 60,
+            fx: 48.0,
+            fy: 48.0,
+            cx: 40.0,
+            cy: 30.0,
+        };
+        let frame =
+            DepthFrame::new(vec![depth_mm; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
+        let bytes = convert::depth_message(&frame, 1_000_000 + self.seq * 33_333, self.seq)
+            .encode()
+            .unwrap();
+        let ch = self.cfg.lcm.channels.depth.clone();
+        self.feed(&ch, &bytes);
+        self.pump();
     }
 
     /// 30 Hz frames for `secs`; the last frame's capture time.
@@ -672,4 +703,46 @@ fn telemetry_shows_emergency_mode_only_where_the_planner_applies_it() {
             last.center_m
         );
     }
+}
+
+#[test]
+fn a_covered_camera_stops_the_robot_at_its_first_frame_and_a_seeing_one_releases_it() {
+    let mut h = Harness::new(false);
+    h.run_frames(1.0);
+    assert!(Harness::moving(&h.commands()));
+    // The lens is covered: all-zero frames at 30 Hz.
+    let next = h.now() + FRAME;
+    h.run_until(next);
+    h.commands();
+    let covered_at = h.now();
+    let utime = h.frame_at(0);
+    let cmds = h.commands();
+    let (first, at) = cmds.first().expect("a command for the covered frame");
+    assert_eq!(*at, covered_at, "the stop goes out with the covered frame");
+    assert!(
+        first.stop && first.stop_reasons as u32 == reason::DEPTH_BLIND,
+        "{first:?}"
+    );
+    let planned = cmds.iter().find(|(c, _)| c.depth_utime == utime).unwrap();
+    assert!(planned.0.stop, "{planned:?}");
+    for _ in 0..10 {
+        let next = h.now() + FRAME;
+        h.run_until(next);
+        h.frame_at(0);
+    }
+    assert!(
+        h.commands()
+            .iter()
+            .all(|(c, _)| c.stop && c.stop_reasons as u32 & reason::DEPTH_BLIND != 0)
+    );
+    // One flat frame (a stuck image) is implausible too.
+    let next = h.now() + FRAME;
+    h.run_until(next);
+    h.feed_flat_frame(3000);
+    assert!(h.commands().iter().all(|(c, _)| c.stop));
+    // The camera sees again: released without START.
+    h.run_frames(1.0);
+    assert!(Harness::moving(&h.commands()), "released");
+    let summary = h.finish();
+    assert_eq!(summary.stops, ["depth blind"]);
 }

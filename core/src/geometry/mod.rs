@@ -3,6 +3,8 @@
 //!
 //! - [`frame`]: depth frames (u16 millimetres, 0 = invalid), pinhole intrinsics, camera mount.
 //! - [`backproject`]: pixels -> robot-frame ground-plane obstacle points P_t (eq. 6-7).
+//! - [`health`]: whether a frame shows the world: blind, one depth, beyond range (beyond the
+//!   paper).
 //! - [`memory`]: short-term obstacle memory in the odometry frame (beyond the paper).
 //! - [`obstacles`]: P_t (eq. 7) indexed by a kiddo KD-tree for nearest-point queries.
 //! - [`pose`]: planar poses and moving robot-frame points between poses.
@@ -11,6 +13,7 @@
 
 pub mod backproject;
 pub mod frame;
+pub mod health;
 pub mod memory;
 pub mod obstacles;
 pub mod pose;
@@ -18,6 +21,7 @@ pub mod ttc;
 
 pub use backproject::{BackProjectionConfig, RobotPoint, back_project, back_project_pixel};
 pub use frame::{CameraMount, DepthFrame, Intrinsics};
+pub use health::{DepthCheckConfig, DepthFault};
 pub use memory::{MemoryConfig, ObstacleMemory, View};
 pub use obstacles::{Nearest, ObstacleSet};
 pub use pose::{Pose2, reframe, wrap_angle};

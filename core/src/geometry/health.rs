@@ -1,0 +1,300 @@
+//! Depth health: whether a depth frame shows the world (beyond the paper).
+//!
+//! The planner reads missing depth as free space: a pixel with no return adds no obstacle.
+//! That is right for a healthy camera, whose lower image always sees the floor ahead, and
+//! dangerous for a covered lens, a dead projector or a driver that sends zeros, which would
+//! read as open space. So before a frame is planned on, [`assess`] checks the region the
+//! planner relies on (the floor ahead: lower rows, centre columns) and reports a
+//! [`DepthFault`] when:
+//!
+//! - **blind**: fewer than `min_valid_fraction` of its pixels have a return;
+//! - **one depth**: it has returns, but all of them lie within `min_spread_m` of each other
+//!   (a floor, a wall and noise never do; a stuck or synthetic image does);
+//! - **beyond range**: more than `max_beyond_fraction` of its returns are farther than the
+//!   sensor can measure (`sensor_max_m`).
+//!
+//! The bridge's safety monitor turns a fault into the stop reason `depth blind`, held while
+//! the frames are faulty and released by the first healthy frame.
+//!
+//! # Configuration (`DepthCheckConfig`, `[safety.depth]` in the bridge)
+//! | key | default | why |
+//! |---|---|---|
+//! | `enabled` | true | off only for test rigs whose frames have no floor |
+//! | `rows` | [0.6, 1.0] | the lower 40 % of the image: the floor 0.5-3 m ahead of a level camera at the Go2's height |
+//! | `columns` | [0.3, 0.7] | the centre 40 %: the corridor the robot drives into |
+//! | `min_valid_fraction` | 0.3 | a healthy D435 returns most floor pixels; a covered one none |
+//! | `min_spread_m` | 0.02 | the floor alone spans metres across these rows |
+//! | `sensor_max_m` | 10.0 | the D435's range; farther readings are not measurements |
+//! | `max_beyond_fraction` | 0.5 | more than half the region beyond range is not a floor |
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::frame::DepthFrame;
+use crate::error::ConfigError;
+
+/// Depth-health settings (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DepthCheckConfig {
+    /// Check frames at all.
+    pub enabled: bool,
+    /// First and last row of the region, fractions of the image height.
+    pub rows: [f64; 2],
+    /// First and last column of the region, fractions of the image width.
+    pub columns: [f64; 2],
+    /// Fewer returns than this fraction of the region: blind.
+    pub min_valid_fraction: f64,
+    /// All returns within this many metres of each other: one depth, implausible.
+    pub min_spread_m: f64,
+    /// The sensor's range, metres.
+    pub sensor_max_m: f64,
+    /// More than this fraction of the returns beyond `sensor_max_m`: implausible.
+    pub max_beyond_fraction: f64,
+}
+
+impl Default for DepthCheckConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            rows: [0.6, 1.0],
+            columns: [0.3, 0.7],
+            min_valid_fraction: 0.3,
+            min_spread_m: 0.02,
+            sensor_max_m: 10.0,
+            max_beyond_fraction: 0.5,
+        }
+    }
+}
+
+impl DepthCheckConfig {
+    /// Checks ranges; `key` is the section's dotted name.
+    pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
+        let k = |name: &str| format!("{key}.{name}");
+        for (name, band) in [("rows", self.rows), ("columns", self.columns)] {
+            if !(band[0].is_finite()
+                && band[1].is_finite()
+                && 0.0 <= band[0]
+                && band[0] < band[1]
+                && band[1] <= 1.0)
+            {
+                return Err(ConfigError::new(
+                    k(name),
+                    format!("must be [first, last] with 0 <= first < last <= 1, got {band:?}"),
+                ));
+            }
+        }
+        for (name, v) in [
+            ("min_valid_fraction", self.min_valid_fraction),
+            ("max_beyond_fraction", self.max_beyond_fraction),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(ConfigError::new(
+                    k(name),
+                    format!("must be in [0, 1], got {v}"),
+                ));
+            }
+        }
+        if !(self.min_spread_m.is_finite() && (0.0..=1.0).contains(&self.min_spread_m)) {
+            return Err(ConfigError::new(
+                k("min_spread_m"),
+                format!("must be in [0, 1] m, got {}", self.min_spread_m),
+            ));
+        }
+        if !(self.sensor_max_m.is_finite() && (0.5..=65.0).contains(&self.sensor_max_m)) {
+            return Err(ConfigError::new(
+                k("sensor_max_m"),
+                format!("must be in [0.5, 65] m, got {}", self.sensor_max_m),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why a frame is not planned on.
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum DepthFault {
+    /// Too few returns where a healthy camera sees the floor.
+    #[error("depth blind: {:.0} % of the floor region has a return", valid_fraction * 100.0)]
+    Blind {
+        /// Fraction of the region with a return.
+        valid_fraction: f64,
+    },
+    /// Every return at one depth.
+    #[error("implausible depth: every return within {spread_m:.3} m of {depth_m:.2} m")]
+    OneDepth {
+        /// The depth, metres.
+        depth_m: f64,
+        /// Nearest to farthest return, metres.
+        spread_m: f64,
+    },
+    /// Most returns beyond the sensor's range.
+    #[error("implausible depth: {:.0} % of the returns beyond the sensor's range", beyond_fraction * 100.0)]
+    BeyondRange {
+        /// Fraction of the returns beyond `sensor_max_m`.
+        beyond_fraction: f64,
+    },
+}
+
+/// The frame's health under `cfg`: `Ok` when it may be planned on.
+pub fn assess(frame: &DepthFrame, cfg: &DepthCheckConfig) -> Result<(), DepthFault> {
+    if !cfg.enabled {
+        return Ok(());
+    }
+    let (w, h) = (frame.width() as usize, frame.height() as usize);
+    let span = |band: [f64; 2], n: usize| {
+        let first = ((band[0] * n as f64).floor() as usize).min(n.saturating_sub(1));
+        let last = ((band[1] * n as f64).ceil() as usize).clamp(first + 1, n);
+        first..last
+    };
+    let (rows, cols) = (span(cfg.rows, h), span(cfg.columns, w));
+    let depth = frame.depth_mm();
+    let max_mm = cfg.sensor_max_m * 1000.0;
+    let (mut total, mut valid, mut beyond) = (0usize, 0usize, 0usize);
+    let (mut lo, mut hi) = (u16::MAX, 0u16);
+    for v in rows {
+        for &z in &depth[v * w + cols.start..v * w + cols.end] {
+            total += 1;
+            if z == 0 {
+                continue;
+            }
+            valid += 1;
+            if f64::from(z) > max_mm {
+                beyond += 1;
+            }
+            lo = lo.min(z);
+            hi = hi.max(z);
+        }
+    }
+    let valid_fraction = valid as f64 / total.max(1) as f64;
+    if valid_fraction < cfg.min_valid_fraction || valid == 0 {
+        return Err(DepthFault::Blind { valid_fraction });
+    }
+    let beyond_fraction = beyond as f64 / valid as f64;
+    if beyond_fraction > cfg.max_beyond_fraction {
+        return Err(DepthFault::BeyondRange { beyond_fraction });
+    }
+    let spread_m = f64::from(hi - lo) / 1000.0;
+    if spread_m < cfg.min_spread_m {
+        return Err(DepthFault::OneDepth {
+            depth_m: f64::from(lo) / 1000.0,
+            spread_m,
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{CameraMount, Intrinsics};
+
+    const W: u32 = 40;
+    const H: u32 = 30;
+
+    fn frame(depth: impl Fn(u32, u32) -> u16) -> DepthFrame {
+        let intr = Intrinsics {
+            width: W,
+            height: H,
+            fx: 24.0,
+            fy: 24.0,
+            cx: 20.0,
+            cy: 15.0,
+        };
+        let data = (0..H)
+            .flat_map(|v| (0..W).map(move |u| (u, v)))
+            .map(|(u, v)| depth(u, v))
+            .collect();
+        DepthFrame::new(data, intr, CameraMount::default(), 0.0).unwrap()
+    }
+
+    /// Open space: nothing above the horizon, the floor nearer with every row below it.
+    fn open_space() -> DepthFrame {
+        frame(|_, v| {
+            if v < 16 {
+                0
+            } else {
+                (6000 - 200 * (v - 16)) as u16
+            }
+        })
+    }
+
+    #[test]
+    fn open_space_is_healthy_and_a_covered_camera_is_blind() {
+        let cfg = DepthCheckConfig::default();
+        assert_eq!(assess(&open_space(), &cfg), Ok(()));
+        let covered = frame(|_, _| 0);
+        assert_eq!(
+            assess(&covered, &cfg),
+            Err(DepthFault::Blind {
+                valid_fraction: 0.0
+            })
+        );
+        // The region is rows 18..30 and columns 12..28 of 40 x 30: 12 x 16 = 192 pixels.
+        // Returns in 57 of them (29.7 %) are blind, 58 (30.2 %) are not.
+        let partly = |n: u32| {
+            frame(move |u, v| {
+                let i = (v.saturating_sub(18)) * 16 + u.saturating_sub(12);
+                if v >= 18 && (12..28).contains(&u) && i < n {
+                    1000 + 10 * i as u16
+                } else {
+                    0
+                }
+            })
+        };
+        assert!(matches!(
+            assess(&partly(57), &cfg),
+            Err(DepthFault::Blind { valid_fraction }) if (valid_fraction - 57.0 / 192.0).abs() < 1e-12
+        ));
+        assert_eq!(assess(&partly(58), &cfg), Ok(()));
+    }
+
+    #[test]
+    fn one_depth_everywhere_and_returns_beyond_the_sensor_are_implausible() {
+        let cfg = DepthCheckConfig::default();
+        let flat = frame(|_, _| 1234);
+        assert_eq!(
+            assess(&flat, &cfg),
+            Err(DepthFault::OneDepth {
+                depth_m: 1.234,
+                spread_m: 0.0
+            })
+        );
+        // 19 mm of spread is still one depth; 20 mm is not.
+        assert!(matches!(
+            assess(&frame(|u, _| 1000 + (u % 2) as u16 * 19), &cfg),
+            Err(DepthFault::OneDepth { .. })
+        ));
+        assert_eq!(
+            assess(&frame(|u, _| 1000 + (u % 2) as u16 * 20), &cfg),
+            Ok(())
+        );
+        let far = frame(|u, v| 20_000 + (u + v) as u16 * 10);
+        assert!(matches!(
+            assess(&far, &cfg),
+            Err(DepthFault::BeyondRange { beyond_fraction }) if beyond_fraction == 1.0
+        ));
+        let off = DepthCheckConfig {
+            enabled: false,
+            ..cfg
+        };
+        assert_eq!(assess(&flat, &off), Ok(()));
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let bad = DepthCheckConfig {
+            rows: [0.8, 0.2],
+            ..Default::default()
+        };
+        assert!(bad.validate("safety.depth").unwrap_err().key == "safety.depth.rows");
+        let bad = DepthCheckConfig {
+            sensor_max_m: f64::NAN,
+            ..Default::default()
+        };
+        assert_eq!(
+            bad.validate("safety.depth").unwrap_err().key,
+            "safety.depth.sensor_max_m"
+        );
+    }
+}
