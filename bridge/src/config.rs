@@ -361,6 +361,45 @@ fn check_channel(key: &str, name: &str) -> Result<(), ConfigError> {
 }
 
 impl BridgeConfig {
+    /// Where stop commands go when the file at `path` does not load: its `[lcm]` and
+    /// `[robot]` sections where each parses and validates on its own, the defaults
+    /// otherwise. The bridge sends its start-up stops there before it exits.
+    pub fn for_stops(path: &Path) -> Self {
+        let mut cfg = Self::default();
+        let Some(table) = std::fs::read_to_string(path)
+            .ok()
+            .and_then(|text| text.parse::<toml::Table>().ok())
+        else {
+            return cfg;
+        };
+        if let Some(lcm) = table
+            .get("lcm")
+            .and_then(|v| v.clone().try_into::<LcmConfig>().ok())
+        {
+            let candidate = Self {
+                lcm,
+                ..Self::default()
+            };
+            if candidate.validate().is_ok() {
+                cfg.lcm = candidate.lcm;
+            }
+        }
+        if let Some(robot) = table
+            .get("robot")
+            .and_then(|v| v.clone().try_into::<RobotConfig>().ok())
+        {
+            let candidate = Self {
+                lcm: cfg.lcm.clone(),
+                robot,
+                ..Self::default()
+            };
+            if candidate.validate().is_ok() {
+                cfg.robot = candidate.robot;
+            }
+        }
+        cfg
+    }
+
     /// Parses and validates TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let cfg: Self = toml::from_str(text).map_err(ConfigError::Parse)?;
@@ -459,10 +498,29 @@ impl BridgeConfig {
                 key: e.key,
                 message: e.message,
             })?;
-        if self.safety.planner_error_latch == 0 {
+        if !(1..=1000).contains(&self.safety.planner_error_latch) {
             return Err(ConfigError::invalid(
                 "safety.planner_error_latch",
-                "must be at least 1",
+                format!(
+                    "must be within 1 and 1000, got {}",
+                    self.safety.planner_error_latch
+                ),
+            ));
+        }
+        // The exit stops go out 5 ms apart: at most half a second, then the process exits.
+        if !(1..=100).contains(&self.runtime.exit_stop_repeats) {
+            return Err(ConfigError::invalid(
+                "runtime.exit_stop_repeats",
+                format!(
+                    "must be within 1 and 100, got {}",
+                    self.runtime.exit_stop_repeats
+                ),
+            ));
+        }
+        if self.robot.go2.networks.len() > 16 {
+            return Err(ConfigError::invalid(
+                "robot.go2.networks",
+                format!("at most 16 entries, got {}", self.robot.go2.networks.len()),
             ));
         }
         let sem = &self.semantic;
@@ -559,6 +617,57 @@ mod tests {
         let text = include_str!("../config/default.toml");
         let cfg = BridgeConfig::from_toml_str(text).unwrap();
         assert_eq!(cfg, BridgeConfig::default());
+    }
+
+    #[test]
+    fn counts_have_upper_bounds() {
+        for (text, key) in [
+            (
+                "[runtime]\nexit_stop_repeats = 4294967295\n",
+                "runtime.exit_stop_repeats",
+            ),
+            (
+                "[runtime]\nexit_stop_repeats = 0\n",
+                "runtime.exit_stop_repeats",
+            ),
+            (
+                "[safety]\nplanner_error_latch = 1001\n",
+                "safety.planner_error_latch",
+            ),
+        ] {
+            let err = BridgeConfig::from_toml_str(text).unwrap_err();
+            assert!(chain(&err).contains(key), "{text}: {err}");
+        }
+        let many = format!(
+            "[robot.go2]\nnetworks = [{}]\n",
+            vec!["\"lo\""; 17].join(", ")
+        );
+        let err = BridgeConfig::from_toml_str(&many).unwrap_err();
+        assert!(chain(&err).contains("robot.go2.networks"), "{err}");
+    }
+
+    #[test]
+    fn stops_of_a_file_that_does_not_load_go_where_its_lcm_section_says() {
+        let dir = std::env::temp_dir().join(format!("semgeonav-stops-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bad.toml");
+        std::fs::write(
+            &path,
+            "[lcm]\nurl = \"udpm://239.255.76.67:7999?ttl=0\"\n[lcm.channels]\ncommand = \"CMD\"\n\
+             [robot]\nlink = \"rc_command\"\n[safety]\ndepth_timeout_s = -1\n",
+        )
+        .unwrap();
+        assert!(BridgeConfig::load(&path).is_err());
+        let stops = BridgeConfig::for_stops(&path);
+        assert_eq!(stops.lcm.url, "udpm://239.255.76.67:7999?ttl=0");
+        assert_eq!(stops.lcm.channels.command, "CMD");
+        assert_eq!(stops.robot.link, LinkKind::RcCommand);
+        // Not TOML at all, or a bad [lcm]: the defaults.
+        std::fs::write(&path, "[lcm\n").unwrap();
+        assert_eq!(BridgeConfig::for_stops(&path), BridgeConfig::default());
+        std::fs::write(&path, "[lcm]\nurl = \"tcp://x\"\n").unwrap();
+        assert_eq!(BridgeConfig::for_stops(&path).lcm, LcmConfig::default());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -98,7 +98,20 @@ fn main() -> ExitCode {
 fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Run { config } => {
-            let cfg = BridgeConfig::load(&config)?;
+            let cfg = match BridgeConfig::load(&config) {
+                Ok(cfg) => cfg,
+                Err(e) => {
+                    // Tell the robot to stop, where the file still says it listens.
+                    let stops = BridgeConfig::for_stops(&config);
+                    set_lcm_url(&stops.lcm.url);
+                    fail_safe(&stops);
+                    return Err(match e {
+                        // Already names the file.
+                        e @ semgeonav_bridge::config::ConfigError::Read { .. } => e.into(),
+                        e => anyhow::Error::new(e).context(config.display().to_string()),
+                    });
+                }
+            };
             run(cfg)
         }
         Command::Record(args) => record(args),
@@ -134,10 +147,11 @@ fn shutdown_flag() -> Result<Arc<AtomicBool>> {
 }
 
 fn run(cfg: BridgeConfig) -> Result<ExitCode> {
+    set_lcm_url(&cfg.lcm.url);
     if cfg.semantic.source == SourceKind::Oracle {
+        fail_safe(&cfg);
         bail!("semantic.source = \"oracle\" needs the simulator's world: use `semgeonav-hil sim`");
     }
-    set_lcm_url(&cfg.lcm.url);
     let shutdown = shutdown_flag()?;
     let source: Box<dyn CandidateSource + Send> = match learned_source(&cfg.semantic) {
         Ok(s) => Box::new(s),

@@ -463,6 +463,54 @@ fn a_corrupt_model_is_refused_with_a_clear_error_and_stop_commands() {
 }
 
 #[test]
+fn start_up_failures_send_stops_where_the_robot_listens() {
+    // Each configuration fails before the loops start; each must still stop the robot on
+    // the LCM URL and channel it names.
+    let rig = Rig::new("startup", 14, "");
+    let base = std::fs::read_to_string(&rig.config).unwrap();
+    for (name, extra, says) in [
+        (
+            "invalid",
+            "[safety]\nplanner_error_latch = 0\n",
+            "safety.planner_error_latch",
+        ),
+        ("oracle", "", "oracle"),
+        (
+            "networks",
+            "[robot]\nlink = \"go2\"\n[robot.go2]\nnetworks = [\"no-such-nic0\"]\n",
+            "no-such-nic0",
+        ),
+    ] {
+        let text = if name == "oracle" {
+            base.replace("[semantic]\n", "[semantic]\nsource = \"oracle\"\n")
+        } else {
+            format!("{base}{extra}")
+        };
+        let config = rig.dir.join(format!("{name}.toml"));
+        std::fs::write(&config, text).unwrap();
+        let mut sim = rig.sim_robot(&["--scenario", "free", "--no-goal", "--time-limit", "3"]);
+        std::thread::sleep(Duration::from_millis(800));
+        let out = Command::new(common::bridge_binary())
+            .args(["run", "--config"])
+            .arg(&config)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{name}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{name}: {err}");
+        let result = outcome(&mut sim, Duration::from_secs(20), &rig);
+        let last = result["last_command"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{name}: no stop command arrived: {result:#}"));
+        assert_eq!(last[0], true, "{name}: {result:#}");
+        assert!(
+            last[1].as_i64().unwrap() & STOP_SHUTDOWN != 0,
+            "{name}: {result:#}"
+        );
+    }
+}
+
+#[test]
 fn operator_start_and_a_latched_estop_over_lcm() {
     const STOP_ESTOP: i64 = 8;
     const STOP_OPERATOR: i64 = 32;

@@ -260,10 +260,27 @@ impl Runtime {
         } else {
             None
         };
+        let stops = publisher.clone();
         let Loops {
             mut geometric,
             semantic,
-        } = Self::loops(&cfg, source, publisher, &shared, &tx, &clock, epoch)?;
+        } = match Self::loops(&cfg, source, publisher, &shared, &tx, &clock, epoch) {
+            Ok(loops) => loops,
+            Err(e) => {
+                // The robot link could not start (a Go2 network not on this computer): the
+                // robot is still told to stop before the error goes up.
+                let reasons =
+                    crate::safety::reason::PLANNER_ERROR | crate::safety::reason::SHUTDOWN;
+                let _ = send_stops(&cfg, &stops, reasons, cfg.runtime.exit_stop_repeats);
+                shared.stop.store(true, Ordering::SeqCst);
+                if let Some((thread, stop)) = estop {
+                    stop.store(true, Ordering::SeqCst);
+                    drop(rx);
+                    let _ = thread.join();
+                }
+                return Err(e);
+            }
+        };
         drop(tx);
         let semantic = std::thread::Builder::new()
             .name("semantic".into())

@@ -746,3 +746,31 @@ fn a_covered_camera_stops_the_robot_at_its_first_frame_and_a_seeing_one_releases
     let summary = h.finish();
     assert_eq!(summary.stops, ["depth blind"]);
 }
+
+#[test]
+fn a_robot_link_that_cannot_start_still_tells_the_robot_to_stop() {
+    let mut cfg = BridgeConfig::default();
+    cfg.robot.link = LinkKind::Go2;
+    cfg.robot.go2.networks = vec!["no-such-interface0".into()];
+    let rt = Runtime::new(cfg.clone(), Box::new(Straight)).unwrap();
+    let (publisher, out) = Publisher::in_memory();
+    let err = rt
+        .run(
+            publisher,
+            Arc::new(AtomicBool::new(false)),
+            Hooks::default(),
+        )
+        .unwrap_err();
+    assert!(matches!(err, RuntimeError::Go2(_)), "{err}");
+    let stops: Vec<msgs::VelocityCommand> = out
+        .try_iter()
+        .filter(|o| o.channel == cfg.lcm.channels.command)
+        .map(|o| msgs::VelocityCommand::decode(&o.bytes).unwrap())
+        .collect();
+    assert_eq!(stops.len(), cfg.runtime.exit_stop_repeats as usize);
+    assert!(
+        stops
+            .iter()
+            .all(|c| c.stop && c.stop_reasons as u32 & reason::SHUTDOWN != 0)
+    );
+}
