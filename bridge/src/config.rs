@@ -220,6 +220,9 @@ pub struct SafetyConfig {
     pub planner_error_latch: u32,
     /// `[safety.depth]`: frames that do not show the world stop the robot.
     pub depth: semgeonav_core::geometry::DepthCheckConfig,
+    /// `[safety.calibration]`: how far a frame's own intrinsics and mount may be from the
+    /// configured camera (`[planner.camera]`) before the frame is refused.
+    pub calibration: semgeonav_core::geometry::CalibrationTolerance,
 }
 
 impl Default for SafetyConfig {
@@ -230,6 +233,7 @@ impl Default for SafetyConfig {
             state_timeout_s: 0.5,
             planner_error_latch: 10,
             depth: semgeonav_core::geometry::DepthCheckConfig::default(),
+            calibration: semgeonav_core::geometry::CalibrationTolerance::default(),
         }
     }
 }
@@ -491,13 +495,18 @@ impl BridgeConfig {
                 ));
             }
         }
+        let core_err = |e: semgeonav_core::ConfigError| ConfigError::Invalid {
+            key: e.key,
+            message: e.message,
+        };
         self.safety
             .depth
             .validate("safety.depth")
-            .map_err(|e| ConfigError::Invalid {
-                key: e.key,
-                message: e.message,
-            })?;
+            .map_err(core_err)?;
+        self.safety
+            .calibration
+            .validate("safety.calibration")
+            .map_err(core_err)?;
         if !(1..=1000).contains(&self.safety.planner_error_latch) {
             return Err(ConfigError::invalid(
                 "safety.planner_error_latch",

@@ -101,6 +101,15 @@ fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
     cfg.robot.link = LinkKind::Go2;
     cfg.robot.go2.domain_id = domain;
     cfg.robot.go2.networks = vec!["127.0.0.1".into()];
+    // The configured camera is the one the test frames come from.
+    cfg.planner.camera.intrinsics = Intrinsics {
+        width: 80,
+        height: 60,
+        fx: 48.0,
+        fy: 48.0,
+        cx: 40.0,
+        cy: 30.0,
+    };
     let mut h = Harness::with(cfg);
     assert!(
         endpoint.wait_matched(Duration::from_secs(10)).unwrap(),

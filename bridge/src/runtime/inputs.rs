@@ -14,6 +14,7 @@ use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use semgeonav_core::geometry::health::check_calibration;
 use semgeonav_core::geometry::{DepthFrame, Pose2};
 use semgeonav_core::image::RgbImage;
 use semgeonav_core::semantic::source::SourceError;
@@ -45,6 +46,9 @@ pub(super) enum Malformed {
         /// `[lcm.limits]` for the channel.
         limit: usize,
     },
+    /// A depth frame whose calibration is not the configured camera's.
+    #[error(transparent)]
+    Calibration(#[from] semgeonav_core::geometry::CalibrationMismatch),
     /// An operator command code the protocol does not define.
     #[error("unknown operator command {0}")]
     UnknownOperatorCommand(i8),
@@ -244,6 +248,8 @@ pub(super) fn subscriptions(
 ) -> Vec<Subscription> {
     let ch = &cfg.lcm.channels;
     let limits = &cfg.lcm.limits;
+    let camera = cfg.planner.camera.clone();
+    let tolerance = cfg.safety.calibration.clone();
     let handler =
         |channel: &str, stream, limit, decode| handler(shared, tx, channel, stream, limit, decode);
     vec![
@@ -251,9 +257,11 @@ pub(super) fn subscriptions(
             &ch.depth,
             Stream::Depth,
             limits.depth_bytes,
-            Box::new(|m, at, _| {
+            Box::new(move |m, at, _| {
                 let msg = msgs::DepthImage::decode(m)?;
                 let frame = convert::depth_frame(&msg)?;
+                // The configured camera is the truth: a frame that says otherwise is refused.
+                check_calibration(&frame, &camera.intrinsics, &camera.mount, &tolerance)?;
                 Ok(Some(Event::Depth(Box::new(frame), msg.utime, at)))
             }),
         ),

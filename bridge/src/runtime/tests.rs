@@ -42,6 +42,16 @@ impl CandidateSource for Straight {
 
 const FRAME: Duration = Duration::from_micros(33_333);
 
+/// The small depth camera of the test frames.
+const TEST_CAMERA: Intrinsics = Intrinsics {
+    width: 80,
+    height: 60,
+    fx: 48.0,
+    fy: 48.0,
+    cx: 40.0,
+    cy: 30.0,
+};
+
 /// The runtime's loops, stepped by hand on a manual clock.
 struct Harness {
     clock: ManualClock,
@@ -70,7 +80,9 @@ impl Harness {
         Self::with_source(cfg, Box::new(Straight))
     }
 
-    fn with_source(cfg: BridgeConfig, source: Box<dyn CandidateSource + Send>) -> Self {
+    fn with_source(mut cfg: BridgeConfig, source: Box<dyn CandidateSource + Send>) -> Self {
+        // The configured camera is the one the test frames come from.
+        cfg.planner.camera.intrinsics = TEST_CAMERA;
         let clock = ManualClock::new(1_700_000_000_000_000);
         let rt = Runtime::with_clock(cfg.clone(), source, Arc::new(clock.clone())).unwrap();
         let subs = rt.subscriptions();
@@ -772,5 +784,41 @@ fn a_robot_link_that_cannot_start_still_tells_the_robot_to_stop() {
         stops
             .iter()
             .all(|c| c.stop && c.stop_reasons as u32 & reason::SHUTDOWN != 0)
+    );
+}
+
+#[test]
+fn a_frame_whose_calibration_is_not_the_configured_camera_is_refused_and_counted() {
+    let mut h = Harness::new(false);
+    h.run_frames(1.0);
+    assert!(Harness::moving(&h.commands()));
+    // A wall 0.4 m ahead, but the frame claims a mount 50 m up (its points would all be
+    // "under the floor" and vanish): refused, never planned on.
+    let mount = CameraMount {
+        height_m: 50.0,
+        ..CameraMount::default()
+    };
+    let frame = DepthFrame::new(vec![400; 80 * 60], TEST_CAMERA, mount, 0.0).unwrap();
+    let bytes = convert::depth_message(&frame, 42, 1000).encode().unwrap();
+    let ch = h.cfg.lcm.channels.depth.clone();
+    h.feed(&ch, &bytes);
+    h.pump();
+    assert!(
+        h.commands().iter().all(|(c, _)| c.depth_utime != 42),
+        "never planned on"
+    );
+    assert_eq!(
+        h.shared.streams[Stream::Depth as usize]
+            .malformed
+            .load(Ordering::Relaxed),
+        1
+    );
+    // Refused frames are no depth: the depth deadline still runs out.
+    let last = h.now();
+    h.run_until(last + Duration::from_millis(300));
+    let cmds = h.commands();
+    assert!(
+        cmds.iter()
+            .any(|(c, _)| c.stop && c.stop_reasons as u32 & reason::DEPTH_STALE != 0)
     );
 }

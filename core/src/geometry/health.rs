@@ -298,3 +298,199 @@ mod tests {
         );
     }
 }
+
+/// How far a frame's own calibration may be from the configured camera.
+///
+/// # Configuration (`CalibrationTolerance`, `[safety.calibration]` in the bridge)
+/// | key | default | why |
+/// |---|---|---|
+/// | `focal_fraction` | 0.01 | the same sensor mode reports the same focal length; 1 % is a different mode or camera |
+/// | `center_px` | 2.0 | principal points differ by a pixel between calibrations of one unit |
+/// | `mount_m` | 0.02 | a mount 2 cm off moves every obstacle point by as much |
+/// | `pitch_rad` | 0.02 | about 1°: at 3 m the floor moves by 6 cm |
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CalibrationTolerance {
+    /// Largest relative difference of fx and fy.
+    pub focal_fraction: f64,
+    /// Largest difference of cx and cy, pixels.
+    pub center_px: f64,
+    /// Largest difference of the mount's forward, lateral and height offsets, metres.
+    pub mount_m: f64,
+    /// Largest difference of the mount's pitch, radians.
+    pub pitch_rad: f64,
+}
+
+impl Default for CalibrationTolerance {
+    fn default() -> Self {
+        Self {
+            focal_fraction: 0.01,
+            center_px: 2.0,
+            mount_m: 0.02,
+            pitch_rad: 0.02,
+        }
+    }
+}
+
+impl CalibrationTolerance {
+    /// Checks ranges; `key` is the section's dotted name.
+    pub fn validate(&self, key: &str) -> Result<(), ConfigError> {
+        for (name, v, max) in [
+            ("focal_fraction", self.focal_fraction, 0.5),
+            ("center_px", self.center_px, 100.0),
+            ("mount_m", self.mount_m, 1.0),
+            ("pitch_rad", self.pitch_rad, 0.5),
+        ] {
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return Err(ConfigError::new(
+                    format!("{key}.{name}"),
+                    format!("must be in [0, {max}], got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A frame whose calibration is not the configured camera's.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error(
+    "calibration mismatch: the frame's {what} is {frame}, the configured camera's {configured}"
+)]
+pub struct CalibrationMismatch {
+    /// Which value (`width`, `fx`, `mount height_m`, ...).
+    pub what: &'static str,
+    /// The frame's value.
+    pub frame: f64,
+    /// The configured value.
+    pub configured: f64,
+}
+
+/// Whether `frame`'s intrinsics and mount are the configured camera's (`intrinsics`,
+/// `mount`) within `tol`. The configured camera is the truth: a frame that disagrees is not
+/// planned on.
+pub fn check_calibration(
+    frame: &DepthFrame,
+    intrinsics: &super::Intrinsics,
+    mount: &super::CameraMount,
+    tol: &CalibrationTolerance,
+) -> Result<(), CalibrationMismatch> {
+    let (fi, fm) = (frame.intrinsics(), frame.mount());
+    let mismatch = |what, frame: f64, configured: f64| CalibrationMismatch {
+        what,
+        frame,
+        configured,
+    };
+    for (what, a, b) in [
+        ("width", fi.width, intrinsics.width),
+        ("height", fi.height, intrinsics.height),
+    ] {
+        if a != b {
+            return Err(mismatch(what, f64::from(a), f64::from(b)));
+        }
+    }
+    let checks = [
+        (
+            "fx",
+            fi.fx,
+            intrinsics.fx,
+            tol.focal_fraction * intrinsics.fx.abs(),
+        ),
+        (
+            "fy",
+            fi.fy,
+            intrinsics.fy,
+            tol.focal_fraction * intrinsics.fy.abs(),
+        ),
+        ("cx", fi.cx, intrinsics.cx, tol.center_px),
+        ("cy", fi.cy, intrinsics.cy, tol.center_px),
+        (
+            "mount forward_m",
+            fm.forward_m,
+            mount.forward_m,
+            tol.mount_m,
+        ),
+        (
+            "mount lateral_m",
+            fm.lateral_m,
+            mount.lateral_m,
+            tol.mount_m,
+        ),
+        ("mount height_m", fm.height_m, mount.height_m, tol.mount_m),
+        (
+            "mount pitch_rad",
+            fm.pitch_rad,
+            mount.pitch_rad,
+            tol.pitch_rad,
+        ),
+    ];
+    for (what, a, b, limit) in checks {
+        let d = (a - b).abs();
+        // NaN never passes.
+        if d.is_nan() || d > limit {
+            return Err(mismatch(what, a, b));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod calibration_tests {
+    use super::*;
+    use crate::geometry::{CameraMount, Intrinsics};
+
+    fn frame(intr: Intrinsics, mount: CameraMount) -> DepthFrame {
+        let n = (intr.width * intr.height) as usize;
+        DepthFrame::new(vec![1000; n], intr, mount, 0.0).unwrap()
+    }
+
+    #[test]
+    fn the_configured_camera_is_the_truth_within_its_tolerance() {
+        let (intr, mount, tol) = (
+            Intrinsics::default(),
+            CameraMount::default(),
+            CalibrationTolerance::default(),
+        );
+        assert_eq!(
+            check_calibration(&frame(intr, mount), &intr, &mount, &tol),
+            Ok(())
+        );
+        // fx 0.9 % off is within; 1.5 % is not.
+        let near = Intrinsics {
+            fx: intr.fx * 1.009,
+            ..intr
+        };
+        assert_eq!(
+            check_calibration(&frame(near, mount), &intr, &mount, &tol),
+            Ok(())
+        );
+        let off = Intrinsics {
+            fx: intr.fx * 1.015,
+            ..intr
+        };
+        let e = check_calibration(&frame(off, mount), &intr, &mount, &tol).unwrap_err();
+        assert_eq!(e.what, "fx");
+        // A wall 0.4 m ahead sent with a 50 m mount must never be planned on.
+        let high = CameraMount {
+            height_m: 50.0,
+            ..mount
+        };
+        let e = check_calibration(&frame(intr, high), &intr, &mount, &tol).unwrap_err();
+        assert_eq!((e.what, e.frame), ("mount height_m", 50.0));
+        assert!(e.to_string().contains("calibration mismatch"), "{e}");
+        let small = Intrinsics {
+            width: 320,
+            height: 240,
+            fx: intr.fx / 2.0,
+            fy: intr.fy / 2.0,
+            cx: intr.cx / 2.0,
+            cy: intr.cy / 2.0,
+        };
+        assert_eq!(
+            check_calibration(&frame(small, mount), &intr, &mount, &tol)
+                .unwrap_err()
+                .what,
+            "width"
+        );
+    }
+}

@@ -3,8 +3,8 @@
 //!
 //! - [`frame`]: depth frames (u16 millimetres, 0 = invalid), pinhole intrinsics, camera mount.
 //! - [`backproject`]: pixels -> robot-frame ground-plane obstacle points P_t (eq. 6-7).
-//! - [`health`]: whether a frame shows the world: blind, one depth, beyond range (beyond the
-//!   paper).
+//! - [`health`]: whether a frame shows the world (blind, one depth, beyond range) and carries
+//!   the configured camera's calibration (beyond the paper).
 //! - [`memory`]: short-term obstacle memory in the odometry frame (beyond the paper).
 //! - [`obstacles`]: P_t (eq. 7) indexed by a kiddo KD-tree for nearest-point queries.
 //! - [`pose`]: planar poses and moving robot-frame points between poses.
@@ -21,7 +21,7 @@ pub mod ttc;
 
 pub use backproject::{BackProjectionConfig, RobotPoint, back_project, back_project_pixel};
 pub use frame::{CameraMount, DepthFrame, Intrinsics};
-pub use health::{DepthCheckConfig, DepthFault};
+pub use health::{CalibrationMismatch, CalibrationTolerance, DepthCheckConfig, DepthFault};
 pub use memory::{MemoryConfig, ObstacleMemory, View};
 pub use obstacles::{Nearest, ObstacleSet};
 pub use pose::{Pose2, reframe, wrap_angle};
