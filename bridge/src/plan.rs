@@ -52,7 +52,16 @@ pub struct PlanArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// Most candidates accepted (N).
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    max_candidates: u32,
+    /// Most waypoints per candidate accepted (M).
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    max_waypoints: u32,
 }
+
+/// Largest candidates file read, bytes (64 x 64 pairs of numbers take well under 1 MiB).
+pub const MAX_CANDIDATES_FILE_BYTES: u64 = 16 << 20;
 
 fn parse_floats<const N: usize>(text: &str, what: &str) -> Result<[f64; N]> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
@@ -94,8 +103,22 @@ fn load_frame(path: &Path, intr: &Intrinsics, cfg: &Config, stamp_s: f64) -> Res
         .with_context(|| format!("{}", path.display()))
 }
 
-/// Reads candidates: a JSON array of N arrays of M [x, y] pairs.
-pub fn read_candidates(path: &Path) -> Result<Vec<Trajectory>> {
+/// Reads candidates: a JSON array of N arrays of M [x, y] pairs, at most `max_candidates`
+/// of at most `max_waypoints` each, from a file of at most [`MAX_CANDIDATES_FILE_BYTES`].
+pub fn read_candidates(
+    path: &Path,
+    max_candidates: usize,
+    max_waypoints: usize,
+) -> Result<Vec<Trajectory>> {
+    let size = fs::metadata(path)
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .len();
+    if size > MAX_CANDIDATES_FILE_BYTES {
+        bail!(
+            "{}: {size} bytes of candidates, the limit is {MAX_CANDIDATES_FILE_BYTES}",
+            path.display()
+        );
+    }
     let text =
         fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let raw: Vec<Vec<[f64; 2]>> = serde_json::from_str(&text).with_context(|| {
@@ -104,6 +127,19 @@ pub fn read_candidates(path: &Path) -> Result<Vec<Trajectory>> {
             path.display()
         )
     })?;
+    if raw.len() > max_candidates {
+        bail!(
+            "{}: {} candidates, at most {max_candidates} (--max-candidates)",
+            path.display(),
+            raw.len()
+        );
+    }
+    if let Some(long) = raw.iter().map(Vec::len).find(|&m| m > max_waypoints) {
+        bail!(
+            "{}: a candidate of {long} waypoints, at most {max_waypoints} (--max-waypoints)",
+            path.display()
+        );
+    }
     let cands: Vec<Trajectory> = raw
         .into_iter()
         .map(|c| c.into_iter().map(|[x, y]| Vec2::new(x, y)).collect())
@@ -259,7 +295,11 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         .as_deref()
         .map(|t| parse_floats::<2>(t, "--goal-direction").map(|[x, y]| Vec2::new(x, y)))
         .transpose()?;
-    let candidates = read_candidates(&args.candidates)?;
+    let candidates = read_candidates(
+        &args.candidates,
+        args.max_candidates as usize,
+        args.max_waypoints as usize,
+    )?;
     let mut planner = Planner::new(cfg.clone())?;
     let mut stamp = 0.0;
     if let (Some(prev), Some(dt)) = (&args.prev_depth, args.dt) {

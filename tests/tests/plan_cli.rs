@@ -231,6 +231,17 @@ fn bad_input_gives_one_line_errors() {
     let mut v = p(&good, &cands);
     v.extend(["--config".into(), s(&bad_cfg).into()]);
     call(v, "ttc.tau_ttc_s");
+    // Too many candidates or waypoints: refused by count, before planning.
+    let many = dir.join("many.json");
+    let one = "[[0.2, 0.0], [0.4, 0.0]]";
+    std::fs::write(&many, format!("[{}]", vec![one; 65].join(","))).unwrap();
+    call(p(&good, &many), "65 candidates, at most 64");
+    let long = dir.join("long.json");
+    let pts: Vec<String> = (1..=65)
+        .map(|i| format!("[{}, 0.0]", i as f64 * 0.01))
+        .collect();
+    std::fs::write(&long, format!("[[{}]]", pts.join(","))).unwrap();
+    call(p(&good, &long), "65 waypoints, at most 64");
     // An unknown mode is a usage error from the argument parser, which lists the modes.
     let (code, _, stderr) = run(&[
         "plan",
