@@ -27,6 +27,7 @@ use super::link::{Commanded, RobotLink};
 use super::{CandidateSet, Hooks, RunSummary, RuntimeError, STOPS_KEPT};
 use crate::clock::Clock;
 use crate::config::BridgeConfig;
+use crate::logging::LogLimit;
 use crate::msgs::{self, LcmMessage};
 use crate::safety::{OperatorInput, SafetyMonitor, reason};
 use crate::transport::estop::EstopEvent;
@@ -40,6 +41,8 @@ pub(super) const EVENTS_KEPT: usize = 16;
 const TELEMETRY_POINTS: usize = 400;
 /// A deadline is looked at this long after it passes, so the check sees it expired.
 pub(super) const DEADLINE_MARGIN: Duration = Duration::from_micros(200);
+/// The least time between two log lines a sender can trigger per message.
+const LOG_PERIOD: Duration = Duration::from_secs(1);
 /// Pause between the exit stop commands.
 const EXIT_STOP_GAP: Duration = Duration::from_millis(5);
 
@@ -77,6 +80,10 @@ pub(super) struct Geometric {
     pub(super) estops_seen: u64,
     pub(super) serial_trips_seen: u64,
     pub(super) summary: RunSummary,
+    /// Per-message log lines that a sender on the bus can trigger, each at most once a second.
+    pub(super) operator_log: LogLimit,
+    pub(super) goal_log: LogLimit,
+    pub(super) reasons_log: LogLimit,
 }
 
 impl Geometric {
@@ -127,6 +134,9 @@ impl Geometric {
             estops_seen: 0,
             serial_trips_seen: 0,
             summary: RunSummary::default(),
+            operator_log: LogLimit::new(LOG_PERIOD),
+            goal_log: LogLimit::new(LOG_PERIOD),
+            reasons_log: LogLimit::new(LOG_PERIOD),
         })
     }
 
@@ -321,7 +331,9 @@ impl Geometric {
                     OperatorInput::Stop => "stop",
                     OperatorInput::Estop => "E-STOP",
                 };
-                tracing::warn!(source = %source, "operator {what}");
+                if let Some(held) = self.operator_log.allow(self.clock.now()) {
+                    tracing::warn!(source = %source, held_back = held, "operator {what}");
+                }
                 self.event(format!("operator {what} ({source})"));
                 if input == OperatorInput::Estop {
                     // Already applied when the fast path saw it.
@@ -355,7 +367,9 @@ impl Geometric {
                 self.safety.hold(reason::SERIAL_ESTOP, !healthy);
             }
             Input::Goal(id, name) => {
-                tracing::info!(goal_id = id, name = %name, "new goal");
+                if let Some(held) = self.goal_log.allow(self.clock.now()) {
+                    tracing::info!(goal_id = id, name = %name, held_back = held, "new goal");
+                }
                 self.event(format!("goal {id}: {name}"));
                 self.goal = Some((id, name));
                 self.candidates = None;
@@ -495,18 +509,25 @@ impl Geometric {
     fn reasons_changed(&mut self, r: u32) {
         let old = self.reasons;
         self.reasons = r;
+        let log = self.reasons_log.allow(self.clock.now());
         if r == 0 {
-            tracing::info!("running");
+            if let Some(held) = log {
+                tracing::info!(held_back = held, "running");
+            }
             self.event("running".into());
             // Smoothing and TTC history from before the stop no longer describe the motion.
             self.planner.reset();
             self.was_running = true;
         } else {
             let text = reason::describe(r);
-            if old == 0 || old == u32::MAX {
-                tracing::warn!(reasons = %text, "stopped");
-            } else {
-                tracing::info!(reasons = %text, "stop reasons changed");
+            match log {
+                Some(held) if old == 0 || old == u32::MAX => {
+                    tracing::warn!(reasons = %text, held_back = held, "stopped");
+                }
+                Some(held) => {
+                    tracing::info!(reasons = %text, held_back = held, "stop reasons changed");
+                }
+                None => {}
             }
             self.event(format!("stop: {text}"));
             if old == 0 && self.was_running && r != reason::SHUTDOWN {
@@ -531,7 +552,9 @@ impl Geometric {
             // An e-stop still in the queue: apply it now.
             self.estops_seen = estops;
             self.safety.operator(OperatorInput::Estop);
-            tracing::warn!("operator E-STOP");
+            if self.operator_log.allow(self.clock.now()).is_some() {
+                tracing::warn!("operator E-STOP");
+            }
             self.reasons_changed(self.safety.reasons(self.secs(now)));
         }
         let trips = self.shared.serial_trips.load(Ordering::SeqCst);
