@@ -364,6 +364,36 @@ fn check_channel(key: &str, name: &str) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// Checks the part of a `udpm://` URL after the scheme: `GROUP:PORT[?options]` with a
+/// multicast IPv4 group, a port 1-65535 and, if given, `ttl` 0-255 (liblcm only says
+/// "Failed to initialize LCM." for any of these).
+fn check_udpm(rest: &str) -> Result<(), String> {
+    let (addr, options) = rest.split_once('?').unwrap_or((rest, ""));
+    let (group, port) = addr
+        .rsplit_once(':')
+        .ok_or_else(|| "expected udpm://GROUP:PORT".to_owned())?;
+    let group: std::net::Ipv4Addr = group
+        .parse()
+        .map_err(|_| format!("{group:?} is not an IPv4 address"))?;
+    if !group.is_multicast() {
+        return Err(format!(
+            "{group} is not a multicast group (224.0.0.0-239.255.255.255)"
+        ));
+    }
+    match port.parse::<u16>() {
+        Ok(p) if p > 0 => {}
+        _ => return Err(format!("{port:?} is not a port (1-65535)")),
+    }
+    for option in options.split('&').filter(|o| !o.is_empty()) {
+        if let Some(ttl) = option.strip_prefix("ttl=")
+            && ttl.parse::<u8>().is_err()
+        {
+            return Err(format!("ttl {ttl:?} is not 0-255"));
+        }
+    }
+    Ok(())
+}
+
 impl BridgeConfig {
     /// Where stop commands go when the file at `path` does not load: its `[lcm]` and
     /// `[robot]` sections where each parses and validates on its own, the defaults
@@ -429,7 +459,10 @@ impl BridgeConfig {
     /// Checks every value; the error names the first offending key.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let url = &self.lcm.url;
-        if !(url.starts_with("udpm://") || url.starts_with("memq://")) {
+        if let Some(rest) = url.strip_prefix("udpm://") {
+            check_udpm(rest)
+                .map_err(|why| ConfigError::invalid("lcm.url", format!("{url:?}: {why}")))?;
+        } else if !url.starts_with("memq://") {
             return Err(ConfigError::invalid(
                 "lcm.url",
                 format!("must be a udpm:// or memq:// URL, got {url:?}"),
@@ -626,6 +659,27 @@ mod tests {
         let text = include_str!("../config/default.toml");
         let cfg = BridgeConfig::from_toml_str(text).unwrap();
         assert_eq!(cfg, BridgeConfig::default());
+    }
+
+    #[test]
+    fn lcm_urls_are_checked_before_liblcm_sees_them() {
+        for (url, says) in [
+            ("udpm://999.1.1.1:7667", "not an IPv4 address"),
+            ("udpm://192.0.2.1:7667?ttl=0", "not a multicast group"),
+            ("udpm://239.255.76.67", "GROUP:PORT"),
+            ("udpm://239.255.76.67:0", "not a port"),
+            ("udpm://239.255.76.67:7667?ttl=300", "ttl"),
+        ] {
+            let err =
+                BridgeConfig::from_toml_str(&format!("[lcm]\nurl = \"{url}\"\n")).unwrap_err();
+            let text = chain(&err);
+            assert!(
+                text.contains("lcm.url") && text.contains(says),
+                "{url}: {text}"
+            );
+        }
+        let ok = "[lcm]\nurl = \"udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304\"\n";
+        assert!(BridgeConfig::from_toml_str(ok).is_ok());
     }
 
     #[test]

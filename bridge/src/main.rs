@@ -22,12 +22,13 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use semgeonav_bridge::config::{BridgeConfig, SourceKind};
+use semgeonav_bridge::config::{BridgeConfig, LinkKind, SourceKind};
 use semgeonav_bridge::model_dir::learned_source;
 use semgeonav_bridge::notify::Notifier;
 use semgeonav_bridge::runtime::{Hooks, Runtime, send_stops};
 use semgeonav_bridge::safety::reason;
 use semgeonav_bridge::sync::lock;
+use semgeonav_bridge::transport::go2::resolve_networks;
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
 use semgeonav_core::semantic::source::CandidateSource;
 
@@ -117,6 +118,8 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Record(args) => record(args),
         Command::CheckConfig { file, print } => {
             let cfg = BridgeConfig::load(&file)?;
+            // Everything `run` checks before it moves the robot.
+            preflight(&cfg).with_context(|| file.display().to_string())?;
             if print {
                 print!(
                     "{}",
@@ -146,20 +149,35 @@ fn shutdown_flag() -> Result<Arc<AtomicBool>> {
     semgeonav_bridge::signals::shutdown_flag().context("cannot handle SIGINT / SIGTERM")
 }
 
-fn run(cfg: BridgeConfig) -> Result<ExitCode> {
-    set_lcm_url(&cfg.lcm.url);
+/// Everything `run` checks before it moves the robot, without starting anything: the
+/// candidate source (the model loads and its graphs have the shapes `model.toml` says), the
+/// Go2 networks are on this computer, the serial e-stop's device exists. `check-config`
+/// runs the same. Returns the loaded source.
+fn preflight(cfg: &BridgeConfig) -> Result<Box<dyn CandidateSource + Send>> {
     if cfg.semantic.source == SourceKind::Oracle {
-        fail_safe(&cfg);
         bail!("semantic.source = \"oracle\" needs the simulator's world: use `semgeonav-hil sim`");
     }
-    let shutdown = shutdown_flag()?;
-    let source: Box<dyn CandidateSource + Send> = match learned_source(&cfg.semantic) {
-        Ok(s) => Box::new(s),
+    let source: Box<dyn CandidateSource + Send> = Box::new(learned_source(&cfg.semantic)?);
+    if cfg.robot.link == LinkKind::Go2 {
+        resolve_networks(&cfg.robot.go2.networks)?;
+    }
+    if cfg.estop.enabled && !std::path::Path::new(&cfg.estop.device).exists() {
+        bail!("estop.device = {:?}: no such device", cfg.estop.device);
+    }
+    Ok(source)
+}
+
+fn run(cfg: BridgeConfig) -> Result<ExitCode> {
+    set_lcm_url(&cfg.lcm.url);
+    let source = match preflight(&cfg) {
+        Ok(s) => s,
         Err(e) => {
             fail_safe(&cfg);
-            return Err(e.into());
+            return Err(e);
         }
     };
+    tracing::info!(model = %cfg.semantic.model_dir.display(), "semantic module: learned model");
+    let shutdown = shutdown_flag()?;
     let runtime = match Runtime::new(cfg.clone(), source) {
         Ok(r) => r,
         Err(e) => {

@@ -108,6 +108,5 @@ pub fn learned_source(
             threads: cfg.threads,
             source,
         })?;
-    tracing::info!(model = %dir.display(), "semantic module: learned model");
     Ok(semgeonav_core::semantic::source::ModelSource::new(model))
 }

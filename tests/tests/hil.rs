@@ -463,6 +463,67 @@ fn a_corrupt_model_is_refused_with_a_clear_error_and_stop_commands() {
 }
 
 #[test]
+fn check_config_refuses_what_run_refuses() {
+    let rig = Rig::new("check", 15, "");
+    let base = std::fs::read_to_string(&rig.config).unwrap();
+    let cases = [
+        (
+            "oracle",
+            base.replace("[semantic]\n", "[semantic]\nsource = \"oracle\"\n"),
+            "oracle",
+        ),
+        (
+            "no-model",
+            base.replace(
+                "[semantic]\n",
+                "[semantic]\nmodel_dir = \"/nonexistent/model\"\n#",
+            ),
+            "semantic.model_dir",
+        ),
+        (
+            "networks",
+            format!("{base}[robot]\nlink = \"go2\"\n[robot.go2]\nnetworks = [\"no-such-nic0\"]\n"),
+            "no-such-nic0",
+        ),
+        (
+            "url",
+            base.replace("udpm://239.255.76.67", "udpm://999.1.1.1"),
+            "lcm.url",
+        ),
+        (
+            "unicast",
+            base.replace("udpm://239.255.76.67", "udpm://192.0.2.1"),
+            "multicast",
+        ),
+        (
+            "estop",
+            format!("{base}[estop]\nenabled = true\ndevice = \"/dev/no-such-estop\"\n"),
+            "estop.device",
+        ),
+        ("empty", String::new(), ""),
+    ];
+    for (name, text, says) in cases {
+        let config = rig.dir.join(format!("{name}.toml"));
+        std::fs::write(&config, &text).unwrap();
+        let out = Command::new(common::bridge_binary())
+            .arg("check-config")
+            .arg(&config)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        if name == "empty" {
+            // An empty file is the defaults: the shipped model from the default model_dir,
+            // relative to the file, is not there.
+            assert!(!out.status.success(), "{name}: {err}");
+            continue;
+        }
+        assert!(!out.status.success(), "{name}: check-config said ok");
+        assert!(err.contains(says), "{name}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{name}: one line: {err}");
+    }
+}
+
+#[test]
 fn start_up_failures_send_stops_where_the_robot_listens() {
     // Each configuration fails before the loops start; each must still stop the robot on
     // the LCM URL and channel it names.
