@@ -35,6 +35,19 @@ fn unit() -> HashMap<String, String> {
 }
 
 #[test]
+fn the_sandbox_allows_every_address_family_the_bridge_uses() {
+    let u = unit();
+    let families: Vec<&str> = u["Service.RestrictAddressFamilies"]
+        .split_whitespace()
+        .collect();
+    // sd_notify, LCM and DDS, and the interface list that resolves [robot.go2] networks.
+    for needed in ["AF_UNIX", "AF_INET", "AF_NETLINK"] {
+        assert!(families.contains(&needed), "{needed} missing: {families:?}");
+    }
+    assert_eq!(u["Service.NoNewPrivileges"], "yes");
+}
+
+#[test]
 fn the_unit_is_a_notify_service_with_watchdog_and_restart() {
     let u = unit();
     assert_eq!(u["Service.Type"], "notify");
