@@ -64,15 +64,18 @@ fn the_unit_is_a_notify_service_with_watchdog_and_restart() {
 
 #[test]
 fn the_example_robot_configuration_is_valid() {
+    // Its keys and values are valid anywhere.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robot.toml");
+    semgeonav_bridge::config::BridgeConfig::load(&path).unwrap();
+    // `check-config` also checks this computer, as `run` would: here the robot's model
+    // directory is not installed, and it says so in one line.
     let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
         .arg("check-config")
         .arg(&path)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("semantic.model_dir"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
