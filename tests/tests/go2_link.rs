@@ -18,6 +18,16 @@ use semgeonav_bridge::transport::lcm::{Outgoing, Publisher, Subscription};
 use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
 use semgeonav_hil::candidates::OracleSource;
 
+/// The small depth camera of the test frames (and of the runtime's configuration).
+const TEST_CAMERA: Intrinsics = Intrinsics {
+    width: 80,
+    height: 60,
+    fx: 48.0,
+    fy: 48.0,
+    cx: 40.0,
+    cy: 30.0,
+};
+
 /// The runtime on its own thread, fed through its bus handlers.
 struct Harness {
     subs: Vec<Subscription>,
@@ -56,14 +66,7 @@ impl Harness {
     /// One depth frame without odometry (odometry comes over DDS).
     fn frame_depth_only(&mut self) {
         self.seq += 1;
-        let intr = Intrinsics {
-            width: 80,
-            height: 60,
-            fx: 48.0,
-            fy: 48.0,
-            cx: 40.0,
-            cy: 30.0,
-        };
+        let intr = TEST_CAMERA;
         // A far wall, sloping 1 mm per column (the depth check refuses a perfectly flat one).
         let depth = (0..80 * 60).map(|i| 8000 + (i % 80) as u16).collect();
         let frame = DepthFrame::new(depth, intr, CameraMount::default(), 0.0).unwrap();
@@ -102,14 +105,7 @@ fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
     cfg.robot.go2.domain_id = domain;
     cfg.robot.go2.networks = vec!["127.0.0.1".into()];
     // The configured camera is the one the test frames come from.
-    cfg.planner.camera.intrinsics = Intrinsics {
-        width: 80,
-        height: 60,
-        fx: 48.0,
-        fy: 48.0,
-        cx: 40.0,
-        cy: 30.0,
-    };
+    cfg.planner.camera.intrinsics = TEST_CAMERA;
     let mut h = Harness::with(cfg);
     assert!(
         endpoint.wait_matched(Duration::from_secs(10)).unwrap(),

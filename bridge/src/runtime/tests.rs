@@ -186,14 +186,7 @@ impl Harness {
         let ch = self.cfg.lcm.channels.state.clone();
         self.feed(&ch, &state);
         self.seq += 1;
-        let intr = Intrinsics {
-            width: 80,
-            height: 60,
-            fx: 48.0,
-            fy: 48.0,
-            cx: 40.0,
-            cy: 30.0,
-        };
+        let intr = TEST_CAMERA;
         let utime = 1_000_000 + self.seq * 33_333;
         let depth = (0..80 * 60)
             .map(|i| {
@@ -217,14 +210,7 @@ impl Harness {
     /// One depth frame at exactly `depth_mm` everywhere (no odometry): a stuck image.
     fn feed_flat_frame(&mut self, depth_mm: u16) {
         self.seq += 1;
-        let intr = Intrinsics {
-            width: 80,
-            height: 60,
-            fx: 48.0,
-            fy: 48.0,
-            cx: 40.0,
-            cy: 30.0,
-        };
+        let intr = TEST_CAMERA;
         let frame =
             DepthFrame::new(vec![depth_mm; 80 * 60], intr, CameraMount::default(), 0.0).unwrap();
         let bytes = convert::depth_message(&frame, 1_000_000 + self.seq * 33_333, self.seq)
