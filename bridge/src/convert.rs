@@ -126,6 +126,26 @@ pub fn depth_message(frame: &DepthFrame, utime: i64, seq: i64) -> msgs::DepthIma
     }
 }
 
+/// The checks of [`rgb_image`] that need no decoding (size within limits, a known
+/// encoding, the RGB8 byte count): what the bus thread can afford on every frame; the JPEG
+/// payload itself is checked when it is decoded.
+pub fn check_rgb_message(m: &msgs::RgbImage) -> Result<(), InputError> {
+    let (w, h) = check_size(m.width, m.height)?;
+    match m.encoding {
+        msgs::RgbImage::ENCODING_RGB8 if m.data.len() != w * h * 3 => Err(InputError::Payload {
+            what: "rgb",
+            width: m.width,
+            height: m.height,
+            expected: w * h * 3,
+            got: m.data.len(),
+        }),
+        msgs::RgbImage::ENCODING_RGB8 | msgs::RgbImage::ENCODING_JPEG => Ok(()),
+        other => Err(InputError::Encoding(format!(
+            "unknown RGB encoding {other} (0 = RGB8, 1 = JPEG)"
+        ))),
+    }
+}
+
 /// An RGB image for the semantic module (RGB8 copied, JPEG decoded).
 pub fn rgb_image(m: &msgs::RgbImage) -> Result<RgbImage, InputError> {
     let (w, h) = check_size(m.width, m.height)?;

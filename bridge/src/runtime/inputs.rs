@@ -5,7 +5,9 @@
 //! ([`crate::msgs`], [`crate::convert`]), counts what is malformed, and passes the result on:
 //! depth frames, odometry, operator input and goal changes go into the geometric loop's
 //! queue; the latest RGB frame, pose and goal image wait in single slots for the semantic
-//! loop. E-stops also bump a counter the geometric loop reads before every command, so an
+//! loop. RGB frames are only checked here (size, encoding, byte count): a JPEG is decoded by
+//! the semantic loop, for the one frame per cycle it uses, so a flood of large frames costs
+//! the bus thread a copy each and never delays an e-stop behind a decoder. E-stops also bump a counter the geometric loop reads before every command, so an
 //! e-stop never waits behind other messages in the queue.
 
 use std::collections::VecDeque;
@@ -135,10 +137,11 @@ pub(super) struct Goal {
     pub(super) image: RgbImage,
 }
 
-/// The latest RGB frame, the odometry pose when it arrived, and its arrival time.
+/// The latest RGB frame as it arrived (a JPEG is decoded only by the semantic loop, and only
+/// the frame it uses), the odometry pose when it arrived, and its arrival time.
 #[derive(Debug, Clone)]
 pub(super) struct RgbSlot {
-    pub(super) image: RgbImage,
+    pub(super) msg: Arc<msgs::RgbImage>,
     pub(super) pose: Option<Pose2>,
     pub(super) at: Instant,
 }
@@ -271,9 +274,15 @@ pub(super) fn subscriptions(
             limits.rgb_bytes,
             Box::new(|m, at, shared| {
                 let msg = msgs::RgbImage::decode(m)?;
-                let image = convert::rgb_image(&msg)?;
+                // No image decoding on the bus thread: an e-stop behind this frame must not
+                // wait for a JPEG decoder.
+                convert::check_rgb_message(&msg)?;
                 let pose = *lock(&shared.pose);
-                *lock(&shared.rgb) = Some(RgbSlot { image, pose, at });
+                *lock(&shared.rgb) = Some(RgbSlot {
+                    msg: Arc::new(msg),
+                    pose,
+                    at,
+                });
                 Ok(None)
             }),
         ),

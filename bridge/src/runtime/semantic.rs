@@ -21,6 +21,8 @@ use super::CandidateSet;
 use super::inputs::{Event, Input, RgbSlot, Shared, Stream};
 use crate::clock::Clock;
 use crate::config::SemanticConfig;
+use crate::convert;
+use crate::logging::LogLimit;
 use crate::sync::lock;
 
 /// RGB frames older than this are not used, seconds.
@@ -43,6 +45,7 @@ pub(super) struct SemanticLoop {
     goal_image: Option<RgbImage>,
     cycles: u64,
     total_ms: f64,
+    rgb_log: LogLimit,
 }
 
 impl SemanticLoop {
@@ -69,6 +72,7 @@ impl SemanticLoop {
             goal_image: None,
             cycles: 0,
             total_ms: 0.0,
+            rgb_log: LogLimit::new(Duration::from_secs(1)),
         }
     }
 
@@ -98,11 +102,34 @@ impl SemanticLoop {
             let slot = lock(&self.shared.rgb).clone();
             match slot {
                 Some(RgbSlot {
-                    image,
+                    msg,
                     pose: Some(pose),
                     at,
                 }) if now.saturating_duration_since(at).as_secs_f64() <= RGB_MAX_AGE_S => {
-                    (Some(image), pose, at)
+                    match convert::rgb_image(&msg) {
+                        Ok(image) => (Some(image), pose, at),
+                        Err(e) => {
+                            // Counted on arrival as received, and now, once, as malformed:
+                            // the frame leaves the slot unless a newer one took its place.
+                            {
+                                let mut slot = lock(&self.shared.rgb);
+                                if slot.as_ref().is_some_and(|s| Arc::ptr_eq(&s.msg, &msg)) {
+                                    *slot = None;
+                                }
+                            }
+                            self.shared.streams[Stream::Rgb as usize]
+                                .malformed
+                                .fetch_add(1, Ordering::Relaxed);
+                            if self.rgb_log.allow(now).is_some() {
+                                tracing::warn!(
+                                    stream = "rgb",
+                                    "dropped a malformed message: {}",
+                                    semgeonav_core::error::chain(&e)
+                                );
+                            }
+                            return None;
+                        }
+                    }
                 }
                 _ => return None,
             }

@@ -808,3 +808,89 @@ fn a_frame_whose_calibration_is_not_the_configured_camera_is_refused_and_counted
             .any(|(c, _)| c.stop && c.stop_reasons as u32 & reason::DEPTH_STALE != 0)
     );
 }
+
+/// Straight candidates, but only from an RGB frame and a goal image (as the model).
+struct NeedsRgb;
+
+impl CandidateSource for NeedsRgb {
+    fn name(&self) -> &str {
+        "needs-rgb"
+    }
+    fn needs_rgb(&self) -> bool {
+        true
+    }
+    fn reset(&mut self, _seed: u64) {}
+    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
+        assert!(obs.rgb.is_some() && obs.goal_image.is_some());
+        Straight.propose(obs)
+    }
+}
+
+#[test]
+fn rgb_frames_are_decoded_by_the_semantic_loop_and_a_bad_jpeg_is_counted_there() {
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    let mut h = Harness::with_source(cfg, Box::new(NeedsRgb));
+    let rgb8 = |w: i32, h: i32| msgs::RgbImage {
+        width: w,
+        height: h,
+        encoding: msgs::RgbImage::ENCODING_RGB8,
+        data: vec![128; (w * h * 3) as usize],
+        ..Default::default()
+    };
+    let goal = msgs::GoalSelection {
+        goal_id: 1,
+        name: "goal".into(),
+        image: rgb8(16, 12),
+        ..Default::default()
+    };
+    let (goal_ch, rgb_ch) = (
+        h.cfg.lcm.channels.goal.clone(),
+        h.cfg.lcm.channels.rgb.clone(),
+    );
+    h.feed(&goal_ch, &goal.encode().unwrap());
+    h.frame();
+    // A JPEG that is not one: the bus thread only checks its size and encoding.
+    let bad = msgs::RgbImage {
+        width: 16,
+        height: 12,
+        encoding: msgs::RgbImage::ENCODING_JPEG,
+        data: b"not a jpeg at all".to_vec(),
+        ..Default::default()
+    };
+    h.feed(&rgb_ch, &bad.encode().unwrap());
+    let rgb = &h.shared.streams[Stream::Rgb as usize];
+    assert_eq!(rgb.received.load(Ordering::Relaxed), 1);
+    assert_eq!(
+        rgb.malformed.load(Ordering::Relaxed),
+        0,
+        "not decoded on the bus thread"
+    );
+    // The semantic loop decodes it when it uses it: malformed, no candidates.
+    h.run_frames(0.3);
+    let rgb = &h.shared.streams[Stream::Rgb as usize];
+    assert_eq!(rgb.malformed.load(Ordering::Relaxed), 1, "counted once");
+    assert!(
+        h.commands().iter().all(|(c, _)| c.stop),
+        "no candidates from a bad frame"
+    );
+    // A good frame: candidates, and the robot drives.
+    h.feed(&rgb_ch, &rgb8(16, 12).encode().unwrap());
+    h.run_frames(0.6);
+    assert!(Harness::moving(&h.commands()));
+    // A frame whose RGB8 byte count is wrong is refused on the bus thread already.
+    let short = msgs::RgbImage {
+        data: vec![0; 10],
+        ..rgb8(16, 12)
+    };
+    let before = h.shared.streams[Stream::Rgb as usize]
+        .malformed
+        .load(Ordering::Relaxed);
+    h.feed(&rgb_ch, &short.encode().unwrap());
+    assert_eq!(
+        h.shared.streams[Stream::Rgb as usize]
+            .malformed
+            .load(Ordering::Relaxed),
+        before + 1
+    );
+}
