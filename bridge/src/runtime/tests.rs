@@ -894,3 +894,54 @@ fn rgb_frames_are_decoded_by_the_semantic_loop_and_a_bad_jpeg_is_counted_there()
         before + 1
     );
 }
+
+#[test]
+fn a_flood_of_depth_packets_lands_in_exactly_one_counter_each() {
+    let mut h = Harness::new(false);
+    h.run_frames(0.2);
+    let depth = &h.shared.streams[Stream::Depth as usize];
+    let (r0, m0, d0) = (
+        depth.received.load(Ordering::Relaxed),
+        depth.malformed.load(Ordering::Relaxed),
+        depth.dropped.load(Ordering::Relaxed),
+    );
+    let good = {
+        let frame = DepthFrame::new(
+            (0..80 * 60).map(|i| 8000 + (i % 80) as u16).collect(),
+            TEST_CAMERA,
+            CameraMount::default(),
+            0.0,
+        )
+        .unwrap();
+        convert::depth_message(&frame, 7, 7).encode().unwrap()
+    };
+    let ch = h.cfg.lcm.channels.depth.clone();
+    // 200 good frames, 50 truncated, 30 over the size limit, 20 of the wrong type, all
+    // before the geometric loop wakes up once.
+    for _ in 0..200 {
+        h.feed(&ch, &good);
+    }
+    for _ in 0..50 {
+        h.feed(&ch, &good[..good.len() / 2]);
+    }
+    let oversized = vec![0u8; h.cfg.lcm.limits.depth_bytes + 1];
+    for _ in 0..30 {
+        h.feed(&ch, &oversized);
+    }
+    let state = msgs::RobotState::default().encode().unwrap();
+    for _ in 0..20 {
+        h.feed(&ch, &state);
+    }
+    let depth = &h.shared.streams[Stream::Depth as usize];
+    let received = depth.received.load(Ordering::Relaxed) - r0;
+    let malformed = depth.malformed.load(Ordering::Relaxed) - m0;
+    let dropped = depth.dropped.load(Ordering::Relaxed) - d0;
+    assert_eq!(received + malformed, 300, "every packet counted once");
+    assert_eq!((received, malformed), (200, 100));
+    // The queue takes QUEUE events; every frame beyond is counted as dropped.
+    assert_eq!(dropped, 200 - QUEUE as u64);
+    h.pump();
+    let summary = h.finish();
+    assert_eq!(summary.dropped, dropped);
+    assert_eq!(summary.malformed[Stream::Depth as usize], m0 + 100);
+}
