@@ -7,6 +7,7 @@ cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/semgeonav/target}"
 
 bash scripts/setup.sh
+bash scripts/prune-cache.sh
 
 echo "== fmt"
 cargo fmt --all -- --check
