@@ -172,9 +172,7 @@ impl Go2Link {
         let thread = std::thread::Builder::new()
             .name("go2-link".into())
             .spawn(move || {
-                let mut dds: Option<Go2Dds> = None;
                 go2_loop(
-                    &mut dds,
                     domain,
                     &networks,
                     period,
@@ -325,7 +323,6 @@ impl Go2Cycle {
 
 #[allow(clippy::too_many_arguments)]
 fn go2_loop(
-    dds: &mut Option<Go2Dds>,
     domain: u16,
     networks: &[std::net::IpAddr],
     period: Duration,
@@ -335,6 +332,7 @@ fn go2_loop(
     clock: &dyn Clock,
 ) {
     let start = clock.now();
+    let mut dds: Option<Go2Dds> = None;
     let mut cycle = Go2Cycle::new(start, period);
     let mut next = start;
     let mut last_error: Option<Instant> = None;
@@ -346,7 +344,7 @@ fn go2_loop(
             // A failed participant is retried once a second, not every period.
             next_create = now + Duration::from_secs(1);
             match Go2Dds::new(domain, networks) {
-                Ok(d) => *dds = Some(d),
+                Ok(d) => dds = Some(d),
                 Err(e) => {
                     if last_error
                         .is_none_or(|t| now.saturating_duration_since(t) > Duration::from_secs(5))
