@@ -25,6 +25,7 @@ use thiserror::Error;
 use super::CandidateSet;
 use crate::config::BridgeConfig;
 use crate::convert;
+use crate::logging::LogLimit;
 use crate::msgs::{self, LcmMessage};
 use crate::safety::OperatorInput;
 use crate::sync::lock;
@@ -102,6 +103,25 @@ impl StreamCounters {
         a.push_back(at);
         while a.len() > ARRIVALS_KEPT {
             a.pop_front();
+        }
+    }
+
+    /// Counts a malformed message of the stream `name` and logs why, at most once per
+    /// `limit`'s period.
+    pub(super) fn malformed(
+        &self,
+        name: &str,
+        why: &dyn std::error::Error,
+        limit: &mut LogLimit,
+        now: Instant,
+    ) {
+        self.malformed.fetch_add(1, Ordering::Relaxed);
+        if limit.allow(now).is_some() {
+            tracing::warn!(
+                stream = name,
+                "dropped a malformed message: {}",
+                semgeonav_core::error::chain(why)
+            );
         }
     }
 
@@ -355,7 +375,7 @@ fn handler(
     let shared = Arc::clone(shared);
     let tx = tx.clone();
     let name = STREAM_NAMES[stream as usize];
-    let mut last_warning: Option<Instant> = None;
+    let mut log = LogLimit::new(Duration::from_secs(1));
     Subscription::new(channel, move |bytes: &[u8], at: Instant| {
         let counters = &shared.streams[stream as usize];
         let result = if bytes.len() > limit {
@@ -368,19 +388,7 @@ fn handler(
         };
         match result {
             Ok(event) => shared.deliver(stream, at, event, &tx),
-            Err(why) => {
-                counters.malformed.fetch_add(1, Ordering::Relaxed);
-                if last_warning
-                    .is_none_or(|t| at.saturating_duration_since(t) > Duration::from_secs(1))
-                {
-                    tracing::warn!(
-                        stream = name,
-                        "dropped a malformed message: {}",
-                        semgeonav_core::error::chain(&why)
-                    );
-                    last_warning = Some(at);
-                }
-            }
+            Err(why) => counters.malformed(name, &why, &mut log, at),
         }
     })
 }

@@ -14,11 +14,12 @@ use std::sync::atomic::Ordering;
 use std::sync::mpsc::{SyncSender, TrySendError};
 use std::time::{Duration, Instant};
 
+use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
 use semgeonav_core::semantic::source::{CandidateSource, Observation};
 
 use super::CandidateSet;
-use super::inputs::{Event, Input, RgbSlot, Shared, Stream};
+use super::inputs::{Event, Input, RgbSlot, STREAM_NAMES, Shared, Stream};
 use crate::clock::Clock;
 use crate::config::SemanticConfig;
 use crate::convert;
@@ -99,40 +100,8 @@ impl SemanticLoop {
         // The candidates' frame is the robot's pose when their input was taken, and their
         // age counts from then.
         let (rgb, pose, taken) = if needs_rgb {
-            let slot = lock(&self.shared.rgb).clone();
-            match slot {
-                Some(RgbSlot {
-                    msg,
-                    pose: Some(pose),
-                    at,
-                }) if now.saturating_duration_since(at).as_secs_f64() <= RGB_MAX_AGE_S => {
-                    match convert::rgb_image(&msg) {
-                        Ok(image) => (Some(image), pose, at),
-                        Err(e) => {
-                            // Counted on arrival as received, and now, once, as malformed:
-                            // the frame leaves the slot unless a newer one took its place.
-                            {
-                                let mut slot = lock(&self.shared.rgb);
-                                if slot.as_ref().is_some_and(|s| Arc::ptr_eq(&s.msg, &msg)) {
-                                    *slot = None;
-                                }
-                            }
-                            self.shared.streams[Stream::Rgb as usize]
-                                .malformed
-                                .fetch_add(1, Ordering::Relaxed);
-                            if self.rgb_log.allow(now).is_some() {
-                                tracing::warn!(
-                                    stream = "rgb",
-                                    "dropped a malformed message: {}",
-                                    semgeonav_core::error::chain(&e)
-                                );
-                            }
-                            return None;
-                        }
-                    }
-                }
-                _ => return None,
-            }
+            let (image, pose, at) = self.take_rgb(now)?;
+            (Some(image), pose, at)
         } else {
             let pose = (*lock(&self.shared.pose))?;
             (None, pose, now)
@@ -169,6 +138,35 @@ impl SemanticLoop {
             )),
             Err(e) => Input::SemanticError(e).into(),
         })
+    }
+
+    /// The latest RGB frame, decoded, with its pose and arrival, if it is fresh. A frame that
+    /// does not decode was counted on arrival as received; it is now counted once as
+    /// malformed and leaves the slot, unless a newer one took its place.
+    fn take_rgb(&mut self, now: Instant) -> Option<(RgbImage, Pose2, Instant)> {
+        let RgbSlot { msg, pose, at } = lock(&self.shared.rgb).clone()?;
+        let pose = pose?;
+        if now.saturating_duration_since(at).as_secs_f64() > RGB_MAX_AGE_S {
+            return None;
+        }
+        match convert::rgb_image(&msg) {
+            Ok(image) => Some((image, pose, at)),
+            Err(e) => {
+                {
+                    let mut slot = lock(&self.shared.rgb);
+                    if slot.as_ref().is_some_and(|s| Arc::ptr_eq(&s.msg, &msg)) {
+                        *slot = None;
+                    }
+                }
+                self.shared.streams[Stream::Rgb as usize].malformed(
+                    STREAM_NAMES[Stream::Rgb as usize],
+                    &e,
+                    &mut self.rgb_log,
+                    now,
+                );
+                None
+            }
+        }
     }
 
     /// The thread's loop, until the runtime ends: (cycles, mean cycle in ms).
