@@ -430,18 +430,17 @@ pub fn run(
         if !cfg.cameras {
             // No depth stream to stop.
         } else if cfg.depth_stop_after_s.is_none_or(|s| t < s) {
-            let mut frame = renderer.depth(world, &pose, t)?;
-            if cfg.blind_after_s.is_some_and(|b| t >= b) {
-                frame = DepthFrame::new(
-                    vec![0; frame.depth_mm().len()],
-                    *frame.intrinsics(),
-                    *frame.mount(),
-                    frame.stamp_s(),
-                )?;
+            let frame = if cfg.blind_after_s.is_some_and(|b| t >= b) {
+                // A covered lens: the camera's frame, every pixel without a return.
                 if out.blind_from_s.is_none() {
                     out.blind_from_s = Some(start.elapsed().as_secs_f64());
                 }
-            }
+                let intr = cfg.eval.render.depth;
+                let pixels = intr.width as usize * intr.height as usize;
+                DepthFrame::new(vec![0; pixels], intr, cfg.eval.render.mount, t)?
+            } else {
+                renderer.depth(world, &pose, t)?
+            };
             let m = convert::depth_message(&frame, utime(start_utime, t), seq);
             let bytes = m.encode()?;
             if cfg.malformed_at_s.is_some_and(|at| t >= at) && out.malformed_sent == 0 {
