@@ -5,6 +5,7 @@
 //! |---|---|
 //! | `[lcm]` | provider URL and channel names |
 //! | `[lcm.limits]` | largest accepted payload per input stream, bytes |
+//! | `[operator]` | the operator key that START and goals must be signed with |
 //! | `[runtime]` | command and telemetry rates, operator start |
 //! | `[safety]` | stream deadlines and the planner-error latch |
 //! | `[semantic]` | candidate source (model directory, samples, rate, threads, seed) |
@@ -57,6 +58,8 @@ impl ConfigError {
 pub struct BridgeConfig {
     /// LCM provider and channels.
     pub lcm: LcmConfig,
+    /// The operator key.
+    pub operator: OperatorConfig,
     /// Loop rates.
     pub runtime: RuntimeConfig,
     /// Safety monitor.
@@ -81,6 +84,9 @@ pub struct LcmConfig {
     pub channels: Channels,
     /// Payload limits.
     pub limits: Limits,
+    /// Run even when the `udpm://` group is routed to an interface other than loopback, where
+    /// other computers can send depth, odometry and operator messages (false: refuse).
+    pub allow_lan: bool,
 }
 
 impl Default for LcmConfig {
@@ -89,6 +95,29 @@ impl Default for LcmConfig {
             url: "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304".into(),
             channels: Channels::default(),
             limits: Limits::default(),
+            allow_lan: false,
+        }
+    }
+}
+
+/// `[operator]`: STARTs and goals are obeyed only when signed with this key
+/// ([`crate::auth`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OperatorConfig {
+    /// The key file (64 hexadecimal digits; mode 0600 or 0640); a relative path is taken from
+    /// the configuration file's folder.
+    pub key_file: PathBuf,
+    /// A signed message stamped further than this from the bridge's clock is refused,
+    /// seconds.
+    pub max_skew_s: f64,
+}
+
+impl Default for OperatorConfig {
+    fn default() -> Self {
+        Self {
+            key_file: PathBuf::from(crate::auth::DEFAULT_KEY_FILE),
+            max_skew_s: 5.0,
         }
     }
 }
@@ -441,8 +470,8 @@ impl BridgeConfig {
         Ok(cfg)
     }
 
-    /// Reads, parses and validates `path`; a relative `semantic.model_dir` is resolved
-    /// against the file's folder.
+    /// Reads, parses and validates `path`; a relative `semantic.model_dir` or
+    /// `operator.key_file` is resolved against the file's folder.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
             path: path.to_owned(),
@@ -452,6 +481,10 @@ impl BridgeConfig {
         if cfg.semantic.model_dir.is_relative() {
             let base = path.parent().unwrap_or(Path::new("."));
             cfg.semantic.model_dir = base.join(&cfg.semantic.model_dir);
+        }
+        if cfg.operator.key_file.is_relative() {
+            let base = path.parent().unwrap_or(Path::new("."));
+            cfg.operator.key_file = base.join(&cfg.operator.key_file);
         }
         Ok(cfg)
     }
@@ -502,6 +535,19 @@ impl BridgeConfig {
                     format!("must be within 64 B and 64 MiB, got {value}"),
                 ));
             }
+        }
+        let skew = self.operator.max_skew_s;
+        if !(skew > 0.0 && skew <= 300.0) {
+            return Err(ConfigError::invalid(
+                "operator.max_skew_s",
+                format!("must be within (0, 300] s, got {skew}"),
+            ));
+        }
+        if self.operator.key_file.as_os_str().is_empty() {
+            return Err(ConfigError::invalid(
+                "operator.key_file",
+                "must name the operator key file",
+            ));
         }
         let rt = &self.runtime;
         if !(20.0..=50.0).contains(&rt.command_hz) {

@@ -7,6 +7,7 @@
 //! - [`convert`]: wire messages to planner and simulator types, with their checks.
 //! - [`image_codec`]: PNG and JPEG decoding to RGB (and 16-bit grey), size-limited.
 //! - [`go2link`]: the Go2 sport-request sequence around the velocity commands (pure).
+//! - [`auth`]: the operator key and the signatures that START and goals need.
 //! - [`cli`]: command-line value parsers shared by the binaries.
 //! - [`clock`]: the injected clock (system time on the robot, a manual clock in tests).
 //! - [`sync`]: the one lock helper.
@@ -27,6 +28,7 @@
 //! odometry-moved candidates, selection, smoothing, bounded (v, w)) -> safety monitor ->
 //! velocity command and telemetry out.
 
+pub mod auth;
 pub mod cli;
 pub mod clock;
 pub mod config;

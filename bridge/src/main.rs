@@ -5,6 +5,7 @@
 //! semgeonav-bridge record --config FILE --out DIR
 //!                                             live RGB + odometry -> training dataset
 //! semgeonav-bridge check-config FILE [--print] validate a configuration
+//! semgeonav-bridge keygen FILE                a new operator key (mode 0600)
 //! semgeonav-bridge plan ...                   the offline planner on a depth PNG
 //! ```
 //!
@@ -22,6 +23,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
+use semgeonav_bridge::auth::OperatorKey;
 use semgeonav_bridge::config::{BridgeConfig, LinkKind, SourceKind};
 use semgeonav_bridge::model_dir::learned_source;
 use semgeonav_bridge::notify::Notifier;
@@ -30,6 +32,7 @@ use semgeonav_bridge::safety::reason;
 use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::go2::resolve_networks;
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
+use semgeonav_bridge::transport::route::check_lcm_route;
 use semgeonav_core::semantic::source::CandidateSource;
 
 /// SemGeoNav navigation bridge.
@@ -60,6 +63,11 @@ enum Command {
     },
     /// The geometric planner on a depth PNG and candidate trajectories.
     Plan(semgeonav_bridge::plan::PlanArgs),
+    /// Write a new random operator key to FILE (mode 0600; never over an existing file).
+    Keygen {
+        /// The key file, for example /etc/semgeonav/operator.key.
+        file: PathBuf,
+    },
 }
 
 #[derive(Debug, Args)]
@@ -134,6 +142,11 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             semgeonav_bridge::plan::run(&args)?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Keygen { file } => {
+            OperatorKey::generate()?.write_new(&file)?;
+            println!("{}: new operator key", file.display());
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
@@ -149,13 +162,29 @@ fn shutdown_flag() -> Result<Arc<AtomicBool>> {
     semgeonav_bridge::signals::shutdown_flag().context("cannot handle SIGINT / SIGTERM")
 }
 
+/// What `preflight` found ready.
+struct Ready {
+    source: Box<dyn CandidateSource + Send>,
+    key: OperatorKey,
+}
+
 /// Everything `run` checks before it moves the robot, without starting anything: the
 /// candidate source (the model loads and its graphs have the shapes `model.toml` says), the
-/// Go2 networks are on this computer, the serial e-stop's device exists. `check-config`
-/// runs the same. Returns the loaded source.
-fn preflight(cfg: &BridgeConfig) -> Result<Box<dyn CandidateSource + Send>> {
+/// operator key (present, private, well-formed), the LCM group's route (loopback unless
+/// `lcm.allow_lan`), the Go2 networks are on this computer, the serial e-stop's device
+/// exists. `check-config` runs the same.
+fn preflight(cfg: &BridgeConfig) -> Result<Ready> {
     if cfg.semantic.source == SourceKind::Oracle {
         bail!("semantic.source = \"oracle\" needs the simulator's world: use `semgeonav-hil sim`");
+    }
+    let key = OperatorKey::load(&cfg.operator.key_file).context("operator.key_file")?;
+    if let Some(interface) = check_lcm_route(&cfg.lcm.url, cfg.lcm.allow_lan)? {
+        tracing::warn!(
+            interface = %interface,
+            "lcm.url: the multicast group is routed to {interface} (lcm.allow_lan = true): other \
+             computers on that network can send this bridge depth, odometry and operator \
+             messages; only signed STARTs and goals are obeyed"
+        );
     }
     let source: Box<dyn CandidateSource + Send> = Box::new(learned_source(&cfg.semantic)?);
     if cfg.robot.link == LinkKind::Go2 {
@@ -164,12 +193,12 @@ fn preflight(cfg: &BridgeConfig) -> Result<Box<dyn CandidateSource + Send>> {
     if cfg.estop.enabled && !std::path::Path::new(&cfg.estop.device).exists() {
         bail!("estop.device = {:?}: no such device", cfg.estop.device);
     }
-    Ok(source)
+    Ok(Ready { source, key })
 }
 
 fn run(cfg: BridgeConfig) -> Result<ExitCode> {
     set_lcm_url(&cfg.lcm.url);
-    let source = match preflight(&cfg) {
+    let Ready { source, key } = match preflight(&cfg) {
         Ok(s) => s,
         Err(e) => {
             fail_safe(&cfg);
@@ -178,7 +207,7 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
     };
     tracing::info!(model = %cfg.semantic.model_dir.display(), "semantic module: learned model");
     let shutdown = shutdown_flag()?;
-    let runtime = match Runtime::new(cfg.clone(), source) {
+    let runtime = match Runtime::new(cfg.clone(), source, key) {
         Ok(r) => r,
         Err(e) => {
             fail_safe(&cfg);

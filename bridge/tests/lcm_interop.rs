@@ -108,6 +108,7 @@ fn stream(name: &str, received: i64) -> StreamStat {
         received,
         malformed: -5,
         dropped: i64::MIN,
+        refused: 12_345,
     }
 }
 
@@ -166,11 +167,16 @@ fn samples() -> Vec<Sample> {
                 encoding: RgbImage::ENCODING_RGB8,
                 ..image
             },
+            source: "pupitre@hôte".into(),
+            counter: -7,
+            mac: std::array::from_fn(|i| 255 - i as u8),
         }),
         sample(OperatorCommand {
             utime: 5,
             command: OperatorCommand::ESTOP,
             source: "консоль@хост".into(),
+            counter: i64::MAX,
+            mac: std::array::from_fn(|i| (i * 7) as u8),
         }),
         sample(candidate(
             -2,
@@ -487,4 +493,125 @@ print(d.mode, list(d.left_stick), list(d.right_stick), list(d.knobs), d.right_lo
             f64::from(ours.right_stick[0])
         )
     );
+}
+
+/// The signatures of `semgeonav_bridge::auth` against an independent implementation: Python's
+/// `hmac` and `hashlib` over the bytes `lcm-gen`'s classes encode. Python checks the MACs of
+/// messages our signer made, and signs messages of its own that our verifier must accept (and
+/// refuse once a byte is changed).
+#[test]
+fn signatures_match_python_hmac_over_lcm_gen_encodings() {
+    use semgeonav_bridge::auth::{OperatorKey, Signer, Verifier};
+    let lcm_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm");
+    let tmp = TempDir::new("auth-interop");
+    let gen_dir = tmp.0.join("gen");
+    std::fs::create_dir_all(&gen_dir).unwrap();
+    generate_python(&lcm_dir, &gen_dir);
+    let key = OperatorKey::from_bytes(std::array::from_fn(|i| (i as u8).wrapping_mul(37)));
+    let (op_ch, goal_ch) = ("SEMGEONAV_OPERATOR", "SEMGEONAV_GOAL");
+    let now = 1_765_800_000_000_000i64;
+    let mut signer = Signer::new(key.clone());
+    let mut start = OperatorCommand {
+        command: OperatorCommand::START,
+        source: "console@robot".into(),
+        ..OperatorCommand::default()
+    };
+    let start_bytes = signer.sign(op_ch, &mut start, now).unwrap();
+    let mut goal = GoalSelection {
+        goal_id: 42,
+        name: "door.png".into(),
+        source: "console@robot".into(),
+        image: RgbImage {
+            width: 2,
+            height: 1,
+            encoding: RgbImage::ENCODING_RGB8,
+            data: vec![1, 2, 3, 4, 5, 6],
+            ..RgbImage::default()
+        },
+        ..GoalSelection::default()
+    };
+    let goal_bytes = signer.sign(goal_ch, &mut goal, now + 1).unwrap();
+    let hex = |b: &[u8]| b.iter().map(|x| format!("{x:02x}")).collect::<String>();
+    let script = format!(
+        r#"
+import hashlib, hmac, sys
+sys.path.insert(0, {gen:?})
+from semgeonav.operator_command_t import operator_command_t as Op
+from semgeonav.goal_selection_t import goal_selection_t as Goal
+from semgeonav.rgb_image_t import rgb_image_t as Rgb
+key = bytes.fromhex("{key}")
+
+def mac(channel, packet):
+    return hmac.new(key, b"semgeonav-auth-v1\0" + channel.encode() + b"\0" + packet[:-32],
+                    hashlib.sha256).digest()
+
+for cls, channel, packet in [(Op, "{op_ch}", "{start}"), (Goal, "{goal_ch}", "{goal}")]:
+    packet = bytes.fromhex(packet)
+    m = cls.decode(packet)
+    assert m.encode() == packet
+    assert hmac.compare_digest(m.mac, mac(channel, packet)), cls.__name__
+    print("ok", cls.__name__, m.counter)
+
+op = Op()
+op.utime = {now}
+op.command = Op.START
+op.source = "python@peer"
+op.counter = {now} + 5
+op.mac = bytes(32)
+op.mac = mac("{op_ch}", op.encode())
+print(op.encode().hex())
+g = Goal()
+g.utime = {now}
+g.goal_id = 7
+g.name = "python goal"
+g.image = Rgb()
+g.image.width, g.image.height, g.image.encoding = 1, 1, Rgb.ENCODING_RGB8
+g.image.data = bytes([9, 8, 7])
+g.image.data_size = 3
+g.source = "python@peer"
+g.counter = {now} + 6
+g.mac = bytes(32)
+g.mac = mac("{goal_ch}", g.encode())
+print(g.encode().hex())
+"#,
+        gen = gen_dir.display().to_string(),
+        key = key.to_hex(),
+        start = hex(&start_bytes),
+        goal = hex(&goal_bytes),
+    );
+    let out = Command::new(common::python_interpreter())
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines[0], format!("ok operator_command_t {now}"));
+    assert_eq!(lines[1], format!("ok goal_selection_t {}", now + 1));
+    let unhex = |h: &str| -> Vec<u8> {
+        (0..h.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&h[i..i + 2], 16).unwrap())
+            .collect()
+    };
+    let mut verifier = Verifier::new(key, 5.0);
+    let op = unhex(lines[2]);
+    let op_msg = OperatorCommand::decode(&op).unwrap();
+    assert_eq!(op_msg.source, "python@peer");
+    verifier.verify(op_ch, &op, &op_msg, now).unwrap();
+    let g = unhex(lines[3]);
+    let g_msg = GoalSelection::decode(&g).unwrap();
+    assert_eq!(g_msg.goal_id, 7);
+    let mut tampered = g.clone();
+    let pixel = tampered.len() - 32 - 8 - 4 - "python@peer".len() - 1 - 1;
+    tampered[pixel] ^= 1;
+    let t_msg = GoalSelection::decode(&tampered).unwrap();
+    assert_ne!(t_msg.image.data, g_msg.image.data, "a pixel was changed");
+    assert!(verifier.verify(goal_ch, &tampered, &t_msg, now).is_err());
+    verifier.verify(goal_ch, &g, &g_msg, now).unwrap();
 }

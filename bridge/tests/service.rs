@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn unit() -> HashMap<String, String> {
@@ -62,20 +62,112 @@ fn the_unit_is_a_notify_service_with_watchdog_and_restart() {
     );
 }
 
+/// A directory removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!(
+            "semgeonav-service-{tag}-{}-{:?}",
+            std::process::id(),
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap()
+                .subsec_nanos()
+        ));
+        std::fs::create_dir_all(&dir).unwrap();
+        Self(dir)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The example robot configuration with its operator key at `key`.
+fn robot_config(dir: &Path, key: &Path) -> PathBuf {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robot.toml");
+    let text = std::fs::read_to_string(shipped).unwrap();
+    assert!(text.contains("\"/etc/semgeonav/operator.key\""));
+    let text = text.replace(
+        "\"/etc/semgeonav/operator.key\"",
+        &format!("{:?}", key.display().to_string()),
+    );
+    let path = dir.join("bridge.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn check_config(path: &Path) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+        .arg("check-config")
+        .arg(path)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
 #[test]
 fn the_example_robot_configuration_is_valid() {
     // Its keys and values are valid anywhere.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/robot.toml");
     semgeonav_bridge::config::BridgeConfig::load(&path).unwrap();
-    // `check-config` also checks this computer, as `run` would: here the robot's model
-    // directory is not installed, and it says so in one line.
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
-        .arg("check-config")
-        .arg(&path)
+    // `check-config` also checks this computer, as `run` would: here, with an operator key
+    // made by `keygen`, the robot's model directory is not installed, and it says so in one
+    // line.
+    let tmp = TempDir::new("robot");
+    let key = tmp.0.join("operator.key");
+    let keygen = Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+        .arg("keygen")
+        .arg(&key)
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    assert!(keygen.status.success(), "{keygen:?}");
+    let config = robot_config(&tmp.0, &key);
+    let (ok, err) = check_config(&config);
+    assert!(!ok);
     assert!(err.contains("semantic.model_dir"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}
+
+#[test]
+fn a_missing_or_readable_operator_key_fails_the_check_in_one_line() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = TempDir::new("key");
+    let key = tmp.0.join("operator.key");
+    let config = robot_config(&tmp.0, &key);
+    let (ok, err) = check_config(&config);
+    assert!(!ok);
+    assert!(
+        err.contains("operator.key_file") && err.contains("No such file"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    // keygen never overwrites a key.
+    let keygen = |key: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_semgeonav-bridge"))
+            .arg("keygen")
+            .arg(key)
+            .output()
+            .unwrap()
+    };
+    assert!(keygen(&key).status.success());
+    let first = std::fs::read_to_string(&key).unwrap();
+    let again = keygen(&key);
+    assert!(!again.status.success());
+    assert_eq!(std::fs::read_to_string(&key).unwrap(), first);
+    // World-readable: refused, naming the mode and the fix.
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let (ok, err) = check_config(&config);
+    assert!(!ok);
+    assert!(
+        err.contains("mode 0644") && err.contains("chmod 0640"),
+        "{err}"
+    );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }

@@ -438,6 +438,7 @@ impl App {
                 utime: clock.utime,
                 command: c.command,
                 source: self.settings.source.clone(),
+                ..OperatorCommand::default()
             }));
         }
         if let Some(g) = &mut self.goal
@@ -575,6 +576,7 @@ impl App {
             utime: clock.utime,
             command,
             source: self.settings.source.clone(),
+            ..OperatorCommand::default()
         })
     }
 
@@ -675,7 +677,7 @@ impl App {
         };
         let id = self.next_goal_id;
         self.next_goal_id += 1;
-        let msg = Arc::new(image.selection(id, clock.utime));
+        let msg = Arc::new(image.selection(id, clock.utime, &self.settings.source));
         self.console_log(format!("sent goal {id} ({})", image.name));
         self.notify(format!("goal {} sent", image.name), Severity::Info);
         self.goal = Some(SentGoal {

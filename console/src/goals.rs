@@ -168,13 +168,16 @@ impl GoalImage {
         self.source_size != (self.image.width, self.image.height)
     }
 
-    /// The `goal_selection_t` for this image.
-    pub fn selection(&self, goal_id: i64, utime: i64) -> GoalSelection {
+    /// The `goal_selection_t` for this image, from `source` (unsigned: the outbox signs it
+    /// at every send).
+    pub fn selection(&self, goal_id: i64, utime: i64, source: &str) -> GoalSelection {
         GoalSelection {
             utime,
             goal_id,
             name: self.name.clone(),
             image: rgb_message(&self.image, utime, 0),
+            source: source.to_owned(),
+            ..GoalSelection::default()
         }
     }
 }
@@ -211,10 +214,15 @@ pub fn decode(path: &Path) -> Result<RgbImage, GoalError> {
     })
 }
 
-/// Bytes a `goal_selection_t` named `name` takes besides its pixels.
+/// The longest sender name a goal's size budget allows for, bytes.
+const SOURCE_ALLOWANCE: usize = 255;
+
+/// Bytes a `goal_selection_t` named `name` takes besides its pixels (with room for a sender
+/// name of up to [`SOURCE_ALLOWANCE`] bytes).
 fn overhead(name: &str) -> usize {
     let empty = GoalSelection {
         name: name.to_owned(),
+        source: "s".repeat(SOURCE_ALLOWANCE),
         ..GoalSelection::default()
     };
     // Encoding an empty selection cannot fail but for a name too long for LCM.
@@ -508,7 +516,7 @@ mod tests {
             source_size: (400, 300),
         };
         assert!(goal.scaled());
-        let bytes = goal.selection(5, 1).encode().unwrap();
+        let bytes = goal.selection(5, 1, "console@test").encode().unwrap();
         assert!(bytes.len() <= limit, "{} > {limit}", bytes.len());
         // The bridge's own checks accept it.
         let decoded = GoalSelection::decode(&bytes).unwrap();

@@ -7,9 +7,10 @@
 //! - tick: [`spawn_tick`] sends a tick every period (and a [`Event::Signal`] once the quit
 //!   flag set by a signal handler is up).
 //!
-//! Going out, [`Outbox`] hands each [`Effect`] to a sender thread that encodes and
-//! publishes it, so the UI thread never waits on a socket: a slow or failing send is
-//! reported back as [`Event::LinkError`].
+//! Going out, [`Outbox`] hands each [`Effect`] to a sender thread that signs it with the
+//! operator key ([`semgeonav_bridge::auth`]: the bridge obeys START and goals only when
+//! signed), encodes and publishes it, so the UI thread never waits on a socket or a hash: a
+//! slow or failing send is reported back as [`Event::LinkError`].
 //!
 //! Channels: the bridge configuration's `lcm.channels.telemetry`, `.goal` and `.operator`.
 
@@ -19,8 +20,10 @@ use std::sync::mpsc::{self, Sender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use semgeonav_bridge::auth::{Signed, Signer};
+use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::Channels;
-use semgeonav_bridge::msgs::{LcmMessage, Telemetry};
+use semgeonav_bridge::msgs::{CodecError, LcmMessage, Telemetry};
 use semgeonav_bridge::transport::lcm::{Publisher, Subscription};
 use thiserror::Error;
 
@@ -65,12 +68,15 @@ pub struct Outbox {
 }
 
 impl Outbox {
-    /// Starts the sender thread: it encodes each effect and publishes it with `publisher` on
-    /// the goal or operator channel of `channels`; errors come back on `events`. The thread
-    /// ends when the outbox is dropped.
+    /// Starts the sender thread: it signs each effect with `signer` (`None`: no operator key,
+    /// sent unsigned, so the bridge obeys only STOP and E-STOP), encodes it and publishes it
+    /// with `publisher` on the goal or operator channel of `channels`; errors come back on
+    /// `events`. Each send is signed afresh (time and counter), re-sends included. The
+    /// thread ends when the outbox is dropped.
     pub fn start(
         publisher: Publisher,
         channels: &Channels,
+        mut signer: Option<Signer>,
         events: Sender<Event>,
     ) -> Result<(Self, JoinHandle<()>), SpawnError> {
         let (tx, rx) = mpsc::channel::<Effect>();
@@ -78,9 +84,12 @@ impl Outbox {
         let operator = channels.operator.clone();
         let thread = spawn("send", move || {
             for effect in rx {
+                let now = utime_now();
                 let (channel, bytes) = match &effect {
-                    Effect::Operator(m) => (&operator, m.encode()),
-                    Effect::Goal(m) => (&goal, m.encode()),
+                    Effect::Operator(m) => {
+                        (&operator, sign(&mut signer, &operator, &mut m.clone(), now))
+                    }
+                    Effect::Goal(m) => (&goal, sign(&mut signer, &goal, &mut (**m).clone(), now)),
                 };
                 let result = match bytes {
                     Ok(bytes) => publisher
@@ -99,6 +108,19 @@ impl Outbox {
     /// Queues `effect`; never blocks. False when the sender thread is gone.
     pub fn send(&self, effect: Effect) -> bool {
         self.tx.send(effect).is_ok()
+    }
+}
+
+/// `msg` signed for `channel` at `now` (µs), or encoded as it is without a signer.
+fn sign<T: Signed>(
+    signer: &mut Option<Signer>,
+    channel: &str,
+    msg: &mut T,
+    now: i64,
+) -> Result<Vec<u8>, CodecError> {
+    match signer {
+        Some(s) => s.sign(channel, msg, now),
+        None => msg.encode(),
     }
 }
 
@@ -162,6 +184,7 @@ pub fn spawn_tick(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use semgeonav_bridge::auth::{OperatorKey, Verifier};
     use semgeonav_bridge::msgs::{GoalSelection, OperatorCommand};
 
     #[test]
@@ -169,25 +192,46 @@ mod tests {
         let (publisher, out) = Publisher::in_memory();
         let (tx, _rx) = mpsc::channel();
         let channels = Channels::default();
-        let (outbox, thread) = Outbox::start(publisher, &channels, tx).unwrap();
+        let key = OperatorKey::from_bytes([3; semgeonav_bridge::auth::KEY_LEN]);
+        let signer = Signer::new(key.clone());
+        let (outbox, thread) = Outbox::start(publisher, &channels, Some(signer), tx).unwrap();
         let cmd = OperatorCommand {
             utime: 5,
-            command: OperatorCommand::ESTOP,
+            command: OperatorCommand::START,
             source: "console@test".into(),
+            ..OperatorCommand::default()
         };
         assert!(outbox.send(Effect::Operator(cmd.clone())));
         let goal = GoalSelection {
             goal_id: 9,
             name: "goal.png".into(),
+            source: "console@test".into(),
             ..GoalSelection::default()
         };
         assert!(outbox.send(Effect::Goal(Arc::new(goal.clone()))));
+        // The same goal again (a re-send): signed afresh.
+        assert!(outbox.send(Effect::Goal(Arc::new(goal.clone()))));
+        // What the bridge's verifier accepts.
+        let mut verifier = Verifier::new(key, 5.0);
         let a = out.recv_timeout(Duration::from_secs(5)).unwrap();
         assert_eq!(a.channel, channels.operator);
-        assert_eq!(OperatorCommand::decode(&a.bytes).unwrap(), cmd);
-        let b = out.recv_timeout(Duration::from_secs(5)).unwrap();
-        assert_eq!(b.channel, channels.goal);
-        assert_eq!(GoalSelection::decode(&b.bytes).unwrap(), goal);
+        let got = OperatorCommand::decode(&a.bytes).unwrap();
+        assert_eq!(
+            (got.command, got.source.as_str()),
+            (cmd.command, "console@test")
+        );
+        verifier
+            .verify(&channels.operator, &a.bytes, &got, utime_now())
+            .unwrap();
+        for _ in 0..2 {
+            let b = out.recv_timeout(Duration::from_secs(5)).unwrap();
+            assert_eq!(b.channel, channels.goal);
+            let g = GoalSelection::decode(&b.bytes).unwrap();
+            assert_eq!(g.goal_id, 9);
+            verifier
+                .verify(&channels.goal, &b.bytes, &g, utime_now())
+                .unwrap();
+        }
         drop(outbox);
         thread.join().unwrap();
     }

@@ -3,6 +3,7 @@
 //!
 //! ```text
 //! semgeonav-console [--config FILE] [--lcm-url URL] [--goal-dir DIR] [--source NAME]
+//!                   [--operator-key FILE]
 //! ```
 //!
 //! From the bridge's configuration file (`--config`, default: the bridge's defaults) it
@@ -10,7 +11,10 @@
 //! reaches the same process), `lcm.channels.telemetry`, `lcm.channels.goal`,
 //! `lcm.channels.operator` and `lcm.limits.goal_bytes`. `--goal-dir` is the directory the
 //! goal picker browses; `--source` the name operator commands carry (default
-//! `console@<hostname>`).
+//! `console@<hostname>`). START and goals are signed with the operator key
+//! (`--operator-key`, default the configuration's `operator.key_file`); without a readable
+//! key the console still shows telemetry and sends STOP and E-STOP, which the bridge obeys
+//! from anyone, and says that START and goals will be refused.
 //!
 //! The terminal is restored on exit, on SIGTERM / SIGHUP / SIGINT and on a panic.
 
@@ -24,6 +28,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use ratatui::DefaultTerminal;
+use semgeonav_bridge::auth::{OperatorKey, Signer};
 use semgeonav_bridge::config::BridgeConfig;
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
 use semgeonav_console::app::{App, Clock, Event, Settings};
@@ -52,6 +57,10 @@ struct Cli {
     /// Name put in operator commands (default: console@<hostname>).
     #[arg(long, value_name = "NAME")]
     source: Option<String>,
+    /// The operator key that signs START and goals (default: the configuration's
+    /// `operator.key_file`, /etc/semgeonav/operator.key).
+    #[arg(long, value_name = "FILE")]
+    operator_key: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -119,11 +128,25 @@ fn run(cli: Cli) -> Result<()> {
     }
 
     let (tx, rx) = mpsc::channel::<Event>();
+    let key_file = cli
+        .operator_key
+        .clone()
+        .unwrap_or_else(|| cfg.operator.key_file.clone());
+    let signer = match OperatorKey::load(&key_file) {
+        Ok(key) => Some(Signer::new(key)),
+        Err(e) => {
+            let _ = tx.send(Event::LinkError(format!(
+                "{}: START and goals will be refused by the bridge (STOP and E-STOP work)",
+                semgeonav_core::error::chain(&e)
+            )));
+            None
+        }
+    };
     let channels = cfg.lcm.channels.clone();
     let subscription = link::telemetry_subscription(&channels.telemetry, tx.clone());
     let (bus, outbox) = match LcmBus::start(Some(&url), vec![subscription]) {
         Ok(bus) => {
-            let (outbox, _sender) = Outbox::start(bus.publisher(), &channels, tx.clone())?;
+            let (outbox, _sender) = Outbox::start(bus.publisher(), &channels, signer, tx.clone())?;
             (Some(bus), Some(outbox))
         }
         Err(e) => {

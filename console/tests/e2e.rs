@@ -158,6 +158,12 @@ fn operator_picks_the_goal_starts_sees_the_robot_move_and_estops() {
     let port = 24100 + (std::process::id() % 800) as u16;
     let url = format!("udpm://239.255.76.67:{port}?ttl=0");
     let goals = rig.dir.join("goals");
+    // The operator key the console signs START and the goal with, and the bridge checks.
+    let key = rig.dir.join("operator.key");
+    semgeonav_bridge::auth::OperatorKey::generate()
+        .unwrap()
+        .write_new(&key)
+        .unwrap();
 
     let sim = Command::new(hil_binary())
         .args(["sim", "--scenario", "free", "--seed", "1000"])
@@ -172,6 +178,8 @@ fn operator_picks_the_goal_starts_sees_the_robot_move_and_estops() {
         .arg(&url)
         .arg("--goal-dir")
         .arg(&goals)
+        .arg("--operator-key")
+        .arg(&key)
         .env_remove("LCM_DEFAULT_URL")
         .stdout(std::fs::File::create(rig.dir.join("sim.json")).unwrap())
         .stderr(std::fs::File::create(rig.dir.join("sim.log")).unwrap())
@@ -189,9 +197,10 @@ fn operator_picks_the_goal_starts_sees_the_robot_move_and_estops() {
     }
 
     let command = format!(
-        "{CONSOLE} --lcm-url '{url}' --goal-dir '{}' --source console@e2e; \
-         echo CONSOLE-EXITED $?; sleep 600",
-        goals.display()
+        "{CONSOLE} --lcm-url '{url}' --goal-dir '{}' --source console@e2e \
+         --operator-key '{}'; echo CONSOLE-EXITED $?; sleep 600",
+        goals.display(),
+        key.display()
     );
     rig.start_console(100, 30, &command);
     let long = Duration::from_secs(60);

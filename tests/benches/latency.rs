@@ -25,6 +25,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use semgeonav_bridge::auth::{OperatorKey, Signer};
 use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
@@ -61,11 +62,15 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
     let dir = std::env::temp_dir().join(format!("semgeonav-latency-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let config = dir.join("bridge.toml");
+    let key_file = dir.join("operator.key");
+    let key = OperatorKey::generate()?;
+    key.write_new(&key_file)?;
+    let mut signer = Signer::new(key);
     std::fs::write(
         &config,
         format!(
             "[lcm]\nurl = \"{URL}\"\n[runtime]\nrequire_start = false\n\
-             [semantic]\nmodel_dir = {model:?}\n"
+             [operator]\nkey_file = {key_file:?}\n[semantic]\nmodel_dir = {model:?}\n"
         ),
     )?;
     let channels = semgeonav_bridge::config::Channels::default();
@@ -78,13 +83,14 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
         .map(|i| renderer.depth(&world, &pose, i as f64 / 30.0))
         .collect::<Result<_>>()?;
     let rgb = convert::rgb_message(&renderer.rgb(&world, &pose), 0, 0).encode()?;
-    let goal = msgs::GoalSelection {
+    let mut goal = msgs::GoalSelection {
         utime: utime_now(),
         goal_id: 1,
         name: "bench goal".into(),
         image: convert::rgb_message(&renderer.rgb(&world, &world.goal), 0, 0),
-    }
-    .encode()?;
+        source: "latency bench".into(),
+        ..Default::default()
+    };
 
     let received: Arc<Mutex<HashMap<i64, Instant>>> = Arc::default();
     let semantic: Arc<Mutex<Vec<f64>>> = Arc::default();
@@ -152,7 +158,8 @@ fn run(warmup: Duration, measure: Duration) -> Result<()> {
             publisher.publish(&channels.rgb, rgb.clone())?;
         }
         if tick % 30 == 0 {
-            publisher.publish(&channels.goal, goal.clone())?;
+            let signed = signer.sign(&channels.goal, &mut goal, utime_now())?;
+            publisher.publish(&channels.goal, signed)?;
         }
         let frame = &depth_frames[tick as usize % depth_frames.len()];
         let utime = utime_now();

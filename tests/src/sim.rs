@@ -34,6 +34,8 @@ use semgeonav_core::geometry::DepthFrame;
 use serde::Serialize;
 
 use crate::mock_go2::{Body, MockGo2};
+use semgeonav_bridge::auth::{Signed, Signer};
+use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::Channels;
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
@@ -63,6 +65,9 @@ pub struct SimConfig {
     pub seed: u64,
     /// Publish the camera streams (depth, RGB, goal); off for a robot-only endpoint.
     pub cameras: bool,
+    /// Signs the goal and the operator commands with the operator key (`None`: sent
+    /// unsigned, as anyone else on the bus could, which the bridge refuses).
+    pub signer: Option<Signer>,
 }
 
 impl Default for SimConfig {
@@ -78,6 +83,7 @@ impl Default for SimConfig {
             oversized_bytes: 5 << 20,
             seed: 0,
             cameras: true,
+            signer: None,
         }
     }
 }
@@ -258,6 +264,18 @@ pub fn write_goal_image(
     Ok(path)
 }
 
+/// `msg` signed for `channel` now with `signer`, or encoded as it is without one.
+fn encode_signed<T: Signed>(
+    signer: &mut Option<Signer>,
+    channel: &str,
+    msg: &mut T,
+) -> Result<Vec<u8>> {
+    Ok(match signer {
+        Some(s) => s.sign(channel, msg, utime_now())?,
+        None => msg.encode()?,
+    })
+}
+
 fn utime(start_utime: i64, t: f64) -> i64 {
     start_utime + (t * 1e6) as i64
 }
@@ -287,13 +305,16 @@ pub fn run(
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_micros() as i64);
     let goal_image = renderer.rgb(world, &world.goal);
-    let goal_msg = msgs::GoalSelection {
+    let mut goal_msg = msgs::GoalSelection {
         utime: start_utime,
         goal_id: cfg.seed as i64 + 1,
         name: format!("simulated goal ({:.2}, {:.2})", world.goal.x, world.goal.y),
         image: convert::rgb_message(&goal_image, start_utime, 0),
+        source: "sim-robot".into(),
+        ..Default::default()
     };
-    let goal_bytes = goal_msg.encode().context("encoding the goal")?;
+    // Signed at every send, so each is fresh for the bridge's skew window.
+    let mut signer = cfg.signer.clone();
     let mut out = SimOutcome::default();
     let start = go2.map_or_else(Instant::now, MockGo2::epoch);
     let (mut next_rgb, mut next_goal) = (0.0, 0.0);
@@ -378,14 +399,16 @@ pub fn run(
             if t < at {
                 break;
             }
-            let msg = msgs::OperatorCommand {
+            let mut msg = msgs::OperatorCommand {
                 utime: utime(start_utime, t),
                 command,
                 source: "sim-robot".into(),
+                ..Default::default()
             };
+            let bytes = encode_signed(&mut signer, &channels.operator, &mut msg)?;
             // Timed before the send: whatever the bridge does about it comes after.
             let sent_s = start.elapsed().as_secs_f64();
-            publisher.publish(&channels.operator, msg.encode()?)?;
+            publisher.publish(&channels.operator, bytes)?;
             out.operator.push(OperatorResponse {
                 command,
                 sent_s,
@@ -418,7 +441,8 @@ pub fn run(
         if !cfg.cameras {
             // A robot without cameras: odometry only.
         } else if cfg.publish_goal && t + 1e-9 >= next_goal {
-            publisher.publish(&channels.goal, goal_bytes.clone())?;
+            let bytes = encode_signed(&mut signer, &channels.goal, &mut goal_msg)?;
+            publisher.publish(&channels.goal, bytes)?;
             next_goal += 1.0;
         }
         if cfg.cameras && t + 1e-9 >= next_rgb {

@@ -23,6 +23,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
+use semgeonav_bridge::auth::{OperatorKey, Signer};
 use semgeonav_bridge::config::{BridgeConfig, SourceKind};
 use semgeonav_bridge::model_dir::learned_source;
 use semgeonav_bridge::msgs::Telemetry;
@@ -95,9 +96,14 @@ pub struct SimArgs {
     #[arg(long, value_name = "URL")]
     lcm_url: Option<String>,
     /// Wait for the operator: the bridge needs START, and the goal image comes from the
-    /// operator (the simulator does not send it). Use with `--lcm-url` and a console.
+    /// operator (the simulator does not send it). Use with `--lcm-url` and a console that
+    /// signs with the same operator key.
     #[arg(long)]
     wait_operator: bool,
+    /// The operator key the bridge checks START and goals against with `--wait-operator`
+    /// (default: the configuration's `operator.key_file`).
+    #[arg(long, value_name = "FILE")]
+    operator_key: Option<PathBuf>,
     /// Write the episode's goal image (rendered at the goal pose) to DIR/goal.png at start,
     /// for an operator's goal picker.
     #[arg(long, value_name = "DIR")]
@@ -132,6 +138,10 @@ pub struct SimRobotArgs {
     /// Depth frame rate, Hz.
     #[arg(long, default_value_t = 30.0)]
     camera_hz: f64,
+    /// Send the goal and the operator commands unsigned, as anyone else on the bus could
+    /// (default: signed with the configuration's `operator.key_file`).
+    #[arg(long)]
+    unsigned: bool,
     /// Start even where the LCM (or DDS) traffic could reach a robot.
     #[arg(long)]
     allow_network: bool,
@@ -234,7 +244,17 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
         }
     );
 
-    let runtime = Runtime::new(cfg.clone(), source)?;
+    // The simulated operator and the bridge share a key: the configured one when a console
+    // is to operate (`--wait-operator`), else one made for this run.
+    let key = if args.wait_operator {
+        let path = args.operator_key.as_ref().unwrap_or(&cfg.operator.key_file);
+        OperatorKey::load(path)
+            .context("operator.key_file (the console signs START and goals with it)")?
+    } else {
+        OperatorKey::generate()?
+    };
+    let signer = Signer::new(key.clone());
+    let runtime = Runtime::new(cfg.clone(), source, key)?;
     let (sim_subs, cmd_rx) = sim::subscriptions(&cfg.lcm.channels, false);
     let mut subs = runtime.subscriptions();
     subs.extend(sim_subs);
@@ -247,6 +267,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
         },
         seed: args.world.seed,
         publish_goal: !args.wait_operator,
+        signer: Some(signer),
         ..SimConfig::default()
     };
     let latest: Arc<Mutex<Option<Telemetry>>> = Arc::new(Mutex::new(None));
@@ -572,6 +593,17 @@ fn sim_robot_with(
     let world = world_of(&args.world)?;
     set_lcm_url(&cfg.lcm.url);
     let shutdown = shutdown_flag()?;
+    // The operator's key signs what the simulated operator sends, where it sends anything.
+    let sends = (cameras && !args.no_goal) || args.operator.is_some();
+    let signer = if sends && !args.unsigned {
+        let key = OperatorKey::load(&cfg.operator.key_file).context(
+            "operator.key_file (the simulated operator signs its goal and commands; \
+             --unsigned sends them unsigned)",
+        )?;
+        Some(Signer::new(key))
+    } else {
+        None
+    };
     let (subs, cmd_rx) = sim::subscriptions(&cfg.lcm.channels, true);
     let bus = LcmBus::start(Some(&cfg.lcm.url), subs).context("opening LCM")?;
     let sim_cfg = SimConfig {
@@ -592,6 +624,7 @@ fn sim_robot_with(
             .unwrap_or_default(),
         oversized_bytes: cfg.lcm.limits.depth_bytes + 1024,
         cameras,
+        signer,
         ..SimConfig::default()
     };
     tracing::info!(seed = args.world.seed, "simulated robot serving");

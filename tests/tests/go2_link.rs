@@ -10,6 +10,8 @@ use std::sync::mpsc::Receiver;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use semgeonav_bridge::auth::{OperatorKey, Signer};
+use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::{BridgeConfig, LinkKind};
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
@@ -36,13 +38,17 @@ struct Harness {
     thread: Option<JoinHandle<Result<RunSummary, RuntimeError>>>,
     cfg: BridgeConfig,
     seq: i64,
+    signer: Signer,
 }
+
+/// The operator key of the test runtime.
+const KEY: OperatorKey = OperatorKey::from_bytes([0x42; semgeonav_bridge::auth::KEY_LEN]);
 
 impl Harness {
     fn with(cfg: BridgeConfig) -> Self {
         // The oracle heads for a goal 10 m ahead in the odometry frame.
         let oracle = OracleSource::new(Default::default(), 1, Pose2::new(10.0, 0.0, 0.0));
-        let rt = Runtime::new(cfg.clone(), Box::new(oracle)).unwrap();
+        let rt = Runtime::new(cfg.clone(), Box::new(oracle), KEY).unwrap();
         let subs = rt.subscriptions();
         let (publisher, out) = Publisher::in_memory();
         let shutdown = Arc::new(AtomicBool::new(false));
@@ -55,6 +61,7 @@ impl Harness {
             thread: Some(thread),
             cfg,
             seq: 0,
+            signer: Signer::new(KEY),
         }
     }
 
@@ -77,14 +84,16 @@ impl Harness {
         self.feed(&ch, &bytes);
     }
 
+    /// An operator command signed with the operator key.
     fn operator(&mut self, command: i8) {
-        let msg = msgs::OperatorCommand {
-            utime: 0,
+        let mut msg = msgs::OperatorCommand {
             command,
             source: "test".into(),
+            ..Default::default()
         };
         let ch = self.cfg.lcm.channels.operator.clone();
-        self.feed(&ch, &msg.encode().unwrap());
+        let bytes = self.signer.sign(&ch, &mut msg, utime_now()).unwrap();
+        self.feed(&ch, &bytes);
     }
 
     fn stop(mut self) -> RunSummary {

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
+use semgeonav_bridge::auth::OperatorKey;
 use serde_json::Value;
 
 mod common;
@@ -42,8 +43,13 @@ impl Rig {
         std::fs::create_dir_all(&dir).unwrap();
         let port = 17000 + (std::process::id() % 500) as u16 * 10 + port_offset;
         let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad");
+        // The operator key the bridge checks START and goals against, and the simulated
+        // robot signs with.
+        let key = dir.join("operator.key");
+        OperatorKey::generate().unwrap().write_new(&key).unwrap();
         let text = format!(
             "[lcm]\nurl = \"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304\"\n\
+             [operator]\nkey_file = {key:?}\n\
              [runtime]\nrequire_start = false\n\
              [semantic]\nmodel_dir = {model:?}\n{extra}"
         );
@@ -341,7 +347,10 @@ fn a_bad_configuration_exits_non_zero_naming_the_key() {
     let no_model = rig.dir.join("no-model.toml");
     std::fs::write(
         &no_model,
-        "[semantic]\nmodel_dir = \"/nonexistent/model\"\n",
+        format!(
+            "[operator]\nkey_file = {:?}\n[semantic]\nmodel_dir = \"/nonexistent/model\"\n",
+            rig.dir.join("operator.key")
+        ),
     )
     .unwrap();
     let out = Command::new(common::bridge_binary())
@@ -352,9 +361,24 @@ fn a_bad_configuration_exits_non_zero_naming_the_key() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("semantic.model_dir"), "{err}");
+    // The shipped defaults pass on a computer with the shipped model and an operator key.
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../bridge/config/default.toml"),
+    )
+    .unwrap();
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad");
+    let defaults = shipped
+        .replace(
+            "\"/etc/semgeonav/operator.key\"",
+            &format!("{:?}", rig.dir.join("operator.key")),
+        )
+        .replace("\"../../models/sim-nomad\"", &format!("{model:?}"));
+    assert_ne!(defaults, shipped);
+    let default_config = rig.dir.join("default.toml");
+    std::fs::write(&default_config, defaults).unwrap();
     let ok = Command::new(common::bridge_binary())
         .arg("check-config")
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../bridge/config/default.toml"))
+        .arg(&default_config)
         .output()
         .unwrap();
     assert!(

@@ -60,6 +60,12 @@ fn sim_names_a_bad_scenario_file() {
 fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
     let dir = std::env::temp_dir().join(format!("semgeonav-goal-dir-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let key = dir.join("operator.key");
+    semgeonav_bridge::auth::OperatorKey::generate()
+        .unwrap()
+        .write_new(&key)
+        .unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
         .args([
             "sim",
@@ -72,6 +78,8 @@ fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
         ])
         .args(["--quiet", "--json", "--wait-operator", "--goal-dir"])
         .arg(&dir)
+        .arg("--operator-key")
+        .arg(&key)
         .env_remove("LCM_DEFAULT_URL")
         .output()
         .unwrap();

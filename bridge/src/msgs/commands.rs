@@ -5,8 +5,14 @@ use serde::{Deserialize, Serialize};
 
 use super::schema::{Dim, Member, MemberType, Primitive as P, Schema};
 use super::sensors::RGB_IMAGE_SCHEMA;
-use super::wire::{put_bool, put_f32, put_f64, put_i8, put_i16, put_i32, put_i64, put_string};
+use super::wire::{
+    put_bool, put_bytes, put_f32, put_f64, put_i8, put_i16, put_i32, put_i64, put_string,
+};
 use super::{CodecError, LcmMessage, Reader, RgbImage};
+
+/// Bytes of the `mac` member of the signed types (HMAC-SHA256).
+pub const MAC_LEN: usize = 32;
+const MAC_DIM: &[Dim] = &[Dim::Const("32")];
 
 const VELOCITY_COMMAND_SCHEMA: Schema = Schema {
     type_name: "semgeonav.velocity_command_t",
@@ -75,6 +81,9 @@ const GOAL_SELECTION_SCHEMA: Schema = Schema {
         Member::scalar("goal_id", P::Int64),
         Member::scalar("name", P::String),
         Member::nested("image", &RGB_IMAGE_SCHEMA),
+        Member::scalar("source", P::String),
+        Member::scalar("counter", P::Int64),
+        Member::array("mac", MemberType::Primitive(P::Byte), MAC_DIM),
     ],
 };
 
@@ -90,6 +99,13 @@ pub struct GoalSelection {
     pub name: String,
     /// The goal image.
     pub image: RgbImage,
+    /// Who sent it (for the log), for example `"console@host"`.
+    pub source: String,
+    /// The sender's counter, strictly increasing per source (0: unsigned); see
+    /// [`crate::auth`].
+    pub counter: i64,
+    /// HMAC-SHA256 over the encoded message up to this field (all zero: unsigned).
+    pub mac: [u8; MAC_LEN],
 }
 
 impl LcmMessage for GoalSelection {
@@ -98,6 +114,7 @@ impl LcmMessage for GoalSelection {
     fn body_len_hint(&self) -> usize {
         Self::MIN_BODY_LEN
             .saturating_add(self.name.len())
+            .saturating_add(self.source.len())
             .saturating_add(self.image.data.len())
     }
 
@@ -105,7 +122,11 @@ impl LcmMessage for GoalSelection {
         put_i64(out, self.utime);
         put_i64(out, self.goal_id);
         put_string(out, "name", &self.name)?;
-        self.image.encode_body(out)
+        self.image.encode_body(out)?;
+        put_string(out, "source", &self.source)?;
+        put_i64(out, self.counter);
+        put_bytes(out, &self.mac);
+        Ok(())
     }
 
     fn decode_body(r: &mut Reader<'_>) -> Result<Self, CodecError> {
@@ -114,6 +135,9 @@ impl LcmMessage for GoalSelection {
             goal_id: r.read_i64()?,
             name: r.read_string("name")?,
             image: RgbImage::decode_body(r)?,
+            source: r.read_string("source")?,
+            counter: r.read_i64()?,
+            mac: r.read_array()?,
         })
     }
 }
@@ -124,6 +148,8 @@ const OPERATOR_COMMAND_SCHEMA: Schema = Schema {
         Member::scalar("utime", P::Int64),
         Member::scalar("command", P::Int8),
         Member::scalar("source", P::String),
+        Member::scalar("counter", P::Int64),
+        Member::array("mac", MemberType::Primitive(P::Byte), MAC_DIM),
     ],
 };
 
@@ -137,6 +163,11 @@ pub struct OperatorCommand {
     pub command: i8,
     /// Who sent it (for the log), for example `"console@host"`.
     pub source: String,
+    /// The sender's counter, strictly increasing per source (0: unsigned); see
+    /// [`crate::auth`].
+    pub counter: i64,
+    /// HMAC-SHA256 over the encoded message up to this field (all zero: unsigned).
+    pub mac: [u8; MAC_LEN],
 }
 
 impl OperatorCommand {
@@ -154,7 +185,10 @@ impl LcmMessage for OperatorCommand {
     fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
         put_i64(out, self.utime);
         put_i8(out, self.command);
-        put_string(out, "source", &self.source)
+        put_string(out, "source", &self.source)?;
+        put_i64(out, self.counter);
+        put_bytes(out, &self.mac);
+        Ok(())
     }
 
     fn decode_body(r: &mut Reader<'_>) -> Result<Self, CodecError> {
@@ -162,6 +196,8 @@ impl LcmMessage for OperatorCommand {
             utime: r.read_i64()?,
             command: r.read_i8()?,
             source: r.read_string("source")?,
+            counter: r.read_i64()?,
+            mac: r.read_array()?,
         })
     }
 }

@@ -30,7 +30,7 @@ pub mod wire;
 #[cfg(test)]
 mod tests;
 
-pub use commands::{GoalSelection, OperatorCommand, RcCommand, VelocityCommand};
+pub use commands::{GoalSelection, MAC_LEN, OperatorCommand, RcCommand, VelocityCommand};
 pub use error::CodecError;
 pub use schema::Schema;
 pub use sensors::{DepthImage, RgbImage, RobotState};

@@ -126,6 +126,7 @@ const STREAM_STAT_SCHEMA: Schema = Schema {
         Member::scalar("received", P::Int64),
         Member::scalar("malformed", P::Int64),
         Member::scalar("dropped", P::Int64),
+        Member::scalar("refused", P::Int64),
     ],
 };
 
@@ -144,6 +145,9 @@ pub struct StreamStat {
     pub malformed: i64,
     /// Good messages dropped because the consumer was behind.
     pub dropped: i64,
+    /// Well-formed messages refused: a depth frame whose calibration is not the configured
+    /// camera's; a START or goal without a valid signature, stale or replayed.
+    pub refused: i64,
 }
 
 impl LcmMessage for StreamStat {
@@ -160,6 +164,7 @@ impl LcmMessage for StreamStat {
         put_i64(out, self.received);
         put_i64(out, self.malformed);
         put_i64(out, self.dropped);
+        put_i64(out, self.refused);
         Ok(())
     }
 
@@ -171,6 +176,7 @@ impl LcmMessage for StreamStat {
             received: r.read_i64()?,
             malformed: r.read_i64()?,
             dropped: r.read_i64()?,
+            refused: r.read_i64()?,
         })
     }
 }

@@ -39,13 +39,13 @@ const LCM_GEN: [(&str, u64, u64); 9] = [
     ),
     (
         "semgeonav.goal_selection_t",
-        0x9941_a7c4_9c6d_26e1,
-        0x01e1_b518_1e17_b188,
+        0xfc80_2cbe_e97a_bda5,
+        0xc85e_bf0c_b832_df10,
     ),
     (
         "semgeonav.operator_command_t",
-        0x3442_1a6f_ad54_47ee,
-        0x6884_34df_5aa8_8fdc,
+        0x9c0f_796e_94d1_fe15,
+        0x381e_f2dd_29a3_fc2b,
     ),
     (
         "semgeonav.candidate_t",
@@ -54,13 +54,13 @@ const LCM_GEN: [(&str, u64, u64); 9] = [
     ),
     (
         "semgeonav.stream_stat_t",
-        0x01a5_56e6_7538_ed06,
-        0x034a_adcc_ea71_da0c,
+        0xf024_26df_9323_c537,
+        0xe048_4dbf_2647_8a6f,
     ),
     (
         "semgeonav.telemetry_t",
         0x2d38_f7f1_87d5_31cd,
-        0x4ef1_5eec_130c_f372,
+        0x08ec_9ed0_8ab8_5438,
     ),
 ];
 
@@ -182,9 +182,12 @@ fn recursive_hash_adds_nested_types_and_stops_at_cycles() {
 fn minimum_body_lengths() {
     assert_eq!(DepthImage::MIN_BODY_LEN, 8 + 8 + 4 + 4 + 8 * 8 + 4);
     assert_eq!(RgbImage::MIN_BODY_LEN, 8 + 8 + 4 + 4 + 1 + 4);
-    assert_eq!(GoalSelection::MIN_BODY_LEN, 16 + 5 + RgbImage::MIN_BODY_LEN);
+    assert_eq!(
+        GoalSelection::MIN_BODY_LEN,
+        16 + 5 + RgbImage::MIN_BODY_LEN + 5 + 8 + 32
+    );
     assert_eq!(Candidate::MIN_BODY_LEN, 4 + 4 + 7 * 8 + 4);
-    assert_eq!(StreamStat::MIN_BODY_LEN, 5 + 5 * 8);
+    assert_eq!(StreamStat::MIN_BODY_LEN, 5 + 6 * 8);
     const FIXED: Schema = Schema {
         type_name: "t.fixed_t",
         members: &[Member::array(
@@ -488,6 +491,7 @@ fn telemetry() -> Telemetry {
             received: 1 << 40,
             malformed: 2,
             dropped: 0,
+            refused: 3,
         }],
         latency_p50_ms: 4.5,
         latency_p99_ms: 11.0,
@@ -509,6 +513,9 @@ fn goal() -> GoalSelection {
             encoding: RgbImage::ENCODING_RGB8,
             data: vec![255, 0, 0, 0, 255, 128],
         },
+        source: "console@host".into(),
+        counter: 1_765_000_000_000_001,
+        mac: [0xa5; 32],
     }
 }
 
@@ -554,6 +561,8 @@ fn samples() -> Vec<Vec<u8>> {
             utime: 77,
             command: OperatorCommand::START,
             source: "console@höst".into(),
+            counter: 78,
+            mac: [1; 32],
         }
         .encode()
         .unwrap(),
@@ -598,6 +607,8 @@ fn round_trips() {
         utime: -1,
         command: OperatorCommand::ESTOP,
         source: "🤖".into(),
+        counter: i64::MIN,
+        mac: std::array::from_fn(|i| i as u8),
     });
     round_trip(&RobotState::default());
     round_trip(&VelocityCommand::default());
@@ -626,14 +637,19 @@ fn operator_command_bytes() {
         utime: -2,
         command: OperatorCommand::STOP,
         source: "é".into(),
+        counter: 0x0102,
+        mac: [0xee; 32],
     }
     .encode()
     .unwrap();
+    // The fingerprint of `lcm-gen -p`: `tmphash = (0x9c0f796e94d1fe15)`, rotated left by 1.
     let expected: Vec<u8> = [
-        &0x6884_34df_5aa8_8fdcu64.to_be_bytes()[..],
+        &0x381e_f2dd_29a3_fc2bu64.to_be_bytes()[..],
         &[0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xfe], // utime = -2
         &[2],                                              // command = STOP
         &[0, 0, 0, 3, 0xc3, 0xa9, 0],                      // "é": 2 bytes + NUL
+        &[0, 0, 0, 0, 0, 0, 1, 2],                         // counter = 0x0102
+        &[0xee; 32],                                       // mac: 32 bytes, no length
     ]
     .concat();
     assert_eq!(bytes, expected);
@@ -787,6 +803,7 @@ fn invalid_bool_and_strings() {
         b.truncate(8 + 9);
         b.extend_from_slice(&(source.len() as i32).to_be_bytes());
         b.extend_from_slice(source);
+        b.extend_from_slice(&[0; 8 + 32]); // counter, mac
         OperatorCommand::decode(&b)
     };
     assert_eq!(op(b"ok\0").map(|m| m.source), Ok("ok".into()));

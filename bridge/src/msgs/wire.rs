@@ -173,6 +173,11 @@ impl<'a> Reader<'a> {
         }
     }
 
+    /// A fixed-size `byte` array (`byte mac[32]`).
+    pub fn read_array<const N: usize>(&mut self) -> Result<[u8; N], CodecError> {
+        self.array::<N>()
+    }
+
     /// `len` raw bytes (a `byte` array), copied in one go.
     pub fn read_bytes(&mut self, len: usize) -> Result<Vec<u8>, CodecError> {
         self.take(len).map(<[u8]>::to_vec)

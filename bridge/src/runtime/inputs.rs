@@ -2,13 +2,22 @@
 //! handlers share with the loops.
 //!
 //! Each handler checks the packet's size against `[lcm.limits]`, decodes it
-//! ([`crate::msgs`], [`crate::convert`]), counts what is malformed, and passes the result on:
-//! depth frames, odometry, operator input and goal changes go into the geometric loop's
-//! queue; the latest RGB frame, pose and goal image wait in single slots for the semantic
-//! loop. RGB frames are only checked here (size, encoding, byte count): a JPEG is decoded by
-//! the semantic loop, for the one frame per cycle it uses, so a flood of large frames costs
-//! the bus thread a copy each and never delays an e-stop behind a decoder. E-stops also bump a counter the geometric loop reads before every command, so an
-//! e-stop never waits behind other messages in the queue.
+//! ([`crate::msgs`], [`crate::convert`]), counts what is malformed or refused, and passes the
+//! result on: depth frames, odometry and operator input go into the geometric loop's queue;
+//! the latest RGB frame, pose and goal packet wait in single slots for the semantic loop.
+//!
+//! Nothing slow runs on the bus thread, so an e-stop never waits behind a decoder: RGB frames
+//! are only checked here (size, encoding, byte count) and a JPEG is decoded by the semantic
+//! loop, for the one frame per cycle it uses; goal packets are only size- and type-checked
+//! here, and their signature check and image decoding run on the semantic loop's thread too.
+//! E-stops also bump a counter the geometric loop reads before every command, so an e-stop
+//! never waits behind other messages in the queue.
+//!
+//! Every packet a handler sees is counted once as received (it passed the size and type
+//! checks), malformed (it did not) or refused (well-formed, but a depth frame whose
+//! calibration is not the configured camera's, or a START or goal without a valid signature,
+//! [`crate::auth`]); a received one can later be counted once more as dropped (a full queue,
+//! a newer packet in its slot), or as malformed or refused by the semantic loop.
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -17,12 +26,14 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use semgeonav_core::geometry::health::check_calibration;
-use semgeonav_core::geometry::{DepthFrame, Pose2};
+use semgeonav_core::geometry::{CalibrationMismatch, DepthFrame, Pose2};
 use semgeonav_core::image::RgbImage;
 use semgeonav_core::semantic::source::SourceError;
 use thiserror::Error;
 
 use super::CandidateSet;
+use crate::auth::{AuthError, Signed, Verifier};
+use crate::clock::Clock;
 use crate::config::BridgeConfig;
 use crate::convert;
 use crate::logging::LogLimit;
@@ -32,7 +43,7 @@ use crate::sync::lock;
 use crate::transport::estop::EstopEvent;
 use crate::transport::lcm::Subscription;
 
-/// Why an input packet was dropped.
+/// Why an input packet was dropped as malformed.
 #[derive(Debug, Error)]
 pub(super) enum Malformed {
     /// Not a valid encoding of the channel's type.
@@ -49,12 +60,56 @@ pub(super) enum Malformed {
         /// `[lcm.limits]` for the channel.
         limit: usize,
     },
-    /// A depth frame whose calibration is not the configured camera's.
-    #[error(transparent)]
-    Calibration(#[from] semgeonav_core::geometry::CalibrationMismatch),
     /// An operator command code the protocol does not define.
     #[error("unknown operator command {0}")]
     UnknownOperatorCommand(i8),
+}
+
+/// Why a well-formed input packet was refused.
+#[derive(Debug, Error)]
+pub(super) enum Refused {
+    /// A depth frame whose calibration is not the configured camera's.
+    #[error(transparent)]
+    Calibration(#[from] CalibrationMismatch),
+    /// A message that can make the robot move, without a valid signature.
+    #[error("{kind} from {sender:?}: {why}")]
+    Auth {
+        /// `operator command`, `goal`.
+        kind: &'static str,
+        /// The claimed sender.
+        sender: String,
+        /// Why.
+        why: AuthError,
+    },
+}
+
+/// Why a handler passed nothing on.
+#[derive(Debug, Error)]
+pub(super) enum Rejected {
+    /// Counted as malformed.
+    #[error(transparent)]
+    Malformed(#[from] Malformed),
+    /// Counted as refused.
+    #[error(transparent)]
+    Refused(#[from] Refused),
+}
+
+impl From<msgs::CodecError> for Rejected {
+    fn from(e: msgs::CodecError) -> Self {
+        Self::Malformed(e.into())
+    }
+}
+
+impl From<convert::InputError> for Rejected {
+    fn from(e: convert::InputError) -> Self {
+        Self::Malformed(e.into())
+    }
+}
+
+impl From<CalibrationMismatch> for Rejected {
+    fn from(e: CalibrationMismatch) -> Self {
+        Self::Refused(e.into())
+    }
 }
 
 /// The input streams, in telemetry order.
@@ -90,6 +145,7 @@ pub(super) struct StreamCounters {
     pub(super) received: AtomicU64,
     pub(super) malformed: AtomicU64,
     pub(super) dropped: AtomicU64,
+    pub(super) refused: AtomicU64,
     arrivals: Mutex<VecDeque<Instant>>,
     last: Mutex<Option<Instant>>,
 }
@@ -125,6 +181,34 @@ impl StreamCounters {
         }
     }
 
+    /// Counts a refused message of the stream `name` and logs why (the claimed sender
+    /// included), at most once per `limit`'s period.
+    pub(super) fn refused(&self, name: &str, why: &Refused, limit: &mut LogLimit, now: Instant) {
+        self.refused.fetch_add(1, Ordering::Relaxed);
+        if let Some(held) = limit.allow(now) {
+            tracing::warn!(
+                stream = name,
+                held_back = held,
+                "refused a message: {}",
+                semgeonav_core::error::chain(why)
+            );
+        }
+    }
+
+    /// Counts `why` as malformed or refused.
+    pub(super) fn rejected(
+        &self,
+        name: &str,
+        why: &Rejected,
+        logs: &mut (LogLimit, LogLimit),
+        now: Instant,
+    ) {
+        match why {
+            Rejected::Malformed(m) => self.malformed(name, m, &mut logs.0, now),
+            Rejected::Refused(r) => self.refused(name, r, &mut logs.1, now),
+        }
+    }
+
     /// Age, rate over the last second and counts at `now`, for telemetry.
     pub(super) fn stat(&self, name: &str, now: Instant) -> msgs::StreamStat {
         let mut a = lock(&self.arrivals);
@@ -146,6 +230,7 @@ impl StreamCounters {
             received: self.received.load(Ordering::Relaxed) as i64,
             malformed: self.malformed.load(Ordering::Relaxed) as i64,
             dropped: self.dropped.load(Ordering::Relaxed) as i64,
+            refused: self.refused.load(Ordering::Relaxed) as i64,
         }
     }
 }
@@ -168,7 +253,7 @@ pub(super) struct RgbSlot {
 
 /// State shared between the bus handlers, the semantic loop, the robot link and the
 /// geometric loop.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub(super) struct Shared {
     pub(super) streams: [StreamCounters; 6],
     /// Commands handed to the robot: LCM velocity commands, or Go2 requests written
@@ -177,6 +262,11 @@ pub(super) struct Shared {
     pub(super) rgb: Mutex<Option<RgbSlot>>,
     pub(super) pose: Mutex<Option<Pose2>>,
     pub(super) goal: Mutex<Option<Goal>>,
+    /// The newest goal packet not yet looked at by the semantic loop (checked for size and
+    /// type only).
+    pub(super) goal_packet: Mutex<Option<Vec<u8>>>,
+    /// Checks the signatures of STARTs and goals.
+    pub(super) auth: Mutex<Verifier>,
     /// E-stops received so far: set by the bus thread the moment one arrives, read by the
     /// geometric loop before every command.
     pub(super) estops: AtomicU64,
@@ -187,6 +277,22 @@ pub(super) struct Shared {
 }
 
 impl Shared {
+    /// The state of a runtime whose STARTs and goals `auth` checks.
+    pub(super) fn new(auth: Verifier) -> Self {
+        Self {
+            streams: Default::default(),
+            link: StreamCounters::default(),
+            rgb: Mutex::new(None),
+            pose: Mutex::new(None),
+            goal: Mutex::new(None),
+            goal_packet: Mutex::new(None),
+            auth: Mutex::new(auth),
+            estops: AtomicU64::new(0),
+            serial_trips: AtomicU64::new(0),
+            stop: AtomicBool::new(false),
+        }
+    }
+
     /// Counts a good message of `stream` and passes its event on. Operator input and goal
     /// changes are rare and must not be lost: they wait for room in the queue (the geometric
     /// loop drains it at every wake-up); sensor data is dropped instead when it is full.
@@ -239,7 +345,9 @@ impl From<Input> for Event {
 pub(super) enum Input {
     /// Odometry and its arrival.
     State(Pose2, Instant),
-    /// Operator input; e-stops carry their number in `Shared::estops`.
+    /// Operator input, who sent it (with `(unverified: why)` after the name of a STOP or
+    /// e-stop whose signature did not check out); e-stops carry their number in
+    /// `Shared::estops`.
     Operator(OperatorInput, String, u64),
     /// A new goal: id and name.
     Goal(i64, String),
@@ -263,11 +371,31 @@ pub(super) fn label(text: String) -> String {
     format!("{}...", &text[..end])
 }
 
-/// The bus handlers: one per input channel of `cfg`.
+/// Checks `packet`, the signed message `msg` received on `channel`, with `shared`'s verifier
+/// at `now_utime`.
+pub(super) fn verify<T: Signed>(
+    shared: &Shared,
+    channel: &str,
+    packet: &[u8],
+    msg: &T,
+    now_utime: i64,
+) -> Result<(), Refused> {
+    lock(&shared.auth)
+        .verify(channel, packet, msg, now_utime)
+        .map_err(|why| Refused::Auth {
+            kind: T::KIND,
+            sender: label(msg.source().to_owned()),
+            why,
+        })
+}
+
+/// The bus handlers: one per input channel of `cfg`; signatures are checked against
+/// `clock`'s wall-clock time.
 pub(super) fn subscriptions(
     cfg: &BridgeConfig,
     shared: &Arc<Shared>,
     tx: &SyncSender<Event>,
+    clock: &Arc<dyn Clock>,
 ) -> Vec<Subscription> {
     let ch = &cfg.lcm.channels;
     let limits = &cfg.lcm.limits;
@@ -275,6 +403,8 @@ pub(super) fn subscriptions(
     let tolerance = cfg.safety.calibration.clone();
     let handler =
         |channel: &str, stream, limit, decode| handler(shared, tx, channel, stream, limit, decode);
+    let operator_channel = ch.operator.clone();
+    let clock = Arc::clone(clock);
     vec![
         handler(
             &ch.depth,
@@ -322,47 +452,67 @@ pub(super) fn subscriptions(
             Stream::Goal,
             limits.goal_bytes,
             Box::new(|m, _, shared| {
-                let msg = msgs::GoalSelection::decode(m)?;
-                // Senders repeat the current goal; only a new id is decoded and applied.
-                if lock(&shared.goal)
-                    .as_ref()
-                    .is_some_and(|g| g.id == msg.goal_id)
-                {
-                    return Ok(None);
+                // Only the type here: the signature (a hash over up to megabytes) and the
+                // image are checked by the semantic loop, off the bus thread.
+                let expected = msgs::GoalSelection::fingerprint();
+                match msgs::fingerprint_of(m) {
+                    Some(found) if found == expected => {}
+                    Some(found) => {
+                        return Err(msgs::CodecError::Fingerprint { expected, found }.into());
+                    }
+                    None => {
+                        return Err(msgs::CodecError::Truncated {
+                            needed: 8,
+                            available: m.len(),
+                        }
+                        .into());
+                    }
                 }
-                let image = convert::rgb_image(&msg.image)?;
-                *lock(&shared.goal) = Some(Goal {
-                    id: msg.goal_id,
-                    image,
-                });
-                Ok(Some(Input::Goal(msg.goal_id, label(msg.name)).into()))
+                let replaced = lock(&shared.goal_packet).replace(m.to_vec());
+                if replaced.is_some() {
+                    // A newer goal packet took the place of one never looked at.
+                    shared.streams[Stream::Goal as usize]
+                        .dropped
+                        .fetch_add(1, Ordering::Relaxed);
+                }
+                Ok(None)
             }),
         ),
         handler(
             &ch.operator,
             Stream::Operator,
             limits.small_bytes,
-            Box::new(|m, _, shared| {
+            Box::new(move |m, _, shared| {
                 let msg = msgs::OperatorCommand::decode(m)?;
                 let input = match msg.command {
                     msgs::OperatorCommand::START => OperatorInput::Start,
                     msgs::OperatorCommand::STOP => OperatorInput::Stop,
                     msgs::OperatorCommand::ESTOP => OperatorInput::Estop,
-                    other => return Err(Malformed::UnknownOperatorCommand(other)),
+                    other => return Err(Malformed::UnknownOperatorCommand(other).into()),
+                };
+                // Anyone may stop the robot; only the operator may start it.
+                let checked = verify(shared, &operator_channel, m, &msg, clock.utime());
+                let source = match checked {
+                    Ok(()) => label(msg.source),
+                    Err(e) if input == OperatorInput::Start => return Err(e.into()),
+                    Err(Refused::Auth { sender, why, .. }) => {
+                        format!("{sender} (unverified: {why})")
+                    }
+                    Err(e) => format!("{} (unverified: {e})", label(msg.source)),
                 };
                 let n = if input == OperatorInput::Estop {
                     shared.estops.fetch_add(1, Ordering::SeqCst) + 1
                 } else {
                     0
                 };
-                Ok(Some(Input::Operator(input, label(msg.source), n).into()))
+                Ok(Some(Input::Operator(input, source, n).into()))
             }),
         ),
     ]
 }
 
 /// Decodes one packet into the event to pass on (if any).
-type Decode = Box<dyn Fn(&[u8], Instant, &Shared) -> Result<Option<Event>, Malformed> + Send>;
+type Decode = Box<dyn Fn(&[u8], Instant, &Shared) -> Result<Option<Event>, Rejected> + Send>;
 
 fn handler(
     shared: &Arc<Shared>,
@@ -375,20 +525,24 @@ fn handler(
     let shared = Arc::clone(shared);
     let tx = tx.clone();
     let name = STREAM_NAMES[stream as usize];
-    let mut log = LogLimit::new(Duration::from_secs(1));
+    let mut logs = (
+        LogLimit::new(Duration::from_secs(1)),
+        LogLimit::new(Duration::from_secs(1)),
+    );
     Subscription::new(channel, move |bytes: &[u8], at: Instant| {
         let counters = &shared.streams[stream as usize];
         let result = if bytes.len() > limit {
             Err(Malformed::TooLarge {
                 size: bytes.len(),
                 limit,
-            })
+            }
+            .into())
         } else {
             decode(bytes, at, &shared)
         };
         match result {
             Ok(event) => shared.deliver(stream, at, event, &tx),
-            Err(why) => counters.malformed(name, &why, &mut log, at),
+            Err(why) => counters.rejected(name, &why, &mut logs, at),
         }
     })
 }

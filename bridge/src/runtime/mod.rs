@@ -48,6 +48,7 @@ pub use inputs::{LINK_STREAM, Stream};
 pub use link::{Commanded, Go2Link, LcmCommandLink, RcCommandLink, RobotLink};
 pub use semantic::RGB_MAX_AGE_S;
 
+use crate::auth::{OperatorKey, Verifier};
 use crate::clock::{Clock, SystemClock};
 use crate::config::BridgeConfig;
 use crate::msgs;
@@ -165,28 +166,32 @@ struct Loops {
 }
 
 impl Runtime {
-    /// A runtime for `cfg` with candidates from `source`, on the system clock. A source that
-    /// needs RGB waits for a goal image.
+    /// A runtime for `cfg` with candidates from `source`, on the system clock, obeying STARTs
+    /// and goals signed with `key` ([`crate::auth`]). A source that needs RGB waits for a goal
+    /// image.
     pub fn new(
         cfg: BridgeConfig,
         source: Box<dyn CandidateSource + Send>,
+        key: OperatorKey,
     ) -> Result<Self, RuntimeError> {
-        Self::with_clock(cfg, source, Arc::new(SystemClock))
+        Self::with_clock(cfg, source, key, Arc::new(SystemClock))
     }
 
     /// A runtime whose loops read time from `clock`.
     pub fn with_clock(
         cfg: BridgeConfig,
         source: Box<dyn CandidateSource + Send>,
+        key: OperatorKey,
         clock: Arc<dyn Clock>,
     ) -> Result<Self, RuntimeError> {
         Planner::new(cfg.planner.clone())?;
         let (tx, rx) = mpsc::sync_channel(QUEUE);
         let epoch = clock.now();
+        let verifier = Verifier::new(key, cfg.operator.max_skew_s);
         Ok(Self {
             cfg,
             source,
-            shared: Arc::new(Shared::default()),
+            shared: Arc::new(Shared::new(verifier)),
             tx,
             rx,
             clock,
@@ -196,7 +201,7 @@ impl Runtime {
 
     /// The handlers for the bus: one per input channel.
     pub fn subscriptions(&self) -> Vec<Subscription> {
-        inputs::subscriptions(&self.cfg, &self.shared, &self.tx)
+        inputs::subscriptions(&self.cfg, &self.shared, &self.tx, &self.clock)
     }
 
     /// Builds the loops and the robot link (which may start the Go2 link's thread).
@@ -222,7 +227,7 @@ impl Runtime {
         )?;
         let semantic = SemanticLoop::new(
             source,
-            &cfg.semantic,
+            cfg,
             Arc::clone(shared),
             tx.clone(),
             Arc::clone(clock),

@@ -1,7 +1,10 @@
 //! The semantic loop: the candidate source at `semantic.rate_hz` on the latest RGB frame.
 //!
 //! Each cycle takes the newest RGB frame (no older than [`RGB_MAX_AGE_S`]) with the odometry
-//! pose it arrived at, and the goal image; a new goal resets the source. The candidates go
+//! pose it arrived at, and the goal image; a new goal resets the source. Goal packets are
+//! checked here too, off the bus thread, at every wake-up (at most [`NAP`] apart, or after a
+//! cycle): decoded, their signature checked ([`crate::auth`]), their image decoded; a good
+//! one with a new id becomes the goal and is announced to the geometric loop. The candidates go
 //! to the geometric loop with that pose, so they are moved by odometry into whatever frame
 //! the robot is in when they are used. A slow model only makes candidates older: it never
 //! holds a command. The loop's thread runs at niceness `semantic.nice`.
@@ -19,11 +22,14 @@ use semgeonav_core::image::RgbImage;
 use semgeonav_core::semantic::source::{CandidateSource, Observation};
 
 use super::CandidateSet;
-use super::inputs::{Event, Input, RgbSlot, STREAM_NAMES, Shared, Stream};
+use super::inputs::{
+    Event, Goal, Input, Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream, label, verify,
+};
 use crate::clock::Clock;
-use crate::config::SemanticConfig;
+use crate::config::BridgeConfig;
 use crate::convert;
 use crate::logging::LogLimit;
+use crate::msgs::{self, LcmMessage};
 use crate::sync::lock;
 
 /// RGB frames older than this are not used, seconds.
@@ -47,17 +53,20 @@ pub(super) struct SemanticLoop {
     cycles: u64,
     total_ms: f64,
     rgb_log: LogLimit,
+    goal_channel: String,
+    goal_logs: (LogLimit, LogLimit),
 }
 
 impl SemanticLoop {
     pub(super) fn new(
         mut source: Box<dyn CandidateSource + Send>,
-        cfg: &SemanticConfig,
+        bridge: &BridgeConfig,
         shared: Arc<Shared>,
         tx: SyncSender<Event>,
         clock: Arc<dyn Clock>,
     ) -> Self {
         let now = clock.now();
+        let cfg = &bridge.semantic;
         source.reset(cfg.seed);
         Self {
             source,
@@ -74,14 +83,21 @@ impl SemanticLoop {
             cycles: 0,
             total_ms: 0.0,
             rgb_log: LogLimit::new(Duration::from_secs(1)),
+            goal_channel: bridge.lcm.channels.goal.clone(),
+            goal_logs: (
+                LogLimit::new(Duration::from_secs(1)),
+                LogLimit::new(Duration::from_secs(1)),
+            ),
         }
     }
 
-    /// Runs a cycle if one is due now; returns when the next one is due.
+    /// Looks at a new goal packet, and runs a cycle if one is due now; returns when to be
+    /// woken next: the next cycle, or [`NAP`] from now for the next goal packet, if sooner.
     pub(super) fn poll(&mut self) -> Instant {
         let now = self.clock.now();
+        self.take_goal(now);
         if now < self.next {
-            return self.next;
+            return self.next.min(now + NAP);
         }
         self.next = (self.next + self.period).max(now);
         if let Some(event) = self.cycle(now)
@@ -91,7 +107,7 @@ impl SemanticLoop {
                 .dropped
                 .fetch_add(1, Ordering::Relaxed);
         }
-        self.next
+        self.next.min(self.clock.now() + NAP)
     }
 
     /// One cycle at `now`: the candidates (or the error) to post, none without inputs.
@@ -169,6 +185,53 @@ impl SemanticLoop {
         }
     }
 
+    /// Looks at the newest goal packet, if one came: a good, signed goal with a new id becomes
+    /// the goal; anything else is counted (malformed or refused) and changes nothing.
+    fn take_goal(&mut self, now: Instant) {
+        let Some(bytes) = lock(&self.shared.goal_packet).take() else {
+            return;
+        };
+        let counters = &self.shared.streams[Stream::Goal as usize];
+        let name = STREAM_NAMES[Stream::Goal as usize];
+        match self.check_goal(&bytes) {
+            Ok(None) => {}
+            Ok(Some((goal, name))) => {
+                let id = goal.id;
+                *lock(&self.shared.goal) = Some(goal);
+                // Rare and never to be lost: wait for room in the queue.
+                let _ = self.tx.send(Input::Goal(id, name).into());
+            }
+            Err(why) => counters.rejected(name, &why, &mut self.goal_logs, now),
+        }
+    }
+
+    /// The goal in `bytes` and its name, or `None` for a repeat of the current goal.
+    fn check_goal(&self, bytes: &[u8]) -> Result<Option<(Goal, String)>, Rejected> {
+        let msg = msgs::GoalSelection::decode(bytes)?;
+        // Senders repeat the current goal: a repeat changes nothing, whoever sent it.
+        if lock(&self.shared.goal)
+            .as_ref()
+            .is_some_and(|g| g.id == msg.goal_id)
+        {
+            return Ok(None);
+        }
+        verify(
+            &self.shared,
+            &self.goal_channel,
+            bytes,
+            &msg,
+            self.clock.utime(),
+        )?;
+        let image = convert::rgb_image(&msg.image).map_err(Malformed::from)?;
+        Ok(Some((
+            Goal {
+                id: msg.goal_id,
+                image,
+            },
+            label(msg.name),
+        )))
+    }
+
     /// The thread's loop, until the runtime ends: (cycles, mean cycle in ms).
     pub(super) fn run(mut self) -> (u64, f64) {
         // Linux niceness is per thread: this one yields to the geometric loop.
@@ -182,7 +245,7 @@ impl SemanticLoop {
             let next = self.poll();
             let now = self.clock.now();
             if next > now {
-                self.clock.sleep((next - now).min(NAP));
+                self.clock.sleep(next - now);
             }
         }
         self.stats()

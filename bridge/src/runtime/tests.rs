@@ -10,11 +10,13 @@ use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
 use semgeonav_core::semantic::source::{Observation, SourceError};
 
 use super::*;
+use crate::auth::{OperatorKey, Signer, Verifier};
 use crate::clock::ManualClock;
 use crate::config::LinkKind;
 use crate::convert;
 use crate::msgs::LcmMessage;
 use crate::safety::reason;
+use crate::sync::lock;
 use crate::transport::estop::{EstopEvent, Trip};
 use crate::transport::lcm::Outgoing;
 
@@ -42,6 +44,9 @@ impl CandidateSource for Straight {
 
 const FRAME: Duration = Duration::from_micros(33_333);
 
+/// The operator key of the test runtimes.
+const KEY: OperatorKey = OperatorKey::from_bytes([0x5a; crate::auth::KEY_LEN]);
+
 /// The small depth camera of the test frames.
 const TEST_CAMERA: Intrinsics = Intrinsics {
     width: 80,
@@ -66,7 +71,11 @@ struct Harness {
     /// Everything published so far, with the clock's time when it went out.
     sent: Vec<(Outgoing, Duration)>,
     semantic_next: Instant,
+    /// When the geometric loop's thread wakes next (without an event).
+    geometric_next: Instant,
     seq: i64,
+    /// The operator's signer (the console's side).
+    signer: Signer,
 }
 
 impl Harness {
@@ -84,7 +93,7 @@ impl Harness {
         // The configured camera is the one the test frames come from.
         cfg.planner.camera.intrinsics = TEST_CAMERA;
         let clock = ManualClock::new(1_700_000_000_000_000);
-        let rt = Runtime::with_clock(cfg.clone(), source, Arc::new(clock.clone())).unwrap();
+        let rt = Runtime::with_clock(cfg.clone(), source, KEY, Arc::new(clock.clone())).unwrap();
         let subs = rt.subscriptions();
         let (publisher, out) = Publisher::in_memory();
         let Runtime {
@@ -113,7 +122,9 @@ impl Harness {
             out,
             sent: Vec::new(),
             semantic_next,
+            geometric_next: semantic_next,
             seq: 0,
+            signer: Signer::new(KEY),
         };
         h.collect();
         h
@@ -140,7 +151,28 @@ impl Harness {
             self.semantic_next = self.loops.semantic.poll();
         }
         let batch: Vec<Event> = self.rx.try_iter().collect();
+        self.step(batch);
+    }
+
+    /// One step of the geometric loop; its thread then sleeps until its next wake-up.
+    fn step(&mut self, batch: Vec<Event>) {
         self.loops.geometric.step(batch, &mut self.hooks).unwrap();
+        self.geometric_next = self.loops.geometric.next_wake(self.clock.now());
+        self.collect();
+    }
+
+    /// What the threads would do at a wake-up at the current time: the semantic loop if it is
+    /// due; the geometric loop if its timer is due or its queue has events (a semantic wake-up
+    /// alone does not wake it).
+    fn wake(&mut self) {
+        let now = self.clock.now();
+        if now >= self.semantic_next {
+            self.semantic_next = self.loops.semantic.poll();
+        }
+        let batch: Vec<Event> = self.rx.try_iter().collect();
+        if !batch.is_empty() || self.geometric_next <= now {
+            self.step(batch);
+        }
         self.collect();
     }
 
@@ -149,23 +181,20 @@ impl Harness {
     fn run_until(&mut self, until: Duration) {
         loop {
             let now = self.clock.now();
-            let wake = self
-                .loops
-                .geometric
-                .next_wake(now)
-                .min(self.semantic_next)
-                .max(now);
+            let wake = self.geometric_next.min(self.semantic_next).max(now);
             let wake_at = wake - self.clock.start();
             if wake_at > until {
                 break;
             }
             self.clock.set_elapsed(wake_at);
-            self.pump();
-            if wake == now && self.clock.now() == now {
+            self.wake();
+            if wake == now
+                && self.clock.now() == now
+                && self.geometric_next <= now
+                && self.semantic_next <= now
+            {
                 // Due now and done: the next wake-up is later.
-                if self.loops.geometric.next_wake(now) <= now && self.semantic_next <= now {
-                    break;
-                }
+                break;
             }
         }
         self.clock.set_elapsed(until);
@@ -233,14 +262,49 @@ impl Harness {
         last
     }
 
+    /// An operator command, signed with the operator key.
     fn operator(&mut self, command: i8) {
-        let msg = msgs::OperatorCommand {
-            utime: 0,
+        let bytes = self.signed_operator(command, "test");
+        let ch = self.cfg.lcm.channels.operator.clone();
+        self.feed(&ch, &bytes);
+    }
+
+    /// The packet of an operator command from `source`, signed now with the operator key.
+    fn signed_operator(&mut self, command: i8, source: &str) -> Vec<u8> {
+        let mut msg = msgs::OperatorCommand {
             command,
-            source: "test".into(),
+            source: source.into(),
+            ..Default::default()
+        };
+        let ch = self.cfg.lcm.channels.operator.clone();
+        self.signer.sign(&ch, &mut msg, self.clock.utime()).unwrap()
+    }
+
+    /// An operator command without a signature, from someone else on the bus.
+    fn unsigned_operator(&mut self, command: i8) {
+        let msg = msgs::OperatorCommand {
+            utime: self.clock.utime(),
+            command,
+            source: "intruder".into(),
+            counter: i64::MAX,
+            ..Default::default()
         };
         let ch = self.cfg.lcm.channels.operator.clone();
         self.feed(&ch, &msg.encode().unwrap());
+    }
+
+    /// `goal`, signed now with the operator key.
+    fn signed_goal(&mut self, mut goal: msgs::GoalSelection) -> Vec<u8> {
+        let ch = self.cfg.lcm.channels.goal.clone();
+        self.signer
+            .sign(&ch, &mut goal, self.clock.utime())
+            .unwrap()
+    }
+
+    fn refused(&self, stream: Stream) -> u64 {
+        self.shared.streams[stream as usize]
+            .refused
+            .load(Ordering::Relaxed)
     }
 
     /// The velocity commands sent since the last call, with when they went out.
@@ -564,7 +628,7 @@ fn the_go2_link_waits_for_the_robot_stands_then_moves_at_the_settle_time_and_sto
     let clock = ManualClock::new(0);
     let period = Duration::from_millis(20);
     let mut cycle = link::Go2Cycle::new(clock.now(), period);
-    let shared = Shared::default();
+    let shared = Shared::new(Verifier::new(KEY, 5.0));
     let (tx, rx) = mpsc::sync_channel(QUEUE);
     let mut robot = FakeSport::default();
     let go = |at| Commanded {
@@ -637,7 +701,7 @@ fn the_go2_link_damps_on_an_estop_and_turns_states_into_odometry() {
     use crate::transport::go2::{SportCall, SportModeState};
     let clock = ManualClock::new(0);
     let mut cycle = link::Go2Cycle::new(clock.now(), Duration::from_millis(20));
-    let shared = Shared::default();
+    let shared = Shared::new(Verifier::new(KEY, 5.0));
     let (tx, rx) = mpsc::sync_channel(QUEUE);
     let mut robot = FakeSport {
         readers: 1,
@@ -750,7 +814,7 @@ fn a_robot_link_that_cannot_start_still_tells_the_robot_to_stop() {
     let mut cfg = BridgeConfig::default();
     cfg.robot.link = LinkKind::Go2;
     cfg.robot.go2.networks = vec!["no-such-interface0".into()];
-    let rt = Runtime::new(cfg.clone(), Box::new(Straight)).unwrap();
+    let rt = Runtime::new(cfg.clone(), Box::new(Straight), KEY).unwrap();
     let (publisher, out) = Publisher::in_memory();
     let err = rt
         .run(
@@ -793,11 +857,13 @@ fn a_frame_whose_calibration_is_not_the_configured_camera_is_refused_and_counted
         h.commands().iter().all(|(c, _)| c.depth_utime != 42),
         "never planned on"
     );
+    assert_eq!(h.refused(Stream::Depth), 1, "counted as refused");
     assert_eq!(
         h.shared.streams[Stream::Depth as usize]
             .malformed
             .load(Ordering::Relaxed),
-        1
+        0,
+        "and nowhere else"
     );
     // Refused frames are no depth: the depth deadline still runs out.
     let last = h.now();
@@ -848,7 +914,8 @@ fn rgb_frames_are_decoded_by_the_semantic_loop_and_a_bad_jpeg_is_counted_there()
         h.cfg.lcm.channels.goal.clone(),
         h.cfg.lcm.channels.rgb.clone(),
     );
-    h.feed(&goal_ch, &goal.encode().unwrap());
+    let goal = h.signed_goal(goal);
+    h.feed(&goal_ch, &goal);
     h.frame();
     // A JPEG that is not one: the bus thread only checks its size and encoding.
     let bad = msgs::RgbImage {
@@ -944,4 +1011,145 @@ fn a_flood_of_depth_packets_lands_in_exactly_one_counter_each() {
     let summary = h.finish();
     assert_eq!(summary.dropped, dropped);
     assert_eq!(summary.malformed[Stream::Depth as usize], m0 + 100);
+}
+
+#[test]
+fn only_a_signed_start_starts_and_anyone_may_stop() {
+    let mut h = Harness::new(true);
+    h.run_frames(0.5);
+    // Unsigned, foreign-keyed, replayed, stale: none starts the robot; each is refused.
+    h.unsigned_operator(msgs::OperatorCommand::START);
+    let mut foreign = Signer::new(OperatorKey::from_bytes([1; crate::auth::KEY_LEN]));
+    let mut msg = msgs::OperatorCommand {
+        command: msgs::OperatorCommand::START,
+        source: "test".into(),
+        ..Default::default()
+    };
+    let ch = h.cfg.lcm.channels.operator.clone();
+    let forged = foreign.sign(&ch, &mut msg, h.clock.utime()).unwrap();
+    h.feed(&ch, &forged);
+    let stale = h.signed_operator(msgs::OperatorCommand::START, "old");
+    h.run_frames(0.5);
+    assert!(
+        !Harness::moving(&h.commands()),
+        "an unsigned START moved the robot"
+    );
+    assert_eq!(h.refused(Stream::Operator), 2);
+    // Held back past the skew window: refused as stale.
+    h.run_until(h.now() + Duration::from_secs_f64(h.cfg.operator.max_skew_s));
+    h.feed(&ch, &stale);
+    h.run_frames(0.3);
+    assert!(!Harness::moving(&h.commands()));
+    assert_eq!(h.refused(Stream::Operator), 3);
+    // The operator's START starts it.
+    let start = h.signed_operator(msgs::OperatorCommand::START, "console@test");
+    h.feed(&ch, &start);
+    h.run_frames(1.0);
+    assert!(
+        Harness::moving(&h.commands()),
+        "a signed START did not start"
+    );
+    // An unsigned STOP from anyone stops it at once.
+    h.unsigned_operator(msgs::OperatorCommand::STOP);
+    h.pump();
+    let cmds = h.commands();
+    let (first, _) = cmds.first().unwrap();
+    assert!(
+        first.stop && first.stop_reasons as u32 & reason::OPERATOR != 0,
+        "{first:?}"
+    );
+    // The same signed START again is a replay: still stopped.
+    h.feed(&ch, &start);
+    h.run_frames(0.5);
+    assert!(
+        !Harness::moving(&h.commands()),
+        "a replayed START moved the robot"
+    );
+    assert_eq!(h.refused(Stream::Operator), 4);
+    // An unsigned e-stop latches; an unsigned START does not re-arm; a signed one does.
+    h.unsigned_operator(msgs::OperatorCommand::ESTOP);
+    h.pump();
+    assert!(h.commands().iter().all(|(c, _)| c.stop));
+    h.unsigned_operator(msgs::OperatorCommand::START);
+    h.run_frames(0.5);
+    assert!(
+        !Harness::moving(&h.commands()),
+        "an unsigned START re-armed the e-stop"
+    );
+    h.operator(msgs::OperatorCommand::START);
+    h.run_frames(1.0);
+    assert!(
+        Harness::moving(&h.commands()),
+        "a signed START did not re-arm"
+    );
+    assert_eq!(h.refused(Stream::Operator), 5);
+    // Refusals are counted in telemetry and nowhere else.
+    let stat = h.shared.streams[Stream::Operator as usize].stat("operator", h.clock.now());
+    assert_eq!((stat.refused, stat.malformed), (5, 0));
+}
+
+#[test]
+fn goals_are_checked_off_the_bus_thread_and_only_signed_ones_count() {
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    let mut h = Harness::with_source(cfg, Box::new(NeedsRgb));
+    let goal = |id| msgs::GoalSelection {
+        goal_id: id,
+        name: format!("goal {id}"),
+        source: "console@test".into(),
+        image: msgs::RgbImage {
+            width: 16,
+            height: 12,
+            encoding: msgs::RgbImage::ENCODING_RGB8,
+            data: vec![100; 16 * 12 * 3],
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let ch = h.cfg.lcm.channels.goal.clone();
+    // Unsigned: received on the bus thread (size and type only), refused by the semantic
+    // loop.
+    h.feed(&ch, &goal(1).encode().unwrap());
+    assert!(
+        lock(&h.shared.goal).is_none(),
+        "not looked at on the bus thread"
+    );
+    assert!(lock(&h.shared.goal_packet).is_some());
+    h.run_frames(0.3);
+    assert!(lock(&h.shared.goal).is_none());
+    assert_eq!(h.refused(Stream::Goal), 1);
+    assert!(!Harness::moving(&h.commands()), "no goal, no motion");
+    // Signed: the goal.
+    let signed = h.signed_goal(goal(2));
+    h.feed(&ch, &signed);
+    let rgb = msgs::RgbImage {
+        width: 16,
+        height: 12,
+        encoding: msgs::RgbImage::ENCODING_RGB8,
+        data: vec![128; 16 * 12 * 3],
+        ..Default::default()
+    };
+    let rgb_ch = h.cfg.lcm.channels.rgb.clone();
+    h.frame();
+    h.feed(&rgb_ch, &rgb.encode().unwrap());
+    h.run_frames(0.9);
+    assert_eq!(lock(&h.shared.goal).as_ref().map(|g| g.id), Some(2));
+    assert!(Harness::moving(&h.commands()));
+    // The same packet again is a repeat of the current goal: nothing changes, nothing is
+    // refused.
+    h.feed(&ch, &signed);
+    h.run_frames(0.1);
+    assert_eq!(h.refused(Stream::Goal), 1);
+    // A forged goal with a new id is refused and the goal stays.
+    let mut forged = msgs::GoalSelection::decode(&signed).unwrap();
+    forged.goal_id = 3;
+    h.feed(&ch, &forged.encode().unwrap());
+    h.run_frames(0.1);
+    assert_eq!(lock(&h.shared.goal).as_ref().map(|g| g.id), Some(2));
+    assert_eq!(h.refused(Stream::Goal), 2);
+    // A packet of another type is malformed on the bus thread already.
+    let wrong = msgs::RobotState::default().encode().unwrap();
+    h.feed(&ch, &wrong);
+    let stat = h.shared.streams[Stream::Goal as usize].stat("goal", h.clock.now());
+    assert_eq!((stat.received, stat.malformed, stat.refused), (4, 1, 2));
 }

@@ -4,3 +4,4 @@
 pub mod estop;
 pub mod go2;
 pub mod lcm;
+pub mod route;

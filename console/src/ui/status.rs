@@ -110,6 +110,22 @@ fn bridge(app: &App, area: Rect, buf: &mut Buffer) {
             Span::styled("ok", theme::OK)
         };
         lines.push(row("robot", link));
+        // Well-formed messages the bridge refused: unsigned or replayed STARTs and goals, depth
+        // frames from a camera that is not the configured one.
+        let refused: Vec<String> = t
+            .streams
+            .iter()
+            .filter(|s| s.refused > 0)
+            .map(|s| format!("{} {}", stream_name(&s.name), s.refused))
+            .collect();
+        lines.push(row(
+            "refused",
+            if refused.is_empty() {
+                Span::styled("none", theme::OK)
+            } else {
+                Span::styled(refused.join(", "), theme::WARN)
+            },
+        ));
         lines.push(row(
             "telemetry",
             Span::raw(format!(

@@ -65,6 +65,7 @@ fn stream(name: &str, age_s: f64, rate_hz: f64, received: i64) -> StreamStat {
         received,
         malformed: 0,
         dropped: 0,
+        refused: 0,
     }
 }
 
@@ -114,7 +115,10 @@ pub fn telemetry(k: i64) -> Telemetry {
             stream("state", 0.01, 50.0, 15000),
             stream("candidates", 0.6, 4.0, 1200),
             stream("goal", 12.0, 1.0, 3),
-            stream("operator", -1.0, 0.0, 1),
+            StreamStat {
+                refused: 2,
+                ..stream("operator", -1.0, 0.0, 1)
+            },
             stream("robot_link", 0.01, 30.0, 9100),
         ],
         latency_p50_ms: 1.8,
