@@ -57,8 +57,8 @@ pub struct SimConfig {
     /// Fault injection: at this time, publish malformed packets (wrong fingerprint,
     /// truncated, oversized, garbage) on the depth, state and operator channels.
     pub malformed_at_s: Option<f64>,
-    /// Operator commands to send: (time, `OperatorCommand::START` / `STOP` / `ESTOP`).
-    pub operator: Vec<(f64, i8)>,
+    /// Operator commands to send.
+    pub operator: Vec<OperatorStep>,
     /// Size of the oversized depth packet, bytes (above the bridge's `lcm.limits.depth_bytes`).
     pub oversized_bytes: usize,
     /// Seed of the renderer's noise.
@@ -146,11 +146,24 @@ pub struct SimOutcome {
     pub reasons_before_operator: i32,
 }
 
+/// One scripted operator command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatorStep {
+    /// When to send it, seconds from the start.
+    pub at_s: f64,
+    /// `OperatorCommand::START` / `STOP` / `ESTOP`.
+    pub command: i8,
+    /// Signed with the operator key (false: sent unsigned, as anyone on the bus could).
+    pub signed: bool,
+}
+
 /// The bridge's commands after one operator command.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct OperatorResponse {
     /// `OperatorCommand::START` / `STOP` / `ESTOP`.
     pub command: i8,
+    /// Whether it was signed.
+    pub signed: bool,
     /// When it was sent, seconds.
     pub sent_s: f64,
     /// When the first stop command after it arrived, seconds.
@@ -395,7 +408,12 @@ pub fn run(
             out.interrupted = true;
             break;
         }
-        for &(at, command) in &cfg.operator[out.operator.len()..] {
+        for &OperatorStep {
+            at_s: at,
+            command,
+            signed: sign,
+        } in &cfg.operator[out.operator.len()..]
+        {
             if t < at {
                 break;
             }
@@ -405,12 +423,18 @@ pub fn run(
                 source: "sim-robot".into(),
                 ..Default::default()
             };
-            let bytes = encode_signed(&mut signer, &channels.operator, &mut msg)?;
+            let bytes = if sign {
+                encode_signed(&mut signer, &channels.operator, &mut msg)?
+            } else {
+                msg.source = "someone on the bus".into();
+                msg.encode()?
+            };
             // Timed before the send: whatever the bridge does about it comes after.
             let sent_s = start.elapsed().as_secs_f64();
             publisher.publish(&channels.operator, bytes)?;
             out.operator.push(OperatorResponse {
                 command,
+                signed: sign,
                 sent_s,
                 ..OperatorResponse::default()
             });

@@ -39,7 +39,7 @@ use semgeonav_hil::go2_sport::{SportConfig, SportMode};
 use semgeonav_hil::mock_go2::{Go2Faults, MockGo2, MockGo2Config};
 use semgeonav_hil::network;
 use semgeonav_hil::scenario::Scenario;
-use semgeonav_hil::sim::{self, SimConfig, SimOutcome};
+use semgeonav_hil::sim::{self, OperatorStep, SimConfig, SimOutcome};
 use semgeonav_hil::world::World;
 
 use crate::cli_args::ScenarioName;
@@ -129,7 +129,9 @@ pub struct SimRobotArgs {
     /// Fault injection: publish malformed packets at this time, seconds.
     #[arg(long, value_name = "SECONDS")]
     inject_malformed_at: Option<f64>,
-    /// Operator commands to send, e.g. `2:start,5:estop,7:start` (seconds:start|stop|estop).
+    /// Operator commands to send, e.g. `2:start,5:estop,7:start`
+    /// (seconds:start|stop|estop, signed with the operator key; `unsigned-start` and so on
+    /// are sent unsigned, as anyone on the bus could).
     #[arg(long, value_name = "SCRIPT", value_parser = parse_operator_script)]
     operator: Option<OperatorScript>,
     /// Do not send the goal image.
@@ -409,29 +411,42 @@ fn report(outcome: &SimOutcome, summary: &RunSummary, json: bool) -> Result<()> 
 
 /// Timed operator commands for `sim-robot --operator`.
 #[derive(Debug, Clone)]
-struct OperatorScript(Vec<(f64, i8)>);
+struct OperatorScript(Vec<OperatorStep>);
 
 fn parse_operator_script(text: &str) -> Result<OperatorScript, String> {
     use semgeonav_bridge::msgs::OperatorCommand as Op;
-    let mut steps = Vec::new();
+    let mut steps: Vec<OperatorStep> = Vec::new();
     for item in text.split(',') {
         let (at, what) = item
             .split_once(':')
-            .ok_or_else(|| format!("{item:?}: expected SECONDS:start|stop|estop"))?;
+            .ok_or_else(|| format!("{item:?}: expected SECONDS:[unsigned-]start|stop|estop"))?;
         let at: f64 = at
             .trim()
             .parse()
             .map_err(|e| format!("{item:?}: bad time: {e}"))?;
-        let command = match what.trim() {
+        let what = what.trim();
+        let (signed, what) = match what.strip_prefix("unsigned-") {
+            Some(rest) => (false, rest),
+            None => (true, what),
+        };
+        let command = match what {
             "start" => Op::START,
             "stop" => Op::STOP,
             "estop" => Op::ESTOP,
-            other => return Err(format!("{other:?}: expected start, stop or estop")),
+            other => {
+                return Err(format!(
+                    "{other:?}: expected start, stop or estop (optionally unsigned-)"
+                ));
+            }
         };
-        if steps.last().is_some_and(|&(t, _)| at < t) {
+        if steps.last().is_some_and(|s| at < s.at_s) {
             return Err(format!("{item:?}: times must not decrease"));
         }
-        steps.push((at, command));
+        steps.push(OperatorStep {
+            at_s: at,
+            command,
+            signed,
+        });
     }
     Ok(OperatorScript(steps))
 }

@@ -645,6 +645,64 @@ fn operator_start_and_a_latched_estop_over_lcm() {
 }
 
 #[test]
+fn only_a_signed_start_moves_the_robot_and_an_unsigned_stop_stops_it() {
+    const STOP_OPERATOR: i64 = 32;
+    let rig = Rig::new("signed", 15, "");
+    let text = std::fs::read_to_string(&rig.config)
+        .unwrap()
+        .replace("require_start = false", "require_start = true");
+    std::fs::write(&rig.config, text).unwrap();
+    let mut bridge = Kill(rig.bridge());
+    // The goal is signed; the operator commands are signed or, with `unsigned-`, sent by
+    // someone else on the bus.
+    let mut sim = rig.sim_robot(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1002",
+        "--time-limit",
+        "13",
+        "--operator",
+        "3:unsigned-start,6:start,9:unsigned-stop,11:unsigned-start",
+    ]);
+    let out = outcome(&mut sim, Duration::from_secs(45), &rig);
+    let _ = terminate(&mut bridge.0);
+    let logs = rig.logs();
+    let ops = out["operator"].as_array().unwrap();
+    assert_eq!(ops.len(), 4, "{out:#}");
+    let (forged, start, stop, forged_again) = (&ops[0], &ops[1], &ops[2], &ops[3]);
+    assert_eq!(out["moving_before_operator"], 0, "{out:#}");
+    assert_eq!(
+        forged["moving_commands"], 0,
+        "an unsigned START moved the robot: {forged:#}\n{logs}"
+    );
+    assert!(
+        start["first_move_s"].as_f64().is_some() && start["moving_commands"].as_u64().unwrap() > 20,
+        "the signed START did not start: {start:#}\n{logs}"
+    );
+    let sent = stop["sent_s"].as_f64().unwrap();
+    let stopped = stop["first_stop_s"]
+        .as_f64()
+        .expect("a stop after the STOP");
+    assert!(
+        stopped - sent < 0.1,
+        "unsigned STOP -> stop {:.3} s",
+        stopped - sent
+    );
+    assert!(stop["first_stop_reasons"].as_i64().unwrap() & STOP_OPERATOR != 0);
+    assert_eq!(stop["moving_commands"], 0, "{stop:#}");
+    assert_eq!(
+        forged_again["moving_commands"], 0,
+        "an unsigned START moved the robot: {forged_again:#}\n{logs}"
+    );
+    // Refused, rate-limited, with the claimed sender.
+    assert!(
+        logs.contains("refused a message") && logs.contains("someone on the bus"),
+        "{logs}"
+    );
+}
+
+#[test]
 fn the_recorder_writes_live_rgb_and_odometry_as_a_dataset() {
     let rig = Rig::new("record", 6, "");
     let out_dir = rig.dir.join("dataset");
