@@ -197,6 +197,9 @@ pub struct Limits {
     pub goal_bytes: usize,
     /// Robot state and operator commands, bytes.
     pub small_bytes: usize,
+    /// Longest side of an RGB frame or goal image, pixels: checked from the message (and a
+    /// JPEG's header) before anything is decoded.
+    pub image_side: usize,
 }
 
 impl Default for Limits {
@@ -206,9 +209,14 @@ impl Default for Limits {
             rgb_bytes: 4 << 20,
             goal_bytes: 4 << 20,
             small_bytes: 4096,
+            image_side: DEFAULT_IMAGE_SIDE,
         }
     }
 }
+
+/// Default of `lcm.limits.image_side`: the Go2's front camera and the usual RealSense colour
+/// modes are 1280 x 720 at most (the model itself takes 96 x 96 after a 4:3 crop).
+pub const DEFAULT_IMAGE_SIDE: usize = 1280;
 
 /// `[runtime]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -547,6 +555,14 @@ impl BridgeConfig {
             return Err(ConfigError::invalid(
                 "operator.key_file",
                 "must name the operator key file",
+            ));
+        }
+        let side = self.lcm.limits.image_side;
+        let max_side = crate::convert::MAX_SIDE as usize;
+        if !(16..=max_side).contains(&side) {
+            return Err(ConfigError::invalid(
+                "lcm.limits.image_side",
+                format!("must be within 16 and {max_side} pixels, got {side}"),
             ));
         }
         let rt = &self.runtime;

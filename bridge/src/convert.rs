@@ -42,6 +42,18 @@ pub enum InputError {
         /// Bytes received.
         got: usize,
     },
+    /// An image with a side longer than `lcm.limits.image_side`.
+    #[error(
+        "image size {width}x{height}: a side is longer than lcm.limits.image_side = {max_side}"
+    )]
+    TooLarge {
+        /// Width.
+        width: i32,
+        /// Height.
+        height: i32,
+        /// The limit.
+        max_side: usize,
+    },
     /// Intrinsics, mount or pose values that are not usable.
     #[error("{0}")]
     Invalid(String),
@@ -58,6 +70,19 @@ fn check_size(width: i32, height: i32) -> Result<(usize, usize), InputError> {
         return Err(InputError::Size { width, height });
     }
     Ok((width as usize, height as usize))
+}
+
+/// [`check_size`] with a tighter side limit.
+fn check_side(width: i32, height: i32, max_side: usize) -> Result<(usize, usize), InputError> {
+    let (w, h) = check_size(width, height)?;
+    if w > max_side || h > max_side {
+        return Err(InputError::TooLarge {
+            width,
+            height,
+            max_side,
+        });
+    }
+    Ok((w, h))
 }
 
 /// Seconds from LCM microseconds.
@@ -129,8 +154,8 @@ pub fn depth_message(frame: &DepthFrame, utime: i64, seq: i64) -> msgs::DepthIma
 /// The checks of [`rgb_image`] that need no decoding (size within limits, a known
 /// encoding, the RGB8 byte count): what the bus thread can afford on every frame; the JPEG
 /// payload itself is checked when it is decoded.
-pub fn check_rgb_message(m: &msgs::RgbImage) -> Result<(), InputError> {
-    let (w, h) = check_size(m.width, m.height)?;
+pub fn check_rgb_message(m: &msgs::RgbImage, max_side: usize) -> Result<(), InputError> {
+    let (w, h) = check_side(m.width, m.height, max_side)?;
     match m.encoding {
         msgs::RgbImage::ENCODING_RGB8 if m.data.len() != w * h * 3 => Err(InputError::Payload {
             what: "rgb",
@@ -146,9 +171,10 @@ pub fn check_rgb_message(m: &msgs::RgbImage) -> Result<(), InputError> {
     }
 }
 
-/// An RGB image for the semantic module (RGB8 copied, JPEG decoded).
-pub fn rgb_image(m: &msgs::RgbImage) -> Result<RgbImage, InputError> {
-    let (w, h) = check_size(m.width, m.height)?;
+/// An RGB image for the semantic module (RGB8 copied, JPEG decoded), at most `max_side`
+/// pixels a side (`lcm.limits.image_side`).
+pub fn rgb_image(m: &msgs::RgbImage, max_side: usize) -> Result<RgbImage, InputError> {
+    let (w, h) = check_side(m.width, m.height, max_side)?;
     let expected = w * h * 3;
     let data = match m.encoding {
         msgs::RgbImage::ENCODING_RGB8 => m.data.clone(),
@@ -278,16 +304,25 @@ mod tests {
             data: vec![9; 12],
         };
         let m = rgb_message(&img, 0, 0);
-        assert_eq!(rgb_image(&m).unwrap(), img);
+        assert_eq!(rgb_image(&m, MAX_SIDE as usize).unwrap(), img);
         let mut bad = m.clone();
         bad.encoding = 7;
-        assert!(matches!(rgb_image(&bad), Err(InputError::Encoding(_))));
+        assert!(matches!(
+            rgb_image(&bad, MAX_SIDE as usize),
+            Err(InputError::Encoding(_))
+        ));
         let mut bad = m.clone();
         bad.height = 3;
-        assert!(matches!(rgb_image(&bad), Err(InputError::Payload { .. })));
+        assert!(matches!(
+            rgb_image(&bad, MAX_SIDE as usize),
+            Err(InputError::Payload { .. })
+        ));
         let mut bad = m;
         bad.encoding = msgs::RgbImage::ENCODING_JPEG;
-        assert!(matches!(rgb_image(&bad), Err(InputError::Jpeg(_))));
+        assert!(matches!(
+            rgb_image(&bad, MAX_SIDE as usize),
+            Err(InputError::Jpeg(_))
+        ));
     }
 
     #[test]
@@ -307,7 +342,7 @@ mod tests {
             data: jpeg,
             ..Default::default()
         };
-        let img = rgb_image(&m).unwrap();
+        let img = rgb_image(&m, MAX_SIDE as usize).unwrap();
         assert_eq!(img.data.len(), 16 * 8 * 3);
         assert!(
             img.data[0] > 180 && img.data[1] < 70,
@@ -319,7 +354,7 @@ mod tests {
         let mut small = m.clone();
         small.width = 8;
         assert!(matches!(
-            rgb_image(&small),
+            rgb_image(&small, MAX_SIDE as usize),
             Err(InputError::Jpeg(ImageError::Size {
                 width: 16,
                 max_width: 8,
@@ -328,8 +363,39 @@ mod tests {
         ));
         let mut large = m;
         large.height = 9;
-        let e = rgb_image(&large).unwrap_err();
+        let e = rgb_image(&large, MAX_SIDE as usize).unwrap_err();
         assert_eq!(e.to_string(), "JPEG is 16x8, the message says 16x9");
+    }
+
+    #[test]
+    fn images_above_the_configured_side_are_refused_before_decoding() {
+        // A 4096 x 4096 JPEG's message: refused from its size fields, the payload unread.
+        let m = msgs::RgbImage {
+            width: 4096,
+            height: 4096,
+            encoding: msgs::RgbImage::ENCODING_JPEG,
+            data: b"never decoded".to_vec(),
+            ..Default::default()
+        };
+        for e in [
+            check_rgb_message(&m, 1280).unwrap_err(),
+            rgb_image(&m, 1280).unwrap_err(),
+        ] {
+            assert!(
+                matches!(e, InputError::TooLarge { max_side: 1280, .. }),
+                "{e}"
+            );
+            assert!(e.to_string().contains("lcm.limits.image_side = 1280"), "{e}");
+        }
+        let ok = msgs::RgbImage {
+            width: 1280,
+            height: 2,
+            encoding: msgs::RgbImage::ENCODING_RGB8,
+            data: vec![0; 1280 * 2 * 3],
+            ..Default::default()
+        };
+        assert!(check_rgb_message(&ok, 1280).is_ok());
+        assert!(check_rgb_message(&ok, 1279).is_err());
     }
 
     #[test]

@@ -133,7 +133,7 @@ impl Recorder {
             Subscription::new(channels.rgb.clone(), move |bytes: &[u8], at| {
                 let decoded = msgs::RgbImage::decode(bytes)
                     .ok()
-                    .and_then(|m| convert::rgb_image(&m).ok());
+                    .and_then(|m| convert::rgb_image(&m, convert::MAX_SIDE as usize).ok());
                 let mut l = lock(&rgb);
                 match decoded {
                     Some(img) => l.rgb = Some((img, at)),

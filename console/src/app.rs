@@ -81,6 +81,8 @@ pub struct Settings {
     pub goal_resend: Duration,
     /// Largest goal message, bytes (the bridge's `lcm.limits.goal_bytes`).
     pub goal_bytes: usize,
+    /// Longest side of a goal image, pixels (the bridge's `lcm.limits.image_side`).
+    pub goal_side: usize,
     /// `source` of operator commands.
     pub source: String,
     /// The LCM provider, for the status view.
@@ -99,6 +101,7 @@ impl Default for Settings {
             give_up: Duration::from_secs(10),
             goal_resend: Duration::from_secs(1),
             goal_bytes: 4 << 20,
+            goal_side: semgeonav_bridge::config::Limits::default().image_side,
             source: "console".into(),
             url: String::new(),
             goal_dir: None,
@@ -628,7 +631,12 @@ impl App {
             self.picker.preview = None;
             return;
         };
-        let result = goals::load(&entry.path, self.settings.goal_bytes).map_err(|e| e.message());
+        let result = goals::load(
+            &entry.path,
+            self.settings.goal_bytes,
+            self.settings.goal_side,
+        )
+        .map_err(|e| e.message());
         self.picker.preview = Some((i, result));
     }
 

@@ -183,14 +183,14 @@ impl GoalImage {
 }
 
 /// Reads `path` and makes it fit a `goal_selection_t` of at most `goal_bytes` bytes.
-pub fn load(path: &Path, goal_bytes: usize) -> Result<Arc<GoalImage>, GoalError> {
+pub fn load(path: &Path, goal_bytes: usize, max_side: usize) -> Result<Arc<GoalImage>, GoalError> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let image = decode(path)?;
     let source_size = (image.width, image.height);
-    let image = fit(image, &name, goal_bytes).map_err(|message| GoalError::Limit {
+    let image = fit(image, &name, goal_bytes, max_side).map_err(|message| GoalError::Limit {
         path: path.to_owned(),
         message,
     })?;
@@ -229,9 +229,14 @@ fn overhead(name: &str) -> usize {
     empty.encode().map_or(usize::MAX, |b| b.len())
 }
 
-/// `image`, scaled down (aspect ratio kept) if it is larger than [`MAX_SIDE`] or its
-/// message would exceed `goal_bytes`.
-pub fn fit(image: RgbImage, name: &str, goal_bytes: usize) -> Result<RgbImage, String> {
+/// `image`, scaled down (aspect ratio kept) if a side is longer than `max_side` (the bridge's
+/// `lcm.limits.image_side`, at most [`MAX_SIDE`]) or its message would exceed `goal_bytes`.
+pub fn fit(
+    image: RgbImage,
+    name: &str,
+    goal_bytes: usize,
+    max_side: usize,
+) -> Result<RgbImage, String> {
     let (w, h) = (image.width as usize, image.height as usize);
     if w == 0 || h == 0 || image.data.len() != w * h * 3 {
         return Err(format!(
@@ -241,11 +246,11 @@ pub fn fit(image: RgbImage, name: &str, goal_bytes: usize) -> Result<RgbImage, S
     }
     let budget = goal_bytes.saturating_sub(overhead(name));
     let max_pixels = budget / 3;
-    let max_side = MAX_SIDE as usize;
+    let max_side = max_side.clamp(1, MAX_SIDE as usize);
     if w <= max_side && h <= max_side && w * h <= max_pixels {
         return Ok(image);
     }
-    // The largest scale s <= 1 with both sides within MAX_SIDE and w*h*s^2 within budget.
+    // The largest scale s <= 1 with both sides within max_side and w*h*s^2 within budget.
     let by_side = max_side as f64 / w.max(h) as f64;
     let by_bytes = (max_pixels as f64 / (w * h) as f64).sqrt();
     let s = by_side.min(by_bytes).min(1.0);
@@ -450,7 +455,9 @@ mod tests {
             ("trunc.jpg", "JPEG"),
             ("missing.png", "missing.png"),
         ] {
-            let e = load(&dir.join(file), 4 << 20).unwrap_err().message();
+            let e = load(&dir.join(file), 4 << 20, MAX_SIDE as usize)
+                .unwrap_err()
+                .message();
             assert!(e.contains(words) && e.contains(file), "{file}: {e}");
         }
         std::fs::remove_dir_all(&dir).unwrap();
@@ -461,7 +468,7 @@ mod tests {
         let dir = scratch("limit");
         let wide = dir.join("wide.png");
         write_png(&wide, 9000, 1, png::ColorType::Grayscale, &[0; 9000]);
-        let e = load(&wide, 4 << 20).unwrap_err();
+        let e = load(&wide, 4 << 20, MAX_SIDE as usize).unwrap_err();
         assert!(
             matches!(
                 e,
@@ -488,7 +495,7 @@ mod tests {
             height: 120,
             data: gradient(160, 120),
         };
-        let fitted = fit(img.clone(), "goal.png", 4 << 20).unwrap();
+        let fitted = fit(img.clone(), "goal.png", 4 << 20, MAX_SIDE as usize).unwrap();
         assert_eq!(fitted, img);
     }
 
@@ -500,7 +507,7 @@ mod tests {
             data: gradient(400, 300),
         };
         let limit = 100_000;
-        let fitted = fit(img, "big.png", limit).unwrap();
+        let fitted = fit(img, "big.png", limit, MAX_SIDE as usize).unwrap();
         assert!(fitted.width < 400 && fitted.height < 300);
         // The aspect ratio is kept within a pixel.
         let expected_h = fitted.width as f64 * 0.75;
@@ -520,15 +527,22 @@ mod tests {
         assert!(bytes.len() <= limit, "{} > {limit}", bytes.len());
         // The bridge's own checks accept it.
         let decoded = GoalSelection::decode(&bytes).unwrap();
-        semgeonav_bridge::convert::rgb_image(&decoded.image).unwrap();
+        semgeonav_bridge::convert::rgb_image(&decoded.image, MAX_SIDE as usize).unwrap();
 
         let wide = RgbImage {
             width: 5000,
             height: 10,
             data: vec![0; 5000 * 10 * 3],
         };
-        let fitted = fit(wide, "wide.png", 4 << 20).unwrap();
+        let fitted = fit(wide, "wide.png", 4 << 20, MAX_SIDE as usize).unwrap();
         assert_eq!(fitted.width, 4096);
+        // The bridge's configured side limit.
+        let wide = RgbImage {
+            width: 5000,
+            height: 10,
+            data: vec![0; 5000 * 10 * 3],
+        };
+        assert_eq!(fit(wide, "wide.png", 4 << 20, 1280).unwrap().width, 1280);
         assert!(
             fit(
                 RgbImage {
@@ -537,7 +551,8 @@ mod tests {
                     data: vec![0; 12]
                 },
                 "x.png",
-                10
+                10,
+                MAX_SIDE as usize
             )
             .unwrap_err()
             .contains("goal_bytes")

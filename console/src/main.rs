@@ -156,6 +156,7 @@ fn run(cli: Cli) -> Result<()> {
     };
     let settings = Settings {
         goal_bytes: cfg.lcm.limits.goal_bytes,
+        goal_side: cfg.lcm.limits.image_side,
         source: cli
             .source
             .clone()

@@ -404,6 +404,7 @@ pub(super) fn subscriptions(
     let handler =
         |channel: &str, stream, limit, decode| handler(shared, tx, channel, stream, limit, decode);
     let operator_channel = ch.operator.clone();
+    let image_side = limits.image_side;
     let clock = Arc::clone(clock);
     vec![
         handler(
@@ -422,11 +423,11 @@ pub(super) fn subscriptions(
             &ch.rgb,
             Stream::Rgb,
             limits.rgb_bytes,
-            Box::new(|m, at, shared| {
+            Box::new(move |m, at, shared| {
                 let msg = msgs::RgbImage::decode(m)?;
                 // No image decoding on the bus thread: an e-stop behind this frame must not
                 // wait for a JPEG decoder.
-                convert::check_rgb_message(&msg)?;
+                convert::check_rgb_message(&msg, image_side)?;
                 let pose = *lock(&shared.pose);
                 *lock(&shared.rgb) = Some(RgbSlot {
                     msg: Arc::new(msg),

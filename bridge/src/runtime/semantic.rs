@@ -55,6 +55,8 @@ pub(super) struct SemanticLoop {
     rgb_log: LogLimit,
     goal_channel: String,
     goal_logs: (LogLimit, LogLimit),
+    /// `lcm.limits.image_side`.
+    image_side: usize,
 }
 
 impl SemanticLoop {
@@ -84,6 +86,7 @@ impl SemanticLoop {
             total_ms: 0.0,
             rgb_log: LogLimit::new(Duration::from_secs(1)),
             goal_channel: bridge.lcm.channels.goal.clone(),
+            image_side: bridge.lcm.limits.image_side,
             goal_logs: (
                 LogLimit::new(Duration::from_secs(1)),
                 LogLimit::new(Duration::from_secs(1)),
@@ -165,7 +168,7 @@ impl SemanticLoop {
         if now.saturating_duration_since(at).as_secs_f64() > RGB_MAX_AGE_S {
             return None;
         }
-        match convert::rgb_image(&msg) {
+        match convert::rgb_image(&msg, self.image_side) {
             Ok(image) => Some((image, pose, at)),
             Err(e) => {
                 {
@@ -222,7 +225,7 @@ impl SemanticLoop {
             &msg,
             self.clock.utime(),
         )?;
-        let image = convert::rgb_image(&msg.image).map_err(Malformed::from)?;
+        let image = convert::rgb_image(&msg.image, self.image_side).map_err(Malformed::from)?;
         Ok(Some((
             Goal {
                 id: msg.goal_id,
