@@ -385,7 +385,10 @@ mod tests {
                 matches!(e, InputError::TooLarge { max_side: 1280, .. }),
                 "{e}"
             );
-            assert!(e.to_string().contains("lcm.limits.image_side = 1280"), "{e}");
+            assert!(
+                e.to_string().contains("lcm.limits.image_side = 1280"),
+                "{e}"
+            );
         }
         let ok = msgs::RgbImage {
             width: 1280,

@@ -93,6 +93,7 @@ struct RecordArgs {
 }
 
 fn main() -> ExitCode {
+    return_large_buffers();
     let cli = Cli::parse();
     semgeonav_bridge::logging::init("info");
     match dispatch(cli) {
@@ -147,6 +148,21 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             println!("{}: new operator key", file.display());
             Ok(ExitCode::SUCCESS)
         }
+    }
+}
+
+/// Makes glibc's allocator give large blocks (a multi-megabyte camera frame, its decoded
+/// pixels, liblcm's reassembly buffers) back to the system when they are freed, instead of
+/// raising its mmap threshold and keeping them in the heap: after a burst of large frames
+/// the bridge's resident memory returns to its level before (`cargo bench --bench
+/// estop_flood`).
+#[allow(unsafe_code)]
+fn return_large_buffers() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; called first thing in `main`, before
+    // any thread exists.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 256 * 1024);
     }
 }
 
