@@ -14,6 +14,8 @@ command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
 command -v lcm-gen >/dev/null 2>&1 || need+=(liblcm-bin)
 # tmux: the operator console's end-to-end test drives it in a tmux session.
 command -v tmux >/dev/null 2>&1 || need+=(tmux)
+# systemd-analyze verify checks the shipped units (bridge/tests/service.rs).
+command -v systemd-analyze >/dev/null 2>&1 || need+=(systemd)
 
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" -ne 0 ]; then

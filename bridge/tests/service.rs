@@ -171,3 +171,50 @@ fn a_missing_or_readable_operator_key_fails_the_check_in_one_line() {
     );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+/// `systemd-analyze verify` on the shipped units, with `ExecStart` pointing at this build's
+/// binary (the installed path does not exist here): no error and no warning (an unknown or
+/// misspelt key is only a warning to systemd, and is refused here).
+#[test]
+fn systemd_analyze_verifies_the_shipped_units() {
+    let tmp = TempDir::new("verify");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("systemd");
+    let mut units = Vec::new();
+    for name in ["semgeonav-bridge.service", "semgeonav-lcm-route.service"] {
+        let text = std::fs::read_to_string(dir.join(name)).unwrap();
+        let text = text.replace(
+            "/usr/local/bin/semgeonav-bridge",
+            env!("CARGO_BIN_EXE_semgeonav-bridge"),
+        );
+        let path = tmp.0.join(name);
+        std::fs::write(&path, text).unwrap();
+        units.push(path);
+    }
+    let out = Command::new("systemd-analyze")
+        .arg("verify")
+        .args(&units)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run systemd-analyze (Debian: systemd): {e}"));
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{said}");
+    assert!(said.trim().is_empty(), "systemd-analyze: {said}");
+    // The check itself bites: a misspelt key is reported.
+    let bad = tmp.0.join("bad.service");
+    let text = std::fs::read_to_string(&units[0])
+        .unwrap()
+        .replace("KillSignal=", "KillSignl=");
+    std::fs::write(&bad, text).unwrap();
+    let out = Command::new("systemd-analyze")
+        .arg("verify")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("KillSignl"),
+        "{out:?}"
+    );
+}
