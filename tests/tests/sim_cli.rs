@@ -3,6 +3,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::process::Command;
 
 #[test]
@@ -169,5 +171,54 @@ fn the_doubles_refuse_a_network_that_could_reach_a_robot() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The bridge's own check: its LCM group routed to a LAN interface is refused, naming the
+/// interface, unless `[lcm] allow_lan = true` (then a warning names it); a route to
+/// loopback for the group passes.
+#[test]
+fn the_bridge_refuses_an_lcm_group_routed_to_the_lan_unless_allowed() {
+    let dir = std::env::temp_dir().join(format!("semgeonav-lan-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let key = dir.join("operator.key");
+    semgeonav_bridge::auth::OperatorKey::generate()
+        .unwrap()
+        .write_new(&key)
+        .unwrap();
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad");
+    let base = format!("[operator]\nkey_file = {key:?}\n[semantic]\nmodel_dir = {model:?}\n");
+    let strict = dir.join("strict.toml");
+    std::fs::write(&strict, format!("[lcm]\nallow_lan = false\n{base}")).unwrap();
+    let lan = dir.join("lan.toml");
+    std::fs::write(&lan, format!("[lcm]\nallow_lan = true\n{base}")).unwrap();
+    let bridge = common::bridge_binary().display().to_string();
+    let to_lan = "ip route add 224.0.0.0/4 dev lan0";
+    let check = |route: &str, config: &std::path::Path| {
+        in_a_namespace_with_a_lan(&format!(
+            "{route}; {bridge} check-config {}",
+            config.display()
+        ))
+    };
+    let out = check(to_lan, &strict);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("routed to lan0") && stderr.contains("allow_lan = true"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+    let out = check(to_lan, &lan);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("routed to lan0"), "a warning: {stderr}");
+    let out = check(
+        &format!("{to_lan}; ip link set lo multicast on; ip route add 239.255.76.67/32 dev lo"),
+        &strict,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("routed"), "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
