@@ -350,7 +350,7 @@ impl Feed<'_> {
             ..Default::default()
         };
         self.publisher.publish(&ch.state, state.encode()?)?;
-        if self.tick % 3 == 0 {
+        if self.tick.is_multiple_of(3) {
             self.publisher.publish(&ch.rgb, s.rgb.clone())?;
         }
         if self.tick % 3 == 1
@@ -366,7 +366,7 @@ impl Feed<'_> {
             };
             self.publisher.publish(&ch.rgb, m.encode()?)?;
         }
-        if self.tick % 30 == 0 {
+        if self.tick.is_multiple_of(30) {
             let mut goal = self.scene.goal.clone();
             let bytes = self.signer.sign(&ch.goal, &mut goal, utime_now())?;
             self.publisher.publish(&ch.goal, bytes)?;
