@@ -84,6 +84,11 @@ pub(super) struct Geometric {
     pub(super) operator_log: LogLimit,
     pub(super) goal_log: LogLimit,
     pub(super) reasons_log: LogLimit,
+    /// Depth-check and planner-error lines (a sender alternating bad and good frames must not
+    /// flood the log).
+    pub(super) health_log: LogLimit,
+    /// The kernel's drop count on this process's sockets, and when it was read.
+    pub(super) kernel_drops: (u64, Option<Instant>),
 }
 
 impl Geometric {
@@ -137,6 +142,8 @@ impl Geometric {
             operator_log: LogLimit::new(LOG_PERIOD),
             goal_log: LogLimit::new(LOG_PERIOD),
             reasons_log: LogLimit::new(LOG_PERIOD),
+            health_log: LogLimit::new(LOG_PERIOD),
+            kernel_drops: (0, None),
         })
     }
 
@@ -411,7 +418,9 @@ impl Geometric {
         match health {
             Err(fault) => {
                 if !was_blind {
-                    tracing::error!("{fault}");
+                    if let Some(held) = self.health_log.allow(self.clock.now()) {
+                        tracing::error!(held_back = held, "{fault}");
+                    }
                     self.event(fault.to_string());
                     // The TTC history and smoothing no longer describe what is ahead.
                     self.planner.reset();
@@ -420,7 +429,9 @@ impl Geometric {
             }
             Ok(()) => {
                 if was_blind {
-                    tracing::warn!("depth camera sees again");
+                    if let Some(held) = self.health_log.allow(self.clock.now()) {
+                        tracing::warn!(held_back = held, "depth camera sees again");
+                    }
                     self.event("depth camera sees again".into());
                 }
                 self.safety.hold(reason::DEPTH_BLIND, false);
@@ -468,7 +479,9 @@ impl Geometric {
         self.planner.reset();
         self.last.output = None;
         if self.reasons & reason::PLANNER_ERROR == 0 {
-            tracing::error!("planner error: {why}");
+            if let Some(held) = self.health_log.allow(self.clock.now()) {
+                tracing::error!(held_back = held, "planner error: {why}");
+            }
             self.event(format!("planner error: {why}"));
         }
     }
@@ -621,8 +634,10 @@ impl Geometric {
         s.latency_p99_ms = p99;
         for (i, c) in self.shared.streams.iter().enumerate() {
             s.malformed[i] = c.malformed.load(Ordering::Relaxed);
+            s.refused[i] = c.refused.load(Ordering::Relaxed);
             s.dropped += c.dropped.load(Ordering::Relaxed);
         }
+        s.kernel_dropped = self.kernel_drops.0;
         s
     }
 }

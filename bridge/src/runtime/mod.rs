@@ -125,8 +125,15 @@ pub struct RunSummary {
     pub latency_p99_ms: f64,
     /// Malformed packets per stream (depth, rgb, state, candidates, goal, operator).
     pub malformed: [u64; 6],
-    /// Messages dropped because a queue was full.
+    /// Well-formed packets refused per stream (calibration mismatch, unsigned or replayed
+    /// START or goal).
+    pub refused: [u64; 6],
+    /// Messages dropped because a queue was full, or a newer goal packet took the place of one
+    /// not yet looked at.
     pub dropped: u64,
+    /// Datagrams the kernel dropped on this process's sockets (a full receive buffer), as of
+    /// the last telemetry message.
+    pub kernel_dropped: u64,
     /// Semantic cycles.
     pub semantic_cycles: u64,
     /// Mean semantic cycle, milliseconds.

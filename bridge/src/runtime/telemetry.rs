@@ -10,11 +10,32 @@ use super::geometric::Geometric;
 use super::inputs::{LINK_STREAM, STREAM_NAMES};
 use crate::msgs;
 use crate::safety::reason;
+use crate::transport::kernel_drops::{KERNEL_STREAM, udp_drops};
+
+/// How often the kernel's drop count is read (it is a walk over `/proc`).
+const KERNEL_DROPS_PERIOD: std::time::Duration = std::time::Duration::from_secs(1);
 
 impl Geometric {
+    /// Datagrams the kernel dropped on this process's sockets, read at most once per
+    /// [`KERNEL_DROPS_PERIOD`].
+    pub(super) fn kernel_drops(&mut self, now: Instant) -> u64 {
+        let due = self
+            .kernel_drops
+            .1
+            .is_none_or(|t| now.saturating_duration_since(t) >= KERNEL_DROPS_PERIOD);
+        if due {
+            if let Some(n) = udp_drops() {
+                self.kernel_drops.0 = n;
+            }
+            self.kernel_drops.1 = Some(now);
+        }
+        self.kernel_drops.0
+    }
+
     /// The telemetry message at `now` (numbered: each call is one message).
     pub(super) fn telemetry(&mut self, now: Instant) -> msgs::Telemetry {
         self.telemetry_seq += 1;
+        let kernel_dropped = self.kernel_drops(now);
         let risk = &self.last.risk;
         let ttc_applies = self.cfg.planner.mode.uses_ttc();
         let state = if self.reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0 {
@@ -107,6 +128,12 @@ impl Geometric {
                 .zip(&self.shared.streams)
                 .map(|(n, s)| s.stat(n, now))
                 .chain(std::iter::once(self.shared.link.stat(LINK_STREAM, now)))
+                .chain(std::iter::once(msgs::StreamStat {
+                    name: KERNEL_STREAM.to_owned(),
+                    age_s: -1.0,
+                    dropped: kernel_dropped as i64,
+                    ..msgs::StreamStat::default()
+                }))
                 .collect(),
             latency_p50_ms: p50,
             latency_p99_ms: p99,

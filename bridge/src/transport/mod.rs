@@ -3,5 +3,6 @@
 
 pub mod estop;
 pub mod go2;
+pub mod kernel_drops;
 pub mod lcm;
 pub mod route;

@@ -164,6 +164,7 @@ fn stream_name(name: &str) -> &str {
         "state" => "odometry",
         "rgb" => "RGB",
         LINK => "robot link",
+        "lcm_socket" => "LCM socket",
         other => other,
     }
 }
