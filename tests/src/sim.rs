@@ -15,6 +15,7 @@
 //! | `publish_goal` | true | send the goal image |
 //! | `depth_stop_after_s` | none | fault injection: no depth frames after this time |
 //! | `blind_after_s` | none | fault injection: all-zero depth frames (a covered camera) from this time |
+//! | `wrong_mount_after_s` | none | fault injection: depth frames claiming a mount 50 m up from this time |
 //! | `malformed_at_s` | none | fault injection: malformed packets on the input channels |
 //! | `operator` | none | operator commands to send at given times |
 //! | `eval` | `EvalConfig::default()` | camera rate, goal tolerance, time limit, renderer, robot |
@@ -54,6 +55,9 @@ pub struct SimConfig {
     pub depth_stop_after_s: Option<f64>,
     /// Fault injection: from this time on, every depth frame is all zeros (a covered lens).
     pub blind_after_s: Option<f64>,
+    /// Fault injection: from this time on, depth frames claim a camera mounted 50 m up (a
+    /// driver with the wrong calibration: its points would all fall below the floor).
+    pub wrong_mount_after_s: Option<f64>,
     /// Fault injection: at this time, publish malformed packets (wrong fingerprint,
     /// truncated, oversized, garbage) on the depth, state and operator channels.
     pub malformed_at_s: Option<f64>,
@@ -78,6 +82,7 @@ impl Default for SimConfig {
             publish_goal: true,
             depth_stop_after_s: None,
             blind_after_s: None,
+            wrong_mount_after_s: None,
             malformed_at_s: None,
             operator: Vec::new(),
             oversized_bytes: 5 << 20,
@@ -115,12 +120,13 @@ pub struct SimOutcome {
     pub max_abs_w: f64,
     /// Depth frames published.
     pub depth_frames: u64,
-    /// When the first all-zero depth frame was published, seconds (with `blind_after_s`).
-    pub blind_from_s: Option<f64>,
+    /// When the first faulty depth frame was published, seconds (with `blind_after_s` or
+    /// `wrong_mount_after_s`).
+    pub fault_from_s: Option<f64>,
     /// The first stop command received after that, seconds.
-    pub stop_after_blind_s: Option<f64>,
+    pub stop_after_fault_s: Option<f64>,
     /// Its stop reasons.
-    pub stop_after_blind_reasons: i32,
+    pub stop_after_fault_reasons: i32,
     /// When the last depth frame was published, seconds (with `depth_stop_after_s`).
     pub depth_stopped_at_s: Option<f64>,
     /// The first stop command received after that, seconds.
@@ -352,13 +358,13 @@ pub fn run(
                         out.stop_after_depth_s = Some(at_s);
                         out.stop_after_depth_reasons = c.stop_reasons;
                     }
-                    if let Some(blind) = out.blind_from_s
+                    if let Some(fault) = out.fault_from_s
                         && c.stop
-                        && at_s >= blind
-                        && out.stop_after_blind_s.is_none()
+                        && at_s >= fault
+                        && out.stop_after_fault_s.is_none()
                     {
-                        out.stop_after_blind_s = Some(at_s);
-                        out.stop_after_blind_reasons = c.stop_reasons;
+                        out.stop_after_fault_s = Some(at_s);
+                        out.stop_after_fault_reasons = c.stop_reasons;
                     }
                     if out.malformed_sent > 0 && !c.stop && c.v > 0.0 {
                         out.moving_after_malformed = true;
@@ -480,8 +486,8 @@ pub fn run(
         } else if cfg.depth_stop_after_s.is_none_or(|s| t < s) {
             let frame = if cfg.blind_after_s.is_some_and(|b| t >= b) {
                 // A covered lens: the camera's frame, every pixel without a return.
-                if out.blind_from_s.is_none() {
-                    out.blind_from_s = Some(start.elapsed().as_secs_f64());
+                if out.fault_from_s.is_none() {
+                    out.fault_from_s = Some(start.elapsed().as_secs_f64());
                 }
                 let intr = cfg.eval.render.depth;
                 let pixels = intr.width as usize * intr.height as usize;
@@ -489,7 +495,13 @@ pub fn run(
             } else {
                 renderer.depth(world, &pose, t)?
             };
-            let m = convert::depth_message(&frame, utime(start_utime, t), seq);
+            let mut m = convert::depth_message(&frame, utime(start_utime, t), seq);
+            if cfg.wrong_mount_after_s.is_some_and(|w| t >= w) {
+                if out.fault_from_s.is_none() {
+                    out.fault_from_s = Some(start.elapsed().as_secs_f64());
+                }
+                m.mount_height_m = 50.0;
+            }
             let bytes = m.encode()?;
             if cfg.malformed_at_s.is_some_and(|at| t >= at) && out.malformed_sent == 0 {
                 for (channel, packet) in malformed_packets(channels, &bytes, cfg.oversized_bytes) {

@@ -126,6 +126,10 @@ pub struct SimRobotArgs {
     /// Fault injection: all-zero depth frames (a covered camera) from this many seconds on.
     #[arg(long, value_name = "SECONDS")]
     blind_after: Option<f64>,
+    /// Fault injection: depth frames claiming a camera mounted 50 m up from this many
+    /// seconds on (a driver with the wrong calibration).
+    #[arg(long, value_name = "SECONDS")]
+    wrong_mount_after: Option<f64>,
     /// Fault injection: publish malformed packets at this time, seconds.
     #[arg(long, value_name = "SECONDS")]
     inject_malformed_at: Option<f64>,
@@ -631,6 +635,7 @@ fn sim_robot_with(
         publish_goal: !args.no_goal,
         depth_stop_after_s: args.depth_stop_after,
         blind_after_s: args.blind_after,
+        wrong_mount_after_s: args.wrong_mount_after,
         malformed_at_s: args.inject_malformed_at,
         operator: args
             .operator

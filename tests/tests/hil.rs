@@ -244,11 +244,11 @@ fn a_covered_camera_stops_the_robot_within_one_deadline_naming_depth_blind() {
         out["max_abs_v"].as_f64().unwrap() > 0.3,
         "the robot was walking in open space before the camera was covered: {out:#}\n{logs}"
     );
-    let covered = out["blind_from_s"].as_f64().expect("covered");
-    let stop = out["stop_after_blind_s"]
+    let covered = out["fault_from_s"].as_f64().expect("covered");
+    let stop = out["stop_after_fault_s"]
         .as_f64()
         .unwrap_or_else(|| panic!("no stop after the camera was covered\n{out:#}\n{logs}"));
-    let reasons = out["stop_after_blind_reasons"].as_i64().unwrap();
+    let reasons = out["stop_after_fault_reasons"].as_i64().unwrap();
     assert!(reasons & STOP_DEPTH_BLIND != 0, "reasons {reasons}\n{logs}");
     let delay = stop - covered;
     eprintln!("first covered frame -> stop command: {:.1} ms", delay * 1e3);
@@ -266,6 +266,55 @@ fn a_covered_camera_stops_the_robot_within_one_deadline_naming_depth_blind() {
     assert!(logs.contains("depth blind"), "{logs}");
     let status = terminate(&mut bridge.0).expect("bridge did not exit on SIGTERM");
     assert!(status.success(), "{status:?}\n{logs}");
+}
+
+#[test]
+fn a_frame_claiming_a_wrong_mount_is_refused_and_the_robot_stops() {
+    let rig = Rig::new("mount", 17, "");
+    let mut bridge = Kill(rig.bridge());
+    let mut sim = rig.sim_robot(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1002",
+        "--time-limit",
+        "9",
+        "--wrong-mount-after",
+        "6",
+    ]);
+    let out = outcome(&mut sim, Duration::from_secs(30), &rig);
+    let status = terminate(&mut bridge.0).expect("bridge did not exit on SIGTERM");
+    let logs = rig.logs();
+    assert!(status.success(), "{status:?}\n{logs}");
+    assert!(
+        out["max_abs_v"].as_f64().unwrap() > 0.3,
+        "the robot was walking before the calibration changed: {out:#}\n{logs}"
+    );
+    let from = out["fault_from_s"].as_f64().expect("wrong mount sent");
+    let stop = out["stop_after_fault_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no stop after the wrong mount\n{out:#}\n{logs}"));
+    let reasons = out["stop_after_fault_reasons"].as_i64().unwrap();
+    // Refused frames are no depth: the depth deadline stops the robot.
+    assert!(reasons & STOP_DEPTH_STALE != 0, "reasons {reasons}\n{logs}");
+    let delay = stop - from;
+    eprintln!(
+        "first wrong-mount frame -> stop command: {:.1} ms",
+        delay * 1e3
+    );
+    assert!(
+        delay <= 0.3,
+        "stop {delay:.3} s after the wrong mount\n{logs}"
+    );
+    let last = out["last_command"]
+        .as_array()
+        .expect("a last command")
+        .clone();
+    assert_eq!(last[0], true, "never planned on again: {last:?}");
+    assert!(
+        logs.contains("refused a message") && logs.contains("mount"),
+        "refused and logged: {logs}"
+    );
 }
 
 #[test]
