@@ -18,8 +18,9 @@
 //!   [`Signer`] counts from the wall-clock time in microseconds, so a restarted console still
 //!   counts up.
 //! - **Freshness**: the message's `utime` must be within `[operator] max_skew_s` of the
-//!   receiver's clock. A message recorded before a bridge restart can therefore be replayed
-//!   to the new bridge only within that window.
+//!   receiver's clock, and not before the receiver started ([`Verifier::not_before`]): a
+//!   message recorded before a bridge restart is not accepted by the new bridge, whose
+//!   counters start empty.
 //!
 //! Verification compares MACs in constant time ([`hmac::Mac::verify_slice`]).
 
@@ -302,6 +303,9 @@ pub enum AuthError {
         /// `[operator] max_skew_s`.
         max_s: f64,
     },
+    /// Stamped before the receiver started (recorded earlier, replayed after a restart).
+    #[error("stamped before this bridge started")]
+    BeforeStart,
     /// The counter is not above the last one accepted from this source.
     #[error("replayed: counter {counter} is not above {last}, the last accepted")]
     Replay {
@@ -317,6 +321,8 @@ pub enum AuthError {
 pub struct Verifier {
     key: OperatorKey,
     max_skew_us: i64,
+    /// Messages stamped before this (µs) are refused.
+    not_before_us: i64,
     /// Last counter accepted per (type, source), and when (µs) for eviction.
     last: HashMap<(&'static str, String), (i64, i64)>,
 }
@@ -327,7 +333,17 @@ impl Verifier {
         Self {
             key,
             max_skew_us: (max_skew_s * 1e6) as i64,
+            not_before_us: i64::MIN,
             last: HashMap::new(),
+        }
+    }
+
+    /// The same, refusing messages stamped before `utime` (µs): the time the receiver
+    /// started, so nothing recorded before a restart is accepted after it.
+    pub fn not_before(self, utime: i64) -> Self {
+        Self {
+            not_before_us: utime,
+            ..self
         }
     }
 
@@ -354,6 +370,9 @@ impl Verifier {
                 age_s: age_us as f64 / 1e6,
                 max_s: self.max_skew_us as f64 / 1e6,
             });
+        }
+        if msg.utime() < self.not_before_us {
+            return Err(AuthError::BeforeStart);
         }
         let id = (T::KIND, msg.source().to_owned());
         if let Some(&(last, _)) = self.last.get(&id)
@@ -499,6 +518,23 @@ mod tests {
             Err(AuthError::Stale { .. })
         ));
         assert_eq!(verifier.verify("OP", &bytes, &msg, NOW + 2_000_000), Ok(()));
+    }
+
+    #[test]
+    fn a_message_stamped_before_the_receiver_started_is_refused() {
+        // Recorded 1 s before a restart, replayed 0.5 s after it: within the skew window, and
+        // the new verifier has no counter for the source, but it predates the start.
+        let mut signer = Signer::new(KEY);
+        let mut msg = start("console@a");
+        let recorded = signer.sign("OP", &mut msg, NOW - 1_000_000).unwrap();
+        let mut restarted = Verifier::new(KEY, 5.0).not_before(NOW);
+        assert_eq!(
+            restarted.verify("OP", &recorded, &msg, NOW + 500_000),
+            Err(AuthError::BeforeStart)
+        );
+        let mut fresh = start("console@a");
+        let now = signer.sign("OP", &mut fresh, NOW + 400_000).unwrap();
+        assert_eq!(restarted.verify("OP", &now, &fresh, NOW + 500_000), Ok(()));
     }
 
     #[test]

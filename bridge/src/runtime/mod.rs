@@ -194,7 +194,9 @@ impl Runtime {
         Planner::new(cfg.planner.clone())?;
         let (tx, rx) = mpsc::sync_channel(QUEUE);
         let epoch = clock.now();
-        let verifier = Verifier::new(key, cfg.operator.max_skew_s);
+        // Nothing signed before this runtime started is obeyed (a recording replayed after a
+        // restart).
+        let verifier = Verifier::new(key, cfg.operator.max_skew_s).not_before(clock.utime());
         Ok(Self {
             cfg,
             source,
