@@ -247,11 +247,18 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
     }
     bus.shutdown();
     let summary = result?;
+    // Every packet that reached the bridge's socket, in exactly one of these (per stream:
+    // depth, rgb, state, candidates, goal, operator), plus the kernel's drops.
     tracing::info!(
         frames = summary.frames_planned,
         commands = summary.commands,
         p50_ms = summary.latency_p50_ms,
         p99_ms = summary.latency_p99_ms,
+        received = ?summary.received,
+        malformed = ?summary.malformed,
+        refused = ?summary.refused,
+        queue_dropped = summary.dropped,
+        kernel_dropped = summary.kernel_dropped,
         "bridge stopped"
     );
     Ok(ExitCode::SUCCESS)

@@ -633,11 +633,13 @@ impl Geometric {
         s.latency_p50_ms = p50;
         s.latency_p99_ms = p99;
         for (i, c) in self.shared.streams.iter().enumerate() {
+            s.received[i] = c.received.load(Ordering::Relaxed);
             s.malformed[i] = c.malformed.load(Ordering::Relaxed);
             s.refused[i] = c.refused.load(Ordering::Relaxed);
             s.dropped += c.dropped.load(Ordering::Relaxed);
         }
-        s.kernel_dropped = self.kernel_drops.0;
+        s.kernel_dropped =
+            crate::transport::kernel_drops::udp_drops().unwrap_or(self.kernel_drops.0);
         s
     }
 }

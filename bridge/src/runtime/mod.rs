@@ -123,6 +123,8 @@ pub struct RunSummary {
     pub latency_p50_ms: f64,
     /// The same, 99th percentile.
     pub latency_p99_ms: f64,
+    /// Good packets per stream (depth, rgb, state, candidates, goal, operator).
+    pub received: [u64; 6],
     /// Malformed packets per stream (depth, rgb, state, candidates, goal, operator).
     pub malformed: [u64; 6],
     /// Well-formed packets refused per stream (calibration mismatch, unsigned or replayed

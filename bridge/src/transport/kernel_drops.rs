@@ -5,8 +5,12 @@
 //! `/proc/net/udp` and `/proc/net/udp6`). No handler ever sees those packets, so no stream
 //! counter can: [`udp_drops`] sums the kernel's count over this process's own sockets (found
 //! by the inodes of `/proc/self/fd`), and telemetry reports it as the stream
-//! [`KERNEL_STREAM`], so that every packet sent to the bridge lands in exactly one counter:
-//! the kernel's, or a stream's received / malformed / refused.
+//! [`KERNEL_STREAM`].
+//!
+//! One loss stays uncounted: liblcm's `udpm://` provider drains the socket into buffers of
+//! its own and, when the bus thread falls behind, discards buffered packets without telling
+//! its caller. In a flood of 30,000 small packets sent as fast as one Python process can,
+//! 3,899 reached the handlers, the kernel dropped 127 and liblcm discarded the rest.
 
 use std::collections::HashSet;
 
