@@ -259,6 +259,8 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
         refused = ?summary.refused,
         queue_dropped = summary.dropped,
         kernel_dropped = summary.kernel_dropped,
+        bad_packets = summary.bus_bad_packets,
+        lost_messages = summary.bus_lost_messages,
         "bridge stopped"
     );
     Ok(ExitCode::SUCCESS)

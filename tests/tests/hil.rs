@@ -317,6 +317,122 @@ fn a_frame_claiming_a_wrong_mount_is_refused_and_the_robot_stops() {
     );
 }
 
+/// `[a, b, ...]` after `key=` in a log line.
+fn logged_array(line: &str, key: &str) -> Vec<u64> {
+    let rest = line
+        .split(&format!(" {key}=["))
+        .nth(1)
+        .unwrap_or_else(|| panic!("no {key} in {line}"));
+    let inner = rest.split(']').next().unwrap();
+    inner
+        .split(',')
+        .map(|v| v.trim().parse().unwrap())
+        .collect()
+}
+
+fn logged_number(line: &str, key: &str) -> u64 {
+    let rest = line
+        .split(&format!(" {key}="))
+        .nth(1)
+        .unwrap_or_else(|| panic!("no {key} in {line}"));
+    rest.split_whitespace().next().unwrap().parse().unwrap()
+}
+
+/// A flood of operator packets from another process (STOPs, unsigned STARTs and garbage
+/// payloads, as fast as Python's liblcm sends them): each is received, refused or malformed
+/// by its handler, or dropped by the kernel on the bridge's socket; none vanishes uncounted.
+/// (The kernel's count can also hold some of the bridge's own commands and telemetry, which
+/// loop back to its socket, so the sum may exceed what was sent, by no more than those.)
+#[test]
+fn a_flood_lands_in_a_counter_every_packet() {
+    use semgeonav_bridge::msgs::{LcmMessage, OperatorCommand};
+    const OPERATOR: usize = 5;
+    let rig = Rig::new("flood", 18, "");
+    let url = std::fs::read_to_string(&rig.config)
+        .unwrap()
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("url = ")
+                .map(|u| u.trim_matches('"').to_owned())
+        })
+        .unwrap();
+    let mut bridge = Kill(rig.bridge());
+    std::thread::sleep(Duration::from_secs(2));
+    let hex = |b: Vec<u8>| b.iter().map(|x| format!("{x:02x}")).collect::<String>();
+    let stop = hex(OperatorCommand {
+        command: OperatorCommand::STOP,
+        source: "flood".into(),
+        ..Default::default()
+    }
+    .encode()
+    .unwrap());
+    let start = hex(OperatorCommand {
+        utime: semgeonav_bridge::clock::utime_now(),
+        command: OperatorCommand::START,
+        source: "flood".into(),
+        ..Default::default()
+    }
+    .encode()
+    .unwrap());
+    let per_kind = 10_000;
+    let script = format!(
+        r#"
+import lcm
+lc = lcm.LCM("{url}")
+packets = [bytes.fromhex("{stop}"), bytes.fromhex("{start}"), b"garbage, not a message"]
+for i in range({per_kind}):
+    for p in packets:
+        lc.publish("SEMGEONAV_OPERATOR", p)
+"#
+    );
+    let python = std::env::var_os("SEMGEONAV_PYTHON").map_or_else(
+        || {
+            PathBuf::from(std::env::var_os("HOME").unwrap())
+                .join(".cache/semgeonav/venv/bin/python")
+        },
+        PathBuf::from,
+    );
+    let out = Command::new(&python)
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let sent = 3 * per_kind as u64;
+    std::thread::sleep(Duration::from_secs(2));
+    let status = terminate(&mut bridge.0).expect("bridge did not exit on SIGTERM");
+    let logs = rig.logs();
+    assert!(status.success(), "{status:?}\n{logs}");
+    let line = logs
+        .lines()
+        .find(|l| l.contains("bridge stopped"))
+        .unwrap_or_else(|| panic!("no summary\n{logs}"));
+    let (received, malformed, refused) = (
+        logged_array(line, "received")[OPERATOR],
+        logged_array(line, "malformed")[OPERATOR],
+        logged_array(line, "refused")[OPERATOR],
+    );
+    let kernel = logged_number(line, "kernel_dropped");
+    let commands = logged_number(line, "commands");
+    eprintln!(
+        "sent {sent}: received {received}, refused {refused}, malformed {malformed}, dropped by \
+         the kernel {kernel}"
+    );
+    let handled = received + refused + malformed;
+    assert!(handled <= sent, "{line}");
+    assert!(
+        handled + kernel >= sent,
+        "{} packets counted nowhere: {line}",
+        sent - handled - kernel
+    );
+    assert!(handled + kernel <= sent + commands + 1000, "{line}");
+    assert!(received > 0 && refused > 0 && malformed > 0, "{line}");
+}
+
 #[test]
 fn stop_follows_a_stalled_depth_stream_and_sigterm_sends_an_explicit_stop() {
     let rig = Rig::new("depth", 1, "");

@@ -638,8 +638,11 @@ impl Geometric {
             s.refused[i] = c.refused.load(Ordering::Relaxed);
             s.dropped += c.dropped.load(Ordering::Relaxed);
         }
+        let bus = self.publisher.stats();
         s.kernel_dropped =
             crate::transport::kernel_drops::udp_drops().unwrap_or(self.kernel_drops.0);
+        s.bus_bad_packets = bus.bad_packets.load(Ordering::Relaxed);
+        s.bus_lost_messages = bus.lost_messages.load(Ordering::Relaxed);
         s
     }
 }

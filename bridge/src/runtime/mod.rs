@@ -136,6 +136,10 @@ pub struct RunSummary {
     /// Datagrams the kernel dropped on this process's sockets (a full receive buffer), as of
     /// the last telemetry message.
     pub kernel_dropped: u64,
+    /// Datagrams the bus read that were not LCM packets.
+    pub bus_bad_packets: u64,
+    /// Fragmented messages the bus gave up before all their fragments arrived.
+    pub bus_lost_messages: u64,
     /// Semantic cycles.
     pub semantic_cycles: u64,
     /// Mean semantic cycle, milliseconds.

@@ -2,6 +2,7 @@
 //! candidates with their cost terms, the command, pose, goal, stream statistics, latency and
 //! the recent events), for the operator console and the logs.
 
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use semgeonav_core::control::Command;
@@ -36,6 +37,7 @@ impl Geometric {
     pub(super) fn telemetry(&mut self, now: Instant) -> msgs::Telemetry {
         self.telemetry_seq += 1;
         let kernel_dropped = self.kernel_drops(now);
+        let bus = self.publisher.stats();
         let risk = &self.last.risk;
         let ttc_applies = self.cfg.planner.mode.uses_ttc();
         let state = if self.reasons & (reason::ESTOP | reason::SERIAL_ESTOP) != 0 {
@@ -131,7 +133,8 @@ impl Geometric {
                 .chain(std::iter::once(msgs::StreamStat {
                     name: KERNEL_STREAM.to_owned(),
                     age_s: -1.0,
-                    dropped: kernel_dropped as i64,
+                    malformed: bus.bad_packets.load(Ordering::Relaxed) as i64,
+                    dropped: (kernel_dropped + bus.lost_messages.load(Ordering::Relaxed)) as i64,
                     ..msgs::StreamStat::default()
                 }))
                 .collect(),

@@ -7,10 +7,9 @@
 //! by the inodes of `/proc/self/fd`), and telemetry reports it as the stream
 //! [`KERNEL_STREAM`].
 //!
-//! One loss stays uncounted: liblcm's `udpm://` provider drains the socket into buffers of
-//! its own and, when the bus thread falls behind, discards buffered packets without telling
-//! its caller. In a flood of 30,000 small packets sent as fast as one Python process can,
-//! 3,899 reached the handlers, the kernel dropped 127 and liblcm discarded the rest.
+//! The same stream carries what the bus's own `udpm://` reader ([`super::udpm`]) could not
+//! hand on: datagrams that are not LCM packets (`malformed`) and fragmented messages given up
+//! (added to `dropped`).
 
 use std::collections::HashSet;
 

@@ -1,4 +1,6 @@
-//! LCM through liblcm (the `lcm` crate).
+//! LCM: publishing through liblcm (the `lcm` crate); receiving through liblcm for `memq://`,
+//! and through this crate's own reader of the wire protocol for `udpm://`
+//! ([`super::udpm`]), so that no packet is discarded uncounted.
 
 use std::io::{Read, Write};
 
@@ -65,6 +67,8 @@ pub unsafe fn set_provider_url(url: &str) {
 
 /// How long the bus thread waits in liblcm before it looks at the outgoing queue again.
 const POLL: Duration = Duration::from_millis(1);
+/// How long the `udpm://` reader waits for a datagram before it looks at the stop flag.
+const UDPM_POLL: Duration = Duration::from_millis(20);
 
 /// Transport failures.
 #[derive(Debug, Error)]
@@ -100,6 +104,9 @@ pub enum TransportError {
     /// The bus thread ended while starting.
     #[error("the LCM bus thread exited during start")]
     ThreadExited,
+    /// The `udpm://` receive socket could not be opened.
+    #[error(transparent)]
+    Udpm(#[from] super::udpm::UdpmError),
 }
 
 /// Called in the bus thread for every packet on a subscribed channel, with the payload
@@ -134,8 +141,12 @@ pub struct BusStats {
     pub published: AtomicU64,
     /// Publications liblcm refused.
     pub publish_errors: AtomicU64,
-    /// liblcm receive errors.
+    /// Receive errors.
     pub receive_errors: AtomicU64,
+    /// `udpm://`: datagrams that are not LCM packets.
+    pub bad_packets: AtomicU64,
+    /// `udpm://`: fragmented messages given up before all their fragments arrived.
+    pub lost_messages: AtomicU64,
 }
 
 /// A publication: channel and payload.
@@ -176,6 +187,11 @@ impl Publisher {
             stats: Arc::default(),
         };
         (publisher, rx)
+    }
+
+    /// The counters of the bus this publisher belongs to.
+    pub fn stats(&self) -> Arc<BusStats> {
+        Arc::clone(&self.stats)
     }
 
     /// Publishes `bytes` (fingerprint + body) on `channel`.
@@ -266,6 +282,18 @@ impl LcmBus {
             std::thread::Builder::new()
                 .name("lcm-bus".into())
                 .spawn(move || {
+                    if thread_url.starts_with("udpm://") {
+                        let socket = match super::udpm::open(&thread_url, UDPM_POLL) {
+                            Ok(s) => s,
+                            Err(e) => {
+                                let _ = ready_tx.send(Err(TransportError::Udpm(e)));
+                                return;
+                            }
+                        };
+                        let _ = ready_tx.send(Ok(()));
+                        udpm_loop(&socket, subscriptions, &stop, &stats);
+                        return;
+                    }
                     let mut lcm = match lcm::Lcm::new() {
                         Ok(l) => l,
                         Err(source) => {
@@ -336,6 +364,51 @@ impl LcmBus {
 impl Drop for LcmBus {
     fn drop(&mut self) {
         self.stop_thread();
+    }
+}
+
+/// The `udpm://` bus thread: reads datagrams, reassembles fragments, hands each message on a
+/// subscribed channel to its handler and counts what is not an LCM packet. (With `udpm://`
+/// every [`Publisher`] publishes from its own thread: nothing is queued to this one.)
+fn udpm_loop(
+    socket: &std::net::UdpSocket,
+    subscriptions: Vec<Subscription>,
+    stop: &AtomicBool,
+    stats: &BusStats,
+) {
+    use super::udpm::{Outcome, Reassembler};
+    let mut handlers: std::collections::HashMap<String, Handler> = subscriptions
+        .into_iter()
+        .map(|s| (s.channel, s.handler))
+        .collect();
+    let mut reassembler = Reassembler::default();
+    // The largest UDP datagram.
+    let mut buf = vec![0u8; 65_536];
+    while !stop.load(Ordering::SeqCst) {
+        match socket.recv_from(&mut buf) {
+            Ok((n, from)) => match reassembler.push(from, &buf[..n], &stats.lost_messages) {
+                Outcome::Message(channel, payload) => {
+                    if let Some(h) = handlers.get_mut(channel.as_ref()) {
+                        h(&payload, Instant::now());
+                    }
+                }
+                Outcome::Pending => {}
+                Outcome::Bad => {
+                    stats.bad_packets.fetch_add(1, Ordering::Relaxed);
+                }
+            },
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::Interrupted
+                ) => {}
+            Err(_) => {
+                stats.receive_errors.fetch_add(1, Ordering::Relaxed);
+                std::thread::sleep(UDPM_POLL);
+            }
+        }
     }
 }
 

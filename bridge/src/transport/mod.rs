@@ -6,3 +6,4 @@ pub mod go2;
 pub mod kernel_drops;
 pub mod lcm;
 pub mod route;
+pub mod udpm;
