@@ -615,3 +615,80 @@ print(g.encode().hex())
     assert!(verifier.verify(goal_ch, &tampered, &t_msg, now).is_err());
     verifier.verify(goal_ch, &g, &g_msg, now).unwrap();
 }
+
+/// The bus's own `udpm://` reader (`transport::udpm`) against liblcm as the sender: Python's
+/// `lcm` publishes a small message and a 300 kB one (which liblcm sends as LC03 fragments),
+/// and the bus hands both to their handlers byte for byte.
+#[test]
+fn our_udpm_reader_receives_what_liblcm_sends_whole_and_fragmented() {
+    use semgeonav_bridge::transport::lcm::{
+        LIBLCM_DEFAULT_URL, LcmBus, Subscription, effective_url,
+    };
+    use std::sync::mpsc;
+    let url = effective_url().unwrap_or_else(|| LIBLCM_DEFAULT_URL.to_owned());
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    let prefix = format!("SGNUDPM_{}_{}", std::process::id(), nanos % 1_000_000);
+    let (small_ch, big_ch) = (format!("{prefix}_SMALL"), format!("{prefix}_BIG"));
+    let (tx, rx) = mpsc::channel::<(String, Vec<u8>)>();
+    let subs = [small_ch.clone(), big_ch.clone()]
+        .into_iter()
+        .map(|ch| {
+            let tx = tx.clone();
+            let name = ch.clone();
+            Subscription::new(ch, move |b: &[u8], _| {
+                let _ = tx.send((name.clone(), b.to_vec()));
+            })
+        })
+        .collect();
+    let bus = LcmBus::start(None, subs).unwrap();
+    let script = format!(
+        r#"
+import lcm
+lc = lcm.LCM("{url}")
+big = bytes((i * 7 + i // 251) % 256 for i in range(300000))
+lc.publish("{small_ch}", b"\x01\x02small")
+lc.publish("{big_ch}", big)
+"#
+    );
+    let out = Command::new(common::python_interpreter())
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut got = BTreeMap::new();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while got.len() < 2 && Instant::now() < deadline {
+        if let Ok((ch, bytes)) = rx.recv_timeout(Duration::from_millis(100)) {
+            got.insert(ch, bytes);
+        }
+    }
+    let stats = bus.stats();
+    bus.shutdown();
+    assert_eq!(
+        got.get(&small_ch).map(Vec::as_slice),
+        Some(&b"\x01\x02small"[..])
+    );
+    let big: Vec<u8> = (0..300_000usize)
+        .map(|i| ((i * 7 + i / 251) % 256) as u8)
+        .collect();
+    assert_eq!(
+        got.get(&big_ch).map(Vec::len),
+        Some(big.len()),
+        "the fragmented message"
+    );
+    assert!(got[&big_ch] == big, "reassembled byte for byte");
+    assert_eq!(
+        stats
+            .lost_messages
+            .load(std::sync::atomic::Ordering::Relaxed),
+        0
+    );
+}
