@@ -20,6 +20,7 @@
 //! - [`logging`]: the binaries' log set-up (no colour codes unless stderr is a terminal).
 //! - [`signals`]: the SIGINT / SIGTERM shutdown flag.
 //! - [`notify`]: systemd readiness and watchdog notifications.
+//! - [`route`]: routes for topological navigation (numbered node images, `route.toml`).
 //! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
 //!
 //! Data flow: depth / RGB / odometry / goal / operator packets -> bus thread (size check,
@@ -43,6 +44,7 @@ pub mod notify;
 pub mod plan;
 pub mod png_io;
 pub mod record;
+pub mod route;
 pub mod runtime;
 pub mod safety;
 pub mod signals;
