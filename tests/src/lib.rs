@@ -18,6 +18,7 @@
 //! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
 //! - [`candidates`]: the goal-knowing oracle candidate source.
 //! - [`datagen`]: expert trajectories in randomized worlds for training.
+//! - [`route_rec`]: routes (node images for topological navigation) recorded by the expert.
 //! - [`episode`]: one episode's stepping and end conditions (goal, time limit, collision).
 //! - [`eval`]: closed-loop episodes, batch evaluation, the paper's tables.
 //! - [`plot`]: top-down PNG maps of trials.
@@ -35,6 +36,7 @@ pub mod network;
 pub mod plot;
 pub mod render;
 pub mod robot;
+pub mod route_rec;
 pub mod scenario;
 pub mod sim;
 pub mod world;

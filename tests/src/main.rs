@@ -4,6 +4,7 @@
 //! - `eval`: closed-loop evaluation of the planner modes in the paper's scenarios.
 //! - `datagen`: expert trajectories for training, in the visualnav-transformer format.
 //! - `infer`, `bench-model`: the semantic module (ONNX graphs on tract) on its own.
+//! - `route`: records a route (topological-map node images) in simulation.
 //! - `sim`: the main job (the bridge's runtime driving the simulated robot in this process).
 //! - `sim-robot`, `mock-go2`: the simulated robot over LCM and the mocked Go2 over DDS, as
 //!   their own processes for the hardware-in-the-loop tests.
@@ -12,6 +13,7 @@ mod cli_args;
 mod datagen_cli;
 mod eval_cli;
 mod model_cli;
+mod route_cli;
 mod sim_cli;
 
 use std::process::ExitCode;
@@ -39,6 +41,8 @@ enum Command {
     Infer(model_cli::InferArgs),
     /// Per-stage latency of a model directory.
     BenchModel(model_cli::BenchArgs),
+    /// Record a route (numbered node images) from a scenario's start to its goal.
+    Route(route_cli::RouteArgs),
     /// The main job: the bridge's runtime drives the simulated robot (in-process LCM).
     Sim(sim_cli::SimArgs),
     /// Serve the simulated robot and cameras over LCM (hardware-in-the-loop tests).
@@ -63,6 +67,7 @@ fn main() -> ExitCode {
         Command::Datagen(args) => done(datagen_cli::run(&args)),
         Command::Infer(args) => done(model_cli::infer(&args)),
         Command::BenchModel(args) => done(model_cli::bench(&args)),
+        Command::Route(args) => done(route_cli::run(&args)),
         Command::Sim(args) => sim_cli::sim_main(args),
         Command::SimRobot(args) => sim_cli::sim_robot(args),
         Command::MockGo2(args) => sim_cli::mock_go2(args),

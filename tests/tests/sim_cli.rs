@@ -222,3 +222,50 @@ fn the_bridge_refuses_an_lcm_group_routed_to_the_lan_unless_allowed() {
     assert!(!stderr.contains("routed"), "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `semgeonav-hil route` records a route that loads as one (and whose last node is at the
+/// goal), with and without the obstacles; a bad spacing is refused in one line.
+#[test]
+fn route_records_a_loadable_route_to_the_goal() {
+    use semgeonav_bridge::route::Route;
+    let dir = std::env::temp_dir().join(format!("semgeonav-route-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    for (name, extra) in [("clear", None), ("obstacles", Some("--with-obstacles"))] {
+        let out_dir = dir.join(name);
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"));
+        cmd.args(["route", "--scenario", "single", "--seed", "1001", "--out"])
+            .arg(&out_dir);
+        if let Some(flag) = extra {
+            cmd.arg(flag);
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let route = Route::load(&out_dir, semgeonav_bridge::convert::SIZE_LIMIT).unwrap();
+        assert_eq!(v["nodes"].as_u64(), Some(route.nodes.len() as u64));
+        assert_eq!(route.meta.poses.len(), route.nodes.len());
+        let goal = (
+            v["goal"][0].as_f64().unwrap(),
+            v["goal"][1].as_f64().unwrap(),
+        );
+        let last = route.meta.poses.last().unwrap();
+        let d = ((last[0] - goal.0).powi(2) + (last[1] - goal.1).powi(2)).sqrt();
+        assert!(d < 0.3, "{name}: last node {d:.2} m from the goal");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
+        .args(["route", "--spacing-m", "0", "--out"])
+        .arg(dir.join("bad"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("--spacing-m"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
