@@ -14,6 +14,8 @@
 //!   source (eq. 1-4 per cycle).
 //! - [`preprocess`]: RGB -> model input (crop, resize, ImageNet normalization) and the
 //!   context queue.
+//! - [`topomap`]: localization on a route of node images (window, closest node, subgoal,
+//!   destination reached), as NoMaD deploys it.
 
 pub mod model_config;
 pub mod preprocess;
@@ -21,6 +23,7 @@ pub mod runtime;
 pub mod sampler;
 pub mod schedule;
 pub mod source;
+pub mod topomap;
 
 use thiserror::Error;
 

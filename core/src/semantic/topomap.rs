@@ -1,0 +1,261 @@
+//! Localization on a route (a topological map of node images) for NoMaD-style navigation,
+//! as visualnav-transformer deploys it (`deployment/src/navigate.py`): the robot keeps the
+//! node it is closest to; each cycle the distance head scores the observation against the
+//! nodes of a window around it, the best-scoring node becomes the closest, and the candidates
+//! are conditioned on that node, or on the next one once the closest is within the close
+//! threshold. The destination is reached when it is the closest node and within the
+//! threshold (upstream stops on the first condition alone; the threshold keeps the robot from
+//! declaring arrival while the destination is merely the best of a far window).
+//!
+//! The window is `[closest - radius, min(closest + radius + 1, destination)]`, both ends
+//! included, as upstream builds it; `radius` and `close_threshold` are in the model's distance
+//! units (its temporal-distance head: frames of the training data), defaults 4 and 3 as
+//! upstream. Nodes past the destination are never looked at.
+
+use std::ops::RangeInclusive;
+
+use crate::error::ConfigError;
+use serde::{Deserialize, Serialize};
+
+/// Route-following settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TopoConfig {
+    /// Nodes on each side of the closest that the distance head scores.
+    pub radius: usize,
+    /// A node within this predicted distance counts as reached: the next one becomes the
+    /// subgoal (and at the destination, the goal is reached).
+    pub close_threshold: f64,
+}
+
+impl Default for TopoConfig {
+    fn default() -> Self {
+        Self {
+            radius: 4,
+            close_threshold: 3.0,
+        }
+    }
+}
+
+impl TopoConfig {
+    /// Checks the values; `prefix` names the section in errors.
+    pub fn validate(&self, prefix: &str) -> Result<(), ConfigError> {
+        if !(1..=32).contains(&self.radius) {
+            return Err(ConfigError {
+                key: format!("{prefix}.radius"),
+                message: format!("must be within 1 and 32 nodes, got {}", self.radius),
+            });
+        }
+        if !(self.close_threshold.is_finite() && self.close_threshold > 0.0) {
+            return Err(ConfigError {
+                key: format!("{prefix}.close_threshold"),
+                message: format!("must be positive, got {}", self.close_threshold),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What one localization step decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TopoStep {
+    /// The node the robot is closest to now.
+    pub closest: usize,
+    /// The node the candidates head for.
+    pub subgoal: usize,
+    /// The predicted distance to the closest node.
+    pub distance: f64,
+    /// The destination is the closest node and within the threshold.
+    pub reached: bool,
+}
+
+/// Where the robot is on a route.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopoNav {
+    cfg: TopoConfig,
+    closest: usize,
+    destination: usize,
+}
+
+/// A route position that cannot be set up or updated.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TopoError {
+    /// The destination is not a node of the route.
+    #[error("destination node {destination} is not on a route of {nodes} nodes")]
+    Destination {
+        /// The destination.
+        destination: usize,
+        /// Nodes on the route.
+        nodes: usize,
+    },
+    /// Distances for another number of nodes than the window has.
+    #[error("{got} distances for a window of {window} nodes")]
+    Window {
+        /// Distances given.
+        got: usize,
+        /// Nodes in the window.
+        window: usize,
+    },
+    /// A distance that is not a number.
+    #[error("the distance to node {node} is not finite")]
+    NotFinite {
+        /// The node.
+        node: usize,
+    },
+}
+
+impl TopoNav {
+    /// On a route of `nodes` nodes, heading for `destination`, starting at node 0.
+    pub fn new(cfg: TopoConfig, nodes: usize, destination: usize) -> Result<Self, TopoError> {
+        if destination >= nodes {
+            return Err(TopoError::Destination { destination, nodes });
+        }
+        Ok(Self {
+            cfg,
+            closest: 0,
+            destination,
+        })
+    }
+
+    /// The closest node so far.
+    pub fn closest(&self) -> usize {
+        self.closest
+    }
+
+    /// The destination node.
+    pub fn destination(&self) -> usize {
+        self.destination
+    }
+
+    /// The nodes the distance head scores this cycle.
+    pub fn window(&self) -> RangeInclusive<usize> {
+        let start = self.closest.saturating_sub(self.cfg.radius);
+        let end = (self.closest + self.cfg.radius + 1).min(self.destination);
+        start..=end.max(start)
+    }
+
+    /// One cycle: `distances` are the distance head's outputs for the nodes of
+    /// [`Self::window`], in order. Ties go to the earlier node.
+    pub fn update(&mut self, distances: &[f64]) -> Result<TopoStep, TopoError> {
+        let window = self.window();
+        let start = *window.start();
+        let len = window.count();
+        if distances.len() != len {
+            return Err(TopoError::Window {
+                got: distances.len(),
+                window: len,
+            });
+        }
+        if let Some(i) = distances.iter().position(|d| !d.is_finite()) {
+            return Err(TopoError::NotFinite { node: start + i });
+        }
+        let mut best = 0;
+        for (i, d) in distances.iter().enumerate() {
+            if *d < distances[best] {
+                best = i;
+            }
+        }
+        let distance = distances[best];
+        self.closest = start + best;
+        let close = distance < self.cfg.close_threshold;
+        let subgoal = start + (best + usize::from(close)).min(len - 1);
+        Ok(TopoStep {
+            closest: self.closest,
+            subgoal,
+            distance,
+            reached: self.closest == self.destination && close,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn nav(nodes: usize, destination: usize) -> TopoNav {
+        TopoNav::new(TopoConfig::default(), nodes, destination).unwrap()
+    }
+
+    #[test]
+    fn the_window_is_upstreams_and_stops_at_the_destination() {
+        let mut n = nav(20, 19);
+        // closest 0, radius 4: [max(0 - 4, 0), min(0 + 4 + 1, 19)] = [0, 5].
+        assert_eq!(n.window(), 0..=5);
+        n.closest = 10;
+        assert_eq!(n.window(), 6..=15);
+        n.closest = 17;
+        assert_eq!(n.window(), 13..=19);
+        let mut short = nav(3, 2);
+        assert_eq!(short.window(), 0..=2);
+        short.closest = 2;
+        assert_eq!(short.window(), 0..=2);
+        let one = nav(1, 0);
+        assert_eq!(one.window(), 0..=0);
+    }
+
+    #[test]
+    fn localization_moves_to_the_best_node_and_heads_for_the_next_when_close() {
+        let mut n = nav(20, 19);
+        // Window [0, 5]; node 2 scores best, 4.5 >= 3: the subgoal is node 2 itself.
+        let s = n.update(&[9.0, 6.0, 4.5, 5.0, 8.0, 12.0]).unwrap();
+        assert_eq!((s.closest, s.subgoal, s.reached), (2, 2, false));
+        assert_eq!(s.distance, 4.5);
+        // Window [0, 7]; node 3 at 1.5 < 3: the subgoal is node 4.
+        assert_eq!(n.window(), 0..=7);
+        let s = n
+            .update(&[9.0, 8.0, 5.0, 1.5, 2.0, 6.0, 9.0, 12.0])
+            .unwrap();
+        assert_eq!((s.closest, s.subgoal), (3, 4));
+        // Ties go to the earlier node.
+        assert_eq!(n.window(), 0..=8);
+        let s = n.update(&[9.0; 9]).unwrap();
+        assert_eq!(s.closest, 0);
+    }
+
+    #[test]
+    fn the_destination_is_reached_only_when_closest_and_close() {
+        let mut n = nav(6, 5);
+        n.closest = 4;
+        assert_eq!(n.window(), 0..=5);
+        // Node 5 is the best, but 3.5 >= 3: not yet; the subgoal stays the destination.
+        let s = n.update(&[9.0, 9.0, 9.0, 8.0, 4.0, 3.5]).unwrap();
+        assert_eq!((s.closest, s.subgoal, s.reached), (5, 5, false));
+        // Now closest 5: window [max(5 - 4, 0), min(5 + 4 + 1, 5)] = [1, 5].
+        assert_eq!(n.window(), 1..=5);
+        let s = n.update(&[9.0, 9.0, 8.0, 4.0, 0.8]).unwrap();
+        assert_eq!((s.closest, s.subgoal, s.reached), (5, 5, true));
+        // A destination before the route's end: later nodes are never scored.
+        let mut mid = nav(20, 6);
+        mid.closest = 5;
+        assert_eq!(mid.window(), 1..=6);
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        assert_eq!(
+            TopoNav::new(TopoConfig::default(), 3, 3),
+            Err(TopoError::Destination {
+                destination: 3,
+                nodes: 3
+            })
+        );
+        let mut n = nav(10, 9);
+        assert_eq!(
+            n.update(&[1.0]),
+            Err(TopoError::Window { got: 1, window: 6 })
+        );
+        assert_eq!(
+            n.update(&[1.0, 2.0, f64::NAN, 1.0, 1.0, 1.0]),
+            Err(TopoError::NotFinite { node: 2 })
+        );
+        assert!(TopoConfig::default().validate("semantic.route").is_ok());
+        let bad = TopoConfig {
+            radius: 0,
+            ..TopoConfig::default()
+        };
+        assert_eq!(
+            bad.validate("semantic.route").unwrap_err().key,
+            "semantic.route.radius"
+        );
+    }
+}
