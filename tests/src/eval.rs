@@ -113,7 +113,9 @@ pub fn run_episode(
     let mut planner = Planner::new(planner_config.clone())?;
     let mut episode = Episode::new(world, cfg);
     source.reset(seed);
-    let goal_image = source.needs_rgb().then(|| renderer.rgb(world, &world.goal));
+    let goal_image = source
+        .needs_goal_image()
+        .then(|| renderer.rgb(world, &world.goal));
     let frame_dt = 1.0 / cfg.camera_hz;
     let semantic_dt = 1.0 / cfg.semantic_hz;
     let mut next_semantic = 0.0;

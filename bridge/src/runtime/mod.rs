@@ -229,7 +229,7 @@ impl Runtime {
         clock: &Arc<dyn Clock>,
         epoch: Instant,
     ) -> Result<Loops, RuntimeError> {
-        let needs_goal = source.needs_rgb();
+        let needs_goal = source.needs_goal_image();
         let link = link::open(cfg, &publisher, shared, tx, clock)?;
         let geometric = Geometric::new(
             cfg,

@@ -125,7 +125,7 @@ impl SemanticLoop {
             let pose = (*lock(&self.shared.pose))?;
             (None, pose, now)
         };
-        if needs_rgb {
+        if self.source.needs_goal_image() {
             let goal = lock(&self.shared.goal).clone()?;
             if self.goal_id != Some(goal.id) {
                 self.source.reset(self.seed ^ goal.id as u64);

@@ -11,6 +11,11 @@
 //! RGB frame and the goal image, keeps the context queue, computes the context c_t, runs the
 //! distance head and samples N candidates with seeded noise. Loading a model directory from
 //! disk is the caller's business (the bridge's `model_dir`).
+//!
+//! [`RouteSource`] is the same policy following a route of node images instead of one goal
+//! image ([`super::topomap`]): each cycle it scores the observation against the nodes of the
+//! window around the closest node with the distance head, conditions the candidates on the
+//! subgoal, and reports the destination reached ([`CandidateSource::goal_reached`]).
 
 use thiserror::Error;
 
@@ -18,6 +23,7 @@ use super::SemanticError;
 use super::preprocess::{ContextQueue, preprocess};
 use super::runtime::NomadModel;
 use super::sampler::SeededNoise;
+use super::topomap::{TopoConfig, TopoError, TopoNav, TopoStep};
 use crate::geometry::Pose2;
 use crate::image::RgbImage;
 use crate::planner::Trajectory;
@@ -53,6 +59,9 @@ pub enum SourceError {
     /// The source's noise settings are not usable.
     #[error("invalid noise settings")]
     Noise(#[from] rand_distr::NormalError),
+    /// The route cannot be followed (a destination off the route, a bad distance).
+    #[error(transparent)]
+    Route(#[from] TopoError),
 }
 
 /// A semantic module in the loop.
@@ -69,6 +78,14 @@ pub trait CandidateSource {
     /// predicts one.
     fn goal_distance(&self) -> Option<f64> {
         None
+    }
+    /// Whether observations must carry a goal image (a route source carries its goals).
+    fn needs_goal_image(&self) -> bool {
+        self.needs_rgb()
+    }
+    /// Whether the source declared its destination reached at the last proposal.
+    fn goal_reached(&self) -> bool {
+        false
     }
 }
 
@@ -167,5 +184,124 @@ impl CandidateSource for ModelSource {
 
     fn goal_distance(&self) -> Option<f64> {
         self.distance
+    }
+}
+
+/// The learned policy following a route: NoMaD's topological navigation
+/// ([`super::topomap`]) over preprocessed node images.
+pub struct RouteSource {
+    model: NomadModel,
+    queue: ContextQueue,
+    nodes: Vec<Vec<f32>>,
+    cfg: TopoConfig,
+    destination: usize,
+    nav: TopoNav,
+    noise: SeededNoise,
+    last: Option<TopoStep>,
+}
+
+impl std::fmt::Debug for RouteSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RouteSource")
+            .field("nodes", &self.nodes.len())
+            .field("destination", &self.destination)
+            .field("last", &self.last)
+            .finish_non_exhaustive()
+    }
+}
+
+impl RouteSource {
+    /// `model` following the route `nodes` (node 0 first) to `destination` (`None`: the last
+    /// node).
+    pub fn new(
+        model: NomadModel,
+        nodes: &[RgbImage],
+        destination: Option<usize>,
+        cfg: TopoConfig,
+    ) -> Result<Self, SourceError> {
+        let destination = destination.unwrap_or(nodes.len().saturating_sub(1));
+        let nav = TopoNav::new(cfg.clone(), nodes.len(), destination)?;
+        let inputs = nodes
+            .iter()
+            .map(|n| model_input(&model, n))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mc = model.config();
+        let queue = ContextQueue::new(mc.context_size, mc.context_spacing);
+        Ok(Self {
+            model,
+            queue,
+            nodes: inputs,
+            cfg,
+            destination,
+            nav,
+            noise: SeededNoise::new(0),
+            last: None,
+        })
+    }
+
+    /// What the last cycle decided: closest node, subgoal, distance, reached.
+    pub fn step(&self) -> Option<TopoStep> {
+        self.last
+    }
+}
+
+impl CandidateSource for RouteSource {
+    fn name(&self) -> &str {
+        "route"
+    }
+
+    fn needs_rgb(&self) -> bool {
+        true
+    }
+
+    fn needs_goal_image(&self) -> bool {
+        false
+    }
+
+    fn reset(&mut self, seed: u64) {
+        self.queue.clear();
+        self.last = None;
+        self.noise = SeededNoise::new(seed ^ 0x0072_0a7e);
+        // The destination was checked in `new`.
+        if let Ok(nav) = TopoNav::new(self.cfg.clone(), self.nodes.len(), self.destination) {
+            self.nav = nav;
+        }
+    }
+
+    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
+        let rgb = obs.rgb.ok_or(SourceError::MissingInput {
+            source_name: "route",
+            input: "RGB frames",
+        })?;
+        let frame = model_input(&self.model, rgb)?;
+        while !self.queue.is_full() {
+            self.queue.push(frame.clone());
+        }
+        self.queue.push(frame);
+        let stacked = self
+            .queue
+            .stacked()
+            .ok_or_else(|| SemanticError::Shape("context queue not full".into()))?;
+        let window = self.nav.window();
+        let start = *window.start();
+        let mut contexts = Vec::new();
+        let mut distances = Vec::new();
+        for i in window {
+            let ctx = self.model.context(&stacked, &self.nodes[i])?;
+            distances.push(f64::from(self.model.distance(&ctx)?));
+            contexts.push(ctx);
+        }
+        let step = self.nav.update(&distances)?;
+        self.last = Some(step);
+        let ctx = &contexts[step.subgoal - start];
+        Ok(self.model.candidates(ctx, &mut self.noise)?)
+    }
+
+    fn goal_distance(&self) -> Option<f64> {
+        self.last.map(|s| s.distance)
+    }
+
+    fn goal_reached(&self) -> bool {
+        self.last.is_some_and(|s| s.reached)
     }
 }

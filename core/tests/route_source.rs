@@ -1,0 +1,121 @@
+//! The route source on the tiny fixture models (random weights, both layouts): each cycle
+//! scores the window's nodes with the distance head, localizes to the best one and samples
+//! candidates conditioned on the subgoal. Checked against the same model's context and
+//! distance computed here node by node.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::PathBuf;
+
+use semgeonav_core::geometry::Pose2;
+use semgeonav_core::image::RgbImage;
+use semgeonav_core::semantic::SemanticError;
+use semgeonav_core::semantic::preprocess::ContextQueue;
+use semgeonav_core::semantic::runtime::NomadModel;
+use semgeonav_core::semantic::source::{
+    CandidateSource, Observation, RouteSource, SourceError, model_input,
+};
+use semgeonav_core::semantic::topomap::{TopoConfig, TopoError};
+
+fn load(layout: &str) -> NomadModel {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../models/fixtures/tiny")
+        .join(layout);
+    let toml = std::fs::read_to_string(dir.join("model.toml")).unwrap();
+    NomadModel::load(
+        &toml,
+        |name| {
+            std::fs::read(dir.join(name)).map_err(|e| SemanticError::Model(format!("{name}: {e}")))
+        },
+        8,
+    )
+    .unwrap()
+}
+
+/// A 4:3 image with a pattern of its own per `k`.
+fn image(k: u32) -> RgbImage {
+    let (w, h) = (32u32, 24u32);
+    RgbImage {
+        width: w,
+        height: h,
+        data: (0..w * h * 3)
+            .map(|i| ((i * (k + 3) + k * 41) % 251) as u8)
+            .collect(),
+    }
+}
+
+#[test]
+fn the_route_source_localizes_in_its_window_and_conditions_on_the_subgoal() {
+    for layout in ["nomad3", "split"] {
+        let nodes: Vec<RgbImage> = (0..12).map(image).collect();
+        let cfg = TopoConfig {
+            radius: 2,
+            close_threshold: 3.0,
+        };
+        let mut source = RouteSource::new(load(layout), &nodes, None, cfg).unwrap();
+        assert!(!source.needs_goal_image() && source.needs_rgb());
+        let mut check = load(layout);
+        let mc = check.config().clone();
+        let mut queue = ContextQueue::new(mc.context_size, mc.context_spacing);
+        let node_inputs: Vec<Vec<f32>> = nodes
+            .iter()
+            .map(|n| model_input(&check, n).unwrap())
+            .collect();
+        let mut closest = 0usize;
+        for cycle in 0..6u32 {
+            let rgb = image(100 + cycle);
+            let obs = Observation {
+                time_s: f64::from(cycle) * 0.25,
+                pose: Pose2::default(),
+                rgb: Some(&rgb),
+                goal_image: None,
+            };
+            let candidates = source.propose(&obs).unwrap();
+            assert_eq!(candidates.len(), 8, "{layout}");
+            // The same window, scored here node by node.
+            let frame = model_input(&check, &rgb).unwrap();
+            while !queue.is_full() {
+                queue.push(frame.clone());
+            }
+            queue.push(frame);
+            let stacked = queue.stacked().unwrap();
+            let start = closest.saturating_sub(2);
+            let end = (closest + 3).min(11);
+            let d: Vec<f64> = (start..=end)
+                .map(|i| {
+                    let ctx = check.context(&stacked, &node_inputs[i]).unwrap();
+                    f64::from(check.distance(&ctx).unwrap())
+                })
+                .collect();
+            let best = (0..d.len()).fold(0, |b, i| if d[i] < d[b] { i } else { b });
+            let step = source.step().unwrap();
+            closest = start + best;
+            assert_eq!(step.closest, closest, "{layout} cycle {cycle}: {d:?}");
+            assert!((step.distance - d[best]).abs() < 1e-6, "{layout}");
+            let expected_subgoal = start + (best + usize::from(d[best] < 3.0)).min(d.len() - 1);
+            assert_eq!(step.subgoal, expected_subgoal, "{layout}");
+            assert_eq!(source.goal_distance(), Some(step.distance));
+            assert_eq!(source.goal_reached(), step.reached);
+        }
+        // A new episode starts at node 0 again.
+        source.reset(7);
+        assert!(source.step().is_none());
+    }
+}
+
+#[test]
+fn a_destination_off_the_route_is_refused() {
+    let nodes: Vec<RgbImage> = (0..3).map(image).collect();
+    let e = RouteSource::new(load("split"), &nodes, Some(3), TopoConfig::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SourceError::Route(TopoError::Destination {
+                destination: 3,
+                nodes: 3
+            })
+        ),
+        "{e}"
+    );
+    let e = RouteSource::new(load("split"), &[], None, TopoConfig::default()).unwrap_err();
+    assert!(matches!(e, SourceError::Route(_)), "{e}");
+}
