@@ -121,10 +121,11 @@ pub fn run_episode(
     let mut next_semantic = 0.0;
     let mut candidates: Option<(Vec<Trajectory>, Pose2)> = None;
     let mut planner_errors = 0;
+    let mut declared = false;
     while episode.check_end().is_none() {
         let t = episode.time_s();
         let pose = episode.robot().pose();
-        if t + 1e-9 >= next_semantic {
+        if t + 1e-9 >= next_semantic && !declared {
             let rgb = source.needs_rgb().then(|| renderer.rgb(world, &pose));
             let obs = Observation {
                 time_s: t,
@@ -134,6 +135,12 @@ pub fn run_episode(
             };
             candidates = Some((source.propose(&obs)?, pose));
             next_semantic += semantic_dt;
+        }
+        // A source that declared its destination reached stops the robot, and it stays
+        // stopped: where it stopped decides the trial.
+        declared |= source.goal_reached();
+        if declared {
+            candidates = None;
         }
         let frame = renderer.depth(world, &pose, t)?;
         let command = match &candidates {
@@ -171,12 +178,21 @@ pub fn run_episode(
 }
 
 /// Where candidates come from.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum CandidateKind {
     /// [`OracleSource`].
     Oracle,
     /// The learned policy in this model directory ([`ModelSource`]).
     Model(std::path::PathBuf),
+    /// The learned policy in this model directory following a route
+    /// ([`semgeonav_core::semantic::source::RouteSource`]) recorded per trial by
+    /// [`crate::route_rec`] in the trial's world (without obstacles unless the options say
+    /// so), with these localization settings.
+    Route(
+        std::path::PathBuf,
+        crate::route_rec::RouteOptions,
+        semgeonav_core::semantic::topomap::TopoConfig,
+    ),
 }
 
 /// The summary of one method in one scenario.
@@ -261,6 +277,15 @@ pub fn run_trial(
         CandidateKind::Model(dir) => Box::new(ModelSource::new(
             semgeonav_bridge::model_dir::load_model_dir(dir, cfg.oracle.samples)?,
         )),
+        CandidateKind::Route(dir, options, topo) => {
+            let (nodes, _) = crate::route_rec::record_route(&world, seed, options, cfg)?;
+            Box::new(semgeonav_core::semantic::source::RouteSource::new(
+                semgeonav_bridge::model_dir::load_model_dir(dir, cfg.oracle.samples)?,
+                &nodes,
+                None,
+                topo.clone(),
+            )?)
+        }
     };
     run_episode(
         &world,

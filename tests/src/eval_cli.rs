@@ -4,7 +4,8 @@
 //! ```text
 //! semgeonav-hil eval (--scenario free|single|multi | --world FILE.toml)
 //!     --method full|gradient|ttc|apf|raw|all --trials N --seed S
-//!     [--candidates oracle|model [--model DIR]] [--config FILE.toml] [--goal-tolerance M]
+//!     [--candidates oracle|model [--model DIR] [--goal image|route]] [--config FILE.toml]
+//!     [--goal-tolerance M]
 //!     [--time-limit S] [--workers K] [--json] [--plot DIR]
 //! ```
 
@@ -22,6 +23,15 @@ use semgeonav_hil::plot;
 use semgeonav_hil::scenario::Scenario;
 
 use crate::cli_args::{Methods, ScenarioName, methods_parser};
+
+/// `eval --goal`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum GoalMode {
+    /// One goal image.
+    Image,
+    /// A route of node images.
+    Route,
+}
 
 /// Arguments of `eval`.
 #[derive(Debug, Args)]
@@ -47,6 +57,22 @@ pub struct EvalArgs {
     /// Model directory for --candidates model.
     #[arg(long, value_name = "DIR")]
     model: Option<PathBuf>,
+    /// What the model is given: the goal `image`, or a `route` of node images recorded per
+    /// trial in the same world without obstacles (`semgeonav-hil route`), navigated with them.
+    #[arg(long, value_enum, default_value_t = GoalMode::Image)]
+    goal: GoalMode,
+    /// `--goal route`: odometry distance between the route's nodes, metres.
+    #[arg(long, default_value_t = 0.5)]
+    route_spacing: f64,
+    /// `--goal route`: record the route with the obstacles in place.
+    #[arg(long)]
+    route_with_obstacles: bool,
+    /// `--goal route`: nodes scored on each side of the closest.
+    #[arg(long, default_value_t = 4)]
+    route_radius: usize,
+    /// `--goal route`: predicted distance under which a node counts as reached.
+    #[arg(long, default_value_t = 3.0)]
+    close_threshold: f64,
     /// Planner configuration (TOML); the mode comes from --method.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
@@ -79,9 +105,30 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 .context("--candidates model needs --model DIR (a model directory)")?;
             // Fail early with the loader's own message.
             semgeonav_bridge::model_dir::load_model_dir(&dir, 8)?;
-            CandidateKind::Model(dir)
+            match args.goal {
+                GoalMode::Image => CandidateKind::Model(dir),
+                GoalMode::Route => {
+                    let topo = semgeonav_core::semantic::topomap::TopoConfig {
+                        radius: args.route_radius,
+                        close_threshold: args.close_threshold,
+                    };
+                    topo.validate("--route")
+                        .map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.message))?;
+                    CandidateKind::Route(
+                        dir,
+                        semgeonav_hil::route_rec::RouteOptions {
+                            spacing_m: args.route_spacing,
+                            with_obstacles: args.route_with_obstacles,
+                        },
+                        topo,
+                    )
+                }
+            }
         }
     };
+    if args.goal == GoalMode::Route && args.candidates != SourceKind::Model {
+        bail!("--goal route needs --candidates model");
+    }
     if args.trials == 0 {
         bail!("--trials must be at least 1");
     }
