@@ -134,3 +134,45 @@ fn eval_cli_json_table_plots_and_errors() {
     assert_ne!(code, 0);
     assert!(err.contains("fast"), "{err}");
 }
+
+/// `--goal route` in the library: the learned model follows a route recorded in the trial's
+/// world (with its obstacles) and reaches the goal of `multi` seed 1000, stopping itself.
+#[test]
+fn the_learned_model_follows_a_route_to_the_goal() {
+    use semgeonav_core::semantic::topomap::TopoConfig;
+    use semgeonav_hil::route_rec::RouteOptions;
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad");
+    let kind = CandidateKind::Route(
+        model,
+        RouteOptions {
+            with_obstacles: true,
+            ..RouteOptions::default()
+        },
+        TopoConfig::default(),
+    );
+    let r = run_trial(
+        &Scenario::Multi,
+        Mode::Full,
+        &kind,
+        &Config::default(),
+        1000,
+        &EvalConfig::default(),
+    )
+    .unwrap();
+    assert!(
+        r.success && !r.collided,
+        "{:?}",
+        (r.success, r.collided, r.timed_out, r.path_length_m)
+    );
+    // Rerun: recording and navigation are seeded.
+    let again = run_trial(
+        &Scenario::Multi,
+        Mode::Full,
+        &kind,
+        &Config::default(),
+        1000,
+        &EvalConfig::default(),
+    )
+    .unwrap();
+    assert_eq!(r.path_length_m, again.path_length_m);
+}
