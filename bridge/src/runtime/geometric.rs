@@ -318,6 +318,16 @@ impl Geometric {
                 }
                 self.shared.streams[Stream::Candidates as usize].good(at);
                 self.safety.candidates(self.secs(at));
+                if set.reached && self.safety.latched() & reason::GOAL_REACHED == 0 {
+                    // The source says the destination is reached: stop, and stay stopped
+                    // until the operator's START.
+                    tracing::info!("goal reached");
+                    self.event("goal reached".into());
+                    self.safety.latch(reason::GOAL_REACHED);
+                    let now = self.clock.now();
+                    self.update_reasons(now, hooks)?;
+                    self.publish_command(now)?;
+                }
                 self.candidates = Some(*set);
             }
             Input::SemanticError(e) => {

@@ -99,6 +99,8 @@ struct CandidateSet {
     /// The goal they head for (-1: a source without goal images).
     goal_id: i64,
     distance: Option<f64>,
+    /// The source declared its destination reached (a route's last node).
+    reached: bool,
     cycle_ms: f64,
 }
 

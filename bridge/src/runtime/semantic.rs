@@ -151,6 +151,7 @@ impl SemanticLoop {
                     pose,
                     goal_id: self.goal_id.unwrap_or(-1),
                     distance: self.source.goal_distance(),
+                    reached: self.source.goal_reached(),
                     cycle_ms,
                 }),
                 taken,

@@ -1153,3 +1153,60 @@ fn goals_are_checked_off_the_bus_thread_and_only_signed_ones_count() {
     let stat = h.shared.streams[Stream::Goal as usize].stat("goal", h.clock.now());
     assert_eq!((stat.received, stat.malformed, stat.refused), (4, 1, 2));
 }
+
+/// Straight candidates; declares its destination reached from the `after`-th cycle on.
+struct ReachesAfter {
+    after: usize,
+    cycles: usize,
+}
+
+impl CandidateSource for ReachesAfter {
+    fn name(&self) -> &str {
+        "reaches-after"
+    }
+    fn needs_rgb(&self) -> bool {
+        false
+    }
+    fn reset(&mut self, _seed: u64) {}
+    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
+        self.cycles += 1;
+        Straight.propose(obs)
+    }
+    fn goal_reached(&self) -> bool {
+        self.cycles >= self.after
+    }
+}
+
+#[test]
+fn a_source_that_declares_its_destination_reached_stops_the_robot_until_start() {
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    let mut h = Harness::with_source(
+        cfg,
+        Box::new(ReachesAfter {
+            after: 6,
+            cycles: 0,
+        }),
+    );
+    // 4 Hz semantic cycles: moving during the first 5.
+    h.run_frames(1.0);
+    assert!(Harness::moving(&h.commands()), "moving before the goal");
+    h.run_frames(1.0);
+    let cmds = h.commands();
+    let (stop, _) = cmds
+        .iter()
+        .find(|(c, _)| c.stop)
+        .expect("a stop once the goal is reached");
+    assert!(
+        stop.stop_reasons as u32 & reason::GOAL_REACHED != 0,
+        "{stop:?}"
+    );
+    h.run_frames(1.0);
+    assert!(h.commands().iter().all(|(c, _)| c.stop), "stays stopped");
+    let summary = h.finish();
+    assert!(
+        summary.stops.iter().any(|s| s.contains("goal reached")),
+        "{:?}",
+        summary.stops
+    );
+}
