@@ -100,6 +100,15 @@ pub struct SimArgs {
     /// signs with the same operator key.
     #[arg(long)]
     wait_operator: bool,
+    /// Follow a route instead of one goal image: recorded first in this world by the
+    /// expert (`semgeonav-hil route`, with the obstacles in place unless --route-clear), then
+    /// followed by the learned model; the robot stops when the model declares the last node
+    /// reached.
+    #[arg(long)]
+    route: bool,
+    /// With --route: record the route with the obstacles removed.
+    #[arg(long, requires = "route")]
+    route_clear: bool,
     /// The operator key the bridge checks START and goals against with `--wait-operator`
     /// (default: the configuration's `operator.key_file`).
     #[arg(long, value_name = "FILE")]
@@ -209,7 +218,45 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
     let use_model = !args.oracle
         && cfg.semantic.source == SourceKind::Model
         && cfg.semantic.model_dir.join("model.toml").is_file();
-    let source: Box<dyn CandidateSource + Send> = if use_model {
+    if args.route && !use_model {
+        bail!(
+            "--route needs the learned model ({} has no model.toml, or --oracle was given)",
+            cfg.semantic.model_dir.display()
+        );
+    }
+    let source: Box<dyn CandidateSource + Send> = if args.route {
+        let options = semgeonav_hil::route_rec::RouteOptions {
+            with_obstacles: !args.route_clear,
+            ..Default::default()
+        };
+        let (nodes, _) = semgeonav_hil::route_rec::record_route(
+            &world,
+            args.world.seed,
+            &options,
+            &Default::default(),
+        )?;
+        eprintln!(
+            "candidates: learned model {} following a route of {} nodes ({})",
+            cfg.semantic.model_dir.display(),
+            nodes.len(),
+            if args.route_clear {
+                "recorded without obstacles"
+            } else {
+                "recorded with the obstacles"
+            }
+        );
+        let mut model = semgeonav_bridge::model_dir::load_model_dir(
+            &cfg.semantic.model_dir,
+            cfg.semantic.samples,
+        )?;
+        model.set_threads(cfg.semantic.threads)?;
+        Box::new(semgeonav_core::semantic::source::RouteSource::new(
+            model,
+            &nodes,
+            None,
+            Default::default(),
+        )?)
+    } else if use_model {
         eprintln!(
             "candidates: learned model {} ({} samples at {} Hz)",
             cfg.semantic.model_dir.display(),
@@ -272,7 +319,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
             ..Default::default()
         },
         seed: args.world.seed,
-        publish_goal: !args.wait_operator,
+        publish_goal: !args.wait_operator && !args.route,
         signer: Some(signer),
         ..SimConfig::default()
     };

@@ -269,3 +269,34 @@ fn route_records_a_loadable_route_to_the_goal() {
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `sim --route`: the route is recorded first, then the learned model follows it through the
+/// bridge's runtime (no goal image is sent), and the robot walks.
+#[test]
+fn sim_follows_a_route_through_the_runtime() {
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
+        .args(["sim", "--scenario", "free", "--seed", "1000", "--route"])
+        .args(["--time-limit", "6", "--quiet", "--json"])
+        .env_remove("LCM_DEFAULT_URL")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("following a route of"), "{stderr}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (sim, bridge) = (&v["sim"], &v["bridge"]);
+    assert_eq!(sim["collided"], false, "{v:#}");
+    assert!(sim["path_length_m"].as_f64().unwrap() > 1.5, "{v:#}");
+    assert!(bridge["semantic_cycles"].as_u64().unwrap() > 10, "{v:#}");
+    assert_eq!(bridge["refused"][4], 0, "no goal was sent: {v:#}");
+    // --route needs the learned model.
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
+        .args(["sim", "--route", "--oracle", "--quiet"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("--route needs"),
+        "{stderr}"
+    );
+}
