@@ -306,6 +306,14 @@ pub struct SemanticConfig {
     pub seed: u64,
     /// Niceness of the semantic thread (0-19): the geometric loop preempts the model.
     pub nice: i32,
+    /// A route to follow (a directory of node images, `crate::route`) instead of the
+    /// operator's goal image; empty: none. A relative path is taken from the configuration
+    /// file's folder.
+    pub route_dir: PathBuf,
+    /// The route's destination node (-1: its last node).
+    pub route_destination: i64,
+    /// `[semantic.topomap]`: localization on the route.
+    pub topomap: semgeonav_core::semantic::topomap::TopoConfig,
 }
 
 impl Default for SemanticConfig {
@@ -318,6 +326,9 @@ impl Default for SemanticConfig {
             threads: 1,
             seed: 0,
             nice: 10,
+            route_dir: PathBuf::new(),
+            route_destination: -1,
+            topomap: semgeonav_core::semantic::topomap::TopoConfig::default(),
         }
     }
 }
@@ -490,6 +501,10 @@ impl BridgeConfig {
             let base = path.parent().unwrap_or(Path::new("."));
             cfg.semantic.model_dir = base.join(&cfg.semantic.model_dir);
         }
+        if !cfg.semantic.route_dir.as_os_str().is_empty() && cfg.semantic.route_dir.is_relative() {
+            let base = path.parent().unwrap_or(Path::new("."));
+            cfg.semantic.route_dir = base.join(&cfg.semantic.route_dir);
+        }
         if cfg.operator.key_file.is_relative() {
             let base = path.parent().unwrap_or(Path::new("."));
             cfg.operator.key_file = base.join(&cfg.operator.key_file);
@@ -646,6 +661,18 @@ impl BridgeConfig {
                 format!("must be within 1 and 16, got {}", sem.threads),
             ));
         }
+        if sem.route_destination < -1 {
+            return Err(ConfigError::invalid(
+                "semantic.route_destination",
+                format!("must be a node number or -1, got {}", sem.route_destination),
+            ));
+        }
+        sem.topomap
+            .validate("semantic.topomap")
+            .map_err(|e| ConfigError::Invalid {
+                key: e.key,
+                message: e.message,
+            })?;
         if !(0..=19).contains(&sem.nice) {
             return Err(ConfigError::invalid(
                 "semantic.nice",

@@ -25,7 +25,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use semgeonav_bridge::auth::OperatorKey;
 use semgeonav_bridge::config::{BridgeConfig, LinkKind, SourceKind};
-use semgeonav_bridge::model_dir::learned_source;
+use semgeonav_bridge::model_dir::semantic_source;
 use semgeonav_bridge::notify::Notifier;
 use semgeonav_bridge::runtime::{Hooks, Runtime, send_stops};
 use semgeonav_bridge::safety::reason;
@@ -202,7 +202,7 @@ fn preflight(cfg: &BridgeConfig) -> Result<Ready> {
              messages; only signed STARTs and goals are obeyed"
         );
     }
-    let source: Box<dyn CandidateSource + Send> = Box::new(learned_source(&cfg.semantic)?);
+    let source: Box<dyn CandidateSource + Send> = semantic_source(&cfg.semantic)?;
     if cfg.robot.link == LinkKind::Go2 {
         resolve_networks(&cfg.robot.go2.networks)?;
     }

@@ -90,6 +90,12 @@ pub enum SourceSetupError {
         #[source]
         source: SemanticError,
     },
+    /// `semantic.route_dir` did not load.
+    #[error("semantic.route_dir")]
+    Route(#[source] crate::route::RouteError),
+    /// The route cannot be followed (`semantic.route_destination` off the route).
+    #[error("semantic.route_destination")]
+    RouteSource(#[source] semgeonav_core::semantic::source::SourceError),
 }
 
 /// The learned policy of `[semantic]` (`model_dir`, `samples`, `threads`) as the runtime's
@@ -109,4 +115,88 @@ pub fn learned_source(
             source,
         })?;
     Ok(semgeonav_core::semantic::source::ModelSource::new(model))
+}
+
+/// The runtime's candidate source for `[semantic]`: the learned policy following the route in
+/// `route_dir` when one is set ([`semgeonav_core::semantic::source::RouteSource`]), else the
+/// learned policy heading for the operator's goal image ([`learned_source`]).
+pub fn semantic_source(
+    cfg: &crate::config::SemanticConfig,
+) -> Result<Box<dyn semgeonav_core::semantic::source::CandidateSource + Send>, SourceSetupError> {
+    if cfg.route_dir.as_os_str().is_empty() {
+        return Ok(Box::new(learned_source(cfg)?));
+    }
+    let route = crate::route::Route::load(&cfg.route_dir, crate::convert::SIZE_LIMIT)
+        .map_err(SourceSetupError::Route)?;
+    let dir = &cfg.model_dir;
+    let mut model = load_model_dir(dir, cfg.samples).map_err(|source| SourceSetupError::Load {
+        dir: dir.clone(),
+        source,
+    })?;
+    model
+        .set_threads(cfg.threads)
+        .map_err(|source| SourceSetupError::Threads {
+            threads: cfg.threads,
+            source,
+        })?;
+    let destination = usize::try_from(cfg.route_destination).ok();
+    let source = semgeonav_core::semantic::source::RouteSource::new(
+        model,
+        &route.nodes,
+        destination,
+        cfg.topomap.clone(),
+    )
+    .map_err(SourceSetupError::RouteSource)?;
+    Ok(Box::new(source))
+}
+
+#[cfg(test)]
+mod route_tests {
+    use super::*;
+    use semgeonav_core::image::RgbImage;
+
+    fn cfg(route: &std::path::Path) -> crate::config::SemanticConfig {
+        crate::config::SemanticConfig {
+            model_dir: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad"),
+            route_dir: route.to_owned(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_configured_route_makes_a_route_source_and_a_bad_one_is_refused() {
+        let dir = std::env::temp_dir().join(format!("semgeonav-route-src-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let node = |v: u8| RgbImage {
+            width: 16,
+            height: 12,
+            data: vec![v; 16 * 12 * 3],
+        };
+        crate::route::Route::write(&dir, &[node(10), node(90), node(200)], &Default::default())
+            .unwrap();
+        let source = semantic_source(&cfg(&dir)).unwrap();
+        assert_eq!(source.name(), "route");
+        assert!(!source.needs_goal_image());
+        // No route: the goal-image policy.
+        let plain = semantic_source(&cfg(std::path::Path::new(""))).unwrap();
+        assert_eq!(plain.name(), "model");
+        // A destination off the route.
+        let mut far = cfg(&dir);
+        far.route_destination = 3;
+        let e = semantic_source(&far).err().unwrap();
+        let chain = semgeonav_core::error::chain(&e);
+        assert!(
+            chain.contains("semantic.route_destination") && chain.contains("3"),
+            "{chain}"
+        );
+        // A gap in the route.
+        std::fs::remove_file(dir.join("1.png")).unwrap();
+        let e = semantic_source(&cfg(&dir)).err().unwrap();
+        let chain = semgeonav_core::error::chain(&e);
+        assert!(
+            chain.contains("semantic.route_dir") && chain.contains("1.png is missing"),
+            "{chain}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
