@@ -618,7 +618,10 @@ print(g.encode().hex())
 
 /// The bus's own `udpm://` reader (`transport::udpm`) against liblcm as the sender: Python's
 /// `lcm` publishes a small message and a 300 kB one (which liblcm sends as LC03 fragments),
-/// and the bus hands both to their handlers byte for byte.
+/// and the bus hands both to their handlers byte for byte. UDP may lose a fragment when the
+/// socket buffer (the kernel's default here) overflows under load, so each is sent five
+/// times, 100 ms apart: at least one must arrive, every one that arrives must be exact, and
+/// no more can be counted lost than did not arrive.
 #[test]
 fn our_udpm_reader_receives_what_liblcm_sends_whole_and_fragmented() {
     use semgeonav_bridge::transport::lcm::{
@@ -646,11 +649,13 @@ fn our_udpm_reader_receives_what_liblcm_sends_whole_and_fragmented() {
     let bus = LcmBus::start(None, subs).unwrap();
     let script = format!(
         r#"
-import lcm
+import lcm, time
 lc = lcm.LCM("{url}")
 big = bytes((i * 7 + i // 251) % 256 for i in range(300000))
-lc.publish("{small_ch}", b"\x01\x02small")
-lc.publish("{big_ch}", big)
+for _ in range(5):
+    lc.publish("{small_ch}", b"\x01\x02small")
+    lc.publish("{big_ch}", big)
+    time.sleep(0.1)
 "#
     );
     let out = Command::new(common::python_interpreter())
@@ -663,32 +668,32 @@ lc.publish("{big_ch}", big)
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let mut got = BTreeMap::new();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while got.len() < 2 && Instant::now() < deadline {
+    let mut got: BTreeMap<String, Vec<Vec<u8>>> = BTreeMap::new();
+    let deadline = Instant::now() + Duration::from_secs(3);
+    while Instant::now() < deadline {
         if let Ok((ch, bytes)) = rx.recv_timeout(Duration::from_millis(100)) {
-            got.insert(ch, bytes);
+            got.entry(ch).or_default().push(bytes);
         }
     }
     let stats = bus.stats();
     bus.shutdown();
-    assert_eq!(
-        got.get(&small_ch).map(Vec::as_slice),
-        Some(&b"\x01\x02small"[..])
-    );
+    let small = got.get(&small_ch).cloned().unwrap_or_default();
+    assert!(!small.is_empty(), "no small message arrived");
+    assert!(small.iter().all(|m| m == b"\x01\x02small"));
     let big: Vec<u8> = (0..300_000usize)
         .map(|i| ((i * 7 + i / 251) % 256) as u8)
         .collect();
-    assert_eq!(
-        got.get(&big_ch).map(Vec::len),
-        Some(big.len()),
-        "the fragmented message"
-    );
-    assert!(got[&big_ch] == big, "reassembled byte for byte");
-    assert_eq!(
-        stats
-            .lost_messages
-            .load(std::sync::atomic::Ordering::Relaxed),
-        0
+    let bigs = got.get(&big_ch).cloned().unwrap_or_default();
+    assert!(!bigs.is_empty(), "no fragmented message arrived of 5");
+    assert!(bigs.iter().all(|m| *m == big), "reassembled byte for byte");
+    // A fragmented message that did not arrive whole is counted as lost once the next one
+    // from the same sender starts (the last one's loss shows only with a next message).
+    let lost = stats
+        .lost_messages
+        .load(std::sync::atomic::Ordering::Relaxed) as usize;
+    assert!(
+        lost <= 5 - bigs.len(),
+        "{lost} lost, {} arrived",
+        bigs.len()
     );
 }

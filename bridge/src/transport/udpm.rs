@@ -38,6 +38,9 @@ const MAGIC_FRAGMENT: u32 = 0x4c43_3033;
 const MAX_CHANNEL: usize = 63;
 /// The largest message reassembled, bytes (the largest `[lcm.limits]` value).
 pub const MAX_MESSAGE: usize = 64 << 20;
+/// The receive buffer asked for when the URL gives no `recv_buf_size`, bytes (the kernel
+/// caps it at `net.core.rmem_max`).
+pub const DEFAULT_RECV_BUF: usize = 4 << 20;
 /// Fragmented messages being reassembled at once.
 pub const MAX_PARTIALS: usize = 4;
 
@@ -308,8 +311,9 @@ impl Reassembler {
 
 /// Opens the receive socket of `url`: bound to its port on every address with
 /// `SO_REUSEADDR` (other LCM processes on this computer listen on the same port), the group
-/// joined on the interface the kernel routes it to, the receive buffer `recv_buf_size` (as
-/// far as `net.core.rmem_max` allows), reads timing out after `poll`.
+/// joined on the interface the kernel routes it to, the receive buffer `recv_buf_size` or
+/// [`DEFAULT_RECV_BUF`] (as far as `net.core.rmem_max` allows), reads timing out after
+/// `poll`.
 pub fn open(url: &str, poll: Duration) -> Result<UdpSocket, UdpmError> {
     let u = UdpmUrl::parse(url)?;
     let io = |source| UdpmError::Socket {
@@ -323,9 +327,11 @@ pub fn open(url: &str, poll: Duration) -> Result<UdpSocket, UdpmError> {
     )
     .map_err(io)?;
     socket.set_reuse_address(true).map_err(io)?;
-    if let Some(size) = u.recv_buf_size {
-        socket.set_recv_buffer_size(size).map_err(io)?;
-    }
+    // A fragmented message arrives as a burst of 64 kB datagrams: the kernel's default buffer
+    // (about 200 kB) loses the end of a 300 kB message before the reader wakes.
+    socket
+        .set_recv_buffer_size(u.recv_buf_size.unwrap_or(DEFAULT_RECV_BUF))
+        .map_err(io)?;
     let addr = SocketAddrV4::new(Ipv4Addr::UNSPECIFIED, u.port);
     socket.bind(&addr.into()).map_err(io)?;
     socket
