@@ -222,37 +222,29 @@ pub trait Signed: LcmMessage {
     fn set_auth(&mut self, utime: i64, counter: i64, mac: [u8; MAC_LEN]);
 }
 
-impl Signed for OperatorCommand {
-    const KIND: &'static str = "operator command";
-    fn utime(&self) -> i64 {
-        self.utime
-    }
-    fn source(&self) -> &str {
-        &self.source
-    }
-    fn counter(&self) -> i64 {
-        self.counter
-    }
-    fn set_auth(&mut self, utime: i64, counter: i64, mac: [u8; MAC_LEN]) {
-        (self.utime, self.counter, self.mac) = (utime, counter, mac);
-    }
+/// [`Signed`] for a message type with the members `utime`, `source`, `counter` and `mac`.
+macro_rules! signed {
+    ($ty:ty, $kind:literal) => {
+        impl Signed for $ty {
+            const KIND: &'static str = $kind;
+            fn utime(&self) -> i64 {
+                self.utime
+            }
+            fn source(&self) -> &str {
+                &self.source
+            }
+            fn counter(&self) -> i64 {
+                self.counter
+            }
+            fn set_auth(&mut self, utime: i64, counter: i64, mac: [u8; MAC_LEN]) {
+                (self.utime, self.counter, self.mac) = (utime, counter, mac);
+            }
+        }
+    };
 }
 
-impl Signed for GoalSelection {
-    const KIND: &'static str = "goal";
-    fn utime(&self) -> i64 {
-        self.utime
-    }
-    fn source(&self) -> &str {
-        &self.source
-    }
-    fn counter(&self) -> i64 {
-        self.counter
-    }
-    fn set_auth(&mut self, utime: i64, counter: i64, mac: [u8; MAC_LEN]) {
-        (self.utime, self.counter, self.mac) = (utime, counter, mac);
-    }
-}
+signed!(OperatorCommand, "operator command");
+signed!(GoalSelection, "goal");
 
 /// Signs outgoing messages: the console's and the simulator's side.
 #[derive(Debug, Clone)]

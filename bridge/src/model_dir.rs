@@ -98,11 +98,10 @@ pub enum SourceSetupError {
     RouteSource(#[source] semgeonav_core::semantic::source::SourceError),
 }
 
-/// The learned policy of `[semantic]` (`model_dir`, `samples`, `threads`) as the runtime's
-/// candidate source.
-pub fn learned_source(
+/// The model of `[semantic]` (`model_dir`, `samples`, `threads`), loaded and checked.
+pub fn learned_model(
     cfg: &crate::config::SemanticConfig,
-) -> Result<semgeonav_core::semantic::source::ModelSource, SourceSetupError> {
+) -> Result<semgeonav_core::semantic::runtime::NomadModel, SourceSetupError> {
     let dir = &cfg.model_dir;
     let mut model = load_model_dir(dir, cfg.samples).map_err(|source| SourceSetupError::Load {
         dir: dir.clone(),
@@ -114,7 +113,17 @@ pub fn learned_source(
             threads: cfg.threads,
             source,
         })?;
-    Ok(semgeonav_core::semantic::source::ModelSource::new(model))
+    Ok(model)
+}
+
+/// The learned policy of `[semantic]` (`model_dir`, `samples`, `threads`) as the runtime's
+/// candidate source.
+pub fn learned_source(
+    cfg: &crate::config::SemanticConfig,
+) -> Result<semgeonav_core::semantic::source::ModelSource, SourceSetupError> {
+    Ok(semgeonav_core::semantic::source::ModelSource::new(
+        learned_model(cfg)?,
+    ))
 }
 
 /// The runtime's candidate source for `[semantic]`: the learned policy following the route in
@@ -128,17 +137,7 @@ pub fn semantic_source(
     }
     let route = crate::route::Route::load(&cfg.route_dir, crate::convert::SIZE_LIMIT)
         .map_err(SourceSetupError::Route)?;
-    let dir = &cfg.model_dir;
-    let mut model = load_model_dir(dir, cfg.samples).map_err(|source| SourceSetupError::Load {
-        dir: dir.clone(),
-        source,
-    })?;
-    model
-        .set_threads(cfg.threads)
-        .map_err(|source| SourceSetupError::Threads {
-            threads: cfg.threads,
-            source,
-        })?;
+    let model = learned_model(cfg)?;
     let destination = usize::try_from(cfg.route_destination).ok();
     let source = semgeonav_core::semantic::source::RouteSource::new(
         model,

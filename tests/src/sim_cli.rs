@@ -245,11 +245,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
                 "recorded with the obstacles"
             }
         );
-        let mut model = semgeonav_bridge::model_dir::load_model_dir(
-            &cfg.semantic.model_dir,
-            cfg.semantic.samples,
-        )?;
-        model.set_threads(cfg.semantic.threads)?;
+        let model = semgeonav_bridge::model_dir::learned_model(&cfg.semantic)?;
         Box::new(semgeonav_core::semantic::source::RouteSource::new(
             model,
             &nodes,

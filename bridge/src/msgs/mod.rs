@@ -80,14 +80,22 @@ pub trait LcmMessage: Sized {
     /// trailing bytes.
     fn decode(bytes: &[u8]) -> Result<Self, CodecError> {
         let mut r = Reader::new(bytes);
-        let found = r.read_u64()?;
-        let expected = Self::fingerprint();
-        if found != expected {
-            return Err(CodecError::Fingerprint { expected, found });
-        }
+        Self::read_fingerprint(&mut r)?;
         let msg = Self::decode_body(&mut r)?;
         r.finish()?;
         Ok(msg)
+    }
+
+    /// Reads the 8-byte fingerprint at `r` and checks it is this type's; the body is left
+    /// unread (a packet whose body is checked later, off the bus thread).
+    fn read_fingerprint(r: &mut Reader<'_>) -> Result<(), CodecError> {
+        let found = r.read_u64()?;
+        let expected = Self::fingerprint();
+        if found == expected {
+            Ok(())
+        } else {
+            Err(CodecError::Fingerprint { expected, found })
+        }
     }
 }
 

@@ -455,20 +455,7 @@ pub(super) fn subscriptions(
             Box::new(|m, _, shared| {
                 // Only the type here: the signature (a hash over up to megabytes) and the
                 // image are checked by the semantic loop, off the bus thread.
-                let expected = msgs::GoalSelection::fingerprint();
-                match msgs::fingerprint_of(m) {
-                    Some(found) if found == expected => {}
-                    Some(found) => {
-                        return Err(msgs::CodecError::Fingerprint { expected, found }.into());
-                    }
-                    None => {
-                        return Err(msgs::CodecError::Truncated {
-                            needed: 8,
-                            available: m.len(),
-                        }
-                        .into());
-                    }
-                }
+                msgs::GoalSelection::read_fingerprint(&mut msgs::Reader::new(m))?;
                 let replaced = lock(&shared.goal_packet).replace(m.to_vec());
                 if replaced.is_some() {
                     // A newer goal packet took the place of one never looked at.
