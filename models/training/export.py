@@ -125,6 +125,7 @@ context_spacing = {context_spacing}
 trajectory_length = {cfg.trajectory_length}
 encoding_size = {cfg.encoding_size}
 waypoint_spacing_m = {waypoint_spacing_m}
+resize = "pillow-bicubic"
 
 [action_stats]
 min = [-2.5, -4.0]

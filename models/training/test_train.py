@@ -76,3 +76,43 @@ def test_action_labels_follow_nomads_normalization(tmp_path):
     ds.yaw = [np.zeros(40)]
     a = ds.actions(0, 38)
     assert np.allclose(a[1:, 0], (0 + 2.5) / 7.5 * 2 - 1)
+
+
+def test_goal_mask_and_clear_views_in_batches():
+    # Two trajectories of 40 frames; clear views differ from the frames by a constant.
+    class A:
+        waypoint_spacing, len_traj_pred, metric_spacing = 2, 8, 0.1
+        context_size, context_spacing, max_dist, min_action_dist = 3, 1, 10, 2
+        goal_mask_prob, clear_goal_prob = 0.0, 1.0
+
+    ds = train.Dataset.__new__(train.Dataset)
+    ds.args = A()
+    ds.rng = np.random.default_rng(0)
+    ds.lengths = np.array([40, 40])
+    ds.offsets = [0, 40]
+    ds.pos = [np.stack([np.arange(40) * 0.1, np.zeros(40)], 1)] * 2
+    ds.yaw = [np.zeros(40)] * 2
+    ds.index = np.concatenate([np.stack([np.full(40, k), np.arange(40)], 1) for k in range(2)])
+    ds.images = torch.zeros(80, 3, 4, 4, dtype=torch.uint8)
+    ds.clear = torch.full((80, 3, 4, 4), 255, dtype=torch.uint8)
+    rows = np.arange(0, 30)
+    ctx, goal, _, dist, amask, gmask = ds.batch(rows)
+    white = train.normalize(torch.full((1, 3, 4, 4), 255, dtype=torch.uint8))
+    assert torch.allclose(goal, white.expand_as(goal)), "every goal is its clear view"
+    assert torch.allclose(ctx, train.normalize(torch.zeros(1, 3, 4, 4, dtype=torch.uint8)).repeat(1, 4, 1, 1).expand_as(ctx))
+    assert gmask.sum() == 0
+    # Masked goals keep the expert's actions and carry no distance loss.
+    A.goal_mask_prob, A.clear_goal_prob = 1.0, 0.0
+    batch = ds.batch(rows)
+    assert batch[5].tolist() == [1] * len(rows) and batch[4].tolist() == [1.0] * len(rows)
+    assert torch.allclose(batch[1], train.normalize(torch.zeros(1, 3, 4, 4, dtype=torch.uint8)).expand_as(batch[1]))
+
+    class Probe(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.vision_encoder = lambda obs, goal, mask: torch.zeros(obs.shape[0], 4)
+            self.dist_pred_net = lambda cond: torch.full((cond.shape[0], 1), 1e6)
+            self.noise_pred_net = lambda noisy, t, cond: torch.zeros_like(noisy)
+
+    _, _, dist_loss = train.losses(Probe(), batch, train.alphas_cumprod(), 1e-3)
+    assert dist_loss.item() == 0.0, "no distance label when the goal is masked"

@@ -6,8 +6,11 @@
     python train.py --out RUN_DIR --export MODEL_DIR --export-only   # from RUN_DIR/last.pt
 
 Objective (the paper's L_sem, eq. 5): epsilon-prediction DDPM loss on normalized waypoint
-deltas plus lambda_d times the MSE of the temporal distance head. The goal mask is off: every
-sample is conditioned on its goal image (SemGeoNav drops NoMaD's exploration mode).
+deltas plus lambda_d times the MSE of the temporal distance head. As NoMaD, a share of the
+samples (`--goal-mask-prob`) is trained with the goal masked (exploration: the expert's
+actions, no distance label); of the others, a share (`--clear-goal-prob`) sees its goal as
+the clear view datagen renders from the same pose without the obstacles, as a route
+recorded before the obstacles were placed shows it.
 
 Data pipeline (NoMaD's ViNT dataset sampling):
 - a sample is a trajectory and a current frame t; the context is frames t - P*s .. t
@@ -20,8 +23,9 @@ Data pipeline (NoMaD's ViNT dataset sampling):
   spacing, turned into deltas and normalized with NoMaD's ACTION_STATS to [-1, 1];
 - the action loss is kept where min_action_dist < d <= max_dist and the goal is positive.
 
-Frames are decoded once and resized with bilinear interpolation (align_corners=False, no
-antialiasing), the same resampling as the Rust preprocessing, then kept as uint8 in memory.
+Frames are decoded once, centre-cropped to 4:3 and resized with Pillow's bicubic filter
+(upstream's `transform_images`; the runtime's `resize = "pillow-bicubic"`), then kept as
+uint8 in memory.
 
 Training: AdamW, linear warmup then cosine decay, EMA weights (the exported ones), gradient
 clipping, a held-out validation split by trajectory, checkpoints every `--save-every` steps
@@ -70,30 +74,42 @@ def alphas_cumprod(steps: int = DIFFUSION_STEPS) -> torch.Tensor:
     return torch.cumprod(1 - torch.tensor(betas, dtype=torch.float64), 0).float()
 
 
-def load_trajectory(path: pathlib.Path, size: int):
+def load_frames(path: pathlib.Path, count: int, size: int) -> torch.Tensor:
+    """Frames 0..count-1 of a trajectory folder as uint8 [count, 3, size, size]: centre
+    crop to 4:3 as the runtime does (a no-op for 4:3 cameras), then Pillow's bicubic
+    resize (its filter widens with the downscale factor), the resize of upstream's
+    `transform_images` and of the runtime's `resize = "pillow-bicubic"`."""
     from PIL import Image
 
+    frames = []
+    for i in range(count):
+        img = Image.open(path / f"{i}.jpg").convert("RGB")
+        w, h = img.size
+        if w / h > 4 / 3:
+            cw = round(h * 4 / 3)
+            img = img.crop(((w - cw) // 2, 0, (w - cw) // 2 + cw, h))
+        elif w / h < 4 / 3:
+            ch = round(w * 3 / 4)
+            img = img.crop((0, (h - ch) // 2, w, (h - ch) // 2 + ch))
+        img = img.resize((size, size), Image.BICUBIC)
+        frames.append(torch.from_numpy(np.asarray(img).copy()).permute(2, 0, 1))
+    return torch.stack(frames)
+
+
+def load_trajectory(path: pathlib.Path, size: int):
+    """(frames, clear views or None, positions, yaws) of one trajectory folder. The clear
+    views (`clear/`, written by datagen) show the same poses without the obstacles."""
     with open(path / "traj_data.pkl", "rb") as f:
         data = pickle.load(f)
     pos = np.asarray(data["position"], dtype=np.float64)
     yaw = np.asarray(data["yaw"], dtype=np.float64)
     if pos.ndim != 2 or pos.shape[1] != 2 or yaw.shape != (pos.shape[0],):
         raise ValueError(f"{path}: position {pos.shape} / yaw {yaw.shape}")
-    frames = []
-    for i in range(len(pos)):
-        img = np.asarray(Image.open(path / f"{i}.jpg").convert("RGB"))
-        frames.append(torch.from_numpy(img.copy()).permute(2, 0, 1))
-    x = torch.stack(frames).float()
-    # Centre crop to 4:3 as the runtime does (a no-op for 4:3 cameras), then resize.
-    h, w = x.shape[-2:]
-    if w / h > 4 / 3:
-        cw = round(h * 4 / 3)
-        x = x[..., :, (w - cw) // 2 : (w - cw) // 2 + cw]
-    elif w / h < 4 / 3:
-        ch = round(w * 3 / 4)
-        x = x[..., (h - ch) // 2 : (h - ch) // 2 + ch, :]
-    x = F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False, antialias=False)
-    return x.round().clamp(0, 255).to(torch.uint8), pos, yaw
+    x = load_frames(path, len(pos), size)
+    clear = None
+    if (path / "clear" / "traj_data.pkl").is_file():
+        clear = load_frames(path / "clear", len(pos), size)
+    return x, clear, pos, yaw
 
 
 class Dataset:
@@ -104,16 +120,18 @@ class Dataset:
 
         self.args = args
         self.rng = rng
-        frames, self.pos, self.yaw, self.offsets = [], [], [], []
+        frames, clears, self.pos, self.yaw, self.offsets = [], [], [], [], []
         total = 0
         for name in tqdm(names, desc=f"loading {len(names)} trajectories", leave=False):
-            x, p, y = load_trajectory(root / name, args.image_size)
+            x, clear, p, y = load_trajectory(root / name, args.image_size)
             frames.append(x)
+            clears.append(x if clear is None else clear)
             self.pos.append(p)
             self.yaw.append(y)
             self.offsets.append(total)
             total += len(p)
         self.images = torch.cat(frames)  # [N, 3, S, S] uint8
+        self.clear = torch.cat(clears)  # the same frames without obstacles where recorded
         self.lengths = np.array([len(p) for p in self.pos])
         self.index = np.concatenate(
             [np.stack([np.full(n, k), np.arange(n)], 1) for k, n in enumerate(self.lengths)]
@@ -134,8 +152,12 @@ class Dataset:
         return (deltas - ACTION_MIN) / (ACTION_MAX - ACTION_MIN) * 2 - 1
 
     def batch(self, rows: np.ndarray):
+        """(context, goal, actions, distance, action mask, goal mask) for dataset rows.
+        Each sample's goal is masked with probability `goal_mask_prob` (NoMaD's
+        exploration: no distance label, the expert's actions kept); an unmasked positive
+        goal is shown as its clear view with probability `clear_goal_prob`."""
         a = self.args
-        ctx_idx, goal_idx, acts, dist, amask = [], [], [], [], []
+        ctx_idx, goal_idx, goal_clear, acts, dist, amask, gmask = [], [], [], [], [], [], []
         for r in rows:
             k, t = self.index[r]
             base = self.offsets[k]
@@ -143,28 +165,35 @@ class Dataset:
             ctx_idx.append([base + c for c in ctx])
             left = (self.lengths[k] - 1 - t) // a.waypoint_spacing
             d = int(self.rng.integers(0, min(a.max_dist, left) + 1))
+            masked = bool(self.rng.random() < a.goal_mask_prob)
+            clear = bool(self.rng.random() < a.clear_goal_prob)
             if d == 0 and len(self.lengths) > 1:
                 k2 = int(self.rng.integers(0, len(self.lengths) - 1))
                 k2 += k2 >= k
                 goal_idx.append(self.offsets[k2] + int(self.rng.integers(0, self.lengths[k2])))
                 dist.append(a.max_dist)
-                amask.append(0.0)
+                amask.append(1.0 if masked else 0.0)
             else:
                 d = max(d, min(1, left))  # one trajectory: no negatives to draw
                 goal_idx.append(base + t + d * a.waypoint_spacing)
                 dist.append(d)
-                amask.append(float(a.min_action_dist < d <= a.max_dist))
+                amask.append(1.0 if masked else float(a.min_action_dist < d <= a.max_dist))
+            goal_clear.append(clear)
+            gmask.append(int(masked))
             acts.append(self.actions(k, t))
         ctx = self.images[torch.tensor(ctx_idx)]  # [B, P+1, 3, S, S]
         b, p1 = ctx.shape[:2]
         ctx = normalize(ctx.flatten(0, 1)).reshape(b, p1 * 3, *ctx.shape[-2:])
-        goal = normalize(self.images[torch.tensor(goal_idx)])
+        gi = torch.tensor(goal_idx)
+        use_clear = torch.tensor(goal_clear).view(-1, 1, 1, 1)
+        goal = normalize(torch.where(use_clear, self.clear[gi], self.images[gi]))
         return (
             ctx,
             goal,
             torch.tensor(np.array(acts), dtype=torch.float32),
             torch.tensor(dist, dtype=torch.float32),
             torch.tensor(amask, dtype=torch.float32),
+            torch.tensor(gmask, dtype=torch.long),
         )
 
 
@@ -175,13 +204,14 @@ def normalize(u8: torch.Tensor) -> torch.Tensor:
 def losses(model: NoMaD, batch, abar: torch.Tensor, lambda_d: float):
     """Eq. 5, L_sem = ||eta - eps_theta(c_t, w^k, k)||^2 + lambda_d l_d(d^_t, d_t): returns
     (total, diffusion term, distance term). The squared error is averaged over the waypoint
-    values and over the samples that keep an action label; l_d is the MSE."""
-    obs, goal, actions, dist, amask = batch
+    values and over the samples that keep an action label; l_d is the MSE over the samples
+    whose goal is not masked (as NoMaD)."""
+    obs, goal, actions, dist, amask, mask = batch
     b = obs.shape[0]
-    mask = torch.zeros(b, dtype=torch.long)  # goal mask off
     cond = model.vision_encoder(obs, goal, mask)
     dist_pred = model.dist_pred_net(cond).squeeze(-1)
-    dist_loss = F.mse_loss(dist_pred, dist)
+    seen = (1 - mask).float()
+    dist_loss = (((dist_pred - dist) ** 2) * seen).sum() / seen.sum().clamp(min=1.0)
     noise = torch.randn_like(actions)
     t = torch.randint(0, DIFFUSION_STEPS, (b,))
     ab = abar[t].view(b, 1, 1)
@@ -233,7 +263,11 @@ def plot_losses(rows: list[dict], path: pathlib.Path) -> None:
 
 
 def export_ema(ema: NoMaD, out: pathlib.Path, image_size: int, context_spacing: int, waypoint_spacing_m: float) -> None:
+    """The graphs, model.toml and `weights.pt` (the EMA state dict, the point to continue
+    training from with `--init`)."""
     torch.backends.mha.set_fastpath_enabled(False)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.save(ema.state_dict(), out / "weights.pt")
     export_dir(
         ema.eval(),
         out,
@@ -276,6 +310,9 @@ def main() -> None:
     ap.add_argument("--len-traj-pred", type=int, default=8)
     ap.add_argument("--max-dist", type=int, default=60, help="goal offsets, in waypoint steps")
     ap.add_argument("--min-action-dist", type=int, default=2)
+    ap.add_argument("--goal-mask-prob", type=float, default=0.25, help="share of samples trained without a goal (exploration)")
+    ap.add_argument("--clear-goal-prob", type=float, default=0.5, help="share of goals shown without the obstacles (datagen's clear views)")
+    ap.add_argument("--init", type=pathlib.Path, help="start from these weights (a model directory's weights.pt) instead of random ones")
     ap.add_argument("--val-fraction", type=float, default=0.05)
     ap.add_argument("--val-every", type=int, default=250)
     ap.add_argument("--save-every", type=int, default=250)
@@ -319,6 +356,11 @@ def main() -> None:
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
     step, history = 0, []
     last = args.out / "last.pt"
+    if args.init is not None and not (args.resume and last.exists()):
+        weights = torch.load(args.init, map_location="cpu", weights_only=True)
+        model.load_state_dict(weights)
+        ema.load_state_dict(weights)
+        print(f"initialized from {args.init}")
     if args.resume and last.exists():
         ck = torch.load(last, map_location="cpu", weights_only=False)
         model.load_state_dict(ck["model"])

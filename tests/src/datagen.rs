@@ -78,6 +78,10 @@ pub struct DatagenConfig {
     pub time_limit_s: f64,
     /// JPEG quality, 1-100.
     pub jpeg_quality: u8,
+    /// Also render every frame from the same pose in the world without its obstacles
+    /// (`clear/` in each trajectory): goal images for training routes recorded before the
+    /// obstacles were there.
+    pub clear_views: bool,
     /// Renderer (lighting is randomized per world on top of this).
     pub render: RenderConfig,
     /// Robot model.
@@ -98,6 +102,7 @@ impl Default for DatagenConfig {
             dwell_frames: 3,
             time_limit_s: 90.0,
             jpeg_quality: 92,
+            clear_views: true,
             render: RenderConfig::default(),
             robot: RobotConfig::default(),
         }
@@ -397,6 +402,9 @@ pub enum Discard {
 pub struct ExpertRun {
     /// Frames with the odometry pose each was taken at.
     pub frames: Vec<(crate::render::RgbImage, Pose2)>,
+    /// The same poses seen in the world without obstacles (`DatagenConfig::clear_views`;
+    /// empty otherwise).
+    pub clear_frames: Vec<crate::render::RgbImage>,
     /// Summary.
     pub stats: TrajectoryStats,
 }
@@ -411,6 +419,14 @@ pub fn expert_run(
     let mut render = cfg.render.clone();
     render.brightness = rng.random_range(0.7..1.25);
     render.light_azimuth_rad = rng.random_range(0.0..std::f64::consts::TAU);
+    let mut clear = cfg
+        .clear_views
+        .then(|| -> Result<(Renderer, World)> {
+            let mut w = world.clone();
+            w.obstacles.clear();
+            Ok((Renderer::new(render.clone(), seed)?, w))
+        })
+        .transpose()?;
     let mut renderer = Renderer::new(render, seed)?;
     let field = CostField::new(world);
     if !field.cost_at(world.start.position()).is_finite() {
@@ -437,6 +453,7 @@ pub fn expert_run(
     let mut perturb_w = 0.0;
     let mut perturbations = 0;
     let mut frames = Vec::new();
+    let mut clear_frames = Vec::new();
     let mut dwell = 0usize;
     for tick in 0usize.. {
         let t = robot.time();
@@ -445,6 +462,9 @@ pub fn expert_run(
         let arrived = to_goal <= cfg.goal_radius_m;
         if tick % ticks_per_frame == 0 {
             frames.push((renderer.rgb(world, &pose), pose));
+            if let Some((r, w)) = clear.as_mut() {
+                clear_frames.push(r.rgb(w, &pose));
+            }
             if arrived {
                 dwell += 1;
                 if dwell > cfg.dwell_frames {
@@ -509,16 +529,28 @@ pub fn expert_run(
             perturbations,
         },
         frames,
+        clear_frames,
     }))
 }
 
-/// Writes `run` as trajectory folder `dir`.
+/// Subfolder of a trajectory with its obstacle-free views (a trajectory itself: same poses).
+pub const CLEAR_VIEWS: &str = "clear";
+
+/// Writes `run` as trajectory folder `dir` (and its clear views as `dir/clear`).
 pub fn write_run(run: &ExpertRun, dir: &Path, quality: u8) -> Result<PathBuf, DatasetError> {
     let mut w = TrajectoryWriter::create(dir, quality)?;
     for (img, pose) in &run.frames {
         w.push(img, pose)?;
     }
-    w.finish()
+    let dir = w.finish()?;
+    if !run.clear_frames.is_empty() {
+        let mut c = TrajectoryWriter::create(&dir.join(CLEAR_VIEWS), quality)?;
+        for (img, (_, pose)) in run.clear_frames.iter().zip(&run.frames) {
+            c.push(img, pose)?;
+        }
+        c.finish()?;
+    }
+    Ok(dir)
 }
 
 /// A finished dataset.
@@ -746,5 +778,54 @@ mod tests {
             }
         }
         assert!(done >= 5, "expert succeeded in {done} of 6 worlds");
+    }
+
+    #[test]
+    fn clear_views_show_the_same_pose_without_the_obstacles() {
+        let cfg = DatagenConfig::default();
+        // A world with obstacles whose expert run succeeds.
+        let (seed, w, run) = (0..20)
+            .find_map(|s| {
+                let w = training_world(s).unwrap();
+                if w.obstacles.is_empty() {
+                    return None;
+                }
+                expert_run(&w, s, &cfg).unwrap().ok().map(|r| (s, w, r))
+            })
+            .unwrap();
+        assert_eq!(run.clear_frames.len(), run.frames.len());
+        let mut clear_world = w.clone();
+        clear_world.obstacles.clear();
+        let mut r = Renderer::new(cfg.render.clone(), seed).unwrap();
+        // Lighting is drawn per world in expert_run; compare against a frame by image
+        // difference instead: some frame sees an obstacle, so views differ somewhere, and
+        // the clear view of the first frame equals a fresh clear render's size.
+        let first = r.rgb(&clear_world, &run.frames[0].1);
+        assert_eq!(
+            (first.width, first.height),
+            (run.clear_frames[0].width, run.clear_frames[0].height)
+        );
+        let differs = run
+            .frames
+            .iter()
+            .zip(&run.clear_frames)
+            .filter(|((a, _), b)| a.data != b.data)
+            .count();
+        assert!(differs > 0, "no frame of seed {seed} sees an obstacle");
+        // Written as a trajectory of its own beside the frames.
+        let dir = std::env::temp_dir().join(format!("semgeonav-clear-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        write_run(&run, &dir, 90).unwrap();
+        let n = run.frames.len();
+        assert!(
+            dir.join(CLEAR_VIEWS)
+                .join(format!("{}.jpg", n - 1))
+                .is_file()
+        );
+        assert_eq!(
+            std::fs::read(dir.join("traj_data.pkl")).unwrap(),
+            std::fs::read(dir.join(CLEAR_VIEWS).join("traj_data.pkl")).unwrap()
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

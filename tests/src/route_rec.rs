@@ -75,6 +75,7 @@ pub fn record_route(
         heading_noise_radps: 0.0,
         perturbation_per_s: 0.0,
         dwell_frames: 0,
+        clear_views: false,
         ..DatagenConfig::default()
     };
     let run = match expert_run(&world, seed, &cfg)? {

@@ -27,7 +27,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::preprocess::Normalization;
+use super::preprocess::{Normalization, Resize};
 use super::sampler::ActionStats;
 use super::schedule::{BetaSchedule, DdpmSchedule};
 use crate::error::{ConfigError, Error};
@@ -108,6 +108,9 @@ pub struct ModelConfig {
     pub action_stats: ActionStats,
     /// Image normalization.
     pub normalization: Normalization,
+    /// How camera frames are resized (the model's training resize; default upstream's,
+    /// Pillow's bicubic).
+    pub resize: Resize,
     /// Diffusion settings.
     pub diffusion: DiffusionConfig,
 }
@@ -124,6 +127,7 @@ impl Default for ModelConfig {
             waypoint_spacing_m: 0.05,
             action_stats: ActionStats::default(),
             normalization: Normalization::default(),
+            resize: Resize::default(),
             diffusion: DiffusionConfig::default(),
         }
     }

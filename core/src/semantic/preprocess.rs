@@ -5,13 +5,36 @@
 //! 2. Resize to the model size, for example 96 x 96 (width x height).
 //! 3. Scale to [0, 1], normalize with the ImageNet mean and std, and lay out as CHW.
 //!
-//! The filter is bilinear interpolation at pixel centres. Upstream resizes with PIL's
-//! default filter (bicubic), so inputs differ from upstream's by interpolation noise of a
-//! few grey levels. That is far below what changes a trajectory.
+//! The resize is the model's (`resize` in `model.toml`, [`Resize`]): upstream resizes with
+//! Pillow's default filter, bicubic, whose support widens with the downscale factor
+//! (antialiasing). [`Resize::PillowBicubic`] and [`Resize::PillowBilinear`] do the same with
+//! `fast_image_resize`'s convolution (the same separable filters and 8-bit rounding as
+//! Pillow), checked against Pillow itself at 640 x 480 and 160 x 120. [`Resize::Bilinear`]
+//! samples 2 x 2 pixels around each output centre with no antialiasing; models trained on
+//! it (the first simulator model) need it.
 
 use std::collections::VecDeque;
 
+use fast_image_resize as fir;
+use serde::{Deserialize, Serialize};
+
 use super::SemanticError;
+
+/// How camera frames are resized to the model's input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Resize {
+    /// Pillow's `Image.resize(size, Image.BICUBIC)` (its default; upstream's
+    /// `transform_images`).
+    #[default]
+    PillowBicubic,
+    /// Pillow's `Image.resize(size, Image.BILINEAR)` (torchvision's `TF.resize` on a PIL
+    /// image, upstream's training loader).
+    PillowBilinear,
+    /// Bilinear sampling at pixel centres without antialiasing (PyTorch's
+    /// `interpolate(mode="bilinear", antialias=False)`).
+    Bilinear,
+}
 
 /// Aspect ratio (width / height) the image is cropped to before resizing.
 pub const IMAGE_ASPECT_RATIO: f64 = 4.0 / 3.0;
@@ -43,6 +66,7 @@ pub fn preprocess(
     out_w: usize,
     out_h: usize,
     norm: &Normalization,
+    resize: Resize,
 ) -> Result<Vec<f32>, SemanticError> {
     if width == 0 || height == 0 || rgb.len() != width * height * 3 {
         return Err(SemanticError::Shape(format!(
@@ -70,6 +94,79 @@ pub fn preprocess(
     };
     let (cw, ch) = (cw.clamp(1, width), ch.clamp(1, height));
     let (x0, y0) = ((width - cw) / 2, (height - ch) / 2);
+    let filter = match resize {
+        Resize::PillowBicubic => fir::FilterType::CatmullRom,
+        Resize::PillowBilinear => fir::FilterType::Bilinear,
+        Resize::Bilinear => {
+            return Ok(sample_bilinear(
+                rgb,
+                width,
+                (x0, y0, cw, ch),
+                out_w,
+                out_h,
+                norm,
+            ));
+        }
+    };
+    let resized = resize_u8(rgb, width, height, (x0, y0, cw, ch), out_w, out_h, filter)?;
+    Ok(normalize_chw(&resized, out_w, out_h, norm))
+}
+
+/// `rgb` cropped to `(x0, y0, cw, ch)` and resized to `out_w x out_h` RGB8 with `filter`'s
+/// convolution, as Pillow does.
+pub fn resize_u8(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    (x0, y0, cw, ch): (usize, usize, usize, usize),
+    out_w: usize,
+    out_h: usize,
+    filter: fir::FilterType,
+) -> Result<Vec<u8>, SemanticError> {
+    let dim = |v: usize, what: &str| {
+        u32::try_from(v).map_err(|_| SemanticError::Shape(format!("{what} {v} is too large")))
+    };
+    let src = fir::images::ImageRef::new(
+        dim(width, "image width")?,
+        dim(height, "image height")?,
+        rgb,
+        fir::PixelType::U8x3,
+    )
+    .map_err(|e| SemanticError::Shape(format!("camera image: {e}")))?;
+    let mut dst = fir::images::Image::new(
+        dim(out_w, "model width")?,
+        dim(out_h, "model height")?,
+        fir::PixelType::U8x3,
+    );
+    let options = fir::ResizeOptions::new()
+        .resize_alg(fir::ResizeAlg::Convolution(filter))
+        .crop(x0 as f64, y0 as f64, cw as f64, ch as f64);
+    fir::Resizer::new()
+        .resize(&src, &mut dst, &options)
+        .map_err(|e| SemanticError::Shape(format!("resize: {e}")))?;
+    Ok(dst.into_vec())
+}
+
+/// RGB8 HWC -> normalized CHW f32.
+fn normalize_chw(rgb: &[u8], w: usize, h: usize, norm: &Normalization) -> Vec<f32> {
+    let mut out = vec![0.0f32; 3 * w * h];
+    for (i, px) in rgb.chunks_exact(3).enumerate() {
+        for c in 0..3 {
+            out[c * w * h + i] = (f32::from(px[c]) / 255.0 - norm.mean[c]) / norm.std[c];
+        }
+    }
+    out
+}
+
+/// [`Resize::Bilinear`]: 2 x 2 samples around each output pixel's centre.
+fn sample_bilinear(
+    rgb: &[u8],
+    width: usize,
+    (x0, y0, cw, ch): (usize, usize, usize, usize),
+    out_w: usize,
+    out_h: usize,
+    norm: &Normalization,
+) -> Vec<f32> {
     let sx = cw as f64 / out_w as f64;
     let sy = ch as f64 / out_h as f64;
     let px = |x: usize, y: usize, c: usize| f64::from(rgb[((y0 + y) * width + x0 + x) * 3 + c]);
@@ -91,7 +188,7 @@ pub fn preprocess(
             }
         }
     }
-    Ok(out)
+    out
 }
 
 /// The last P + 1 observation frames, each frame kept every `spacing` pushes, oldest
@@ -153,7 +250,7 @@ mod tests {
         // Grey 128 everywhere: (128 / 255 - mean) / std per channel.
         let img = vec![128u8; 160 * 120 * 3];
         let n = Normalization::default();
-        let out = preprocess(&img, 160, 120, 96, 96, &n).unwrap();
+        let out = preprocess(&img, 160, 120, 96, 96, &n, Resize::PillowBicubic).unwrap();
         assert_eq!(out.len(), 3 * 96 * 96);
         for c in 0..3 {
             let want = (128.0 / 255.0 - n.mean[c]) / n.std[c];
@@ -175,13 +272,23 @@ mod tests {
             mean: [0.0; 3],
             std: [1.0; 3],
         };
-        let out = preprocess(&img, 8, 3, 4, 3, &n).unwrap();
+        let out = preprocess(&img, 8, 3, 4, 3, &n, Resize::Bilinear).unwrap();
         // Crop columns 2..6: red 20, 30, 40, 50; blue channel is the third plane.
         for (i, want) in [20.0, 30.0, 40.0, 50.0].iter().enumerate() {
             assert!((out[i] - want / 255.0).abs() < 1e-6, "{:?}", &out[..4]);
         }
         assert!((out[2 * 12] - 200.0 / 255.0).abs() < 1e-6);
-        assert!(preprocess(&img, 8, 4, 4, 3, &n).is_err());
+        assert!(preprocess(&img, 8, 4, 4, 3, &n, Resize::Bilinear).is_err());
+        assert!(preprocess(&img, 8, 4, 4, 3, &n, Resize::PillowBicubic).is_err());
+        // A 1:1 resize of the crop is the crop itself with either filter.
+        for r in [Resize::PillowBicubic, Resize::PillowBilinear] {
+            let same = preprocess(&img, 8, 3, 4, 3, &n, r).unwrap();
+            assert!(
+                (same[1] - 30.0 / 255.0).abs() < 1e-6,
+                "{r:?}: {:?}",
+                &same[..4]
+            );
+        }
     }
 
     #[test]

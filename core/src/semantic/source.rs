@@ -99,6 +99,7 @@ pub fn model_input(model: &NomadModel, img: &RgbImage) -> Result<Vec<f32>, Seman
         cfg.image_size[0],
         cfg.image_size[1],
         &cfg.normalization,
+        cfg.resize,
     )
 }
 
