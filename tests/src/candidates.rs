@@ -18,6 +18,7 @@
 //! | `heading_noise_rad` | 0.12 | per-sample heading noise |
 //! | `bend_waypoints` | 3.0 | waypoints over which the offset decays toward the goal bearing |
 //! | `jitter_m` | 0.01 | per-waypoint position noise |
+//! | `arrive_m` | 0.3 | declares the goal reached within this distance of the true goal |
 
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -48,6 +49,9 @@ pub struct OracleConfig {
     pub bend_waypoints: f64,
     /// Gaussian position noise per waypoint, metres.
     pub jitter_m: f64,
+    /// The oracle declares its goal reached at the last proposal made within this distance
+    /// of the true goal, metres.
+    pub arrive_m: f64,
 }
 
 impl Default for OracleConfig {
@@ -61,6 +65,7 @@ impl Default for OracleConfig {
             heading_noise_rad: 0.12,
             bend_waypoints: 3.0,
             jitter_m: 0.01,
+            arrive_m: 0.3,
         }
     }
 }
@@ -71,6 +76,7 @@ pub struct OracleSource {
     config: OracleConfig,
     rng: Pcg64Mcg,
     goal: Pose2,
+    distance: Option<f64>,
 }
 
 impl OracleSource {
@@ -81,6 +87,7 @@ impl OracleSource {
             config,
             rng: Pcg64Mcg::seed_from_u64(seed),
             goal,
+            distance: None,
         }
     }
 }
@@ -96,6 +103,15 @@ impl CandidateSource for OracleSource {
 
     fn reset(&mut self, seed: u64) {
         self.rng = Pcg64Mcg::seed_from_u64(seed ^ 0x0ac1_e000);
+        self.distance = None;
+    }
+
+    fn goal_distance(&self) -> Option<f64> {
+        self.distance
+    }
+
+    fn goal_reached(&self) -> bool {
+        self.distance.is_some_and(|d| d <= self.config.arrive_m)
     }
 
     fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
@@ -103,6 +119,7 @@ impl CandidateSource for OracleSource {
         let goal = obs.pose.to_local(self.goal.position());
         let bearing = goal.y.atan2(goal.x);
         let distance = goal.norm();
+        self.distance = Some(distance);
         let m = cfg.waypoints.max(1);
         let step = cfg.spacing_m.min(distance / m as f64).max(0.0);
         let heading_noise = Normal::new(0.0, cfg.heading_noise_rad.max(0.0))?;
@@ -180,5 +197,10 @@ mod tests {
         assert_eq!(a.propose(&obs(p)).unwrap(), b.propose(&obs(p)).unwrap());
         let c = a.propose(&obs(Pose2::new(10.6, 0.0, 0.0))).unwrap();
         assert!(c.iter().all(|t| t[7].norm() < 0.5));
+        assert!(!a.goal_reached(), "0.4 m out");
+        a.propose(&obs(Pose2::new(10.75, 0.0, 0.0))).unwrap();
+        assert!(a.goal_reached(), "0.25 m out");
+        a.reset(9);
+        assert!(!a.goal_reached());
     }
 }

@@ -2,20 +2,32 @@
 //! in real time ([`crate::sim::run`]): the simulated robot in its world, the end conditions
 //! and what is measured on the way.
 //!
+//! On a real robot nothing tells the robot it has arrived but its own model, so the robot
+//! must say so: an episode succeeds when the navigation *declared* its goal reached
+//! ([`Episode::declare`]: the candidate source's distance head, or the bridge's goal-reached
+//! stop) and the robot then came to rest within `goal_tolerance_m` of the true goal. A
+//! declaration elsewhere ends the episode as [`End::StoppedShort`]; an episode that entered
+//! the tolerance but never declared is reported as *passed* ([`Episode::passed`]) and ends
+//! at the time limit or a collision like any other.
+//!
 //! The caller's loop, once per camera frame:
 //!
-//! 1. [`Episode::check_end`]: the goal (robot centre within `goal_tolerance_m` of the goal
-//!    position), else the time limit (`time >= time_limit_s`);
+//! 1. [`Episode::check_end`]: after a declaration, once the robot is at rest (speed under
+//!    `REST_MPS` and turn rate under `REST_RADPS`) or `SETTLE_S` after it, [`End::Goal`]
+//!    within the tolerance, else [`End::StoppedShort`]; without one, the time limit
+//!    (`time >= time_limit_s`);
 //! 2. [`Episode::command`]: the velocity command (a Move), whenever one arrives;
+//!    [`Episode::declare`] when the navigation declares its goal reached;
 //! 3. [`Episode::step`]: the robot advances by the frame's `dt` in `substeps` equal steps,
 //!    with a collision check (footprint overlapping an obstacle or a wall) after each; then
-//!    the clearance, the minimum clearance and the path are updated.
+//!    the clearance, the minimum clearance, the path and the first time within the
+//!    tolerance are updated.
 //!
 //! An ended episode does not move any more. The keys come from [`EvalConfig`]:
 //!
 //! | key | default | what |
 //! |---|---|---|
-//! | `goal_tolerance_m` | 0.5 | reached when the robot centre is this close to the goal |
+//! | `goal_tolerance_m` | 0.5 | a declared stop counts when the robot centre is this close to the goal |
 //! | `time_limit_s` | 60 | the episode ends at this simulated time |
 //! | `substeps` | 2 | robot integration steps per frame (at least 1) |
 //! | `robot` | `RobotConfig::default()` | kinematics and footprint |
@@ -27,11 +39,22 @@ use crate::eval::EvalConfig;
 use crate::robot::Robot;
 use crate::world::World;
 
+/// Below this speed (m/s) a robot that declared its goal is at rest.
+pub const REST_MPS: f64 = 0.02;
+/// Below this turn rate (rad/s) a robot that declared its goal is at rest.
+pub const REST_RADPS: f64 = 0.05;
+/// A declared episode ends this long after the declaration even if the robot still moves.
+pub const SETTLE_S: f64 = 2.0;
+
 /// How an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum End {
-    /// The robot centre came within the goal tolerance.
+    /// The navigation declared its goal reached and the robot came to rest within the goal
+    /// tolerance.
     Goal,
+    /// The navigation declared its goal reached and the robot came to rest outside the
+    /// tolerance.
+    StoppedShort,
     /// The time limit passed.
     TimeLimit,
     /// The footprint overlapped an obstacle or a wall.
@@ -50,6 +73,8 @@ pub struct Episode<'w> {
     min_clearance_m: f64,
     path: Vec<Pose2>,
     end: Option<End>,
+    declared_s: Option<f64>,
+    reached_s: Option<f64>,
 }
 
 impl<'w> Episode<'w> {
@@ -67,8 +92,39 @@ impl<'w> Episode<'w> {
             min_clearance_m: clearance_m,
             path: vec![robot.pose()],
             end: None,
+            declared_s: None,
+            reached_s: None,
             robot,
         }
+        .noting_the_tolerance()
+    }
+
+    fn noting_the_tolerance(mut self) -> Self {
+        self.note_tolerance();
+        self
+    }
+
+    fn note_tolerance(&mut self) {
+        if self.reached_s.is_none() && self.goal_distance_m() <= self.goal_tolerance_m {
+            self.reached_s = Some(self.robot.time());
+        }
+    }
+
+    /// The navigation declares its goal reached now (the first declaration counts).
+    pub fn declare(&mut self) {
+        if self.end.is_none() && self.declared_s.is_none() {
+            self.declared_s = Some(self.robot.time());
+        }
+    }
+
+    /// When the navigation declared its goal reached, seconds.
+    pub fn declared_s(&self) -> Option<f64> {
+        self.declared_s
+    }
+
+    /// When the robot centre first came within the goal tolerance, seconds.
+    pub fn reached_s(&self) -> Option<f64> {
+        self.reached_s
     }
 
     /// The simulated robot.
@@ -86,13 +142,23 @@ impl<'w> Episode<'w> {
         (self.robot.pose().position() - self.world.goal.position()).norm()
     }
 
-    /// Ends the episode at the goal or at the time limit (the goal first); returns how the
-    /// episode ended, if it has.
+    /// Ends a declared episode once the robot is at rest (or [`SETTLE_S`] after the
+    /// declaration), at the goal or short of it; else ends it at the time limit. Returns how
+    /// the episode ended, if it has.
     pub fn check_end(&mut self) -> Option<End> {
         if self.end.is_none() {
-            if self.goal_distance_m() <= self.goal_tolerance_m {
-                self.end = Some(End::Goal);
-            } else if self.robot.time() >= self.time_limit_s {
+            let t = self.robot.time();
+            if let Some(declared) = self.declared_s {
+                let v = self.robot.velocity();
+                let at_rest = v.v.abs() < REST_MPS && v.w.abs() < REST_RADPS;
+                if at_rest || t - declared >= SETTLE_S {
+                    self.end = Some(if self.goal_distance_m() <= self.goal_tolerance_m {
+                        End::Goal
+                    } else {
+                        End::StoppedShort
+                    });
+                }
+            } else if t >= self.time_limit_s {
                 self.end = Some(End::TimeLimit);
             }
         }
@@ -121,6 +187,7 @@ impl<'w> Episode<'w> {
         self.clearance_m = self.world.clearance(&self.robot.footprint());
         self.min_clearance_m = self.min_clearance_m.min(self.clearance_m);
         self.path.push(self.robot.pose());
+        self.note_tolerance();
         self.end
     }
 
@@ -129,9 +196,19 @@ impl<'w> Episode<'w> {
         self.end
     }
 
-    /// Ended at the goal.
+    /// Declared, and at rest within the goal tolerance.
     pub fn success(&self) -> bool {
         self.end == Some(End::Goal)
+    }
+
+    /// Declared, and at rest outside the goal tolerance.
+    pub fn stopped_short(&self) -> bool {
+        self.end == Some(End::StoppedShort)
+    }
+
+    /// Entered the goal tolerance but never declared the goal reached.
+    pub fn passed(&self) -> bool {
+        self.reached_s.is_some() && self.declared_s.is_none()
     }
 
     /// Ended by a collision.
@@ -204,12 +281,24 @@ mod tests {
     /// Runs frames of 0.25 s (two substeps of 0.125 s, exact in binary) driving `command`
     /// until the end; returns the end and the number of steps.
     fn drive(e: &mut Episode<'_>, command: Command) -> (End, usize) {
+        drive_declaring(e, command, -1.0)
+    }
+
+    /// As [`drive`], declaring the goal reached (and stopping) once within `declare_m` of it.
+    fn drive_declaring(e: &mut Episode<'_>, command: Command, declare_m: f64) -> (End, usize) {
         let mut steps = 0;
         loop {
             if let Some(end) = e.check_end() {
                 return (end, steps);
             }
-            e.command(command);
+            if e.goal_distance_m() <= declare_m {
+                e.declare();
+            }
+            e.command(if e.declared_s().is_some() {
+                Command::STOP
+            } else {
+                command
+            });
             steps += 1;
             if let Some(end) = e.step(0.25) {
                 return (end, steps);
@@ -218,25 +307,58 @@ mod tests {
     }
 
     #[test]
-    fn a_straight_drive_reaches_the_goal() {
-        // 0.1 m per frame; the goal at x = 1.45 is within 0.5 m from x = 0.95: after frame 10.
+    fn a_straight_drive_declared_at_the_goal_succeeds_once_at_rest() {
+        // 0.1 m per frame; the goal at x = 1.45 is within 0.5 m from x = 0.95 (frame 10),
+        // and declared within 0.45 m from x = 1.0 (after frame 10): one more frame stops
+        // the instant-response robot, the next check ends the episode.
         let w = world("[goal]\nx = 1.45\ny = 0.0\nyaw = 0.0\n");
         let mut e = Episode::new(&w, &cfg(0.5, 60.0));
         // Tail 0.35 m from the rear wall at x = -1.
         assert!((e.min_clearance_m() - 0.65).abs() < 1e-12);
-        assert_eq!(drive(&mut e, AHEAD), (End::Goal, 10));
-        assert!(e.success() && !e.collided() && !e.timed_out());
-        assert_eq!(e.time_s(), 2.5);
+        assert_eq!(drive_declaring(&mut e, AHEAD, 0.45 + 1e-9), (End::Goal, 11));
+        assert!(e.success() && !e.collided() && !e.timed_out() && !e.passed());
+        assert_eq!(e.reached_s(), Some(2.5));
+        assert_eq!(e.declared_s(), Some(2.5));
+        assert_eq!(e.time_s(), 2.75);
         assert!((e.path_length_m() - 1.0).abs() < 1e-12);
         assert!((e.goal_distance_m() - 0.45).abs() < 1e-12);
-        assert_eq!(e.path().len(), 11);
+        assert_eq!(e.path().len(), 12);
         assert!((e.path()[10].x - 1.0).abs() < 1e-12 && e.path()[10].y == 0.0);
         // The rear wall stays the nearest thing: the tail at x = 0.65 is 1.65 m from it.
         assert!((e.min_clearance_m() - 0.65).abs() < 1e-12);
         assert!((e.clearance_m() - 1.65).abs() < 1e-12);
         // Ended: no more moving.
         assert_eq!(e.step(0.25), Some(End::Goal));
-        assert_eq!(e.time_s(), 2.5);
+        assert_eq!(e.time_s(), 2.75);
+    }
+
+    #[test]
+    fn driving_through_the_goal_without_declaring_is_passed_and_declaring_early_is_short() {
+        let w = world("[goal]\nx = 1.45\ny = 0.0\nyaw = 0.0\n");
+        // Never declared: through the tolerance (2.5 s) and on into the wall at x = 4.
+        let mut e = Episode::new(&w, &cfg(0.5, 60.0));
+        let (end, _) = drive(&mut e, AHEAD);
+        assert_eq!(end, End::Collision);
+        assert!(e.passed() && !e.success() && !e.stopped_short());
+        assert_eq!(e.reached_s(), Some(2.5));
+        // Declared 1.45 m out (at the start): at rest at once, short of the goal.
+        let mut e = Episode::new(&w, &cfg(0.5, 60.0));
+        assert_eq!(drive_declaring(&mut e, AHEAD, 2.0), (End::StoppedShort, 1));
+        assert!(e.stopped_short() && !e.passed() && e.reached_s().is_none());
+        // A robot that keeps moving after its declaration ends SETTLE_S later.
+        let mut e = Episode::new(&w, &cfg(0.5, 60.0));
+        e.command(AHEAD);
+        e.step(0.25);
+        e.declare();
+        let mut steps = 0;
+        while e.check_end().is_none() {
+            e.command(AHEAD);
+            e.step(0.25);
+            steps += 1;
+        }
+        assert_eq!(steps, 8);
+        assert_eq!(e.end(), Some(End::StoppedShort));
+        assert_eq!(e.declared_s(), Some(0.25));
     }
 
     #[test]
@@ -271,10 +393,16 @@ mod tests {
     }
 
     #[test]
-    fn the_goal_wins_over_the_time_limit() {
+    fn a_declaration_wins_over_the_time_limit() {
         let w = world("[goal]\nx = 0.3\ny = 0.0\nyaw = 0.0\n");
         let mut e = Episode::new(&w, &cfg(0.5, 0.0));
+        assert_eq!(e.reached_s(), Some(0.0));
+        e.declare();
         assert_eq!(e.check_end(), Some(End::Goal));
         assert_eq!(e.path().len(), 1);
+        // Undeclared, the same start is only passed, at the time limit.
+        let mut e = Episode::new(&w, &cfg(0.5, 0.0));
+        assert_eq!(e.check_end(), Some(End::TimeLimit));
+        assert!(e.passed());
     }
 }

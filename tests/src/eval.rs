@@ -6,16 +6,23 @@
 //! pose; every semantic period (1/4 s, NoMaD's model loop) the candidate source proposes new
 //! candidates; between ticks the latest candidates are moved by odometry into the current
 //! robot frame; the planner turns frame + candidates into a command; the robot integrates it
-//! in two substeps. The episode ends on reaching the goal (centre within the tolerance),
-//! on a collision (footprint overlapping an obstacle or wall), or at the time limit; that
+//! in two substeps. A trial succeeds when the candidate source declared its goal reached
+//! (the learned model's distance head in both goal modes; the oracle within `arrive_m` of
+//! the true goal) and the robot then came to rest within the goal tolerance; a declaration
+//! elsewhere is `stopped_short`, a run through the tolerance without one is `passed`. It also
+//! ends on a collision (footprint overlapping an obstacle or wall) or at the time limit; that
 //! bookkeeping is [`crate::episode::Episode`]'s, shared with the real-time [`crate::sim`].
+//! `reach_rate` keeps the older measure, the share of trials that entered the tolerance at
+//! all. In exploration (`--goal explore`) nothing is declared; a trial runs until a
+//! collision or the time limit, and what counts is the collision-free time and the distance
+//! walked.
 //!
 //! # Configuration (`EvalConfig`)
 //! | key | default | why |
 //! |---|---|---|
 //! | `camera_hz` | 30 | the depth stream rate |
 //! | `semantic_hz` | 4 | NoMaD's model loop |
-//! | `goal_tolerance_m` | 0.5 | reached when the robot centre is this close to the goal |
+//! | `goal_tolerance_m` | 0.5 | a declared stop counts when the robot centre is this close to the goal |
 //! | `time_limit_s` | 60 | twice the paper's ~30 s runs |
 //! | `substeps` | 2 | robot integration steps per camera frame |
 
@@ -77,10 +84,25 @@ impl Default for EvalConfig {
 pub struct TrialResult {
     /// Seed of the world, the noise and the candidates.
     pub seed: u64,
-    /// Reached the goal without collision within the time limit.
+    /// Declared the goal reached and came to rest within the tolerance, without collision,
+    /// within the time limit.
     pub success: bool,
-    /// Time to the goal (successful trials), seconds.
+    /// Time to rest at the goal (successful trials), seconds.
     pub time_s: Option<f64>,
+    /// Declared the goal reached and came to rest outside the tolerance.
+    pub stopped_short: bool,
+    /// Entered the tolerance but never declared the goal reached.
+    pub passed: bool,
+    /// When the goal was declared reached, seconds.
+    pub declared_s: Option<f64>,
+    /// When the robot centre first came within the tolerance, seconds.
+    pub reached_s: Option<f64>,
+    /// Robot centre to goal at the end, metres.
+    pub final_goal_distance_m: f64,
+    /// Nodes of the trial's route (route mode).
+    pub nodes: Option<usize>,
+    /// The closest node after each semantic cycle (route mode).
+    pub closest_trace: Vec<usize>,
     /// Ended by a collision.
     pub collided: bool,
     /// Ended by the time limit.
@@ -122,6 +144,7 @@ pub fn run_episode(
     let mut candidates: Option<(Vec<Trajectory>, Pose2)> = None;
     let mut planner_errors = 0;
     let mut declared = false;
+    let mut closest_trace = Vec::new();
     while episode.check_end().is_none() {
         let t = episode.time_s();
         let pose = episode.robot().pose();
@@ -135,11 +158,15 @@ pub fn run_episode(
             };
             candidates = Some((source.propose(&obs)?, pose));
             next_semantic += semantic_dt;
+            if let Some(step) = source.route_step() {
+                closest_trace.push(step.closest);
+            }
         }
         // A source that declared its destination reached stops the robot, and it stays
-        // stopped: where it stopped decides the trial.
+        // stopped: where it comes to rest decides the trial.
         declared |= source.goal_reached();
         if declared {
+            episode.declare();
             candidates = None;
         }
         let frame = renderer.depth(world, &pose, t)?;
@@ -166,6 +193,13 @@ pub fn run_episode(
         seed,
         success: episode.success(),
         time_s: episode.success().then_some(time_s),
+        stopped_short: episode.stopped_short(),
+        passed: episode.passed(),
+        declared_s: episode.declared_s(),
+        reached_s: episode.reached_s(),
+        final_goal_distance_m: episode.goal_distance_m(),
+        nodes: None,
+        closest_trace,
         collided: episode.collided(),
         timed_out: episode.timed_out(),
         min_clearance_m: episode.min_clearance_m(),
@@ -182,8 +216,11 @@ pub fn run_episode(
 pub enum CandidateKind {
     /// [`OracleSource`].
     Oracle,
-    /// The learned policy in this model directory ([`ModelSource`]).
-    Model(std::path::PathBuf),
+    /// The learned policy in this model directory heading for the goal image
+    /// ([`ModelSource`]), declaring it reached below this predicted distance.
+    Model(std::path::PathBuf, f64),
+    /// The learned policy in this model directory without a goal ([`ModelSource::explore`]).
+    Explore(std::path::PathBuf),
     /// The learned policy in this model directory following a route
     /// ([`semgeonav_core::semantic::source::RouteSource`]) recorded per trial by
     /// [`crate::route_rec`] in the trial's world (without obstacles unless the options say
@@ -212,6 +249,16 @@ pub struct MethodSummary {
     pub collisions: usize,
     /// Trials ended by the time limit.
     pub timeouts: usize,
+    /// Trials that declared the goal and stopped outside the tolerance.
+    pub stopped_short: usize,
+    /// Trials that entered the tolerance without declaring the goal.
+    pub passed: usize,
+    /// Fraction of trials that entered the tolerance at all (declared or not).
+    pub reach_rate: f64,
+    /// Mean time without a collision (the time limit for trials without one), seconds.
+    pub mean_collision_free_s: f64,
+    /// Mean distance walked, metres.
+    pub mean_path_length_m: f64,
     /// Every trial.
     pub trials: Vec<TrialResult>,
 }
@@ -220,7 +267,14 @@ impl MethodSummary {
     /// Summarizes `trials`.
     pub fn new(scenario: &str, method: Mode, trials: Vec<TrialResult>) -> Self {
         let ok: Vec<f64> = trials.iter().filter_map(|t| t.time_s).collect();
+        let n = trials.len().max(1) as f64;
+        let count = |f: fn(&TrialResult) -> bool| trials.iter().filter(|t| f(t)).count();
         Self {
+            stopped_short: count(|t| t.stopped_short),
+            passed: count(|t| t.passed),
+            reach_rate: count(|t| t.reached_s.is_some()) as f64 / n,
+            mean_collision_free_s: trials.iter().map(|t| t.simulated_s).sum::<f64>() / n,
+            mean_path_length_m: trials.iter().map(|t| t.path_length_m).sum::<f64>() / n,
             scenario: scenario.to_string(),
             method: method.name().to_string(),
             trials_run: trials.len(),
@@ -236,15 +290,24 @@ impl MethodSummary {
         }
     }
 
-    /// The `--json` object.
-    pub fn to_json(&self) -> serde_json::Value {
+    /// The `--json` object; `goal_mode` is `image`, `route` or `explore`.
+    pub fn to_json(&self, goal_mode: &str) -> serde_json::Value {
         serde_json::json!({
             "scenario": self.scenario,
             "method": self.method,
+            "goal_mode": goal_mode,
             "trials": self.trials.iter().map(|t| serde_json::json!({
                 "seed": t.seed,
                 "success": t.success,
                 "time_s": t.time_s,
+                "stopped_short": t.stopped_short,
+                "passed": t.passed,
+                "declared_s": t.declared_s,
+                "reached_s": t.reached_s,
+                "final_goal_distance_m": t.final_goal_distance_m,
+                "nodes": t.nodes,
+                "closest_trace": t.closest_trace,
+                "simulated_s": t.simulated_s,
                 "collided": t.collided,
                 "timed_out": t.timed_out,
                 "min_clearance_m": t.min_clearance_m,
@@ -256,6 +319,11 @@ impl MethodSummary {
             "mean_time_s": self.mean_time_s,
             "collisions": self.collisions,
             "timeouts": self.timeouts,
+            "stopped_short": self.stopped_short,
+            "passed": self.passed,
+            "reach_rate": self.reach_rate,
+            "mean_collision_free_s": self.mean_collision_free_s,
+            "mean_path_length_m": self.mean_path_length_m,
         })
     }
 }
@@ -272,28 +340,36 @@ pub fn run_trial(
     let world = scenario
         .world(seed)
         .with_context(|| format!("scenario {scenario}, seed {seed}"))?;
+    let load = |dir: &std::path::Path| {
+        semgeonav_bridge::model_dir::load_model_dir(dir, cfg.oracle.samples)
+    };
+    let mut nodes = None;
     let mut source: Box<dyn CandidateSource> = match kind {
         CandidateKind::Oracle => Box::new(OracleSource::new(cfg.oracle.clone(), seed, world.goal)),
-        CandidateKind::Model(dir) => Box::new(ModelSource::new(
-            semgeonav_bridge::model_dir::load_model_dir(dir, cfg.oracle.samples)?,
-        )),
+        CandidateKind::Model(dir, arrive) => {
+            Box::new(ModelSource::new(load(dir)?).with_arrival(*arrive))
+        }
+        CandidateKind::Explore(dir) => Box::new(ModelSource::explore(load(dir)?)),
         CandidateKind::Route(dir, options, topo) => {
-            let (nodes, _) = crate::route_rec::record_route(&world, seed, options, cfg)?;
+            let (route, _) = crate::route_rec::record_route(&world, seed, options, cfg)?;
+            nodes = Some(route.len());
             Box::new(semgeonav_core::semantic::source::RouteSource::new(
-                semgeonav_bridge::model_dir::load_model_dir(dir, cfg.oracle.samples)?,
-                &nodes,
+                load(dir)?,
+                &route,
                 None,
                 topo.clone(),
             )?)
         }
     };
-    run_episode(
+    let mut r = run_episode(
         &world,
         &planner_config.clone().with_mode(method),
         source.as_mut(),
         seed,
         cfg,
-    )
+    )?;
+    r.nodes = nodes;
+    Ok(r)
 }
 
 /// Trials `seed, seed + 1, ...` of every method, on `workers` threads; `progress` is called
@@ -429,5 +505,50 @@ pub fn table(summaries: &[MethodSummary]) -> String {
         );
     }
     let _ = writeln!(s);
+    let _ = write!(s, "{:<18}", "Passed/short");
+    for m in summaries {
+        let _ = write!(
+            s,
+            "| {:^w$}",
+            format!("{} / {}", m.passed, m.stopped_short),
+            w = width
+        );
+    }
+    let _ = writeln!(s);
+    let _ = write!(s, "{:<18}", "Reached tolerance");
+    for m in summaries {
+        let _ = write!(
+            s,
+            "| {:^w$}",
+            format!("{:.0}%", 100.0 * m.reach_rate),
+            w = width
+        );
+    }
+    let _ = writeln!(s);
+    s
+}
+
+/// Exploration's table: per method, the mean collision-free time and distance walked, and
+/// the collisions.
+pub fn explore_table(summaries: &[MethodSummary], time_limit_s: f64) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<18}| {:>22} | {:>18} | {:>10}",
+        "Method", "collision-free time (s)", "distance (m)", "collisions"
+    );
+    for m in summaries {
+        let _ = writeln!(
+            s,
+            "{:<18}| {:>15.1} of {:>4.0} | {:>18.2} | {:>4} of {:<3}",
+            paper_name(&m.method),
+            m.mean_collision_free_s,
+            time_limit_s,
+            m.mean_path_length_m,
+            m.collisions,
+            m.trials_run
+        );
+    }
     s
 }

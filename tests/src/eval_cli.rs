@@ -4,7 +4,8 @@
 //! ```text
 //! semgeonav-hil eval (--scenario free|single|multi | --world FILE.toml)
 //!     --method full|gradient|ttc|apf|raw|all --trials N --seed S
-//!     [--candidates oracle|model [--model DIR] [--goal image|route]] [--config FILE.toml]
+//!     [--candidates oracle|model [--model DIR] [--goal image|route|explore]]
+//!     [--config FILE.toml]
 //!     [--goal-tolerance M]
 //!     [--time-limit S] [--workers K] [--json] [--plot DIR]
 //! ```
@@ -18,7 +19,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use semgeonav_bridge::config::SourceKind;
 use semgeonav_core::Config;
 
-use semgeonav_hil::eval::{CandidateKind, EvalConfig, evaluate, table};
+use semgeonav_hil::eval::{CandidateKind, EvalConfig, evaluate, explore_table, table};
 use semgeonav_hil::plot;
 use semgeonav_hil::scenario::Scenario;
 
@@ -31,6 +32,18 @@ pub enum GoalMode {
     Image,
     /// A route of node images.
     Route,
+    /// No goal (NoMaD's goal mask 1): the robot wanders, the geometric module keeps it safe.
+    Explore,
+}
+
+impl GoalMode {
+    fn name(self) -> &'static str {
+        match self {
+            GoalMode::Image => "image",
+            GoalMode::Route => "route",
+            GoalMode::Explore => "explore",
+        }
+    }
 }
 
 /// Arguments of `eval`.
@@ -57,8 +70,9 @@ pub struct EvalArgs {
     /// Model directory for --candidates model.
     #[arg(long, value_name = "DIR")]
     model: Option<PathBuf>,
-    /// What the model is given: the goal `image`, or a `route` of node images recorded per
-    /// trial in the same world without obstacles (`semgeonav-hil route`), navigated with them.
+    /// What the model is given: the goal `image`, a `route` of node images recorded per
+    /// trial in the same world without obstacles (`semgeonav-hil route`), navigated with
+    /// them, or nothing (`explore`: collision-free time and distance walked are measured).
     #[arg(long, value_enum, default_value_t = GoalMode::Image)]
     goal: GoalMode,
     /// `--goal route`: odometry distance between the route's nodes, metres.
@@ -70,7 +84,8 @@ pub struct EvalArgs {
     /// `--goal route`: nodes scored on each side of the closest.
     #[arg(long, default_value_t = 4)]
     route_radius: usize,
-    /// `--goal route`: predicted distance under which a node counts as reached.
+    /// Predicted distance under which a node (or the goal image) counts as reached; the
+    /// destination's declares the goal reached.
     #[arg(long, default_value_t = 3.0)]
     close_threshold: f64,
     /// Planner configuration (TOML); the mode comes from --method.
@@ -105,8 +120,12 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 .context("--candidates model needs --model DIR (a model directory)")?;
             // Fail early with the loader's own message.
             semgeonav_bridge::model_dir::load_model_dir(&dir, 8)?;
+            if !(args.close_threshold.is_finite() && args.close_threshold > 0.0) {
+                bail!("--close-threshold must be positive");
+            }
             match args.goal {
-                GoalMode::Image => CandidateKind::Model(dir),
+                GoalMode::Image => CandidateKind::Model(dir, args.close_threshold),
+                GoalMode::Explore => CandidateKind::Explore(dir),
                 GoalMode::Route => {
                     let topo = semgeonav_core::semantic::topomap::TopoConfig {
                         radius: args.route_radius,
@@ -126,8 +145,8 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             }
         }
     };
-    if args.goal == GoalMode::Route && args.candidates != SourceKind::Model {
-        bail!("--goal route needs --candidates model");
+    if args.goal != GoalMode::Image && args.candidates != SourceKind::Model {
+        bail!("--goal {} needs --candidates model", args.goal.name());
     }
     if args.trials == 0 {
         bail!("--trials must be at least 1");
@@ -199,7 +218,10 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         plot::overview(&dir.join(format!("{tag}_overview.png")), &summaries, 10)?;
     }
     if args.json {
-        let v: Vec<serde_json::Value> = summaries.iter().map(|s| s.to_json()).collect();
+        let v: Vec<serde_json::Value> = summaries
+            .iter()
+            .map(|s| s.to_json(args.goal.name()))
+            .collect();
         let out = if v.len() == 1 {
             v.into_iter().next().unwrap_or_default()
         } else {
@@ -208,10 +230,16 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(
-            "scenario {scenario}, {} trials per method, seeds {}..",
-            args.trials, args.seed
+            "scenario {scenario}, goal mode {}, {} trials per method, seeds {}..",
+            args.goal.name(),
+            args.trials,
+            args.seed
         );
-        print!("{}", table(&summaries));
+        if args.goal == GoalMode::Explore {
+            print!("{}", explore_table(&summaries, args.time_limit));
+        } else {
+            print!("{}", table(&summaries));
+        }
     }
     Ok(())
 }

@@ -96,8 +96,17 @@ impl Default for SimConfig {
 /// How an episode ended.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct SimOutcome {
-    /// Reached the goal without collision.
+    /// The bridge declared the goal reached (a stop with `STOP_GOAL_REACHED`) and the robot
+    /// came to rest within the goal tolerance, without collision.
     pub success: bool,
+    /// The bridge declared the goal reached and the robot came to rest outside the tolerance.
+    pub stopped_short: bool,
+    /// The robot entered the tolerance but the bridge never declared the goal reached.
+    pub passed: bool,
+    /// When the goal-reached stop arrived, seconds.
+    pub declared_s: Option<f64>,
+    /// When the robot centre first came within the tolerance, seconds.
+    pub reached_s: Option<f64>,
     /// Hit an obstacle or a wall.
     pub collided: bool,
     /// Ran out of time.
@@ -349,6 +358,9 @@ pub fn run(
                     out.max_abs_v = out.max_abs_v.max(c.v.abs());
                     out.max_abs_w = out.max_abs_w.max(c.w.abs());
                     out.last_command = Some((c.stop, c.stop_reasons));
+                    if c.stop && c.stop_reasons & msgs::Telemetry::STOP_GOAL_REACHED != 0 {
+                        episode.declare();
+                    }
                     let at_s = at.saturating_duration_since(start).as_secs_f64();
                     if let Some(stopped) = out.depth_stopped_at_s
                         && c.stop
@@ -540,6 +552,10 @@ pub fn run(
         }
     }
     out.success = episode.success();
+    out.stopped_short = episode.stopped_short();
+    out.passed = episode.passed();
+    out.declared_s = episode.declared_s();
+    out.reached_s = episode.reached_s();
     out.collided = episode.collided();
     out.timed_out = episode.timed_out();
     out.time_s = episode.time_s();

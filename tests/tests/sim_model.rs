@@ -26,7 +26,7 @@ fn shipped_model_reaches_the_goal_in_free() {
     let t = run_trial(
         &Scenario::Free,
         Mode::Full,
-        &CandidateKind::Model(dir),
+        &CandidateKind::Model(dir, 3.0),
         &Config::default(),
         1000,
         &cfg,

@@ -281,8 +281,26 @@ impl NomadModel {
 
     /// Context c_t from the stacked observation frames [3 (P + 1), H, W] (oldest first) and
     /// the goal image [3, H, W], both preprocessed: the encoders of eq. 1 and the transformer
-    /// of eq. 2, in the ONNX graphs. The goal is always used (mask 0).
+    /// of eq. 2, in the ONNX graphs, with the goal used (goal mask 0).
     pub fn context(&mut self, obs: &[f32], goal: &[f32]) -> Result<Vec<f32>, SemanticError> {
+        self.context_with_mask(obs, goal, 0)
+    }
+
+    /// Context c_t without a goal (NoMaD's goal mask 1, exploration): the transformer does
+    /// not attend to the goal token. Only models trained with goal masking propose anything
+    /// sensible from it.
+    pub fn explore_context(&mut self, obs: &[f32]) -> Result<Vec<f32>, SemanticError> {
+        let [w, h] = self.config.image_size;
+        let blank = vec![0.0f32; 3 * h * w];
+        self.context_with_mask(obs, &blank, 1)
+    }
+
+    fn context_with_mask(
+        &mut self,
+        obs: &[f32],
+        goal: &[f32],
+        mask: i64,
+    ) -> Result<Vec<f32>, SemanticError> {
         let [w, h] = self.config.image_size;
         let p1 = self.config.context_size + 1;
         let frame = 3 * h * w;
@@ -300,7 +318,7 @@ impl NomadModel {
                 tvec!(
                     f32_tensor(&[1, 3 * p1, h, w], obs)?,
                     f32_tensor(&[1, 3, h, w], goal)?,
-                    i64_tensor(&[1], &[0])?
+                    i64_tensor(&[1], &[mask])?
                 ),
             )?,
             Encoders::Split {
@@ -323,7 +341,7 @@ impl NomadModel {
                     tvec!(
                         f32_tensor(&[1, p1, self.config.encoding_size], &tokens)?,
                         f32_tensor(&[1, self.config.encoding_size], &goal_token)?,
-                        i64_tensor(&[1], &[0])?
+                        i64_tensor(&[1], &[mask])?
                     ),
                 )?
             }

@@ -87,6 +87,10 @@ pub trait CandidateSource {
     fn goal_reached(&self) -> bool {
         false
     }
+    /// Where a route source stands on its route after the last proposal.
+    fn route_step(&self) -> Option<TopoStep> {
+        None
+    }
 }
 
 /// Preprocesses an RGB image for `model` (crop, resize, normalization).
@@ -110,6 +114,8 @@ pub struct ModelSource {
     goal: Option<Vec<f32>>,
     noise: SeededNoise,
     distance: Option<f64>,
+    arrive: Option<f64>,
+    explore: bool,
 }
 
 impl std::fmt::Debug for ModelSource {
@@ -132,7 +138,25 @@ impl ModelSource {
             goal: None,
             noise: SeededNoise::new(0),
             distance: None,
+            arrive: None,
+            explore: false,
         }
+    }
+
+    /// The policy without a goal (NoMaD's exploration, goal mask 1): it wanders where the
+    /// training drives went, and never declares anything reached.
+    pub fn explore(model: NomadModel) -> Self {
+        Self {
+            explore: true,
+            ..Self::new(model)
+        }
+    }
+
+    /// Declares the goal reached when the distance head predicts less than `threshold` (the
+    /// model's distance units, as a route's close threshold).
+    pub fn with_arrival(mut self, threshold: f64) -> Self {
+        self.arrive = Some(threshold);
+        self
     }
 
     /// The model.
@@ -143,11 +167,15 @@ impl ModelSource {
 
 impl CandidateSource for ModelSource {
     fn name(&self) -> &str {
-        "model"
+        if self.explore { "explore" } else { "model" }
     }
 
     fn needs_rgb(&self) -> bool {
         true
+    }
+
+    fn needs_goal_image(&self) -> bool {
+        !self.explore
     }
 
     fn reset(&mut self, seed: u64) {
@@ -163,7 +191,7 @@ impl CandidateSource for ModelSource {
             input,
         };
         let rgb = obs.rgb.ok_or_else(|| missing("RGB frames"))?;
-        if self.goal.is_none() {
+        if self.goal.is_none() && !self.explore {
             let g = obs.goal_image.ok_or_else(|| missing("the goal image"))?;
             self.goal = Some(model_input(&self.model, g)?);
         }
@@ -177,14 +205,24 @@ impl CandidateSource for ModelSource {
             .queue
             .stacked()
             .ok_or_else(|| SemanticError::Shape("context queue not full".into()))?;
-        let goal = self.goal.as_deref().unwrap_or_default();
-        let ctx = self.model.context(&stacked, goal)?;
-        self.distance = Some(f64::from(self.model.distance(&ctx)?));
+        let ctx = match self.goal.as_deref() {
+            Some(goal) => {
+                let ctx = self.model.context(&stacked, goal)?;
+                self.distance = Some(f64::from(self.model.distance(&ctx)?));
+                ctx
+            }
+            None => self.model.explore_context(&stacked)?,
+        };
         Ok(self.model.candidates(&ctx, &mut self.noise)?)
     }
 
     fn goal_distance(&self) -> Option<f64> {
         self.distance
+    }
+
+    fn goal_reached(&self) -> bool {
+        self.arrive
+            .is_some_and(|a| self.distance.is_some_and(|d| d < a))
     }
 }
 
@@ -304,5 +342,9 @@ impl CandidateSource for RouteSource {
 
     fn goal_reached(&self) -> bool {
         self.last.is_some_and(|s| s.reached)
+    }
+
+    fn route_step(&self) -> Option<TopoStep> {
+        self.last
     }
 }
