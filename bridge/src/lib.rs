@@ -45,6 +45,7 @@ pub mod plan;
 pub mod png_io;
 pub mod record;
 pub mod route;
+pub mod route_record;
 pub mod runtime;
 pub mod safety;
 pub mod signals;

@@ -4,6 +4,8 @@
 //! semgeonav-bridge run --config FILE          the runtime against live LCM streams
 //! semgeonav-bridge record --config FILE --out DIR
 //!                                             live RGB + odometry -> training dataset
+//! semgeonav-bridge record-route --config FILE --out DIR [--spacing-m M | --every-s S]
+//!                                             live RGB + odometry -> a route to follow
 //! semgeonav-bridge check-config FILE [--print] validate a configuration
 //! semgeonav-bridge keygen FILE                a new operator key (mode 0600)
 //! semgeonav-bridge plan ...                   the offline planner on a depth PNG
@@ -53,6 +55,8 @@ enum Command {
     },
     /// Record live RGB and odometry as a visualnav-transformer dataset.
     Record(RecordArgs),
+    /// Record a route (numbered node images and route.toml) while the robot is driven.
+    RecordRoute(RecordRouteArgs),
     /// Validate a configuration file.
     CheckConfig {
         /// Configuration file.
@@ -92,6 +96,28 @@ struct RecordArgs {
     duration: Option<f64>,
 }
 
+#[derive(Debug, Args)]
+struct RecordRouteArgs {
+    /// Configuration file (its LCM URL and channels are used).
+    #[arg(long, value_name = "FILE")]
+    config: PathBuf,
+    /// The route directory to write (new or empty).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// A node every this many metres of odometry.
+    #[arg(long, default_value_t = 0.5, conflicts_with = "every_s")]
+    spacing_m: f64,
+    /// A node every this many seconds instead (create_topomap.py's 1 s; odometry optional).
+    #[arg(long, value_name = "SECONDS")]
+    every_s: Option<f64>,
+    /// A stream older than this many seconds is not sampled.
+    #[arg(long, default_value_t = 0.5)]
+    max_gap: f64,
+    /// Stop after this many seconds (default: until SIGINT / SIGTERM).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+}
+
 fn main() -> ExitCode {
     return_large_buffers();
     let cli = Cli::parse();
@@ -125,6 +151,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             run(cfg)
         }
         Command::Record(args) => record(args),
+        Command::RecordRoute(args) => record_route(args),
         Command::CheckConfig { file, print } => {
             let cfg = BridgeConfig::load(&file)?;
             // Everything `run` checks before it moves the robot.
@@ -290,6 +317,77 @@ fn fail_safe(cfg: &BridgeConfig) {
             semgeonav_core::error::chain(&e)
         ),
     }
+}
+
+fn record_route(args: RecordRouteArgs) -> Result<ExitCode> {
+    use semgeonav_bridge::record::LiveFeed;
+    use semgeonav_bridge::route::Route;
+    use semgeonav_bridge::route_record::{RouteRecording, Spacing};
+    let cfg = BridgeConfig::load(&args.config)?;
+    if args.out.exists()
+        && std::fs::read_dir(&args.out)
+            .with_context(|| args.out.display().to_string())?
+            .next()
+            .is_some()
+    {
+        bail!(
+            "{} exists and is not empty; choose a new route directory",
+            args.out.display()
+        );
+    }
+    if !(args.max_gap.is_finite() && args.max_gap > 0.0) {
+        bail!("--max-gap must be a positive number of seconds");
+    }
+    let spacing = match args.every_s {
+        Some(s) => Spacing::Seconds(s),
+        None => Spacing::Metres(args.spacing_m),
+    };
+    let mut recording = RouteRecording::new(spacing)?;
+    set_lcm_url(&cfg.lcm.url);
+    let stop = shutdown_flag()?;
+    let feed = LiveFeed::default();
+    let bus = LcmBus::start(Some(&cfg.lcm.url), feed.subscriptions(&cfg.lcm.channels))
+        .context("opening LCM")?;
+    tracing::info!(out = %args.out.display(), ?spacing, "recording a route");
+    let started = Instant::now();
+    let gap = Duration::from_secs_f64(args.max_gap);
+    let tick = Duration::from_millis(50);
+    let mut next = started;
+    let outcome = (|| -> Result<()> {
+        while !stop.load(Ordering::SeqCst)
+            && args
+                .duration
+                .is_none_or(|d| started.elapsed().as_secs_f64() < d)
+        {
+            let now = Instant::now();
+            if now < next {
+                std::thread::sleep(next - now);
+                continue;
+            }
+            next += tick;
+            let live = feed.sample(now, gap);
+            let t = now.duration_since(started).as_secs_f64();
+            if recording.offer(t, live.rgb, live.pose)? {
+                tracing::info!(node = recording.len() - 1, "route node");
+            }
+        }
+        Ok(())
+    })();
+    bus.shutdown();
+    outcome?;
+    let skipped = recording.skipped();
+    let (nodes, meta) = recording.finish(Some(format!("LCM channel {}", cfg.lcm.channels.rgb)))?;
+    Route::write(&args.out, &nodes, &meta)?;
+    println!(
+        "{}",
+        serde_json::json!({
+            "route": args.out.display().to_string(),
+            "nodes": nodes.len(),
+            "poses": meta.poses.len(),
+            "skipped": skipped,
+        })
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn record(args: RecordArgs) -> Result<ExitCode> {

@@ -98,33 +98,25 @@ struct Latest {
     malformed: u64,
 }
 
-/// The recorder's view of the channels.
-pub struct Recorder {
-    cfg: RecordConfig,
+/// The newest RGB frame and odometry pose on the bridge's channels, with their arrival
+/// times: what the dataset and route recorders sample.
+#[derive(Clone, Default)]
+pub struct LiveFeed {
     latest: Arc<Mutex<Latest>>,
 }
 
-impl Recorder {
-    /// A recorder for `cfg`.
-    pub fn new(cfg: RecordConfig) -> Result<Self, RecordError> {
-        if !(0.5..=30.0).contains(&cfg.rate_hz) {
-            return Err(RecordError::Invalid(format!(
-                "--rate must be within 0.5 and 30 Hz, got {}",
-                cfg.rate_hz
-            )));
-        }
-        if !(cfg.max_gap_s > 0.0 && cfg.max_gap_s.is_finite()) {
-            return Err(RecordError::Invalid(format!(
-                "the gap limit must be positive, got {}",
-                cfg.max_gap_s
-            )));
-        }
-        Ok(Self {
-            cfg,
-            latest: Arc::default(),
-        })
-    }
+/// One look at a [`LiveFeed`].
+#[derive(Debug, Clone, Default)]
+pub struct LiveSample {
+    /// The newest frame, if it arrived within the gap limit.
+    pub rgb: Option<RgbImage>,
+    /// The newest pose, if it arrived within the gap limit.
+    pub pose: Option<Pose2>,
+    /// RGB or state messages that did not decode so far.
+    pub malformed: u64,
+}
 
+impl LiveFeed {
     /// Subscriptions for the RGB and state channels of `channels`.
     pub fn subscriptions(&self, channels: &Channels) -> Vec<Subscription> {
         let rgb = Arc::clone(&self.latest);
@@ -153,6 +145,54 @@ impl Recorder {
         ]
     }
 
+    /// The frame and pose that arrived within `gap` before `now`.
+    pub fn sample(&self, now: Instant, gap: Duration) -> LiveSample {
+        let l = lock(&self.latest);
+        let fresh = |at: &Instant| now.saturating_duration_since(*at) <= gap;
+        LiveSample {
+            rgb: l
+                .rgb
+                .as_ref()
+                .filter(|(_, a)| fresh(a))
+                .map(|(i, _)| i.clone()),
+            pose: l.pose.as_ref().filter(|(_, a)| fresh(a)).map(|(p, _)| *p),
+            malformed: l.malformed,
+        }
+    }
+}
+
+/// The recorder's view of the channels.
+pub struct Recorder {
+    cfg: RecordConfig,
+    feed: LiveFeed,
+}
+
+impl Recorder {
+    /// A recorder for `cfg`.
+    pub fn new(cfg: RecordConfig) -> Result<Self, RecordError> {
+        if !(0.5..=30.0).contains(&cfg.rate_hz) {
+            return Err(RecordError::Invalid(format!(
+                "--rate must be within 0.5 and 30 Hz, got {}",
+                cfg.rate_hz
+            )));
+        }
+        if !(cfg.max_gap_s > 0.0 && cfg.max_gap_s.is_finite()) {
+            return Err(RecordError::Invalid(format!(
+                "the gap limit must be positive, got {}",
+                cfg.max_gap_s
+            )));
+        }
+        Ok(Self {
+            cfg,
+            feed: LiveFeed::default(),
+        })
+    }
+
+    /// Subscriptions for the RGB and state channels of `channels`.
+    pub fn subscriptions(&self, channels: &Channels) -> Vec<Subscription> {
+        self.feed.subscriptions(channels)
+    }
+
     /// Records until `stop` is set; `progress` is called after every sample written.
     pub fn run(
         &self,
@@ -178,18 +218,9 @@ impl Recorder {
                 continue;
             }
             next += period;
-            let sample = {
-                let l = lock(&self.latest);
-                summary.malformed = l.malformed;
-                match (&l.rgb, &l.pose) {
-                    (Some((img, a)), Some((pose, b)))
-                        if now.duration_since(*a) <= gap && now.duration_since(*b) <= gap =>
-                    {
-                        Some((img.clone(), *pose))
-                    }
-                    _ => None,
-                }
-            };
+            let live = self.feed.sample(now, gap);
+            summary.malformed = live.malformed;
+            let sample = live.rgb.zip(live.pose);
             match sample {
                 Some((img, pose)) => {
                     if writer.is_none() {

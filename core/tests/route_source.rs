@@ -119,3 +119,45 @@ fn a_destination_off_the_route_is_refused() {
     let e = RouteSource::new(load("split"), &[], None, TopoConfig::default()).unwrap_err();
     assert!(matches!(e, SourceError::Route(_)), "{e}");
 }
+
+#[test]
+fn batched_window_contexts_match_one_goal_at_a_time() {
+    let mut batched = load("split");
+    batched.set_goal_batch(6).unwrap();
+    let mut single = load("split");
+    let mc = single.config().clone();
+    let frames: Vec<Vec<f32>> = (0..=mc.context_size as u32)
+        .map(|k| model_input(&single, &image(200 + k)).unwrap())
+        .collect();
+    let stacked: Vec<f32> = frames.concat();
+    let nodes: Vec<Vec<f32>> = (0..7)
+        .map(|k| model_input(&single, &image(k)).unwrap())
+        .collect();
+    for n in [1usize, 2, 5, 6, 7] {
+        let goals: Vec<&[f32]> = nodes[..n].iter().map(Vec::as_slice).collect();
+        let (cb, db) = batched.window_contexts(&stacked, &goals).unwrap();
+        let (cs, ds) = single.window_contexts(&stacked, &goals).unwrap();
+        assert_eq!((cb.len(), db.len()), (n, n));
+        for (a, b) in cb.iter().zip(&cs) {
+            let worst = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0f32, f32::max);
+            assert!(worst < 1e-4, "{n} goals: context differs by {worst}");
+        }
+        for (a, b) in db.iter().zip(&ds) {
+            assert!((a - b).abs() < 1e-4, "{n} goals: {db:?} vs {ds:?}");
+        }
+        // And node by node through the one-goal API.
+        for (i, g) in goals.iter().enumerate() {
+            let ctx = single.context(&stacked, g).unwrap();
+            assert!((f64::from(single.distance(&ctx).unwrap()) - db[i]).abs() < 1e-4);
+        }
+    }
+    assert!(batched.set_goal_batch(0).is_err());
+    // A wrong-sized goal is refused, not padded.
+    let short = vec![0.0f32; 5];
+    let goals: Vec<&[f32]> = vec![&nodes[0], &short];
+    assert!(batched.window_contexts(&stacked, &goals).is_err());
+}

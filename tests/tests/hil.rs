@@ -923,6 +923,57 @@ fn the_recorder_writes_live_rgb_and_odometry_as_a_dataset() {
     );
 }
 
+#[test]
+fn record_route_writes_a_node_every_half_metre_of_a_live_drive() {
+    let rig = Rig::new("record-route", 19, "");
+    let route_dir = rig.dir.join("route");
+    let mut bridge = Kill(rig.bridge());
+    let mut sim = rig.sim_robot(&["--scenario", "free", "--seed", "1000", "--time-limit", "9"]);
+    let rec = Command::new(common::bridge_binary())
+        .args(["record-route", "--config"])
+        .arg(&rig.config)
+        .arg("--out")
+        .arg(&route_dir)
+        .args(["--spacing-m", "0.5", "--duration", "8"])
+        .output()
+        .unwrap();
+    let out = outcome(&mut sim, Duration::from_secs(30), &rig);
+    let _ = terminate(&mut bridge.0);
+    assert!(
+        rec.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&rec.stderr),
+        rig.logs()
+    );
+    let summary: Value = serde_json::from_slice(&rec.stdout).unwrap();
+    let route = semgeonav_bridge::route::Route::load(
+        &route_dir,
+        semgeonav_bridge::image_codec::SizeLimit::new(4096, 4096),
+    )
+    .unwrap();
+    let n = route.nodes.len();
+    assert_eq!(summary["nodes"].as_u64(), Some(n as u64), "{summary:#}");
+    assert_eq!(route.meta.spacing_m, Some(0.5));
+    assert_eq!(route.meta.poses.len(), n);
+    // The robot walked most of 8 s at up to 0.4 m/s: a node each 0.5 m, plus the last.
+    let walked = out["path_length_m"].as_f64().unwrap();
+    assert!(walked > 1.5, "{out:#}");
+    let expected = (walked / 0.5).floor() as usize + 1;
+    assert!(
+        n.abs_diff(expected) <= 2,
+        "{n} nodes for {walked:.2} m walked: {summary:#}"
+    );
+    // Consecutive nodes are about 0.5 m apart along the drive (the last one may be closer).
+    for pair in route.meta.poses.windows(2).take(n.saturating_sub(2)) {
+        let d = ((pair[1][0] - pair[0][0]).powi(2) + (pair[1][1] - pair[0][1]).powi(2)).sqrt();
+        assert!(
+            (0.45..=0.65).contains(&d),
+            "{d:.3} m between nodes: {:?}",
+            route.meta.poses
+        );
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Through the mocked Go2
 // ---------------------------------------------------------------------------------------

@@ -7,6 +7,13 @@
 //!
 //! With the `split` layout each camera frame is encoded once by `obs_encoder.onnx`; the last
 //! P + 1 encodings are kept and only the goal encoder and the fusion run per cycle.
+//!
+//! Scoring a route's window ([`NomadModel::window_contexts`]): with the `split` layout and
+//! [`NomadModel::set_goal_batch`], the goal encoder, the fusion and the distance head run
+//! once for the whole window at batch B (the window's largest size; a shorter window is
+//! padded with its last node), on the one observation encoding of the cycle. The graphs
+//! need symbolic batch axes for that (`export.py` writes them); the `nomad3` layout, whose
+//! one encoder graph encodes the observation with the goal, runs once per node.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -133,7 +140,64 @@ enum Encoders {
         goal: Graph,
         fusion: Graph,
         cache: VecDeque<Vec<f32>>,
+        /// The goal encoder, fusion and distance graphs as loaded, for batched copies.
+        bytes: Arc<[Vec<u8>; 3]>,
+        batched: Option<Box<Batched>>,
     },
+}
+
+/// The goal encoder, fusion and distance head at a batch of `size` goals.
+struct Batched {
+    size: usize,
+    goal: Graph,
+    fusion: Graph,
+    distance: Graph,
+}
+
+fn goal_specs(config: &ModelConfig, batch: usize) -> [InputSpec; 2] {
+    let [w, h] = config.image_size;
+    let shape = vec![batch, 3, h, w];
+    [
+        InputSpec {
+            name: "current_img",
+            datum: DatumType::F32,
+            shape: shape.clone(),
+        },
+        InputSpec {
+            name: "goal_img",
+            datum: DatumType::F32,
+            shape,
+        },
+    ]
+}
+
+fn fusion_specs(config: &ModelConfig, batch: usize) -> [InputSpec; 3] {
+    let d = config.encoding_size;
+    [
+        InputSpec {
+            name: "obs_tokens",
+            datum: DatumType::F32,
+            shape: vec![batch, config.context_size + 1, d],
+        },
+        InputSpec {
+            name: "goal_token",
+            datum: DatumType::F32,
+            shape: vec![batch, d],
+        },
+        InputSpec {
+            name: "input_goal_mask",
+            datum: DatumType::I64,
+            shape: vec![batch],
+        },
+    ]
+}
+
+fn distance_specs(config: &ModelConfig, batch: usize) -> [InputSpec; 1] {
+    [InputSpec {
+        name: "obsgoal_cond",
+        datum: DatumType::F32,
+        shape: vec![batch, config.encoding_size],
+    }]
 }
 
 /// A loaded model directory: config, encoders, noise net and distance head.
@@ -196,31 +260,23 @@ impl NomadModel {
                     ],
                 )?,
             },
-            Layout::Split => Encoders::Split {
-                obs: Graph::load(
-                    "obs_encoder.onnx",
-                    &read("obs_encoder.onnx")?,
-                    &[spec("frame", f, &[1, 3, h, w])],
-                )?,
-                goal: Graph::load(
-                    "goal_encoder.onnx",
-                    &read("goal_encoder.onnx")?,
-                    &[
-                        spec("current_img", f, &[1, 3, h, w]),
-                        spec("goal_img", f, &[1, 3, h, w]),
-                    ],
-                )?,
-                fusion: Graph::load(
-                    "fusion.onnx",
-                    &read("fusion.onnx")?,
-                    &[
-                        spec("obs_tokens", f, &[1, p1, d]),
-                        spec("goal_token", f, &[1, d]),
-                        spec("input_goal_mask", DatumType::I64, &[1]),
-                    ],
-                )?,
-                cache: VecDeque::new(),
-            },
+            Layout::Split => {
+                let goal_bytes = read("goal_encoder.onnx")?;
+                let fusion_bytes = read("fusion.onnx")?;
+                let distance_bytes = read("distance.onnx")?;
+                Encoders::Split {
+                    obs: Graph::load(
+                        "obs_encoder.onnx",
+                        &read("obs_encoder.onnx")?,
+                        &[spec("frame", f, &[1, 3, h, w])],
+                    )?,
+                    goal: Graph::load("goal_encoder.onnx", &goal_bytes, &goal_specs(&config, 1))?,
+                    fusion: Graph::load("fusion.onnx", &fusion_bytes, &fusion_specs(&config, 1))?,
+                    cache: VecDeque::new(),
+                    bytes: Arc::new([goal_bytes, fusion_bytes, distance_bytes]),
+                    batched: None,
+                }
+            }
         };
         let noise = Graph::load(
             "noise_pred.onnx",
@@ -231,10 +287,14 @@ impl NomadModel {
                 spec("global_cond", f, &[samples, d]),
             ],
         )?;
+        let distance_bytes = match &encoders {
+            Encoders::Split { bytes, .. } => bytes[2].clone(),
+            Encoders::Nomad3 { .. } => read("distance.onnx")?,
+        };
         let distance = Graph::load(
             "distance.onnx",
-            &read("distance.onnx")?,
-            &[spec("obsgoal_cond", f, &[1, d])],
+            &distance_bytes,
+            &distance_specs(&config, 1),
         )?;
         Ok(Self {
             config,
@@ -295,6 +355,125 @@ impl NomadModel {
         self.context_with_mask(obs, &blank, 1)
     }
 
+    /// Prepares the `split` layout's goal encoder, fusion and distance head for windows of
+    /// up to `batch` goals ([`Self::window_contexts`] then runs them once per cycle); a
+    /// batch of 1 or the `nomad3` layout keeps one run per goal.
+    pub fn set_goal_batch(&mut self, batch: usize) -> Result<(), SemanticError> {
+        if batch == 0 || batch > 256 {
+            return Err(SemanticError::Shape("goal batch must be 1-256".into()));
+        }
+        let config = self.config.clone();
+        if let Encoders::Split { bytes, batched, .. } = &mut self.encoders {
+            *batched = if batch == 1 {
+                None
+            } else {
+                Some(Box::new(Batched {
+                    size: batch,
+                    goal: Graph::load("goal_encoder.onnx", &bytes[0], &goal_specs(&config, batch))?,
+                    fusion: Graph::load("fusion.onnx", &bytes[1], &fusion_specs(&config, batch))?,
+                    distance: Graph::load(
+                        "distance.onnx",
+                        &bytes[2],
+                        &distance_specs(&config, batch),
+                    )?,
+                }))
+            };
+        }
+        Ok(())
+    }
+
+    /// The contexts and predicted distances of the stacked observation frames against each
+    /// of `goals` (preprocessed node images): [`Self::context`] and [`Self::distance`] per
+    /// goal, batched where [`Self::set_goal_batch`] prepared it.
+    pub fn window_contexts(
+        &mut self,
+        obs: &[f32],
+        goals: &[&[f32]],
+    ) -> Result<(Vec<Vec<f32>>, Vec<f64>), SemanticError> {
+        let [w, h] = self.config.image_size;
+        let p1 = self.config.context_size + 1;
+        let d = self.config.encoding_size;
+        let frame = 3 * h * w;
+        let batch = match &self.encoders {
+            Encoders::Split {
+                batched: Some(b), ..
+            } if goals.len() > 1 && goals.len() <= b.size => b.size,
+            _ => 0,
+        };
+        if batch == 0 {
+            let mut contexts = Vec::with_capacity(goals.len());
+            let mut distances = Vec::with_capacity(goals.len());
+            for g in goals {
+                let ctx = self.context(obs, g)?;
+                distances.push(f64::from(self.distance(&ctx)?));
+                contexts.push(ctx);
+            }
+            return Ok((contexts, distances));
+        }
+        if obs.len() != p1 * frame || goals.iter().any(|g| g.len() != frame) {
+            return Err(SemanticError::Shape(format!(
+                "observation {} values and goals of {:?}, expected {} and {frame}",
+                obs.len(),
+                goals.iter().map(|g| g.len()).collect::<Vec<_>>(),
+                p1 * frame
+            )));
+        }
+        let Encoders::Split {
+            obs: obs_graph,
+            cache,
+            batched: Some(b),
+            ..
+        } = &mut self.encoders
+        else {
+            return Err(SemanticError::Shape("no batched goal graphs".into()));
+        };
+        let current = &obs[(p1 - 1) * frame..];
+        let last = goals[goals.len() - 1];
+        let mut currents = Vec::with_capacity(batch * frame);
+        let mut goal_imgs = Vec::with_capacity(batch * frame);
+        for i in 0..batch {
+            currents.extend_from_slice(current);
+            goal_imgs.extend_from_slice(goals.get(i).copied().unwrap_or(last));
+        }
+        let goal_tokens = b.goal.run_on(
+            &self.executor,
+            tvec!(
+                f32_tensor(&[batch, 3, h, w], &currents)?,
+                f32_tensor(&[batch, 3, h, w], &goal_imgs)?
+            ),
+        )?;
+        let tokens = split_tokens(obs_graph, &self.executor, cache, obs, p1, [h, w])?;
+        let repeated: Vec<f32> = (0..batch).flat_map(|_| tokens.iter().copied()).collect();
+        let ctx = b.fusion.run_on(
+            &self.executor,
+            tvec!(
+                f32_tensor(&[batch, p1, d], &repeated)?,
+                f32_tensor(&[batch, d], &goal_tokens)?,
+                i64_tensor(&[batch], &vec![0; batch])?
+            ),
+        )?;
+        if ctx.len() != batch * d {
+            return Err(SemanticError::Shape(format!(
+                "batched context has {} values, expected {batch} x {d}",
+                ctx.len()
+            )));
+        }
+        let dist = b
+            .distance
+            .run_on(&self.executor, tvec!(f32_tensor(&[batch, d], &ctx)?))?;
+        if dist.len() != batch {
+            return Err(SemanticError::Shape(format!(
+                "batched distance has {} values for {batch} goals",
+                dist.len()
+            )));
+        }
+        let n = goals.len();
+        Ok((
+            ctx.chunks_exact(d).take(n).map(<[f32]>::to_vec).collect(),
+            dist.iter().take(n).map(|x| f64::from(*x)).collect(),
+        ))
+    }
+
     fn context_with_mask(
         &mut self,
         obs: &[f32],
@@ -326,6 +505,7 @@ impl NomadModel {
                 goal: goal_graph,
                 fusion,
                 cache,
+                ..
             } => {
                 let current = &obs[(p1 - 1) * frame..];
                 let goal_token = goal_graph.run_on(

@@ -260,6 +260,10 @@ impl RouteSource {
     ) -> Result<Self, SourceError> {
         let destination = destination.unwrap_or(nodes.len().saturating_sub(1));
         let nav = TopoNav::new(cfg.clone(), nodes.len(), destination)?;
+        // The window is at most 2 r + 2 nodes (closest - r ..= closest + r + 1), never past
+        // the destination: its goal fusions run as one batch.
+        let mut model = model;
+        model.set_goal_batch((2 * cfg.radius + 2).min(destination + 1))?;
         let inputs = nodes
             .iter()
             .map(|n| model_input(&model, n))
@@ -323,13 +327,8 @@ impl CandidateSource for RouteSource {
             .ok_or_else(|| SemanticError::Shape("context queue not full".into()))?;
         let window = self.nav.window();
         let start = *window.start();
-        let mut contexts = Vec::new();
-        let mut distances = Vec::new();
-        for i in window {
-            let ctx = self.model.context(&stacked, &self.nodes[i])?;
-            distances.push(f64::from(self.model.distance(&ctx)?));
-            contexts.push(ctx);
-        }
+        let goals: Vec<&[f32]> = window.map(|i| self.nodes[i].as_slice()).collect();
+        let (contexts, distances) = self.model.window_contexts(&stacked, &goals)?;
         let step = self.nav.update(&distances)?;
         self.last = Some(step);
         let ctx = &contexts[step.subgoal - start];
