@@ -312,7 +312,7 @@ pub struct SemanticConfig {
     pub route_dir: PathBuf,
     /// The route's destination node (-1: its last node).
     pub route_destination: i64,
-    /// `[semantic.topomap]`: localization on the route; its `close_threshold` also ends a
+    /// `[semantic.topomap]`: localization on the route; its `arrive_threshold` also ends a
     /// goal-image run (the distance head below it declares the goal reached).
     pub topomap: semgeonav_core::semantic::topomap::TopoConfig,
 }

@@ -118,13 +118,13 @@ pub fn learned_model(
 
 /// The learned policy of `[semantic]` (`model_dir`, `samples`, `threads`) as the runtime's
 /// candidate source; it declares the goal image reached when its distance head predicts less
-/// than `[semantic.topomap] close_threshold`, as a route's destination.
+/// than `[semantic.topomap] arrive_threshold`, as a route's destination.
 pub fn learned_source(
     cfg: &crate::config::SemanticConfig,
 ) -> Result<semgeonav_core::semantic::source::ModelSource, SourceSetupError> {
     Ok(
         semgeonav_core::semantic::source::ModelSource::new(learned_model(cfg)?)
-            .with_arrival(cfg.topomap.close_threshold),
+            .with_arrival(cfg.topomap.arrive_threshold),
     )
 }
 

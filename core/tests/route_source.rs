@@ -50,6 +50,7 @@ fn the_route_source_localizes_in_its_window_and_conditions_on_the_subgoal() {
         let cfg = TopoConfig {
             radius: 2,
             close_threshold: 3.0,
+            ..TopoConfig::default()
         };
         let mut source = RouteSource::new(load(layout), &nodes, None, cfg).unwrap();
         assert!(!source.needs_goal_image() && source.needs_rgb());
@@ -94,7 +95,9 @@ fn the_route_source_localizes_in_its_window_and_conditions_on_the_subgoal() {
             let expected_subgoal = start + (best + usize::from(d[best] < 3.0)).min(d.len() - 1);
             assert_eq!(step.subgoal, expected_subgoal, "{layout}");
             assert_eq!(source.goal_distance(), Some(step.distance));
-            assert_eq!(source.goal_reached(), step.reached);
+            // In reach is not yet arrived: the approach by odometry decides (and a robot
+            // that stands still at its goal in reach arrives STALL_S later).
+            assert!(!source.goal_reached() || step.reached, "{layout}");
         }
         // A new episode starts at node 0 again.
         source.reset(7);

@@ -84,10 +84,15 @@ pub struct EvalArgs {
     /// `--goal route`: nodes scored on each side of the closest.
     #[arg(long, default_value_t = 4)]
     route_radius: usize,
-    /// Predicted distance under which a node (or the goal image) counts as reached; the
-    /// destination's declares the goal reached.
+    /// `--goal route`: predicted distance under which a node counts as passed (the next
+    /// one becomes the subgoal).
     #[arg(long, default_value_t = 3.0)]
     close_threshold: f64,
+    /// Predicted distance to the destination (or the goal image) under which the goal is in
+    /// reach: the robot covers the predicted distance by odometry, then declares the goal
+    /// reached and stops.
+    #[arg(long, default_value_t = 3.0)]
+    arrive_threshold: f64,
     /// Planner configuration (TOML); the mode comes from --method.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
@@ -120,16 +125,17 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                 .context("--candidates model needs --model DIR (a model directory)")?;
             // Fail early with the loader's own message.
             semgeonav_bridge::model_dir::load_model_dir(&dir, 8)?;
-            if !(args.close_threshold.is_finite() && args.close_threshold > 0.0) {
-                bail!("--close-threshold must be positive");
+            if !(args.arrive_threshold.is_finite() && args.arrive_threshold > 0.0) {
+                bail!("--arrive-threshold must be positive");
             }
             match args.goal {
-                GoalMode::Image => CandidateKind::Model(dir, args.close_threshold),
+                GoalMode::Image => CandidateKind::Model(dir, args.arrive_threshold),
                 GoalMode::Explore => CandidateKind::Explore(dir),
                 GoalMode::Route => {
                     let topo = semgeonav_core::semantic::topomap::TopoConfig {
                         radius: args.route_radius,
                         close_threshold: args.close_threshold,
+                        arrive_threshold: args.arrive_threshold,
                     };
                     topo.validate("--route")
                         .map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.message))?;

@@ -23,7 +23,7 @@ use super::SemanticError;
 use super::preprocess::{ContextQueue, preprocess};
 use super::runtime::NomadModel;
 use super::sampler::SeededNoise;
-use super::topomap::{TopoConfig, TopoError, TopoNav, TopoStep};
+use super::topomap::{Arrival, TopoConfig, TopoError, TopoNav, TopoStep};
 use crate::geometry::Pose2;
 use crate::image::RgbImage;
 use crate::planner::Trajectory;
@@ -114,7 +114,7 @@ pub struct ModelSource {
     goal: Option<Vec<f32>>,
     noise: SeededNoise,
     distance: Option<f64>,
-    arrive: Option<f64>,
+    arrive: Option<(f64, Arrival)>,
     explore: bool,
 }
 
@@ -152,10 +152,12 @@ impl ModelSource {
         }
     }
 
-    /// Declares the goal reached when the distance head predicts less than `threshold` (the
-    /// model's distance units, as a route's close threshold).
+    /// Declares the goal reached once the distance head predicts less than `threshold` (the
+    /// model's distance units, as a route's arrival threshold) and the robot has covered the
+    /// predicted distance ([`Arrival`]).
     pub fn with_arrival(mut self, threshold: f64) -> Self {
-        self.arrive = Some(threshold);
+        let unit = self.model.config().waypoint_spacing_m;
+        self.arrive = Some((threshold, Arrival::new(unit)));
         self
     }
 
@@ -182,6 +184,9 @@ impl CandidateSource for ModelSource {
         self.queue.clear();
         self.goal = None;
         self.distance = None;
+        if let Some((_, a)) = self.arrive.as_mut() {
+            a.reset();
+        }
         self.noise = SeededNoise::new(seed ^ 0x006d_0de1);
     }
 
@@ -208,7 +213,11 @@ impl CandidateSource for ModelSource {
         let ctx = match self.goal.as_deref() {
             Some(goal) => {
                 let ctx = self.model.context(&stacked, goal)?;
-                self.distance = Some(f64::from(self.model.distance(&ctx)?));
+                let d = f64::from(self.model.distance(&ctx)?);
+                self.distance = Some(d);
+                if let Some((threshold, a)) = self.arrive.as_mut() {
+                    a.update(obs.time_s, obs.pose, d < *threshold, d);
+                }
                 ctx
             }
             None => self.model.explore_context(&stacked)?,
@@ -221,8 +230,7 @@ impl CandidateSource for ModelSource {
     }
 
     fn goal_reached(&self) -> bool {
-        self.arrive
-            .is_some_and(|a| self.distance.is_some_and(|d| d < a))
+        self.arrive.as_ref().is_some_and(|(_, a)| a.arrived())
     }
 }
 
@@ -237,6 +245,7 @@ pub struct RouteSource {
     nav: TopoNav,
     noise: SeededNoise,
     last: Option<TopoStep>,
+    arrival: Arrival,
 }
 
 impl std::fmt::Debug for RouteSource {
@@ -270,6 +279,7 @@ impl RouteSource {
             .collect::<Result<Vec<_>, _>>()?;
         let mc = model.config();
         let queue = ContextQueue::new(mc.context_size, mc.context_spacing);
+        let arrival = Arrival::new(mc.waypoint_spacing_m);
         Ok(Self {
             model,
             queue,
@@ -279,6 +289,7 @@ impl RouteSource {
             nav,
             noise: SeededNoise::new(0),
             last: None,
+            arrival,
         })
     }
 
@@ -304,6 +315,7 @@ impl CandidateSource for RouteSource {
     fn reset(&mut self, seed: u64) {
         self.queue.clear();
         self.last = None;
+        self.arrival.reset();
         self.noise = SeededNoise::new(seed ^ 0x0072_0a7e);
         // The destination was checked in `new`.
         if let Ok(nav) = TopoNav::new(self.cfg.clone(), self.nodes.len(), self.destination) {
@@ -330,6 +342,8 @@ impl CandidateSource for RouteSource {
         let goals: Vec<&[f32]> = window.map(|i| self.nodes[i].as_slice()).collect();
         let (contexts, distances) = self.model.window_contexts(&stacked, &goals)?;
         let step = self.nav.update(&distances)?;
+        self.arrival
+            .update(obs.time_s, obs.pose, step.reached, step.distance);
         self.last = Some(step);
         let ctx = &contexts[step.subgoal - start];
         Ok(self.model.candidates(ctx, &mut self.noise)?)
@@ -340,7 +354,7 @@ impl CandidateSource for RouteSource {
     }
 
     fn goal_reached(&self) -> bool {
-        self.last.is_some_and(|s| s.reached)
+        self.arrival.arrived()
     }
 
     fn route_step(&self) -> Option<TopoStep> {

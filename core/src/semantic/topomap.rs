@@ -3,9 +3,17 @@
 //! node it is closest to; each cycle the distance head scores the observation against the
 //! nodes of a window around it, the best-scoring node becomes the closest, and the candidates
 //! are conditioned on that node, or on the next one once the closest is within the close
-//! threshold. The destination is reached when it is the closest node and within the
+//! threshold. The destination is in reach when it is the closest node and within the arrival
 //! threshold (upstream stops on the first condition alone; the threshold keeps the robot from
 //! declaring arrival while the destination is merely the best of a far window).
+//!
+//! In reach is not arrived: 3 units are about 0.6 m at the simulator model's 0.2 m a unit,
+//! more than a 0.5 m goal tolerance, and stopping at once left the robot 0.5-1.2 m short
+//! (7 of 10 `multi` trials). [`Arrival`] finishes the approach by odometry: from the
+//! cycle the goal comes in reach it keeps heading for it for the distance the head
+//! predicted (units times the model's metres per unit), then declares the goal reached; it
+//! declares it sooner if the robot stands still for `STALL_S` (the policy itself stops at
+//! its goal: the training drives end standing there).
 //!
 //! The window is `[closest - radius, min(closest + radius + 1, destination)]`, both ends
 //! included, as upstream builds it; `radius` and `close_threshold` are in the model's distance
@@ -24,8 +32,11 @@ pub struct TopoConfig {
     /// Nodes on each side of the closest that the distance head scores.
     pub radius: usize,
     /// A node within this predicted distance counts as reached: the next one becomes the
-    /// subgoal (and at the destination, the goal is reached).
+    /// subgoal.
     pub close_threshold: f64,
+    /// The destination within this predicted distance is in reach: [`Arrival`] then covers
+    /// the predicted distance by odometry and declares the goal reached; a goal image's too.
+    pub arrive_threshold: f64,
 }
 
 impl Default for TopoConfig {
@@ -33,6 +44,7 @@ impl Default for TopoConfig {
         Self {
             radius: 4,
             close_threshold: 3.0,
+            arrive_threshold: 3.0,
         }
     }
 }
@@ -52,6 +64,12 @@ impl TopoConfig {
                 message: format!("must be positive, got {}", self.close_threshold),
             });
         }
+        if !(self.arrive_threshold.is_finite() && self.arrive_threshold > 0.0) {
+            return Err(ConfigError {
+                key: format!("{prefix}.arrive_threshold"),
+                message: format!("must be positive, got {}", self.arrive_threshold),
+            });
+        }
         Ok(())
     }
 }
@@ -65,7 +83,7 @@ pub struct TopoStep {
     pub subgoal: usize,
     /// The predicted distance to the closest node.
     pub distance: f64,
-    /// The destination is the closest node and within the threshold.
+    /// The destination is the closest node and within the arrival threshold (in reach).
     pub reached: bool,
 }
 
@@ -163,8 +181,133 @@ impl TopoNav {
             closest: self.closest,
             subgoal,
             distance,
-            reached: self.closest == self.destination && close,
+            reached: self.closest == self.destination && distance < self.cfg.arrive_threshold,
         })
+    }
+}
+
+/// A robot that moved less than this (m) in [`STALL_S`] stands still.
+pub const STALL_M: f64 = 0.05;
+/// How long a robot with its goal in reach may stand still before it counts as arrived, s.
+pub const STALL_S: f64 = 2.0;
+
+/// The last stretch to a goal in reach, by odometry (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Arrival {
+    metres_per_unit: f64,
+    armed: Option<Armed>,
+    arrived: bool,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct Armed {
+    remaining_m: f64,
+    travelled_m: f64,
+    last: crate::geometry::Pose2,
+    still_since: (f64, crate::geometry::Pose2),
+}
+
+impl Arrival {
+    /// For a model whose distance unit is `metres_per_unit` of driving.
+    pub fn new(metres_per_unit: f64) -> Self {
+        Self {
+            metres_per_unit: metres_per_unit.max(0.0),
+            armed: None,
+            arrived: false,
+        }
+    }
+
+    /// Forgets everything (a new goal).
+    pub fn reset(&mut self) {
+        self.armed = None;
+        self.arrived = false;
+    }
+
+    /// One semantic cycle at time `t_s` and odometry pose `pose`: whether the goal is in
+    /// reach now and its predicted distance. Returns whether the goal is reached (it stays
+    /// reached until [`Self::reset`]).
+    pub fn update(
+        &mut self,
+        t_s: f64,
+        pose: crate::geometry::Pose2,
+        in_reach: bool,
+        distance: f64,
+    ) -> bool {
+        if self.arrived {
+            return true;
+        }
+        match self.armed.as_mut() {
+            None if in_reach => {
+                self.armed = Some(Armed {
+                    remaining_m: distance.max(0.0) * self.metres_per_unit,
+                    travelled_m: 0.0,
+                    last: pose,
+                    still_since: (t_s, pose),
+                });
+            }
+            None => {}
+            Some(a) => {
+                a.travelled_m += (pose.position() - a.last.position()).norm();
+                a.last = pose;
+                if (pose.position() - a.still_since.1.position()).norm() > STALL_M {
+                    a.still_since = (t_s, pose);
+                }
+            }
+        }
+        if let Some(a) = &self.armed {
+            self.arrived = a.travelled_m >= a.remaining_m || t_s - a.still_since.0 >= STALL_S;
+        }
+        self.arrived
+    }
+
+    /// Whether the goal was declared reached.
+    pub fn arrived(&self) -> bool {
+        self.arrived
+    }
+}
+
+#[cfg(test)]
+mod arrival_tests {
+    use super::*;
+    use crate::geometry::Pose2;
+
+    #[test]
+    fn in_reach_at_2_5_units_drives_the_last_half_metre_then_arrives() {
+        let mut a = Arrival::new(0.2);
+        // Not in reach: nothing.
+        assert!(!a.update(0.0, Pose2::new(0.0, 0.0, 0.0), false, 9.0));
+        // In reach at 2.5 units: 0.5 m to go.
+        assert!(!a.update(0.25, Pose2::new(0.1, 0.0, 0.0), true, 2.5));
+        // 0.1 m a cycle; later predictions do not move the mark.
+        assert!(!a.update(0.5, Pose2::new(0.2, 0.0, 0.0), true, 0.5));
+        assert!(!a.update(0.75, Pose2::new(0.3, 0.0, 0.0), false, 4.0));
+        assert!(!a.update(1.0, Pose2::new(0.4, 0.0, 0.0), true, 2.0));
+        assert!(!a.update(1.25, Pose2::new(0.5, 0.0, 0.0), true, 2.0));
+        assert!(
+            a.update(1.5, Pose2::new(0.61, 0.0, 0.0), true, 2.0),
+            "0.5 m covered"
+        );
+        assert!(
+            a.update(1.75, Pose2::new(0.61, 0.0, 0.0), false, 9.0),
+            "stays arrived"
+        );
+        a.reset();
+        assert!(!a.arrived());
+    }
+
+    #[test]
+    fn a_robot_standing_still_with_its_goal_in_reach_arrives_after_the_stall_time() {
+        let mut a = Arrival::new(0.2);
+        let p = Pose2::new(1.0, 1.0, 0.0);
+        assert!(!a.update(10.0, p, true, 3.0));
+        assert!(!a.update(11.75, Pose2::new(1.02, 1.0, 0.0), true, 3.0));
+        assert!(a.update(12.0, Pose2::new(1.03, 1.0, 0.0), true, 3.0));
+        // Creeping more than 5 cm restarts the stall clock.
+        let mut a = Arrival::new(0.2);
+        assert!(!a.update(0.0, p, true, 10.0));
+        assert!(!a.update(1.5, Pose2::new(1.1, 1.0, 0.0), true, 10.0));
+        assert!(!a.update(3.0, Pose2::new(1.12, 1.0, 0.0), true, 10.0));
+        assert!(a.update(3.5, Pose2::new(1.13, 1.0, 0.0), true, 10.0));
     }
 }
 
@@ -256,6 +399,14 @@ mod tests {
         assert_eq!(
             bad.validate("semantic.route").unwrap_err().key,
             "semantic.route.radius"
+        );
+        let bad = TopoConfig {
+            arrive_threshold: -1.0,
+            ..TopoConfig::default()
+        };
+        assert_eq!(
+            bad.validate("semantic.route").unwrap_err().key,
+            "semantic.route.arrive_threshold"
         );
     }
 }
