@@ -117,6 +117,7 @@ def model_toml(
     image_size: int,
     context_spacing: int = 1,
     waypoint_spacing_m: float = 0.05,
+    resize: str = "pillow-bicubic",
 ) -> str:
     return f"""layout = "{layout}"
 image_size = [{image_size}, {image_size}]
@@ -125,7 +126,7 @@ context_spacing = {context_spacing}
 trajectory_length = {cfg.trajectory_length}
 encoding_size = {cfg.encoding_size}
 waypoint_spacing_m = {waypoint_spacing_m}
-resize = "pillow-bicubic"
+resize = "{resize}"
 
 [action_stats]
 min = [-2.5, -4.0]
@@ -151,10 +152,12 @@ def export_dir(
     image_size: int,
     context_spacing: int = 1,
     waypoint_spacing_m: float = 0.05,
+    resize: str = "pillow-bicubic",
 ) -> None:
     """Writes the graphs of `layout` and model.toml. `context_spacing` (frames between
-    context frames) and `waypoint_spacing_m` (metres per unit of the unnormalized actions)
-    describe the data the model was trained on; the defaults are the released model's."""
+    context frames), `waypoint_spacing_m` (metres per unit of the unnormalized actions) and
+    `resize` (how frames were resized for training) describe the data the model was
+    trained on; the defaults are the released model's."""
     cfg = model.cfg
     out.mkdir(parents=True, exist_ok=True)
     h = w = image_size
@@ -214,7 +217,7 @@ def export_dir(
             {"obsgoal_cond": b, "dist": b},
         )
     (out / "model.toml").write_text(
-        model_toml(cfg, layout, image_size, context_spacing, waypoint_spacing_m)
+        model_toml(cfg, layout, image_size, context_spacing, waypoint_spacing_m, resize)
     )
 
 

@@ -74,13 +74,19 @@ def alphas_cumprod(steps: int = DIFFUSION_STEPS) -> torch.Tensor:
     return torch.cumprod(1 - torch.tensor(betas, dtype=torch.float64), 0).float()
 
 
-def load_frames(path: pathlib.Path, count: int, size: int) -> torch.Tensor:
+RESIZES = ("pillow-bicubic", "bilinear")
+
+
+def load_frames(path: pathlib.Path, count: int, size: int, resize: str = "pillow-bicubic") -> torch.Tensor:
     """Frames 0..count-1 of a trajectory folder as uint8 [count, 3, size, size]: centre
-    crop to 4:3 as the runtime does (a no-op for 4:3 cameras), then Pillow's bicubic
-    resize (its filter widens with the downscale factor), the resize of upstream's
-    `transform_images` and of the runtime's `resize = "pillow-bicubic"`."""
+    crop to 4:3 as the runtime does (a no-op for 4:3 cameras), then the resize the runtime
+    is told in model.toml: `pillow-bicubic`, Pillow's bicubic filter (its support widens
+    with the downscale factor; upstream's `transform_images`), or `bilinear`, PyTorch's
+    bilinear sampling without antialiasing (the first simulator model's)."""
     from PIL import Image
 
+    if resize not in RESIZES:
+        raise ValueError(f"resize {resize!r} is not one of {RESIZES}")
     frames = []
     for i in range(count):
         img = Image.open(path / f"{i}.jpg").convert("RGB")
@@ -91,12 +97,17 @@ def load_frames(path: pathlib.Path, count: int, size: int) -> torch.Tensor:
         elif w / h < 4 / 3:
             ch = round(w * 3 / 4)
             img = img.crop((0, (h - ch) // 2, w, (h - ch) // 2 + ch))
-        img = img.resize((size, size), Image.BICUBIC)
-        frames.append(torch.from_numpy(np.asarray(img).copy()).permute(2, 0, 1))
+        x = torch.from_numpy(np.asarray(img).copy()).permute(2, 0, 1)
+        if resize == "pillow-bicubic":
+            x = torch.from_numpy(np.asarray(img.resize((size, size), Image.BICUBIC)).copy()).permute(2, 0, 1)
+        else:
+            x = F.interpolate(x[None].float(), size=(size, size), mode="bilinear", align_corners=False, antialias=False)[0]
+            x = x.round().clamp(0, 255).to(torch.uint8)
+        frames.append(x)
     return torch.stack(frames)
 
 
-def load_trajectory(path: pathlib.Path, size: int):
+def load_trajectory(path: pathlib.Path, size: int, resize: str = "pillow-bicubic"):
     """(frames, clear views or None, positions, yaws) of one trajectory folder. The clear
     views (`clear/`, written by datagen) show the same poses without the obstacles."""
     with open(path / "traj_data.pkl", "rb") as f:
@@ -105,10 +116,10 @@ def load_trajectory(path: pathlib.Path, size: int):
     yaw = np.asarray(data["yaw"], dtype=np.float64)
     if pos.ndim != 2 or pos.shape[1] != 2 or yaw.shape != (pos.shape[0],):
         raise ValueError(f"{path}: position {pos.shape} / yaw {yaw.shape}")
-    x = load_frames(path, len(pos), size)
+    x = load_frames(path, len(pos), size, resize)
     clear = None
     if (path / "clear" / "traj_data.pkl").is_file():
-        clear = load_frames(path / "clear", len(pos), size)
+        clear = load_frames(path / "clear", len(pos), size, resize)
     return x, clear, pos, yaw
 
 
@@ -123,7 +134,7 @@ class Dataset:
         frames, clears, self.pos, self.yaw, self.offsets = [], [], [], [], []
         total = 0
         for name in tqdm(names, desc=f"loading {len(names)} trajectories", leave=False):
-            x, clear, p, y = load_trajectory(root / name, args.image_size)
+            x, clear, p, y = load_trajectory(root / name, args.image_size, args.resize)
             frames.append(x)
             clears.append(x if clear is None else clear)
             self.pos.append(p)
@@ -262,7 +273,7 @@ def plot_losses(rows: list[dict], path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def export_ema(ema: NoMaD, out: pathlib.Path, image_size: int, context_spacing: int, waypoint_spacing_m: float) -> None:
+def export_ema(ema: NoMaD, out: pathlib.Path, image_size: int, context_spacing: int, waypoint_spacing_m: float, resize: str) -> None:
     """The graphs, model.toml and `weights.pt` (the EMA state dict, the point to continue
     training from with `--init`)."""
     torch.backends.mha.set_fastpath_enabled(False)
@@ -275,6 +286,7 @@ def export_ema(ema: NoMaD, out: pathlib.Path, image_size: int, context_spacing: 
         image_size,
         context_spacing=context_spacing,
         waypoint_spacing_m=waypoint_spacing_m,
+        resize=resize,
     )
 
 
@@ -285,7 +297,7 @@ def export_checkpoint(path: pathlib.Path, out: pathlib.Path | None) -> None:
     a = ck["args"]
     ema = NoMaD(config_named(a["config"]))
     ema.load_state_dict(ck["ema"])
-    export_ema(ema, out, a["image_size"], a["context_spacing"], a["metric_spacing"] * a["waypoint_spacing"])
+    export_ema(ema, out, a["image_size"], a["context_spacing"], a["metric_spacing"] * a["waypoint_spacing"], a.get("resize", "bilinear"))
     print(f"exported the EMA weights of {path} (step {ck['step']}) to {out}")
 
 
@@ -296,6 +308,7 @@ def main() -> None:
     ap.add_argument("--export", type=pathlib.Path, help="model directory to export the EMA weights to")
     ap.add_argument("--config", default="sim", choices=["full", "small", "sim", "tiny"])
     ap.add_argument("--image-size", type=int, default=64)
+    ap.add_argument("--resize", default="pillow-bicubic", choices=RESIZES, help="how frames are resized (written to model.toml)")
     ap.add_argument("--steps", type=int, default=7000)
     ap.add_argument("--max-minutes", type=float, default=115.0, help="stop (and save) after this long")
     ap.add_argument("--batch", type=int, default=128)
@@ -452,7 +465,7 @@ def main() -> None:
     save()
     print(f"saved {last} at step {step}")
     if args.export:
-        export_ema(ema, args.export, args.image_size, args.context_spacing, args.metric_spacing * args.waypoint_spacing)
+        export_ema(ema, args.export, args.image_size, args.context_spacing, args.metric_spacing * args.waypoint_spacing, args.resize)
         print(f"exported the EMA weights to {args.export}")
 
 
