@@ -61,6 +61,10 @@ pub struct BenchArgs {
     /// Timed runs per stage (medians are reported), at least 20.
     #[arg(long, default_value_t = 20)]
     runs: usize,
+    /// Also time a route cycle scoring a window of this many nodes (9 for radius 4),
+    /// with the goal fusions batched and one node at a time.
+    #[arg(long, value_name = "NODES")]
+    window: Option<usize>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -169,11 +173,36 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let steps = cfg.diffusion.train_steps;
     let (enc_ms, cycle_ms) = (median(enc), median(cycle));
     let step_ms = (cycle_ms - enc_ms) / steps as f64;
+    // A route cycle: a new frame, the window's contexts and distances, candidates on one.
+    let mut window = serde_json::Value::Null;
+    if let Some(n) = args.window {
+        if !(1..=64).contains(&n) {
+            bail!("--window must be 1-64 nodes");
+        }
+        let nodes: Vec<Vec<f32>> = (0..n).map(|k| pseudo(1000 + k, frame)).collect();
+        let goals: Vec<&[f32]> = nodes.iter().map(Vec::as_slice).collect();
+        let mut time = |model: &mut semgeonav_core::semantic::runtime::NomadModel| -> Result<f64> {
+            let mut v = Vec::new();
+            for r in 0..args.runs {
+                let stack: Vec<f32> = (0..p1).flat_map(|k| pseudo(r + k + 500, frame)).collect();
+                let t = Instant::now();
+                let (ctxs, _) = model.window_contexts(&stack, &goals)?;
+                model.candidates(&ctxs[0], &mut noise)?;
+                v.push(ms(t.elapsed()));
+            }
+            Ok(median(v))
+        };
+        let one_by_one = time(&mut model)?;
+        model.set_goal_batch(n)?;
+        let batched = time(&mut model)?;
+        window = json!({ "nodes": n, "batched_ms": batched, "one_by_one_ms": one_by_one });
+    }
     if args.json {
         let v = json!({
             "encoder_ms": enc_ms, "step_ms": step_ms, "cycle_ms": cycle_ms,
             "threads": args.threads, "samples": args.samples, "steps": steps,
             "layout": format!("{:?}", cfg.layout).to_lowercase(),
+            "route_cycle": window,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -181,6 +210,13 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             "{:?} layout, {} samples, {steps} steps, {} thread(s): encoder {enc_ms:.1} ms, one step {step_ms:.2} ms, cycle {cycle_ms:.1} ms (medians of {})",
             cfg.layout, args.samples, args.threads, args.runs
         );
+        if let Some(n) = window["nodes"].as_u64() {
+            println!(
+                "route cycle, window of {n} nodes: batched {:.1} ms, one node at a time {:.1} ms",
+                window["batched_ms"].as_f64().unwrap_or(f64::NAN),
+                window["one_by_one_ms"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
     }
     Ok(())
 }
