@@ -438,6 +438,9 @@ fn paper_name(m: &str) -> &str {
     }
 }
 
+/// One cell of a table's footer row, from a method's summary.
+type Cell = fn(&MethodSummary) -> String;
+
 /// The paper's table layout: one SI/Time column pair per method, a row per trial, then the
 /// average time of the successful trials and the success rate.
 pub fn table(summaries: &[MethodSummary]) -> String {
@@ -477,54 +480,31 @@ pub fn table(summaries: &[MethodSummary]) -> String {
         }
         let _ = writeln!(s);
     }
-    let _ = write!(s, "{:<18}", "Average time");
-    for m in summaries {
-        let v = m
-            .mean_time_s
-            .map_or("--".to_string(), |x| format!("{x:.2}"));
-        let _ = write!(s, "| {v:^w$}", w = width);
+    let footer: [(&str, Cell); 5] = [
+        ("Average time", |m| {
+            m.mean_time_s
+                .map_or("--".to_string(), |x| format!("{x:.2}"))
+        }),
+        ("SR (success rate)", |m| {
+            format!("{:.0}%", 100.0 * m.success_rate)
+        }),
+        ("Collisions/timeout", |m| {
+            format!("{} / {}", m.collisions, m.timeouts)
+        }),
+        ("Passed/short", |m| {
+            format!("{} / {}", m.passed, m.stopped_short)
+        }),
+        ("Reached tolerance", |m| {
+            format!("{:.0}%", 100.0 * m.reach_rate)
+        }),
+    ];
+    for (label, cell) in footer {
+        let _ = write!(s, "{label:<18}");
+        for m in summaries {
+            let _ = write!(s, "| {:^w$}", cell(m), w = width);
+        }
+        let _ = writeln!(s);
     }
-    let _ = writeln!(s);
-    let _ = write!(s, "{:<18}", "SR (success rate)");
-    for m in summaries {
-        let _ = write!(
-            s,
-            "| {:^w$}",
-            format!("{:.0}%", 100.0 * m.success_rate),
-            w = width
-        );
-    }
-    let _ = writeln!(s);
-    let _ = write!(s, "{:<18}", "Collisions/timeout");
-    for m in summaries {
-        let _ = write!(
-            s,
-            "| {:^w$}",
-            format!("{} / {}", m.collisions, m.timeouts),
-            w = width
-        );
-    }
-    let _ = writeln!(s);
-    let _ = write!(s, "{:<18}", "Passed/short");
-    for m in summaries {
-        let _ = write!(
-            s,
-            "| {:^w$}",
-            format!("{} / {}", m.passed, m.stopped_short),
-            w = width
-        );
-    }
-    let _ = writeln!(s);
-    let _ = write!(s, "{:<18}", "Reached tolerance");
-    for m in summaries {
-        let _ = write!(
-            s,
-            "| {:^w$}",
-            format!("{:.0}%", 100.0 * m.reach_rate),
-            w = width
-        );
-    }
-    let _ = writeln!(s);
     s
 }
 
