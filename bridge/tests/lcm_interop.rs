@@ -468,17 +468,7 @@ print(d.mode, list(d.left_stick), list(d.right_stick), list(d.knobs), d.right_lo
         ly = ours.left_stick[1],
         rx = ours.right_stick[0],
     );
-    let out = Command::new(common::python_interpreter())
-        .arg("-c")
-        .arg(&script)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = common::run_script(&script);
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(
         lines[0], "0x8ee4d605d87cfbc5",
@@ -579,17 +569,7 @@ print(g.encode().hex())
         start = hex(&start_bytes),
         goal = hex(&goal_bytes),
     );
-    let out = Command::new(common::python_interpreter())
-        .arg("-c")
-        .arg(&script)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = common::run_script(&script);
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(lines[0], format!("ok operator_command_t {now}"));
     assert_eq!(lines[1], format!("ok goal_selection_t {}", now + 1));
@@ -658,16 +638,7 @@ for _ in range(5):
     time.sleep(0.1)
 "#
     );
-    let out = Command::new(common::python_interpreter())
-        .arg("-c")
-        .arg(&script)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::run_script(&script);
     let mut got: BTreeMap<String, Vec<Vec<u8>>> = BTreeMap::new();
     let deadline = Instant::now() + Duration::from_secs(3);
     while Instant::now() < deadline {

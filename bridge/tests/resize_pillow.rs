@@ -8,8 +8,6 @@
 
 mod common;
 
-use std::process::Command;
-
 use fast_image_resize::FilterType;
 use semgeonav_core::semantic::preprocess::{Normalization, Resize, preprocess, resize_u8};
 
@@ -46,16 +44,7 @@ img.resize(({out_w}, {out_w}), Image.{filter}).save({dst:?}, format="PPM")
         src = src.display().to_string(),
         dst = dst.display().to_string(),
     );
-    let out = Command::new(common::python_interpreter())
-        .arg("-c")
-        .arg(&script)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::run_script(&script);
     let ppm = std::fs::read(&dst).unwrap();
     // Binary PPM: "P6\n<w> <h>\n255\n" then the pixels.
     let header_end = ppm

@@ -7,8 +7,6 @@
 
 mod common;
 
-use std::process::Command;
-
 use semgeonav_bridge::image_codec::SizeLimit;
 use semgeonav_bridge::route::{Route, RouteMeta};
 use semgeonav_core::image::RgbImage;
@@ -25,21 +23,6 @@ fn pixel(n: usize, x: usize, y: usize, c: usize) -> u8 {
     ((n * 37 + x * 5 + y * 11 + c * 70) % 256) as u8
 }
 
-fn python(script: &str) -> String {
-    let out = Command::new(common::python_interpreter())
-        .arg("-c")
-        .arg(script)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
-}
-
 const DRAW: &str = r#"
 def pixel(n, x, y, c):
     return (n * 37 + x * 5 + y * 11 + c * 70) % 256
@@ -50,7 +33,7 @@ fn a_topomap_saved_by_pillow_loads_and_a_route_written_here_opens_in_pillow() {
     let (w, h, count) = (40usize, 30usize, 11usize);
     // Pillow writes the nodes as create_topomap.py does.
     let upstream = scratch("pillow");
-    python(&format!(
+    common::run_script(&format!(
         r#"
 import os
 from PIL import Image
@@ -96,7 +79,7 @@ for n in range({count}):
         ..RouteMeta::default()
     };
     Route::write(&ours, &nodes, &meta).unwrap();
-    let said = python(&format!(
+    let said = common::run_script(&format!(
         r#"
 import os
 from PIL import Image

@@ -1,8 +1,13 @@
-//! Shared builders for the planner's integration tests: synthetic depth frames of boxes.
+//! Shared builders for the integration tests: synthetic depth frames of boxes, and the tiny
+//! fixture models.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, dead_code)]
+
+use std::path::PathBuf;
 
 use semgeonav_core::Vec2;
 use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
+use semgeonav_core::semantic::SemanticError;
+use semgeonav_core::semantic::runtime::NomadModel;
 
 /// An axis-aligned box face seen by the default camera: the face is at camera depth
 /// `depth_m`, spans robot-frame lateral `[y0, y1]` (relative to the camera) and heights
@@ -71,4 +76,23 @@ pub fn fan(n: usize, m: usize) -> Vec<Vec<Vec2>> {
                 .collect()
         })
         .collect()
+}
+
+/// `models/fixtures/tiny`: random-weight models of both layouts and their PyTorch outputs.
+pub fn fixture_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/fixtures/tiny")
+}
+
+/// The tiny fixture model of `layout` (`nomad3` or `split`), for 8 candidates.
+pub fn load_fixture(layout: &str) -> NomadModel {
+    let dir = fixture_dir().join(layout);
+    let toml = std::fs::read_to_string(dir.join("model.toml")).unwrap();
+    NomadModel::load(
+        &toml,
+        |name| {
+            std::fs::read(dir.join(name)).map_err(|e| SemanticError::Model(format!("{name}: {e}")))
+        },
+        8,
+    )
+    .unwrap()
 }

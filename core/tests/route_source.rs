@@ -4,11 +4,10 @@
 //! distance computed here node by node.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::PathBuf;
+mod common;
 
 use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
-use semgeonav_core::semantic::SemanticError;
 use semgeonav_core::semantic::preprocess::ContextQueue;
 use semgeonav_core::semantic::runtime::NomadModel;
 use semgeonav_core::semantic::source::{
@@ -17,18 +16,7 @@ use semgeonav_core::semantic::source::{
 use semgeonav_core::semantic::topomap::{TopoConfig, TopoError};
 
 fn load(layout: &str) -> NomadModel {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../models/fixtures/tiny")
-        .join(layout);
-    let toml = std::fs::read_to_string(dir.join("model.toml")).unwrap();
-    NomadModel::load(
-        &toml,
-        |name| {
-            std::fs::read(dir.join(name)).map_err(|e| SemanticError::Model(format!("{name}: {e}")))
-        },
-        8,
-    )
-    .unwrap()
+    common::load_fixture(layout)
 }
 
 /// A 4:3 image with a pattern of its own per `k`.
@@ -97,7 +85,7 @@ fn the_route_source_localizes_in_its_window_and_conditions_on_the_subgoal() {
             assert_eq!(source.goal_distance(), Some(step.distance));
             // In reach is not yet arrived: the approach by odometry decides (and a robot
             // that stands still at its goal in reach arrives STALL_S later).
-            assert!(!source.goal_reached() || step.reached, "{layout}");
+            assert!(!source.goal_reached() || step.in_reach, "{layout}");
         }
         // A new episode starts at node 0 again.
         source.reset(7);

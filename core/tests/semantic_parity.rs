@@ -9,15 +9,13 @@
 //! x 0.05 = 1.5 mm.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::PathBuf;
+mod common;
 
 use semgeonav_core::semantic::SemanticError;
 use semgeonav_core::semantic::runtime::NomadModel;
 use semgeonav_core::semantic::sampler::NoiseSource;
 
-fn fixture_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/fixtures/tiny")
-}
+use common::fixture_dir;
 
 struct Replay {
     values: Vec<f32>,
@@ -43,16 +41,7 @@ fn floats(v: &serde_json::Value, key: &str) -> Vec<f32> {
 }
 
 fn load(layout: &str) -> NomadModel {
-    let dir = fixture_dir().join(layout);
-    let toml = std::fs::read_to_string(dir.join("model.toml")).unwrap();
-    NomadModel::load(
-        &toml,
-        |name| {
-            std::fs::read(dir.join(name)).map_err(|e| SemanticError::Model(format!("{name}: {e}")))
-        },
-        8,
-    )
-    .unwrap()
+    common::load_fixture(layout)
 }
 
 #[test]

@@ -152,15 +152,18 @@ fn the_learned_model_follows_a_route_to_the_goal() {
         },
         TopoConfig::default(),
     );
-    let r = run_trial(
-        &Scenario::Multi,
-        Mode::Full,
-        &kind,
-        &Config::default(),
-        1005,
-        &EvalConfig::default(),
-    )
-    .unwrap();
+    let run = || {
+        run_trial(
+            &Scenario::Multi,
+            Mode::Full,
+            &kind,
+            &Config::default(),
+            1005,
+            &EvalConfig::default(),
+        )
+        .unwrap()
+    };
+    let r = run();
     assert!(
         r.success && !r.collided && r.declared_s.is_some(),
         "{:?}",
@@ -173,14 +176,6 @@ fn the_learned_model_follows_a_route_to_the_goal() {
     );
     assert_eq!(r.nodes, Some(r.closest_trace.iter().max().unwrap() + 1));
     // Rerun: recording and navigation are seeded.
-    let again = run_trial(
-        &Scenario::Multi,
-        Mode::Full,
-        &kind,
-        &Config::default(),
-        1005,
-        &EvalConfig::default(),
-    )
-    .unwrap();
+    let again = run();
     assert_eq!(r.path_length_m, again.path_length_m);
 }

@@ -19,6 +19,23 @@ pub fn python_interpreter() -> PathBuf {
     PathBuf::from(home).join(".cache/semgeonav/venv/bin/python")
 }
 
+/// Runs `python -c script` to its end; its stdout. Fails the test, with both outputs, when
+/// the script does not succeed.
+pub fn run_script(script: &str) -> String {
+    let out = Command::new(python_interpreter())
+        .arg("-c")
+        .arg(script)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
 /// The Python child: killed on drop (so a failing test never leaves it behind).
 pub struct Python {
     child: Child,

@@ -223,6 +223,16 @@ impl ContextQueue {
         self.pushes += 1;
     }
 
+    /// Offers the current frame and returns the stacked context ([`Self::stacked`]); until
+    /// the queue is full, this first frame stands in for the missing past.
+    pub fn push_current(&mut self, frame: Vec<f32>) -> Vec<f32> {
+        while !self.is_full() {
+            self.push(frame.clone());
+        }
+        self.push(frame);
+        self.frames.iter().flat_map(|f| f.iter().copied()).collect()
+    }
+
     /// Whether P + 1 frames are queued.
     pub fn is_full(&self) -> bool {
         self.frames.len() == self.size
@@ -301,5 +311,10 @@ mod tests {
         assert_eq!(q.stacked(), Some(vec![2.0, 4.0, 6.0]));
         q.clear();
         assert_eq!(q.stacked(), None);
+        // The first frame stands in for the missing past (pushes 0-5, kept 0, 2, 4, then
+        // itself once more at 5, dropped); later ones are kept on the spacing (6 kept, 7 not).
+        assert_eq!(q.push_current(vec![9.0]), vec![9.0, 9.0, 9.0]);
+        assert_eq!(q.push_current(vec![10.0]), vec![9.0, 9.0, 10.0]);
+        assert_eq!(q.push_current(vec![11.0]), vec![9.0, 9.0, 10.0]);
     }
 }

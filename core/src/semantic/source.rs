@@ -200,16 +200,7 @@ impl CandidateSource for ModelSource {
             let g = obs.goal_image.ok_or_else(|| missing("the goal image"))?;
             self.goal = Some(model_input(&self.model, g)?);
         }
-        let frame = model_input(&self.model, rgb)?;
-        // Until the queue is full, the first frame stands in for the missing past.
-        while !self.queue.is_full() {
-            self.queue.push(frame.clone());
-        }
-        self.queue.push(frame);
-        let stacked = self
-            .queue
-            .stacked()
-            .ok_or_else(|| SemanticError::Shape("context queue not full".into()))?;
+        let stacked = self.queue.push_current(model_input(&self.model, rgb)?);
         let ctx = match self.goal.as_deref() {
             Some(goal) => {
                 let ctx = self.model.context(&stacked, goal)?;
@@ -293,7 +284,7 @@ impl RouteSource {
         })
     }
 
-    /// What the last cycle decided: closest node, subgoal, distance, reached.
+    /// What the last cycle decided: closest node, subgoal, distance, destination in reach.
     pub fn step(&self) -> Option<TopoStep> {
         self.last
     }
@@ -328,22 +319,14 @@ impl CandidateSource for RouteSource {
             source_name: "route",
             input: "RGB frames",
         })?;
-        let frame = model_input(&self.model, rgb)?;
-        while !self.queue.is_full() {
-            self.queue.push(frame.clone());
-        }
-        self.queue.push(frame);
-        let stacked = self
-            .queue
-            .stacked()
-            .ok_or_else(|| SemanticError::Shape("context queue not full".into()))?;
+        let stacked = self.queue.push_current(model_input(&self.model, rgb)?);
         let window = self.nav.window();
         let start = *window.start();
         let goals: Vec<&[f32]> = window.map(|i| self.nodes[i].as_slice()).collect();
         let (contexts, distances) = self.model.window_contexts(&stacked, &goals)?;
         let step = self.nav.update(&distances)?;
         self.arrival
-            .update(obs.time_s, obs.pose, step.reached, step.distance);
+            .update(obs.time_s, obs.pose, step.in_reach, step.distance);
         self.last = Some(step);
         let ctx = &contexts[step.subgoal - start];
         Ok(self.model.candidates(ctx, &mut self.noise)?)

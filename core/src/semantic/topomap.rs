@@ -83,8 +83,9 @@ pub struct TopoStep {
     pub subgoal: usize,
     /// The predicted distance to the closest node.
     pub distance: f64,
-    /// The destination is the closest node and within the arrival threshold (in reach).
-    pub reached: bool,
+    /// The destination is the closest node and within the arrival threshold: in reach
+    /// ([`Arrival`] decides when it is reached).
+    pub in_reach: bool,
 }
 
 /// Where the robot is on a route.
@@ -181,7 +182,7 @@ impl TopoNav {
             closest: self.closest,
             subgoal,
             distance,
-            reached: self.closest == self.destination && distance < self.cfg.arrive_threshold,
+            in_reach: self.closest == self.destination && distance < self.cfg.arrive_threshold,
         })
     }
 }
@@ -341,7 +342,7 @@ mod tests {
         let mut n = nav(20, 19);
         // Window [0, 5]; node 2 scores best, 4.5 >= 3: the subgoal is node 2 itself.
         let s = n.update(&[9.0, 6.0, 4.5, 5.0, 8.0, 12.0]).unwrap();
-        assert_eq!((s.closest, s.subgoal, s.reached), (2, 2, false));
+        assert_eq!((s.closest, s.subgoal, s.in_reach), (2, 2, false));
         assert_eq!(s.distance, 4.5);
         // Window [0, 7]; node 3 at 1.5 < 3: the subgoal is node 4.
         assert_eq!(n.window(), 0..=7);
@@ -356,17 +357,17 @@ mod tests {
     }
 
     #[test]
-    fn the_destination_is_reached_only_when_closest_and_close() {
+    fn the_destination_is_in_reach_only_when_closest_and_close() {
         let mut n = nav(6, 5);
         n.closest = 4;
         assert_eq!(n.window(), 0..=5);
         // Node 5 is the best, but 3.5 >= 3: not yet; the subgoal stays the destination.
         let s = n.update(&[9.0, 9.0, 9.0, 8.0, 4.0, 3.5]).unwrap();
-        assert_eq!((s.closest, s.subgoal, s.reached), (5, 5, false));
+        assert_eq!((s.closest, s.subgoal, s.in_reach), (5, 5, false));
         // Now closest 5: window [max(5 - 4, 0), min(5 + 4 + 1, 5)] = [1, 5].
         assert_eq!(n.window(), 1..=5);
         let s = n.update(&[9.0, 9.0, 8.0, 4.0, 0.8]).unwrap();
-        assert_eq!((s.closest, s.subgoal, s.reached), (5, 5, true));
+        assert_eq!((s.closest, s.subgoal, s.in_reach), (5, 5, true));
         // A destination before the route's end: later nodes are never scored.
         let mut mid = nav(20, 6);
         mid.closest = 5;
