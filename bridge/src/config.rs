@@ -286,6 +286,9 @@ pub enum SourceKind {
     Oracle,
 }
 
+/// `semantic.route_root` by default: where `record-route` output is kept on the robot.
+pub const DEFAULT_ROUTE_ROOT: &str = "/var/lib/semgeonav/routes";
+
 /// `[semantic]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -312,6 +315,10 @@ pub struct SemanticConfig {
     pub route_dir: PathBuf,
     /// The route's destination node (-1: its last node).
     pub route_destination: i64,
+    /// Where the routes the operator can pick live: a goal naming route `R` follows
+    /// `route_root/R` (a plain directory name, nothing else). A relative path is taken from
+    /// the configuration file's folder.
+    pub route_root: PathBuf,
     /// `[semantic.topomap]`: localization on the route; its `arrive_threshold` also ends a
     /// goal-image run (the distance head below it declares the goal reached).
     pub topomap: semgeonav_core::semantic::topomap::TopoConfig,
@@ -329,6 +336,7 @@ impl Default for SemanticConfig {
             nice: 10,
             route_dir: PathBuf::new(),
             route_destination: -1,
+            route_root: PathBuf::from(DEFAULT_ROUTE_ROOT),
             topomap: semgeonav_core::semantic::topomap::TopoConfig::default(),
         }
     }
@@ -505,6 +513,10 @@ impl BridgeConfig {
         if !cfg.semantic.route_dir.as_os_str().is_empty() && cfg.semantic.route_dir.is_relative() {
             let base = path.parent().unwrap_or(Path::new("."));
             cfg.semantic.route_dir = base.join(&cfg.semantic.route_dir);
+        }
+        if cfg.semantic.route_root.is_relative() {
+            let base = path.parent().unwrap_or(Path::new("."));
+            cfg.semantic.route_root = base.join(&cfg.semantic.route_root);
         }
         if cfg.operator.key_file.is_relative() {
             let base = path.parent().unwrap_or(Path::new("."));

@@ -128,26 +128,25 @@ pub fn learned_source(
     )
 }
 
-/// The runtime's candidate source for `[semantic]`: the learned policy following the route in
-/// `route_dir` when one is set ([`semgeonav_core::semantic::source::RouteSource`]), else the
-/// learned policy heading for the operator's goal image ([`learned_source`]).
+/// The runtime's candidate source for `[semantic]`: the learned policy heading for the
+/// operator's goal, a goal image or a route picked at run time
+/// ([`semgeonav_core::semantic::source::GoalSource`]), following the route in `route_dir`
+/// from the start when one is set.
 pub fn semantic_source(
     cfg: &crate::config::SemanticConfig,
 ) -> Result<Box<dyn semgeonav_core::semantic::source::CandidateSource + Send>, SourceSetupError> {
-    if cfg.route_dir.as_os_str().is_empty() {
-        return Ok(Box::new(learned_source(cfg)?));
+    use semgeonav_core::semantic::source::{CandidateSource, GoalSource, RouteGoal};
+    let mut source = GoalSource::new(learned_model(cfg)?, cfg.topomap.clone());
+    if !cfg.route_dir.as_os_str().is_empty() {
+        let route = crate::route::Route::load(&cfg.route_dir, crate::convert::SIZE_LIMIT)
+            .map_err(SourceSetupError::Route)?;
+        source
+            .set_route(Some(RouteGoal {
+                nodes: &route.nodes,
+                destination: usize::try_from(cfg.route_destination).ok(),
+            }))
+            .map_err(SourceSetupError::RouteSource)?;
     }
-    let route = crate::route::Route::load(&cfg.route_dir, crate::convert::SIZE_LIMIT)
-        .map_err(SourceSetupError::Route)?;
-    let model = learned_model(cfg)?;
-    let destination = usize::try_from(cfg.route_destination).ok();
-    let source = semgeonav_core::semantic::source::RouteSource::new(
-        model,
-        &route.nodes,
-        destination,
-        cfg.topomap.clone(),
-    )
-    .map_err(SourceSetupError::RouteSource)?;
     Ok(Box::new(source))
 }
 

@@ -103,6 +103,12 @@ pub enum RouteError {
         /// What is wrong.
         why: String,
     },
+    /// A route name that is not one plain directory name.
+    #[error("{name:?} is not a route name (one directory name under the route folder)")]
+    Name {
+        /// The name given.
+        name: String,
+    },
     /// A node that could not be encoded.
     #[error("{}: cannot encode the PNG", path.display())]
     Encode {
@@ -177,6 +183,40 @@ impl RouteMeta {
         }
         Ok(())
     }
+}
+
+/// The directory of the route `name` under `root`: `name` must be one plain directory name
+/// (no separator, not `.` or `..`, not hidden, printable), so a goal from the bus can only
+/// name a route in the route folder.
+pub fn named_dir(root: &Path, name: &str) -> Result<PathBuf, RouteError> {
+    let plain = !name.is_empty()
+        && name.len() <= 255
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| !c.is_control() && c != '/' && c != '\\');
+    if !plain {
+        return Err(RouteError::Name {
+            name: name.to_owned(),
+        });
+    }
+    Ok(root.join(name))
+}
+
+/// The routes under `root`: the names of its directories that hold a node 0 (`0.png`),
+/// sorted; an unreadable entry is skipped.
+pub fn list(root: &Path) -> Result<Vec<String>, RouteError> {
+    let entries = std::fs::read_dir(root).map_err(|source| RouteError::Io {
+        path: root.to_owned(),
+        source,
+    })?;
+    let mut names: Vec<String> = entries
+        .filter_map(Result::ok)
+        .filter_map(|e| e.file_name().into_string().ok())
+        .filter(|name| named_dir(root, name).is_ok_and(|dir| dir.join("0.png").is_file()))
+        .collect();
+    names.sort();
+    Ok(names)
 }
 
 impl Route {

@@ -167,6 +167,8 @@ fn samples() -> Vec<Sample> {
                 encoding: RgbImage::ENCODING_RGB8,
                 ..image
             },
+            route: "couloir-nord_2".into(),
+            destination: -1,
             source: "pupitre@hôte".into(),
             counter: -7,
             mac: std::array::from_fn(|i| 255 - i as u8),
@@ -211,6 +213,13 @@ fn samples() -> Vec<Sample> {
             goal_id: -1,
             goal_name: String::new(),
             goal_distance: -0.5,
+            route_name: "étage 2".into(),
+            route_nodes: 31,
+            route_destination: 30,
+            route_closest: -1,
+            route_subgoal: i32::MAX,
+            window_first: 0,
+            window_distances: vec![12.5, -0.0, 1.0e-20, 3.5],
             streams: vec![stream("rgb", 0), stream("", -1)],
             latency_p50_ms: 4.5,
             latency_p99_ms: 11.0,
@@ -588,7 +597,8 @@ print(g.encode().hex())
     let g_msg = GoalSelection::decode(&g).unwrap();
     assert_eq!(g_msg.goal_id, 7);
     let mut tampered = g.clone();
-    let pixel = tampered.len() - 32 - 8 - 4 - "python@peer".len() - 1 - 1;
+    // From the end: mac, counter, source, destination, route (empty), the last pixel.
+    let pixel = tampered.len() - 32 - 8 - (4 + "python@peer".len() + 1) - 4 - (4 + 1) - 1;
     tampered[pixel] ^= 1;
     let t_msg = GoalSelection::decode(&tampered).unwrap();
     assert_ne!(t_msg.image.data, g_msg.image.data, "a pixel was changed");

@@ -9,8 +9,11 @@
 //! | `Enter` | send the goal image under the cursor | Goals view |
 //! | `Up` `Down` `k` `j` `PageUp` `PageDown` `Home` `End` | move the goal cursor | Goals view |
 //! | `Up` `Down` `k` `j` `PageUp` `PageDown` `Home` `End` | scroll back / to the newest | Log view |
-//! | `r` | rescan the goal directory | everywhere |
-//! | `1`..`6`, `Tab`, `Shift-Tab` | switch views | everywhere |
+//! | `Enter` | send the route under the cursor, to the node under the node cursor | Routes view |
+//! | `Up` `Down` `k` `j` | pick the route | Routes view |
+//! | `Left` `Right` `PageUp` `PageDown` `Home` `End` | pick the destination node | Routes view |
+//! | `r` | rescan the goal and route directories | everywhere |
+//! | `1`..`7`, `Tab`, `Shift-Tab` | switch views | everywhere |
 //! | `?`, `h`, `F1` | help overlay | everywhere |
 //! | `Esc` | close the overlay | overlays |
 //! | `q` then `y` | quit | everywhere |
@@ -37,17 +40,20 @@ pub enum View {
     Log,
     /// The goal image picker.
     Goals,
+    /// The route picker and where the robot is on its route.
+    Routes,
 }
 
 impl View {
     /// Every view, in tab order.
-    pub const ALL: [View; 6] = [
+    pub const ALL: [View; 7] = [
         View::Status,
         View::Risk,
         View::Candidates,
         View::Command,
         View::Log,
         View::Goals,
+        View::Routes,
     ];
 
     /// The tab title.
@@ -59,6 +65,7 @@ impl View {
             View::Command => "Command",
             View::Log => "Log",
             View::Goals => "Goals",
+            View::Routes => "Routes",
         }
     }
 
@@ -99,6 +106,12 @@ pub enum Action {
     CursorFirst,
     /// Move the picker's cursor to the last entry.
     CursorLast,
+    /// Move the route picker's cursor by this many routes.
+    MoveRoute(i32),
+    /// Move the destination node cursor by this many nodes (clamped to the route).
+    MoveNode(i32),
+    /// Send the route under the cursor, to the node under the node cursor.
+    ConfirmRoute,
     /// Scroll the log back (positive) or forward by this many lines.
     ScrollLog(i32),
     /// Scroll the log to its oldest line.
@@ -170,6 +183,7 @@ pub fn key_action(key: KeyEvent, ctx: KeyContext) -> Option<Action> {
     let repeat = key.kind == KeyEventKind::Repeat;
     let goals = ctx.view == View::Goals;
     let log = ctx.view == View::Log;
+    let routes = ctx.view == View::Routes;
     let action = match key.code {
         KeyCode::Char('s') => Action::Start,
         KeyCode::Char('x') => Action::Stop,
@@ -181,7 +195,7 @@ pub fn key_action(key: KeyEvent, ctx: KeyContext) -> Option<Action> {
         KeyCode::Esc => Action::CloseOverlay,
         KeyCode::Tab => Action::NextView,
         KeyCode::BackTab => Action::PreviousView,
-        KeyCode::Char(c @ '1'..='6') => {
+        KeyCode::Char(c @ '1'..='7') => {
             let i = usize::from(c as u8 - b'1');
             Action::Show(View::ALL[i])
         }
@@ -192,6 +206,15 @@ pub fn key_action(key: KeyEvent, ctx: KeyContext) -> Option<Action> {
         KeyCode::PageUp if goals => return Some(Action::MoveCursor(-PAGE)),
         KeyCode::Home if goals => return Some(Action::CursorFirst),
         KeyCode::End if goals => return Some(Action::CursorLast),
+        KeyCode::Enter if routes => Action::ConfirmRoute,
+        KeyCode::Down | KeyCode::Char('j') if routes => return Some(Action::MoveRoute(1)),
+        KeyCode::Up | KeyCode::Char('k') if routes => return Some(Action::MoveRoute(-1)),
+        KeyCode::Right if routes => return Some(Action::MoveNode(1)),
+        KeyCode::Left if routes => return Some(Action::MoveNode(-1)),
+        KeyCode::PageDown if routes => return Some(Action::MoveNode(PAGE)),
+        KeyCode::PageUp if routes => return Some(Action::MoveNode(-PAGE)),
+        KeyCode::Home if routes => return Some(Action::MoveNode(i32::MIN)),
+        KeyCode::End if routes => return Some(Action::MoveNode(i32::MAX)),
         KeyCode::Up | KeyCode::Char('k') if log => return Some(Action::ScrollLog(1)),
         KeyCode::Down | KeyCode::Char('j') if log => return Some(Action::ScrollLog(-1)),
         KeyCode::PageUp if log => return Some(Action::ScrollLog(PAGE)),
@@ -260,11 +283,12 @@ mod tests {
             (KeyCode::Char('4'), Action::Show(View::Command)),
             (KeyCode::Char('5'), Action::Show(View::Log)),
             (KeyCode::Char('6'), Action::Show(View::Goals)),
+            (KeyCode::Char('7'), Action::Show(View::Routes)),
         ];
         for (code, action) in cases {
             assert_eq!(key_action(key(code), ctx), Some(action), "{code:?}");
         }
-        assert_eq!(key_action(key(KeyCode::Char('7')), ctx), None);
+        assert_eq!(key_action(key(KeyCode::Char('8')), ctx), None);
         assert_eq!(key_action(key(KeyCode::Char('z')), ctx), None);
     }
 
@@ -290,6 +314,39 @@ mod tests {
                 "{code:?}"
             );
         }
+    }
+
+    #[test]
+    fn route_picker_keys_only_in_the_routes_view() {
+        let routes = in_view(View::Routes);
+        let cases = [
+            (KeyCode::Enter, Action::ConfirmRoute),
+            (KeyCode::Down, Action::MoveRoute(1)),
+            (KeyCode::Char('j'), Action::MoveRoute(1)),
+            (KeyCode::Up, Action::MoveRoute(-1)),
+            (KeyCode::Char('k'), Action::MoveRoute(-1)),
+            (KeyCode::Right, Action::MoveNode(1)),
+            (KeyCode::Left, Action::MoveNode(-1)),
+            (KeyCode::PageDown, Action::MoveNode(PAGE)),
+            (KeyCode::PageUp, Action::MoveNode(-PAGE)),
+            (KeyCode::Home, Action::MoveNode(i32::MIN)),
+            (KeyCode::End, Action::MoveNode(i32::MAX)),
+        ];
+        for (code, action) in cases {
+            assert_eq!(key_action(key(code), routes), Some(action), "{code:?}");
+            for other in [View::Status, View::Goals, View::Log] {
+                assert_ne!(
+                    key_action(key(code), in_view(other)),
+                    Some(action),
+                    "{code:?} in {other:?}"
+                );
+            }
+        }
+        // Commands work in the Routes view too.
+        assert_eq!(
+            key_action(key(KeyCode::Char('s')), routes),
+            Some(Action::Start)
+        );
     }
 
     #[test]
@@ -358,8 +415,9 @@ mod tests {
     #[test]
     fn views_cycle() {
         assert_eq!(View::Status.next(), View::Risk);
-        assert_eq!(View::Goals.next(), View::Status);
-        assert_eq!(View::Status.previous(), View::Goals);
+        assert_eq!(View::Goals.next(), View::Routes);
+        assert_eq!(View::Routes.next(), View::Status);
+        assert_eq!(View::Status.previous(), View::Routes);
         for v in View::ALL {
             assert_eq!(v.next().previous(), v);
         }

@@ -22,6 +22,7 @@ use semgeonav_bridge::msgs::{GoalSelection, OperatorCommand, Telemetry};
 
 use crate::action::{Action, KeyContext, View, key_action};
 use crate::goals::{self, GoalEntry, GoalImage};
+use crate::routes::{self, RoutePreview};
 use crate::theme::Palette;
 
 /// History samples kept for sparklines and the command chart (60 s at 10 Hz).
@@ -89,6 +90,8 @@ pub struct Settings {
     pub url: String,
     /// The goal image directory.
     pub goal_dir: Option<PathBuf>,
+    /// The route directory (the bridge's `semantic.route_root`).
+    pub route_dir: Option<PathBuf>,
     /// How the goal preview's colours reach the terminal.
     pub palette: Palette,
 }
@@ -105,6 +108,7 @@ impl Default for Settings {
             source: "console".into(),
             url: String::new(),
             goal_dir: None,
+            route_dir: None,
             palette: Palette::TrueColor,
         }
     }
@@ -250,6 +254,34 @@ impl Picker {
     }
 }
 
+/// The route picker: the routes of the route directory, the one under the cursor loaded as
+/// thumbnails, and the destination node picked on it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RoutePicker {
+    /// The directory browsed.
+    pub dir: Option<PathBuf>,
+    /// Its routes' names.
+    pub names: Vec<String>,
+    /// The route cursor.
+    pub cursor: usize,
+    /// The destination node cursor on that route.
+    pub node: usize,
+    /// Why the directory could not be listed.
+    pub error: Option<String>,
+    /// The route under the cursor, loaded (index, route or why not).
+    pub preview: Option<(usize, Result<Arc<RoutePreview>, String>)>,
+}
+
+impl RoutePicker {
+    /// The route under the cursor, if loaded.
+    pub fn current(&self) -> Option<&Result<Arc<RoutePreview>, String>> {
+        match &self.preview {
+            Some((i, r)) if *i == self.cursor => Some(r),
+            _ => None,
+        }
+    }
+}
+
 /// The whole console state; the screen is a pure function of it (`impl Widget for &App`).
 #[derive(Debug, Clone)]
 pub struct App {
@@ -291,6 +323,8 @@ pub struct App {
     pub goal: Option<SentGoal>,
     /// The goal picker.
     pub picker: Picker,
+    /// The route picker.
+    pub routes: RoutePicker,
     /// The footer notice.
     pub notice: Option<Notice>,
     /// The next goal id.
@@ -305,6 +339,10 @@ impl App {
             picker: Picker {
                 dir: settings.goal_dir.clone(),
                 ..Picker::default()
+            },
+            routes: RoutePicker {
+                dir: settings.route_dir.clone(),
+                ..RoutePicker::default()
             },
             settings,
             started: clock.now,
@@ -328,6 +366,7 @@ impl App {
             next_goal_id: clock.utime.max(1),
         };
         app.rescan();
+        app.rescan_routes();
         app
     }
 
@@ -403,12 +442,36 @@ impl App {
             }
             Action::RescanGoals => {
                 self.rescan();
-                let text = match &self.picker.error {
-                    Some(e) => e.clone(),
-                    None => format!("{} goal images", self.picker.entries.len()),
+                self.rescan_routes();
+                let text = match (&self.picker.error, &self.routes.error) {
+                    (Some(e), _) if self.view != View::Routes => e.clone(),
+                    (_, Some(e)) if self.view == View::Routes => e.clone(),
+                    _ => format!(
+                        "{} goal images, {} routes",
+                        self.picker.entries.len(),
+                        self.routes.names.len()
+                    ),
                 };
                 self.notify(text, Severity::Info);
             }
+            Action::MoveRoute(by) => {
+                let n = self.routes.names.len() as i64;
+                if n > 0 {
+                    let c = (self.routes.cursor as i64 + i64::from(by)).clamp(0, n - 1) as usize;
+                    if c != self.routes.cursor {
+                        self.routes.cursor = c;
+                        self.load_route();
+                    }
+                }
+            }
+            Action::MoveNode(by) => {
+                if let Some(Ok(route)) = self.routes.current() {
+                    let last = route.nodes.len().saturating_sub(1) as i64;
+                    let to = (self.routes.node as i64).saturating_add(i64::from(by));
+                    self.routes.node = to.clamp(0, last) as usize;
+                }
+            }
+            Action::ConfirmRoute => return self.send_route(clock),
             Action::Show(view) => {
                 self.view = view;
                 self.help = false;
@@ -612,6 +675,90 @@ impl App {
         }
         self.picker.preview = None;
         self.load_preview();
+    }
+
+    fn rescan_routes(&mut self) {
+        let Some(dir) = self.routes.dir.clone() else {
+            self.routes.error = Some("no route directory (--route-dir DIR)".into());
+            return;
+        };
+        let selected = self.routes.names.get(self.routes.cursor).cloned();
+        match semgeonav_bridge::route::list(&dir) {
+            Ok(names) => {
+                self.routes.error = None;
+                self.routes.cursor = selected
+                    .and_then(|n| names.iter().position(|e| *e == n))
+                    .unwrap_or(0);
+                self.routes.names = names;
+                if self.routes.names.is_empty() {
+                    self.routes.error = Some(format!(
+                        "no routes in {} (record one: semgeonav-bridge record-route)",
+                        dir.display()
+                    ));
+                }
+            }
+            Err(e) => {
+                self.routes.names.clear();
+                self.routes.cursor = 0;
+                self.routes.error = Some(semgeonav_core::error::chain(&e));
+            }
+        }
+        self.routes.preview = None;
+        self.load_route();
+    }
+
+    /// Loads the route under the cursor (its node thumbnails) and puts the node cursor on its
+    /// last node.
+    fn load_route(&mut self) {
+        let i = self.routes.cursor;
+        if self.routes.current().is_some() {
+            return;
+        }
+        let (Some(dir), Some(name)) = (&self.routes.dir, self.routes.names.get(i)) else {
+            self.routes.preview = None;
+            return;
+        };
+        let result = routes::load(dir, name).map_err(|e| semgeonav_core::error::chain(&e));
+        self.routes.node = result
+            .as_ref()
+            .map_or(0, |r| r.nodes.len().saturating_sub(1));
+        self.routes.preview = Some((i, result));
+    }
+
+    fn send_route(&mut self, clock: Clock) -> Vec<Effect> {
+        self.load_route();
+        let route = match self.routes.current() {
+            Some(Ok(r)) => Arc::clone(r),
+            Some(Err(e)) => {
+                let text = format!("not sent: {e}");
+                self.notify(text, Severity::Error);
+                return Vec::new();
+            }
+            None => {
+                let why = self
+                    .routes
+                    .error
+                    .clone()
+                    .unwrap_or_else(|| "no route selected".into());
+                self.notify(why, Severity::Error);
+                return Vec::new();
+            }
+        };
+        let node = self.routes.node.min(route.nodes.len().saturating_sub(1));
+        let id = self.next_goal_id;
+        self.next_goal_id += 1;
+        let msg = Arc::new(route.selection(node, id, clock.utime, &self.settings.source));
+        self.console_log(format!("sent goal {id} ({})", msg.name));
+        self.notify(format!("{} sent", msg.name), Severity::Info);
+        self.goal = Some(SentGoal {
+            image: Arc::new(route.node_image(node)),
+            msg: Arc::clone(&msg),
+            index: None,
+            sent_at: clock.now,
+            last_sent: clock.now,
+            acked_at: None,
+        });
+        vec![Effect::Goal(msg)]
     }
 
     fn move_cursor(&mut self, to: usize) {

@@ -4,6 +4,7 @@
 //! - [`app`]: the state ([`app::App`]), the events that reach it and the messages it sends.
 //! - [`action`]: the operator's actions and the key map.
 //! - [`goals`]: goal images: listing, decoding, fitting the bridge's limits.
+//! - [`routes`]: routes: loading one as thumbnails and the goal that follows it.
 //! - [`link`]: the I/O threads (LCM telemetry, terminal input, tick) and the sender.
 //! - [`ui`]: rendering, `impl Widget for &App`.
 //! - [`theme`]: every style.
@@ -17,5 +18,6 @@ pub mod action;
 pub mod app;
 pub mod goals;
 pub mod link;
+pub mod routes;
 pub mod theme;
 pub mod ui;

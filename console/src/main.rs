@@ -2,15 +2,16 @@
 //! computer.
 //!
 //! ```text
-//! semgeonav-console [--config FILE] [--lcm-url URL] [--goal-dir DIR] [--source NAME]
-//!                   [--operator-key FILE]
+//! semgeonav-console [--config FILE] [--lcm-url URL] [--goal-dir DIR] [--route-dir DIR]
+//!                   [--source NAME] [--operator-key FILE]
 //! ```
 //!
 //! From the bridge's configuration file (`--config`, default: the bridge's defaults) it
 //! uses `lcm.url` (overridden by `--lcm-url`; must be `udpm://`, since `memq://` only
 //! reaches the same process), `lcm.channels.telemetry`, `lcm.channels.goal`,
 //! `lcm.channels.operator` and `lcm.limits.goal_bytes`. `--goal-dir` is the directory the
-//! goal picker browses; `--source` the name operator commands carry (default
+//! goal picker browses; `--route-dir` the routes the route picker lists (default the
+//! configuration's `semantic.route_root`, where the bridge looks up the route a goal names); `--source` the name operator commands carry (default
 //! `console@<hostname>`). START and goals are signed with the operator key
 //! (`--operator-key`, default the configuration's `operator.key_file`); without a readable
 //! key the console still shows telemetry and sends STOP and E-STOP, which the bridge obeys
@@ -54,6 +55,11 @@ struct Cli {
     /// Directory of goal images (PNG, JPEG) for the goal picker.
     #[arg(long, value_name = "DIR")]
     goal_dir: Option<PathBuf>,
+    /// Directory of routes (one directory of node images each) for the route picker
+    /// (default: the configuration's `semantic.route_root`; the bridge follows a picked route
+    /// from its own `semantic.route_root`, so both must be the same folder).
+    #[arg(long, value_name = "DIR")]
+    route_dir: Option<PathBuf>,
     /// Name put in operator commands (default: console@<hostname>).
     #[arg(long, value_name = "NAME")]
     source: Option<String>,
@@ -163,6 +169,11 @@ fn run(cli: Cli) -> Result<()> {
             .unwrap_or_else(|| format!("console@{}", hostname())),
         url,
         goal_dir: cli.goal_dir.clone(),
+        route_dir: Some(
+            cli.route_dir
+                .clone()
+                .unwrap_or_else(|| cfg.semantic.route_root.clone()),
+        ),
         palette: Palette::from_colorterm(std::env::var("COLORTERM").ok().as_deref()),
         ..Settings::default()
     };

@@ -340,3 +340,132 @@ fn the_log_scrolls_back_and_holds_its_place_as_lines_arrive() {
     app.handle(at(base, 0.8), key(KeyCode::End));
     assert_eq!(app.log_scroll, 0, "following the newest again");
 }
+
+/// A route directory in a fresh temporary folder: `lab` (5 nodes of 32 x 24, each one
+/// grey level), `hall` (3 nodes), `broken` (0.png and 2.png) and `empty` (no node).
+fn route_root(tag: &str) -> std::path::PathBuf {
+    use semgeonav_bridge::route::{Route, RouteMeta};
+    use semgeonav_core::image::RgbImage;
+    let root = std::env::temp_dir().join(format!(
+        "semgeonav-console-routes-{tag}-{}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&root);
+    let node = |v: u8| RgbImage {
+        width: 32,
+        height: 24,
+        data: vec![v; 32 * 24 * 3],
+    };
+    let meta = RouteMeta {
+        spacing_m: Some(0.5),
+        ..RouteMeta::default()
+    };
+    Route::write(
+        &root.join("lab"),
+        &(0..5).map(|k| node(k * 40)).collect::<Vec<_>>(),
+        &meta,
+    )
+    .unwrap();
+    Route::write(
+        &root.join("hall"),
+        &(0..3).map(|k| node(k * 80)).collect::<Vec<_>>(),
+        &meta,
+    )
+    .unwrap();
+    Route::write(&root.join("broken"), &[node(1), node(2), node(3)], &meta).unwrap();
+    std::fs::remove_file(root.join("broken/1.png")).unwrap();
+    std::fs::create_dir_all(root.join("empty")).unwrap();
+    root
+}
+
+#[test]
+fn the_route_picker_sends_the_route_and_its_destination_node_until_the_bridge_follows_it() {
+    let base = Instant::now();
+    let root = route_root("send");
+    let mut app = App::new(
+        semgeonav_console::app::Settings {
+            route_dir: Some(root.clone()),
+            ..settings()
+        },
+        at(base, 0.0),
+    );
+    app.handle(at(base, 0.0), key(KeyCode::Char('7')));
+    assert_eq!(app.view, View::Routes);
+    // Directories with a node 0, sorted; `empty` is not a route.
+    assert_eq!(app.routes.names, ["broken", "hall", "lab"]);
+    // The broken route is refused with the loader's message, and nothing is sent.
+    let Some(Err(why)) = app.routes.current() else {
+        panic!("{:?}", app.routes.preview)
+    };
+    assert!(why.contains("1.png is missing"), "{why}");
+    assert!(goal_names(&app.handle(at(base, 0.1), key(KeyCode::Enter))).is_empty());
+    // `lab`: the node cursor starts on the last node and stays on the route.
+    app.handle(at(base, 0.2), key(KeyCode::Down));
+    app.handle(at(base, 0.2), key(KeyCode::Down));
+    let Some(Ok(lab)) = app.routes.current() else {
+        panic!("{:?}", app.routes.preview)
+    };
+    assert_eq!((lab.name.as_str(), lab.nodes.len()), ("lab", 5));
+    assert_eq!(lab.spacing_m, Some(0.5));
+    assert_eq!(app.routes.node, 4);
+    app.handle(at(base, 0.2), key(KeyCode::Right));
+    assert_eq!(app.routes.node, 4);
+    app.handle(at(base, 0.2), key(KeyCode::Home));
+    assert_eq!(app.routes.node, 0);
+    app.handle(at(base, 0.2), key(KeyCode::Right));
+    app.handle(at(base, 0.2), key(KeyCode::Right));
+    assert_eq!(app.routes.node, 2);
+    let out = app.handle(at(base, 0.5), key(KeyCode::Enter));
+    let sent = goal_names(&out);
+    assert_eq!(sent, [(common::UTIME0, "route lab to node 2".to_owned())]);
+    let Effect::Goal(g) = &out[0] else {
+        unreachable!()
+    };
+    assert_eq!((g.route.as_str(), g.destination), ("lab", 2));
+    assert_eq!(
+        (g.image.width, g.image.height, g.image.data.len()),
+        (0, 0, 0)
+    );
+    assert!(g.encode().is_ok());
+    // The sent goal's preview is the destination node.
+    let preview = &app.goal.as_ref().unwrap().image;
+    assert_eq!(preview.image.data[0], 80);
+    // Re-sent until telemetry shows the bridge took it.
+    assert_eq!(goal_names(&app.handle(at(base, 1.6), Event::Tick)), sent);
+    let mut took = telemetry(0);
+    took.goal_id = common::UTIME0;
+    took.route_name = "lab".into();
+    telem_at(&mut app, base, 1.7, took);
+    assert!(app.handle(at(base, 3.0), Event::Tick).is_empty());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn without_a_route_directory_the_route_picker_says_so_and_sends_nothing() {
+    let base = Instant::now();
+    let missing = std::env::temp_dir().join(format!("semgeonav-no-routes-{}", std::process::id()));
+    let mut app = App::new(
+        semgeonav_console::app::Settings {
+            route_dir: Some(missing),
+            ..settings()
+        },
+        at(base, 0.0),
+    );
+    app.handle(at(base, 0.0), key(KeyCode::Char('7')));
+    assert!(app.routes.names.is_empty());
+    assert!(
+        app.routes
+            .error
+            .as_deref()
+            .unwrap_or("")
+            .contains("semgeonav-no-routes")
+    );
+    assert!(goal_names(&app.handle(at(base, 0.1), key(KeyCode::Enter))).is_empty());
+    let mut app = App::new(settings(), at(base, 0.0));
+    assert_eq!(
+        app.routes.error.as_deref(),
+        Some("no route directory (--route-dir DIR)")
+    );
+    app.handle(at(base, 0.0), key(KeyCode::Char('7')));
+    assert!(goal_names(&app.handle(at(base, 0.1), key(KeyCode::Enter))).is_empty());
+}

@@ -269,3 +269,80 @@ fn a_scrolled_log_shows_older_lines_and_says_so() {
         .find(|l| l.contains("bridge") || l.contains("console"));
     assert_ne!(last_newest, last_back, "the newest lines are off screen");
 }
+
+#[test]
+fn routes_view_shows_the_nodes_the_window_and_goal_reached() {
+    use semgeonav_bridge::route::{Route, RouteMeta};
+    use semgeonav_core::image::RgbImage;
+    let root = std::env::temp_dir().join(format!("semgeonav-render-routes-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let nodes: Vec<RgbImage> = (0..12u8)
+        .map(|k| RgbImage {
+            width: 32,
+            height: 24,
+            data: (0..32 * 24)
+                .flat_map(|_| [k * 20, 100, 200 - k * 10])
+                .collect(),
+        })
+        .collect();
+    let meta = RouteMeta {
+        spacing_m: Some(0.5),
+        ..RouteMeta::default()
+    };
+    Route::write(&root.join("corridor"), &nodes, &meta).unwrap();
+    let base = Instant::now();
+    let mut app = App::new(
+        semgeonav_console::app::Settings {
+            route_dir: Some(root.clone()),
+            ..settings()
+        },
+        at(base, 0.0),
+    );
+    app.apply(at(base, 0.0), Action::Show(View::Routes));
+    let mut t = telemetry(0);
+    t.route_name = "corridor".into();
+    t.route_nodes = 12;
+    t.route_destination = 11;
+    t.route_closest = 9;
+    t.route_subgoal = 10;
+    t.window_first = 5;
+    t.window_distances = vec![9.0, 7.5, 5.25, 3.0, 1.5, 2.0, 4.0];
+    t.goal_name = "route corridor to node 11".into();
+    let c = at(base, 0.1);
+    app.handle(c, Event::Telemetry(Box::new(t.clone()), c.now));
+    let terminal = draw(&app, 100, 30);
+    let buf = terminal.backend().buffer();
+    let s = text(buf);
+    for want in [
+        "7 Routes",
+        "corridor: 12 nodes of 32x24, a node every 0.50 m",
+        "destination node 11",
+        "closest 9",
+        "subgoal 10",
+        "destination 11",
+        "9:1.5",
+        "route corridor node 9/11",
+        " 11 D",
+        "  9 C",
+        " 10 S",
+    ] {
+        assert!(s.contains(want), "{want:?} not in\n{s}");
+    }
+    assert!(!s.contains("GOAL REACHED"), "{s}");
+    // Thumbnails in colour: node 11 is (220, 100, 90).
+    assert!(
+        buf.content
+            .iter()
+            .any(|c| c.symbol() == "\u{2580}" && c.fg == ratatui::style::Color::Rgb(220, 100, 90)),
+        "{s}"
+    );
+    // Goal reached: said in the banner and in the route panel.
+    t.latched_reasons = Telemetry::STOP_GOAL_REACHED;
+    t.stop_reasons = Telemetry::STOP_GOAL_REACHED;
+    t.state = Telemetry::STATE_STOPPED;
+    let c = at(base, 0.2);
+    app.handle(c, Event::Telemetry(Box::new(t), c.now));
+    let s = shown(&app, 100, 30);
+    assert_eq!(s.matches("GOAL REACHED").count(), 2, "{s}");
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -152,3 +152,125 @@ fn batched_window_contexts_match_one_goal_at_a_time() {
     let goals: Vec<&[f32]> = vec![&nodes[0], &short];
     assert!(batched.window_contexts(&stacked, &goals).is_err());
 }
+
+#[test]
+fn the_goal_source_switches_between_goal_images_and_routes_and_keeps_its_goal_on_a_bad_route() {
+    use semgeonav_core::semantic::source::{GoalSource, RouteGoal};
+    let rgb = image(100);
+    let goal = image(50);
+    let with_goal = Observation {
+        time_s: 0.0,
+        pose: Pose2::default(),
+        rgb: Some(&rgb),
+        goal_image: Some(&goal),
+    };
+    let without_goal = Observation {
+        goal_image: None,
+        ..with_goal
+    };
+    let nodes: Vec<RgbImage> = (0..6).map(image).collect();
+    for layout in ["nomad3", "split"] {
+        let mut source = GoalSource::new(load(layout), TopoConfig::default());
+        // Goal images first: the goal image is needed, and the distance head is reported.
+        assert!(source.needs_goal_image() && source.route_status().is_none());
+        assert!(source.propose(&without_goal).is_err());
+        assert_eq!(source.propose(&with_goal).unwrap().len(), 8);
+        assert!(source.goal_distance().is_some());
+        // A destination off the route is refused, and the goal image stays.
+        let e = source
+            .set_route(Some(RouteGoal {
+                nodes: &nodes,
+                destination: Some(6),
+            }))
+            .unwrap_err();
+        assert!(
+            matches!(e, SourceError::Route(TopoError::Destination { .. })),
+            "{e}"
+        );
+        assert!(source.needs_goal_image(), "{layout}");
+        assert_eq!(source.propose(&with_goal).unwrap().len(), 8);
+        // A route: no goal image needed, the status names the route and the window.
+        source
+            .set_route(Some(RouteGoal {
+                nodes: &nodes,
+                destination: Some(4),
+            }))
+            .unwrap();
+        assert!(!source.needs_goal_image() && source.follows_route());
+        let status = source.route_status().unwrap();
+        assert_eq!(
+            (status.nodes, status.destination, status.step),
+            (6, 4, None)
+        );
+        assert_eq!(source.propose(&without_goal).unwrap().len(), 8);
+        let status = source.route_status().unwrap();
+        let step = status.step.unwrap();
+        assert_eq!(status.window_first, 0, "{layout}");
+        // The window around node 0 with radius 4, never past the destination: nodes 0-4.
+        assert_eq!(status.window_distances.len(), 5, "{layout}");
+        assert_eq!(
+            status.window_distances[step.closest - status.window_first],
+            step.distance
+        );
+        // Another route replaces it; a bad one leaves it as it was.
+        source
+            .set_route(Some(RouteGoal {
+                nodes: &nodes[..3],
+                destination: None,
+            }))
+            .unwrap();
+        let status = source.route_status().unwrap();
+        assert_eq!(
+            (status.nodes, status.destination, status.step),
+            (3, 2, None)
+        );
+        assert!(
+            source
+                .set_route(Some(RouteGoal {
+                    nodes: &[],
+                    destination: None,
+                }))
+                .is_err()
+        );
+        assert_eq!(source.route_status().unwrap().nodes, 3);
+        assert_eq!(source.propose(&without_goal).unwrap().len(), 8);
+        // Back to goal images.
+        source.set_route(None).unwrap();
+        assert!(source.needs_goal_image() && source.route_status().is_none());
+        source.reset(3);
+        assert_eq!(source.propose(&with_goal).unwrap().len(), 8);
+    }
+}
+
+#[test]
+fn a_source_that_follows_no_routes_says_so() {
+    struct Fixed;
+    impl CandidateSource for Fixed {
+        fn name(&self) -> &str {
+            "fixed"
+        }
+        fn needs_rgb(&self) -> bool {
+            false
+        }
+        fn reset(&mut self, _seed: u64) {}
+        fn propose(
+            &mut self,
+            _obs: &Observation<'_>,
+        ) -> Result<Vec<semgeonav_core::planner::Trajectory>, SourceError> {
+            Ok(Vec::new())
+        }
+    }
+    let nodes: Vec<RgbImage> = (0..2).map(image).collect();
+    let mut fixed = Fixed;
+    assert!(fixed.set_route(None).is_ok());
+    let e = fixed
+        .set_route(Some(semgeonav_core::semantic::source::RouteGoal {
+            nodes: &nodes,
+            destination: None,
+        }))
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "the fixed candidate source does not follow routes"
+    );
+}

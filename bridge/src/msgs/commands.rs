@@ -81,14 +81,16 @@ const GOAL_SELECTION_SCHEMA: Schema = Schema {
         Member::scalar("goal_id", P::Int64),
         Member::scalar("name", P::String),
         Member::nested("image", &RGB_IMAGE_SCHEMA),
+        Member::scalar("route", P::String),
+        Member::scalar("destination", P::Int32),
         Member::scalar("source", P::String),
         Member::scalar("counter", P::Int64),
         Member::array("mac", MemberType::Primitive(P::Byte), MAC_DIM),
     ],
 };
 
-/// `semgeonav.goal_selection_t`: a new goal image for the semantic module (sent by the
-/// console or a simulator).
+/// `semgeonav.goal_selection_t`: a new goal for the semantic module (sent by the console or
+/// a simulator): a goal image, or a route recorded on the robot and its destination node.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct GoalSelection {
     /// Time of selection, microseconds.
@@ -97,8 +99,13 @@ pub struct GoalSelection {
     pub goal_id: i64,
     /// Human-readable name (for example the image's file name).
     pub name: String,
-    /// The goal image.
+    /// The goal image (0 x 0 when a route is the goal).
     pub image: RgbImage,
+    /// A route to follow instead: a route directory's name under the bridge's
+    /// `semantic.route_root` (empty: the image is the goal).
+    pub route: String,
+    /// The route's destination node (-1: its last node).
+    pub destination: i32,
     /// Who sent it (for the log), for example `"console@host"`.
     pub source: String,
     /// The sender's counter, strictly increasing per source (0: unsigned); see
@@ -115,6 +122,7 @@ impl LcmMessage for GoalSelection {
         Self::MIN_BODY_LEN
             .saturating_add(self.name.len())
             .saturating_add(self.source.len())
+            .saturating_add(self.route.len())
             .saturating_add(self.image.data.len())
     }
 
@@ -123,6 +131,8 @@ impl LcmMessage for GoalSelection {
         put_i64(out, self.goal_id);
         put_string(out, "name", &self.name)?;
         self.image.encode_body(out)?;
+        put_string(out, "route", &self.route)?;
+        put_i32(out, self.destination);
         put_string(out, "source", &self.source)?;
         put_i64(out, self.counter);
         put_bytes(out, &self.mac);
@@ -135,6 +145,8 @@ impl LcmMessage for GoalSelection {
             goal_id: r.read_i64()?,
             name: r.read_string("name")?,
             image: RgbImage::decode_body(r)?,
+            route: r.read_string("route")?,
+            destination: r.read_i32()?,
             source: r.read_string("source")?,
             counter: r.read_i64()?,
             mac: r.read_array()?,

@@ -217,6 +217,14 @@ const TELEMETRY_SCHEMA: Schema = Schema {
         Member::scalar("goal_id", P::Int64),
         Member::scalar("goal_name", P::String),
         Member::scalar("goal_distance", P::Double),
+        Member::scalar("route_name", P::String),
+        Member::scalar("route_nodes", P::Int32),
+        Member::scalar("route_destination", P::Int32),
+        Member::scalar("route_closest", P::Int32),
+        Member::scalar("route_subgoal", P::Int32),
+        Member::scalar("window_first", P::Int32),
+        Member::scalar("num_window", P::Int32),
+        floats("window_distances", &[Dim::Var("num_window")]),
         Member::scalar("num_streams", P::Int32),
         Member::array(
             "streams",
@@ -295,6 +303,21 @@ pub struct Telemetry {
     pub goal_name: String,
     /// The model's predicted temporal distance to the goal (negative: unknown).
     pub goal_distance: f64,
+    /// The route being followed (empty: none).
+    pub route_name: String,
+    /// Nodes on that route (0: none).
+    pub route_nodes: i32,
+    /// Its destination node (-1: none).
+    pub route_destination: i32,
+    /// The closest node after the last semantic cycle (-1: none yet).
+    pub route_closest: i32,
+    /// The subgoal the candidates head for (-1: none yet).
+    pub route_subgoal: i32,
+    /// The first node of the last cycle's window (-1: none).
+    pub window_first: i32,
+    /// The distance head's prediction for each node of that window, in order
+    /// (`num_window` on the wire).
+    pub window_distances: Vec<f32>,
     /// Input streams (`num_streams` on the wire).
     pub streams: Vec<StreamStat>,
     /// Depth frame received -> command published, milliseconds, median over the last 256
@@ -355,6 +378,8 @@ impl LcmMessage for Telemetry {
         Self::MIN_BODY_LEN
             .saturating_add(self.planner_mode.len())
             .saturating_add(self.goal_name.len())
+            .saturating_add(self.route_name.len())
+            .saturating_add(self.window_distances.len().saturating_mul(4))
             .saturating_add(candidates)
             .saturating_add(self.points_x.len().saturating_mul(8))
             .saturating_add(streams)
@@ -392,6 +417,14 @@ impl LcmMessage for Telemetry {
         put_i64(out, self.goal_id);
         put_string(out, "goal_name", &self.goal_name)?;
         put_f64(out, self.goal_distance);
+        put_string(out, "route_name", &self.route_name)?;
+        put_i32(out, self.route_nodes);
+        put_i32(out, self.route_destination);
+        put_i32(out, self.route_closest);
+        put_i32(out, self.route_subgoal);
+        put_i32(out, self.window_first);
+        put_len(out, "num_window", self.window_distances.len())?;
+        put_f32s(out, &self.window_distances);
         put_len(out, "num_streams", self.streams.len())?;
         encode_all(out, &self.streams)?;
         put_f64(out, self.latency_p50_ms);
@@ -432,6 +465,14 @@ impl LcmMessage for Telemetry {
         let goal_id = r.read_i64()?;
         let goal_name = r.read_string("goal_name")?;
         let goal_distance = r.read_f64()?;
+        let route_name = r.read_string("route_name")?;
+        let route_nodes = r.read_i32()?;
+        let route_destination = r.read_i32()?;
+        let route_closest = r.read_i32()?;
+        let route_subgoal = r.read_i32()?;
+        let window_first = r.read_i32()?;
+        let n = r.read_len("num_window", 4)?;
+        let window_distances = r.read_f32s(n)?;
         let n = r.read_len("num_streams", StreamStat::MIN_BODY_LEN)?;
         let streams = decode_all(r, n)?;
         let latency_p50_ms = r.read_f64()?;
@@ -468,6 +509,13 @@ impl LcmMessage for Telemetry {
             goal_id,
             goal_name,
             goal_distance,
+            route_name,
+            route_nodes,
+            route_destination,
+            route_closest,
+            route_subgoal,
+            window_first,
+            window_distances,
             streams,
             latency_p50_ms,
             latency_p99_ms,

@@ -39,8 +39,8 @@ const LCM_GEN: [(&str, u64, u64); 9] = [
     ),
     (
         "semgeonav.goal_selection_t",
-        0xfc80_2cbe_e97a_bda5,
-        0xc85e_bf0c_b832_df10,
+        0xeb11_6e2a_d73f_29f9,
+        0xa581_41e4_93bb_b7b8,
     ),
     (
         "semgeonav.operator_command_t",
@@ -59,8 +59,8 @@ const LCM_GEN: [(&str, u64, u64); 9] = [
     ),
     (
         "semgeonav.telemetry_t",
-        0x2d38_f7f1_87d5_31cd,
-        0x08ec_9ed0_8ab8_5438,
+        0x5759_346f_0793_edb3,
+        0x5d2d_17cb_8a35_cc04,
     ),
 ];
 
@@ -184,7 +184,7 @@ fn minimum_body_lengths() {
     assert_eq!(RgbImage::MIN_BODY_LEN, 8 + 8 + 4 + 4 + 1 + 4);
     assert_eq!(
         GoalSelection::MIN_BODY_LEN,
-        16 + 5 + RgbImage::MIN_BODY_LEN + 5 + 8 + 32
+        16 + 5 + RgbImage::MIN_BODY_LEN + 5 + 4 + 5 + 8 + 32
     );
     assert_eq!(Candidate::MIN_BODY_LEN, 4 + 4 + 7 * 8 + 4);
     assert_eq!(StreamStat::MIN_BODY_LEN, 5 + 6 * 8);
@@ -484,6 +484,13 @@ fn telemetry() -> Telemetry {
         goal_id: i64::MIN,
         goal_name: String::new(),
         goal_distance: -1.0,
+        route_name: "lab-loop".into(),
+        route_nodes: 25,
+        route_destination: 24,
+        route_closest: 7,
+        route_subgoal: 8,
+        window_first: 3,
+        window_distances: vec![9.5, 7.25, 4.0, 1.5, 0.75, 2.5],
         streams: vec![StreamStat {
             name: "depth".into(),
             age_s: 0.033,
@@ -513,6 +520,8 @@ fn goal() -> GoalSelection {
             encoding: RgbImage::ENCODING_RGB8,
             data: vec![255, 0, 0, 0, 255, 128],
         },
+        route: "lab-loop".into(),
+        destination: 12,
         source: "console@host".into(),
         counter: 1_765_000_000_000_001,
         mac: [0xa5; 32],

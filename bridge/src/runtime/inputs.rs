@@ -71,6 +71,14 @@ pub(super) enum Refused {
     /// A depth frame whose calibration is not the configured camera's.
     #[error(transparent)]
     Calibration(#[from] CalibrationMismatch),
+    /// A route goal that names no route the source can follow.
+    #[error("route {name:?}: {why}")]
+    Route {
+        /// The route's name.
+        name: String,
+        /// Why (the cause chain).
+        why: String,
+    },
     /// A message that can make the robot move, without a valid signature.
     #[error("{kind} from {sender:?}: {why}")]
     Auth {
@@ -235,11 +243,15 @@ impl StreamCounters {
     }
 }
 
-/// A goal image.
+/// The operator's goal: a goal image, or a route (handed to the candidate source when it
+/// came, so only its name is kept).
 #[derive(Debug, Clone)]
 pub(super) struct Goal {
     pub(super) id: i64,
-    pub(super) image: RgbImage,
+    /// The goal image (`None`: a route is the goal).
+    pub(super) image: Option<RgbImage>,
+    /// The route's name (empty: none).
+    pub(super) route: String,
 }
 
 /// The latest RGB frame as it arrived (a JPEG is decoded only by the semantic loop, and only

@@ -101,6 +101,8 @@ struct CandidateSet {
     distance: Option<f64>,
     /// The source declared its destination reached (a route's last node).
     reached: bool,
+    /// The route followed (its name) and where the source stands on it.
+    route: Option<(String, semgeonav_core::semantic::source::RouteStatus)>,
     cycle_ms: f64,
 }
 

@@ -19,11 +19,12 @@ use std::time::{Duration, Instant};
 
 use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
-use semgeonav_core::semantic::source::{CandidateSource, Observation};
+use semgeonav_core::semantic::source::{CandidateSource, Observation, RouteGoal};
 
 use super::CandidateSet;
 use super::inputs::{
-    Event, Goal, Input, Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream, label, verify,
+    Event, Goal, Input, Malformed, Refused, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream, label,
+    verify,
 };
 use crate::clock::Clock;
 use crate::config::BridgeConfig;
@@ -57,6 +58,10 @@ pub(super) struct SemanticLoop {
     goal_logs: (LogLimit, LogLimit),
     /// `lcm.limits.image_side`.
     image_side: usize,
+    /// `semantic.route_root`: where the routes a goal can name are.
+    route_root: std::path::PathBuf,
+    /// The route being followed (empty: none).
+    route_name: String,
 }
 
 impl SemanticLoop {
@@ -70,6 +75,15 @@ impl SemanticLoop {
         let now = clock.now();
         let cfg = &bridge.semantic;
         source.reset(cfg.seed);
+        // A route from the configuration is followed from the start.
+        let route_name = if source.route_status().is_some() {
+            cfg.route_dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        } else {
+            String::new()
+        };
         Self {
             source,
             shared,
@@ -87,6 +101,8 @@ impl SemanticLoop {
             rgb_log: LogLimit::new(Duration::from_secs(1)),
             goal_channel: bridge.lcm.channels.goal.clone(),
             image_side: bridge.lcm.limits.image_side,
+            route_root: cfg.route_root.clone(),
+            route_name,
             goal_logs: (
                 LogLimit::new(Duration::from_secs(1)),
                 LogLimit::new(Duration::from_secs(1)),
@@ -125,13 +141,18 @@ impl SemanticLoop {
             let pose = (*lock(&self.shared.pose))?;
             (None, pose, now)
         };
-        if self.source.needs_goal_image() {
-            let goal = lock(&self.shared.goal).clone()?;
-            if self.goal_id != Some(goal.id) {
-                self.source.reset(self.seed ^ goal.id as u64);
-                self.goal_id = Some(goal.id);
-                self.goal_image = Some(goal.image);
-            }
+        let current = lock(&self.shared.goal).as_ref().map(|g| g.id);
+        if let Some(id) = current
+            && self.goal_id != Some(id)
+        {
+            self.source.reset(self.seed ^ id as u64);
+            self.goal_id = Some(id);
+            self.goal_image = lock(&self.shared.goal)
+                .as_ref()
+                .and_then(|g| g.image.clone());
+        }
+        if self.source.needs_goal_image() && self.goal_image.is_none() {
+            return None;
         }
         let obs = Observation {
             time_s: now.saturating_duration_since(self.start).as_secs_f64(),
@@ -152,6 +173,10 @@ impl SemanticLoop {
                     goal_id: self.goal_id.unwrap_or(-1),
                     distance: self.source.goal_distance(),
                     reached: self.source.goal_reached(),
+                    route: self
+                        .source
+                        .route_status()
+                        .map(|status| (self.route_name.clone(), status)),
                     cycle_ms,
                 }),
                 taken,
@@ -190,27 +215,35 @@ impl SemanticLoop {
     }
 
     /// Looks at the newest goal packet, if one came: a good, signed goal with a new id becomes
-    /// the goal; anything else is counted (malformed or refused) and changes nothing.
+    /// the goal (a route goal once the source follows it); anything else is counted (malformed
+    /// or refused) and changes nothing.
     fn take_goal(&mut self, now: Instant) {
         let Some(bytes) = lock(&self.shared.goal_packet).take() else {
             return;
         };
-        let counters = &self.shared.streams[Stream::Goal as usize];
         let name = STREAM_NAMES[Stream::Goal as usize];
         match self.check_goal(&bytes) {
             Ok(None) => {}
-            Ok(Some((goal, name))) => {
+            Ok(Some((goal, label))) => {
                 let id = goal.id;
+                self.route_name = goal.route.clone();
                 *lock(&self.shared.goal) = Some(goal);
                 // Rare and never to be lost: wait for room in the queue.
-                let _ = self.tx.send(Input::Goal(id, name).into());
+                let _ = self.tx.send(Input::Goal(id, label).into());
             }
-            Err(why) => counters.rejected(name, &why, &mut self.goal_logs, now),
+            Err(why) => self.shared.streams[Stream::Goal as usize].rejected(
+                name,
+                &why,
+                &mut self.goal_logs,
+                now,
+            ),
         }
     }
 
-    /// The goal in `bytes` and its name, or `None` for a repeat of the current goal.
-    fn check_goal(&self, bytes: &[u8]) -> Result<Option<(Goal, String)>, Rejected> {
+    /// The goal in `bytes` and its name, or `None` for a repeat of the current goal. A route
+    /// goal is loaded from `route_root` and handed to the source here; an image goal takes
+    /// the source back to goal images.
+    fn check_goal(&mut self, bytes: &[u8]) -> Result<Option<(Goal, String)>, Rejected> {
         let msg = msgs::GoalSelection::decode(bytes)?;
         // Senders repeat the current goal: a repeat changes nothing, whoever sent it.
         if lock(&self.shared.goal)
@@ -226,13 +259,42 @@ impl SemanticLoop {
             &msg,
             self.clock.utime(),
         )?;
-        let image = convert::rgb_image(&msg.image, self.image_side).map_err(Malformed::from)?;
+        if msg.route.is_empty() {
+            let image = convert::rgb_image(&msg.image, self.image_side).map_err(Malformed::from)?;
+            self.source
+                .set_route(None)
+                .map_err(|e| route_refused(&msg.route, &e))?;
+            return Ok(Some((
+                Goal {
+                    id: msg.goal_id,
+                    image: Some(image),
+                    route: String::new(),
+                },
+                label(msg.name),
+            )));
+        }
+        let dir = crate::route::named_dir(&self.route_root, &msg.route)
+            .map_err(|e| route_refused(&msg.route, &e))?;
+        let route = crate::route::Route::load(&dir, convert::SIZE_LIMIT)
+            .map_err(|e| route_refused(&msg.route, &e))?;
+        let destination = usize::try_from(msg.destination).ok();
+        self.source
+            .set_route(Some(RouteGoal {
+                nodes: &route.nodes,
+                destination,
+            }))
+            .map_err(|e| route_refused(&msg.route, &e))?;
+        let text = match destination {
+            Some(d) => format!("route {} to node {d}", msg.route),
+            None => format!("route {} to its end", msg.route),
+        };
         Ok(Some((
             Goal {
                 id: msg.goal_id,
-                image,
+                image: None,
+                route: label(msg.route),
             },
-            label(msg.name),
+            label(if msg.name.is_empty() { text } else { msg.name }),
         )))
     }
 
@@ -264,4 +326,12 @@ impl SemanticLoop {
         };
         (self.cycles, mean)
     }
+}
+
+/// A route goal refused, with the cause chain.
+fn route_refused(name: &str, e: &dyn std::error::Error) -> Rejected {
+    Rejected::Refused(Refused::Route {
+        name: label(name.to_owned()),
+        why: semgeonav_core::error::chain(e),
+    })
 }

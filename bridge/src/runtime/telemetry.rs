@@ -81,6 +81,8 @@ impl Geometric {
             None => (Vec::new(), -1),
         };
         let pose = self.pose.unwrap_or_default();
+        let route = self.candidates.as_ref().and_then(|c| c.route.as_ref());
+        let node = |n: Option<usize>| n.map_or(-1, |n| n as i32);
         let (p50, p99) = self.latency();
         let cmd = if self.reasons != 0 {
             Command::STOP
@@ -125,6 +127,19 @@ impl Geometric {
                 .as_ref()
                 .and_then(|c| c.distance)
                 .unwrap_or(-1.0),
+            route_name: route.map(|r| r.0.clone()).unwrap_or_default(),
+            route_nodes: route.map_or(0, |r| r.1.nodes as i32),
+            route_destination: node(route.map(|r| r.1.destination)),
+            route_closest: node(route.and_then(|r| r.1.step).map(|s| s.closest)),
+            route_subgoal: node(route.and_then(|r| r.1.step).map(|s| s.subgoal)),
+            window_first: node(
+                route
+                    .filter(|r| r.1.step.is_some())
+                    .map(|r| r.1.window_first),
+            ),
+            window_distances: route
+                .map(|r| r.1.window_distances.iter().map(|&d| d as f32).collect())
+                .unwrap_or_default(),
             streams: STREAM_NAMES
                 .iter()
                 .zip(&self.shared.streams)

@@ -1210,3 +1210,201 @@ fn a_source_that_declares_its_destination_reached_stops_the_robot_until_start() 
         summary.stops
     );
 }
+
+/// What [`FollowsRoutes`] was asked to follow: (nodes, destination) per `set_route(Some)`,
+/// `None` per `set_route(None)`.
+type RouteCalls = Arc<std::sync::Mutex<Vec<Option<(usize, Option<usize>)>>>>;
+
+/// Straight candidates; follows routes as the learned source does (no goal image needed
+/// while on a route), reporting node `cycles` as the closest.
+struct FollowsRoutes {
+    calls: RouteCalls,
+    route: Option<(usize, usize)>,
+    cycles: usize,
+}
+
+impl CandidateSource for FollowsRoutes {
+    fn name(&self) -> &str {
+        "follows-routes"
+    }
+    fn needs_rgb(&self) -> bool {
+        false
+    }
+    fn needs_goal_image(&self) -> bool {
+        self.route.is_none()
+    }
+    fn reset(&mut self, _seed: u64) {
+        self.cycles = 0;
+    }
+    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
+        self.cycles += 1;
+        Straight.propose(obs)
+    }
+    fn route_status(&self) -> Option<semgeonav_core::semantic::source::RouteStatus> {
+        let (nodes, destination) = self.route?;
+        let closest = self.cycles.min(destination);
+        Some(semgeonav_core::semantic::source::RouteStatus {
+            nodes,
+            destination,
+            step: Some(semgeonav_core::semantic::topomap::TopoStep {
+                closest,
+                subgoal: (closest + 1).min(destination),
+                distance: 2.5,
+                in_reach: false,
+            }),
+            window_first: closest.saturating_sub(1),
+            window_distances: vec![4.0, 2.5, 6.0],
+        })
+    }
+    fn set_route(
+        &mut self,
+        route: Option<semgeonav_core::semantic::source::RouteGoal<'_>>,
+    ) -> Result<(), SourceError> {
+        lock(&self.calls).push(route.map(|r| (r.nodes.len(), r.destination)));
+        self.route = route.map(|r| {
+            let n = r.nodes.len();
+            (n, r.destination.unwrap_or(n - 1))
+        });
+        Ok(())
+    }
+}
+
+#[test]
+fn a_signed_route_goal_names_a_route_of_the_route_root_and_telemetry_follows_it() {
+    let root = std::env::temp_dir().join(format!("semgeonav-rt-routes-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let node = |v: u8| semgeonav_core::image::RgbImage {
+        width: 16,
+        height: 12,
+        data: vec![v; 16 * 12 * 3],
+    };
+    crate::route::Route::write(
+        &root.join("lab"),
+        &[node(10), node(20), node(30), node(40)],
+        &Default::default(),
+    )
+    .unwrap();
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    cfg.semantic.route_root = root.clone();
+    let calls = RouteCalls::default();
+    let source = FollowsRoutes {
+        calls: Arc::clone(&calls),
+        route: None,
+        cycles: 0,
+    };
+    let mut h = Harness::with_source(cfg, Box::new(source));
+    let goal_ch = h.cfg.lcm.channels.goal.clone();
+    let tel_ch = h.cfg.lcm.channels.telemetry.clone();
+    let route_goal = |id: i64, route: &str, destination: i32| msgs::GoalSelection {
+        goal_id: id,
+        source: "console@test".into(),
+        route: route.into(),
+        destination,
+        ..Default::default()
+    };
+    let last_telemetry = |h: &mut Harness| {
+        let t = h
+            .sent
+            .iter()
+            .rev()
+            .find(|(o, _)| o.channel == tel_ch)
+            .map(|(o, _)| msgs::Telemetry::decode(&o.bytes).unwrap())
+            .unwrap();
+        h.sent.clear();
+        t
+    };
+    h.run_frames(0.5);
+    assert!(!Harness::moving(&h.commands()), "no goal, no motion");
+    // Route `lab` to node 2: loaded from the route root and handed to the source.
+    let signed = h.signed_goal(route_goal(5, "lab", 2));
+    h.feed(&goal_ch, &signed);
+    h.run_frames(1.0);
+    assert_eq!(*lock(&calls), [Some((4, Some(2)))]);
+    let t = last_telemetry(&mut h);
+    assert_eq!(
+        (t.goal_id, t.goal_name.as_str()),
+        (5, "route lab to node 2")
+    );
+    assert_eq!(
+        (t.route_name.as_str(), t.route_nodes, t.route_destination),
+        ("lab", 4, 2)
+    );
+    assert_eq!(
+        (t.route_closest, t.route_subgoal, t.window_first),
+        (2, 2, 1)
+    );
+    assert_eq!(t.window_distances, [4.0, 2.5, 6.0]);
+    h.run_frames(0.3);
+    assert!(Harness::moving(&h.commands()), "follows the route");
+    // Names that leave the route root, and routes that are not there, are refused and the
+    // route stays.
+    for (id, name) in [(6, "../lab"), (7, ".hidden"), (8, "a/b"), (9, "missing")] {
+        let signed = h.signed_goal(route_goal(id, name, -1));
+        h.feed(&goal_ch, &signed);
+        h.run_frames(0.1);
+    }
+    assert_eq!(h.refused(Stream::Goal), 4);
+    assert_eq!(lock(&calls).len(), 1);
+    assert_eq!(lock(&h.shared.goal).as_ref().map(|g| g.id), Some(5));
+    // A goal image takes the source back off the route.
+    let image_goal = msgs::GoalSelection {
+        goal_id: 10,
+        name: "door.png".into(),
+        source: "console@test".into(),
+        image: msgs::RgbImage {
+            width: 16,
+            height: 12,
+            encoding: msgs::RgbImage::ENCODING_RGB8,
+            data: vec![100; 16 * 12 * 3],
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let signed = h.signed_goal(image_goal);
+    h.feed(&goal_ch, &signed);
+    h.run_frames(0.6);
+    assert_eq!(lock(&calls).last(), Some(&None));
+    let t = last_telemetry(&mut h);
+    assert_eq!(
+        (t.goal_id, t.route_name.as_str(), t.route_nodes),
+        (10, "", 0)
+    );
+    assert_eq!((t.route_closest, t.window_first), (-1, -1));
+    assert!(t.window_distances.is_empty());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_source_that_follows_no_routes_refuses_a_route_goal() {
+    let root = std::env::temp_dir().join(format!("semgeonav-rt-noroute-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let node = semgeonav_core::image::RgbImage {
+        width: 16,
+        height: 12,
+        data: vec![7; 16 * 12 * 3],
+    };
+    crate::route::Route::write(
+        &root.join("lab"),
+        &[node.clone(), node],
+        &Default::default(),
+    )
+    .unwrap();
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    cfg.semantic.route_root = root.clone();
+    let mut h = Harness::with_source(cfg, Box::new(NeedsRgb));
+    let ch = h.cfg.lcm.channels.goal.clone();
+    let signed = h.signed_goal(msgs::GoalSelection {
+        goal_id: 3,
+        source: "console@test".into(),
+        route: "lab".into(),
+        destination: -1,
+        ..Default::default()
+    });
+    h.feed(&ch, &signed);
+    h.run_frames(0.3);
+    assert!(lock(&h.shared.goal).is_none());
+    assert_eq!(h.refused(Stream::Goal), 1);
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -9,15 +9,16 @@ use super::{block, centered};
 use crate::theme;
 
 /// Keys and what they do, as shown.
-pub const KEYS: [(&str, &str); 12] = [
+pub const KEYS: [(&str, &str); 13] = [
     ("SPACE", "E-STOP (always; latched until start)"),
     ("s", "start / re-arm after an e-stop"),
     ("x", "stop"),
     ("n / p", "send the next / previous goal image"),
-    ("Enter", "send the goal under the cursor (Goals)"),
-    ("Up Down j k", "goal cursor (Goals), scroll back (Log)"),
-    ("r", "rescan the goal directory"),
-    ("1-6 Tab", "views"),
+    ("Enter", "send the goal (Goals) or the route (Routes)"),
+    ("Up Down j k", "goal / route cursor, scroll back (Log)"),
+    ("Left Right", "destination node (Routes)"),
+    ("r", "rescan the goal and route directories"),
+    ("1-7 Tab", "views"),
     ("? h F1", "this help"),
     ("Esc", "close overlays"),
     ("q y", "quit (asks first)"),

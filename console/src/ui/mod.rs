@@ -12,6 +12,7 @@ mod goals;
 mod help;
 mod log;
 mod risk;
+mod routes;
 mod status;
 
 use ratatui::buffer::Buffer;
@@ -69,6 +70,7 @@ impl Widget for &App {
             View::Command => command::render(self, body, buf),
             View::Log => log::render(self, body, buf),
             View::Goals => goals::render(self, body, buf),
+            View::Routes => routes::render(self, body, buf),
         }
         footer_line(self).render(footer, buf);
         if self.help {
@@ -193,7 +195,15 @@ fn header_line(app: &App) -> Line<'static> {
             spans.push(sep());
             spans.push(Span::raw(t.planner_mode.clone()));
             spans.push(sep());
-            let goal = if t.goal_id < 0 {
+            let goal = if !t.route_name.is_empty() {
+                let node = |n: i32| if n < 0 { "-".to_owned() } else { n.to_string() };
+                format!(
+                    "route {} node {}/{}",
+                    t.route_name,
+                    node(t.route_closest),
+                    node(t.route_destination)
+                )
+            } else if t.goal_id < 0 {
                 "no goal".to_owned()
             } else if t.goal_distance >= 0.0 {
                 format!("goal {} d {:.1}", t.goal_name, t.goal_distance)
@@ -262,6 +272,10 @@ fn banner(app: &App) -> Option<Line<'static>> {
             gap(&mut spans);
             spans.push(Span::styled(" SERIAL E-STOP ", theme::ALARM));
         }
+        if t.latched_reasons & Telemetry::STOP_GOAL_REACHED != 0 {
+            gap(&mut spans);
+            spans.push(Span::styled(" GOAL REACHED ", theme::SELECTED));
+        }
     }
     if let Some(e) = &app.link_error {
         gap(&mut spans);
@@ -290,7 +304,7 @@ fn footer_line(app: &App) -> Line<'static> {
         ("s", "start"),
         ("x", "stop"),
         ("n/p", "goal"),
-        ("1-6", "views"),
+        ("1-7", "views"),
         ("?", "help"),
         ("q", "quit"),
     ] {

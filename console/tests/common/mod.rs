@@ -109,6 +109,13 @@ pub fn telemetry(k: i64) -> Telemetry {
         goal_id: 1000,
         goal_name: "goal.png".into(),
         goal_distance: 7.5,
+        route_name: String::new(),
+        route_nodes: 0,
+        route_destination: -1,
+        route_closest: -1,
+        route_subgoal: -1,
+        window_first: -1,
+        window_distances: Vec::new(),
         streams: vec![
             stream("depth", 0.02, 30.0, 9000),
             stream("rgb", 0.1, 15.0, 4500),

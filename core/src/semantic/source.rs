@@ -62,6 +62,37 @@ pub enum SourceError {
     /// The route cannot be followed (a destination off the route, a bad distance).
     #[error(transparent)]
     Route(#[from] TopoError),
+    /// The source cannot follow routes (only the learned policy does).
+    #[error("the {source_name} candidate source does not follow routes")]
+    NoRoutes {
+        /// The source.
+        source_name: String,
+    },
+}
+
+/// A route to follow: its node images (node 0 first) and the destination node (`None`: the
+/// last).
+#[derive(Debug, Clone, Copy)]
+pub struct RouteGoal<'a> {
+    /// Node images, node 0 first.
+    pub nodes: &'a [RgbImage],
+    /// The destination node (`None`: the last).
+    pub destination: Option<usize>,
+}
+
+/// Where a route source stands: the route, and what the last cycle saw of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RouteStatus {
+    /// Nodes on the route.
+    pub nodes: usize,
+    /// The destination node.
+    pub destination: usize,
+    /// The last cycle's decision (`None` before the first cycle).
+    pub step: Option<TopoStep>,
+    /// The first node of the last cycle's window.
+    pub window_first: usize,
+    /// The distance head's prediction for each node of that window, in order.
+    pub window_distances: Vec<f64>,
 }
 
 /// A semantic module in the loop.
@@ -90,6 +121,20 @@ pub trait CandidateSource {
     /// Where a route source stands on its route after the last proposal.
     fn route_step(&self) -> Option<TopoStep> {
         None
+    }
+    /// The route followed, if any, and the last cycle's window.
+    fn route_status(&self) -> Option<RouteStatus> {
+        None
+    }
+    /// Follows `route` from the next proposal on (a new goal), or with `None` heads for goal
+    /// images again. A source that cannot follow routes refuses one and keeps its goal.
+    fn set_route(&mut self, route: Option<RouteGoal<'_>>) -> Result<(), SourceError> {
+        match route {
+            None => Ok(()),
+            Some(_) => Err(SourceError::NoRoutes {
+                source_name: self.name().to_owned(),
+            }),
+        }
     }
 }
 
@@ -165,6 +210,11 @@ impl ModelSource {
     pub fn model(&self) -> &NomadModel {
         &self.model
     }
+
+    /// The model back, for another source.
+    pub fn into_model(self) -> NomadModel {
+        self.model
+    }
 }
 
 impl CandidateSource for ModelSource {
@@ -236,6 +286,8 @@ pub struct RouteSource {
     nav: TopoNav,
     noise: SeededNoise,
     last: Option<TopoStep>,
+    /// The last cycle's window: first node and predicted distances.
+    window: (usize, Vec<f64>),
     arrival: Arrival,
 }
 
@@ -258,16 +310,33 @@ impl RouteSource {
         destination: Option<usize>,
         cfg: TopoConfig,
     ) -> Result<Self, SourceError> {
+        Self::try_new(model, nodes, destination, cfg).map_err(|refused| refused.error)
+    }
+
+    /// As [`Self::new`], but a route that cannot be followed hands the model back with the
+    /// reason.
+    pub fn try_new(
+        mut model: NomadModel,
+        nodes: &[RgbImage],
+        destination: Option<usize>,
+        cfg: TopoConfig,
+    ) -> Result<Self, Box<RouteRefused>> {
         let destination = destination.unwrap_or(nodes.len().saturating_sub(1));
-        let nav = TopoNav::new(cfg.clone(), nodes.len(), destination)?;
-        // The window is at most 2 r + 2 nodes (closest - r ..= closest + r + 1), never past
-        // the destination: its goal fusions run as one batch.
-        let mut model = model;
-        model.set_goal_batch((2 * cfg.radius + 2).min(destination + 1))?;
-        let inputs = nodes
-            .iter()
-            .map(|n| model_input(&model, n))
-            .collect::<Result<Vec<_>, _>>()?;
+        let prepared = (|| {
+            let nav = TopoNav::new(cfg.clone(), nodes.len(), destination)?;
+            let inputs = nodes
+                .iter()
+                .map(|n| model_input(&model, n))
+                .collect::<Result<Vec<_>, _>>()?;
+            // The window is at most 2 r + 2 nodes (closest - r ..= closest + r + 1), never
+            // past the destination: its goal fusions run as one batch.
+            model.set_goal_batch((2 * cfg.radius + 2).min(destination + 1))?;
+            Ok::<_, SourceError>((nav, inputs))
+        })();
+        let (nav, inputs) = match prepared {
+            Ok(p) => p,
+            Err(error) => return Err(Box::new(RouteRefused { error, model })),
+        };
         let mc = model.config();
         let queue = ContextQueue::new(mc.context_size, mc.context_spacing);
         let arrival = Arrival::new(mc.waypoint_spacing_m);
@@ -280,6 +349,7 @@ impl RouteSource {
             nav,
             noise: SeededNoise::new(0),
             last: None,
+            window: (0, Vec::new()),
             arrival,
         })
     }
@@ -287,6 +357,56 @@ impl RouteSource {
     /// What the last cycle decided: closest node, subgoal, distance, destination in reach.
     pub fn step(&self) -> Option<TopoStep> {
         self.last
+    }
+
+    /// Follows another route from the next proposal on (a new episode). A route that cannot
+    /// be followed changes nothing.
+    pub fn retarget(
+        &mut self,
+        nodes: &[RgbImage],
+        destination: Option<usize>,
+    ) -> Result<(), SourceError> {
+        let destination = destination.unwrap_or(nodes.len().saturating_sub(1));
+        let nav = TopoNav::new(self.cfg.clone(), nodes.len(), destination)?;
+        let inputs = nodes
+            .iter()
+            .map(|n| model_input(&self.model, n))
+            .collect::<Result<Vec<_>, _>>()?;
+        // A failed load keeps the graphs it had.
+        self.model
+            .set_goal_batch((2 * self.cfg.radius + 2).min(destination + 1))?;
+        self.nodes = inputs;
+        self.destination = destination;
+        self.nav = nav;
+        self.queue.clear();
+        self.last = None;
+        self.window = (0, Vec::new());
+        self.arrival.reset();
+        Ok(())
+    }
+
+    /// The model back, for another source (without its batched window graphs).
+    pub fn into_model(self) -> NomadModel {
+        let mut model = self.model;
+        // Batch 1 only drops the batched graphs: it cannot fail.
+        let _ = model.set_goal_batch(1);
+        model
+    }
+}
+
+/// A route [`RouteSource::try_new`] cannot follow, and the model it was given.
+pub struct RouteRefused {
+    /// Why.
+    pub error: SourceError,
+    /// The model, unchanged but for a batched window that may be loaded.
+    pub model: NomadModel,
+}
+
+impl std::fmt::Debug for RouteRefused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RouteRefused")
+            .field("error", &self.error)
+            .finish_non_exhaustive()
     }
 }
 
@@ -306,6 +426,7 @@ impl CandidateSource for RouteSource {
     fn reset(&mut self, seed: u64) {
         self.queue.clear();
         self.last = None;
+        self.window = (0, Vec::new());
         self.arrival.reset();
         self.noise = SeededNoise::new(seed ^ 0x0072_0a7e);
         // The destination was checked in `new`.
@@ -325,6 +446,7 @@ impl CandidateSource for RouteSource {
         let goals: Vec<&[f32]> = window.map(|i| self.nodes[i].as_slice()).collect();
         let (contexts, distances) = self.model.window_contexts(&stacked, &goals)?;
         let step = self.nav.update(&distances)?;
+        self.window = (start, distances);
         self.arrival
             .update(obs.time_s, obs.pose, step.in_reach, step.distance);
         self.last = Some(step);
@@ -342,5 +464,164 @@ impl CandidateSource for RouteSource {
 
     fn route_step(&self) -> Option<TopoStep> {
         self.last
+    }
+
+    fn route_status(&self) -> Option<RouteStatus> {
+        Some(RouteStatus {
+            nodes: self.nodes.len(),
+            destination: self.destination,
+            step: self.last,
+            window_first: self.window.0,
+            window_distances: self.window.1.clone(),
+        })
+    }
+}
+
+/// The learned policy with a goal the operator can change at run time: a goal image
+/// ([`ModelSource`], declaring it reached by its distance head) or a route
+/// ([`RouteSource`], set with [`CandidateSource::set_route`]). One model serves both; a
+/// route that cannot be followed is refused and the goal before it stays.
+pub struct GoalSource {
+    mode: Option<GoalMode>,
+    topo: TopoConfig,
+}
+
+enum GoalMode {
+    Image(Box<ModelSource>),
+    Route(Box<RouteSource>),
+}
+
+impl std::fmt::Debug for GoalSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mode = match &self.mode {
+            Some(GoalMode::Image(s)) => format!("{s:?}"),
+            Some(GoalMode::Route(s)) => format!("{s:?}"),
+            None => "none".into(),
+        };
+        f.debug_struct("GoalSource")
+            .field("mode", &mode)
+            .field("topo", &self.topo)
+            .finish()
+    }
+}
+
+impl GoalSource {
+    /// `model` heading for goal images; routes are followed with `topo` (whose
+    /// `arrive_threshold` also ends a goal image).
+    pub fn new(model: NomadModel, topo: TopoConfig) -> Self {
+        let image = ModelSource::new(model).with_arrival(topo.arrive_threshold);
+        Self {
+            mode: Some(GoalMode::Image(Box::new(image))),
+            topo,
+        }
+    }
+
+    /// Whether a route is being followed.
+    pub fn follows_route(&self) -> bool {
+        matches!(self.mode, Some(GoalMode::Route(_)))
+    }
+
+    fn source(&self) -> Option<&dyn CandidateSource> {
+        match &self.mode {
+            Some(GoalMode::Image(s)) => Some(s.as_ref()),
+            Some(GoalMode::Route(s)) => Some(s.as_ref()),
+            None => None,
+        }
+    }
+
+    fn source_mut(&mut self) -> Option<&mut dyn CandidateSource> {
+        match &mut self.mode {
+            Some(GoalMode::Image(s)) => Some(s.as_mut()),
+            Some(GoalMode::Route(s)) => Some(s.as_mut()),
+            None => None,
+        }
+    }
+}
+
+impl CandidateSource for GoalSource {
+    fn name(&self) -> &str {
+        if self.follows_route() {
+            "route"
+        } else {
+            "model"
+        }
+    }
+
+    fn needs_rgb(&self) -> bool {
+        true
+    }
+
+    fn needs_goal_image(&self) -> bool {
+        !self.follows_route()
+    }
+
+    fn reset(&mut self, seed: u64) {
+        if let Some(s) = self.source_mut() {
+            s.reset(seed);
+        }
+    }
+
+    fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
+        match self.source_mut() {
+            Some(s) => s.propose(obs),
+            // Only after a failure to hand the model back, which cannot happen.
+            None => Err(SourceError::MissingInput {
+                source_name: "model",
+                input: "a model",
+            }),
+        }
+    }
+
+    fn goal_distance(&self) -> Option<f64> {
+        self.source().and_then(|s| s.goal_distance())
+    }
+
+    fn goal_reached(&self) -> bool {
+        self.source().is_some_and(|s| s.goal_reached())
+    }
+
+    fn route_step(&self) -> Option<TopoStep> {
+        self.source().and_then(|s| s.route_step())
+    }
+
+    fn route_status(&self) -> Option<RouteStatus> {
+        self.source().and_then(|s| s.route_status())
+    }
+
+    fn set_route(&mut self, route: Option<RouteGoal<'_>>) -> Result<(), SourceError> {
+        let threshold = self.topo.arrive_threshold;
+        let image =
+            |model| GoalMode::Image(Box::new(ModelSource::new(model).with_arrival(threshold)));
+        let (mode, result) = match (self.mode.take(), route) {
+            (None, _) => {
+                return Err(SourceError::MissingInput {
+                    source_name: "model",
+                    input: "a model",
+                });
+            }
+            (Some(GoalMode::Image(s)), None) => (GoalMode::Image(s), Ok(())),
+            (Some(GoalMode::Route(s)), None) => (image(s.into_model()), Ok(())),
+            (Some(GoalMode::Route(mut s)), Some(r)) => {
+                let result = s.retarget(r.nodes, r.destination);
+                (GoalMode::Route(s), result)
+            }
+            (Some(GoalMode::Image(s)), Some(r)) => {
+                match RouteSource::try_new(
+                    s.into_model(),
+                    r.nodes,
+                    r.destination,
+                    self.topo.clone(),
+                ) {
+                    Ok(route) => (GoalMode::Route(Box::new(route)), Ok(())),
+                    // The goal image stays; its encoding and context are rebuilt.
+                    Err(refused) => {
+                        let RouteRefused { error, model } = *refused;
+                        (image(model), Err(error))
+                    }
+                }
+            }
+        };
+        self.mode = Some(mode);
+        result
     }
 }
