@@ -12,6 +12,7 @@
 //! | `Enter` | send the route under the cursor, to the node under the node cursor | Routes view |
 //! | `Up` `Down` `k` `j` | pick the route | Routes view |
 //! | `Left` `Right` `PageUp` `PageDown` `Home` `End` | pick the destination node | Routes view |
+//! | `R` | start recording a new route (named by the time) / stop and write it | Routes view |
 //! | `r` | rescan the goal and route directories | everywhere |
 //! | `1`..`7`, `Tab`, `Shift-Tab` | switch views | everywhere |
 //! | `?`, `h`, `F1` | help overlay | everywhere |
@@ -112,6 +113,8 @@ pub enum Action {
     MoveNode(i32),
     /// Send the route under the cursor, to the node under the node cursor.
     ConfirmRoute,
+    /// Start recording a new route, or stop the one being recorded.
+    ToggleRecording,
     /// Scroll the log back (positive) or forward by this many lines.
     ScrollLog(i32),
     /// Scroll the log to its oldest line.
@@ -207,6 +210,7 @@ pub fn key_action(key: KeyEvent, ctx: KeyContext) -> Option<Action> {
         KeyCode::Home if goals => return Some(Action::CursorFirst),
         KeyCode::End if goals => return Some(Action::CursorLast),
         KeyCode::Enter if routes => Action::ConfirmRoute,
+        KeyCode::Char('R') if routes => Action::ToggleRecording,
         KeyCode::Down | KeyCode::Char('j') if routes => return Some(Action::MoveRoute(1)),
         KeyCode::Up | KeyCode::Char('k') if routes => return Some(Action::MoveRoute(-1)),
         KeyCode::Right if routes => return Some(Action::MoveNode(1)),
@@ -331,6 +335,7 @@ mod tests {
             (KeyCode::PageUp, Action::MoveNode(-PAGE)),
             (KeyCode::Home, Action::MoveNode(i32::MIN)),
             (KeyCode::End, Action::MoveNode(i32::MAX)),
+            (KeyCode::Char('R'), Action::ToggleRecording),
         ];
         for (code, action) in cases {
             assert_eq!(key_action(key(code), routes), Some(action), "{code:?}");

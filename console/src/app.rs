@@ -472,6 +472,7 @@ impl App {
                 }
             }
             Action::ConfirmRoute => return self.send_route(clock),
+            Action::ToggleRecording => return vec![self.toggle_recording(clock)],
             Action::Show(view) => {
                 self.view = view;
                 self.help = false;
@@ -723,6 +724,37 @@ impl App {
             .as_ref()
             .map_or(0, |r| r.nodes.len().saturating_sub(1));
         self.routes.preview = Some((i, result));
+    }
+
+    /// RECORD_STOP while the bridge reports a recording, else RECORD_START of a route named
+    /// after the wall-clock time (`route-YYYYMMDD-HHMMSS`, UTC), a node every 0.5 m.
+    fn toggle_recording(&mut self, clock: Clock) -> Effect {
+        let recording = self
+            .fresh()
+            .map(|t| t.recording.clone())
+            .unwrap_or_default();
+        let (command, route, text) = if recording.is_empty() {
+            let name = routes::name_at(clock.utime);
+            let text = format!("sent: record route {name}");
+            (OperatorCommand::RECORD_START, name, text)
+        } else {
+            let text = format!("sent: stop recording {recording}");
+            (OperatorCommand::RECORD_STOP, String::new(), text)
+        };
+        self.console_log(text.clone());
+        self.notify(text, Severity::Info);
+        Effect::Operator(OperatorCommand {
+            utime: clock.utime,
+            command,
+            spacing_m: if route.is_empty() {
+                0.0
+            } else {
+                routes::SPACING_M
+            },
+            route,
+            source: self.settings.source.clone(),
+            ..OperatorCommand::default()
+        })
     }
 
     fn send_route(&mut self, clock: Clock) -> Vec<Effect> {

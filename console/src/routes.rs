@@ -16,6 +16,32 @@ use semgeonav_core::image::RgbImage;
 
 use crate::goals::{GoalImage, fit};
 
+/// Node spacing of the routes the console asks the bridge to record, metres.
+pub const SPACING_M: f64 = 0.5;
+
+/// The name of a route recorded at `utime` (µs since the Unix epoch):
+/// `route-YYYYMMDD-HHMMSS`, UTC.
+pub fn name_at(utime: i64) -> String {
+    let secs = utime.div_euclid(1_000_000);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (proleptic Gregorian).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "route-{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
 /// Longest side of a node thumbnail, pixels (a terminal cell shows 1 x 2 of them).
 pub const THUMB_SIDE: usize = 64;
 
@@ -85,5 +111,19 @@ impl RoutePreview {
             image,
             source_size: self.size,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recording_names_are_the_utc_time() {
+        assert_eq!(name_at(0), "route-19700101-000000");
+        // 2026-12-15 22:41:34 UTC.
+        assert_eq!(name_at(1_797_374_494_000_000), "route-20261215-224134");
+        // 2000-02-29 (a leap day) 23:59:59.
+        assert_eq!(name_at(951_868_799_999_999), "route-20000229-235959");
     }
 }

@@ -469,3 +469,34 @@ fn without_a_route_directory_the_route_picker_says_so_and_sends_nothing() {
     app.handle(at(base, 0.0), key(KeyCode::Char('7')));
     assert!(goal_names(&app.handle(at(base, 0.1), key(KeyCode::Enter))).is_empty());
 }
+
+#[test]
+fn shift_r_in_the_routes_view_starts_a_recording_and_stops_the_one_the_bridge_reports() {
+    let base = Instant::now();
+    let mut app = App::new(settings(), at(base, 0.0));
+    // Not in the other views.
+    assert!(app.handle(at(base, 0.0), key(KeyCode::Char('R'))).is_empty());
+    app.handle(at(base, 0.0), key(KeyCode::Char('7')));
+    let out = app.handle(at(base, 0.1), key(KeyCode::Char('R')));
+    let [Effect::Operator(start)] = out.as_slice() else {
+        panic!("{out:?}")
+    };
+    assert_eq!(start.command, OperatorCommand::RECORD_START);
+    // UTIME0 + 0.1 s is 2023-11-14 22:13:20 UTC.
+    assert_eq!(start.route, "route-20231114-221320");
+    assert_eq!(start.spacing_m, 0.5);
+    assert!(start.encode().is_ok());
+    // The bridge reports the recording: R stops it.
+    let mut t = telemetry(0);
+    t.recording = start.route.clone();
+    t.recorded_nodes = 3;
+    telem_at(&mut app, base, 0.5, t);
+    let out = app.handle(at(base, 0.6), key(KeyCode::Char('R')));
+    let [Effect::Operator(stop)] = out.as_slice() else {
+        panic!("{out:?}")
+    };
+    assert_eq!(
+        (stop.command, stop.route.as_str()),
+        (OperatorCommand::RECORD_STOP, "")
+    );
+}

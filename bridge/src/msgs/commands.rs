@@ -159,6 +159,8 @@ const OPERATOR_COMMAND_SCHEMA: Schema = Schema {
     members: &[
         Member::scalar("utime", P::Int64),
         Member::scalar("command", P::Int8),
+        Member::scalar("route", P::String),
+        Member::scalar("spacing_m", P::Double),
         Member::scalar("source", P::String),
         Member::scalar("counter", P::Int64),
         Member::array("mac", MemberType::Primitive(P::Byte), MAC_DIM),
@@ -166,13 +168,19 @@ const OPERATOR_COMMAND_SCHEMA: Schema = Schema {
 };
 
 /// `semgeonav.operator_command_t`: operator input: start (also re-arms after an e-stop),
-/// stop, e-stop.
+/// stop, e-stop, and starting and stopping a route recording.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct OperatorCommand {
     /// Time of the command, microseconds.
     pub utime: i64,
-    /// [`Self::START`], [`Self::STOP`] or [`Self::ESTOP`].
+    /// [`Self::START`], [`Self::STOP`], [`Self::ESTOP`], [`Self::RECORD_START`] or
+    /// [`Self::RECORD_STOP`].
     pub command: i8,
+    /// [`Self::RECORD_START`]: the new route directory's name under the bridge's
+    /// `semantic.route_root` (empty otherwise).
+    pub route: String,
+    /// [`Self::RECORD_START`]: odometry distance between nodes, metres (<= 0: 0.5).
+    pub spacing_m: f64,
     /// Who sent it (for the log), for example `"console@host"`.
     pub source: String,
     /// The sender's counter, strictly increasing per source (0: unsigned); see
@@ -189,14 +197,26 @@ impl OperatorCommand {
     pub const STOP: i8 = 2;
     /// `command`: emergency stop (latched until the next START).
     pub const ESTOP: i8 = 3;
+    /// `command`: start recording the route `route` (signed).
+    pub const RECORD_START: i8 = 4;
+    /// `command`: end the recording and write the route (signed).
+    pub const RECORD_STOP: i8 = 5;
 }
 
 impl LcmMessage for OperatorCommand {
     const SCHEMA: &'static Schema = &OPERATOR_COMMAND_SCHEMA;
 
+    fn body_len_hint(&self) -> usize {
+        Self::MIN_BODY_LEN
+            .saturating_add(self.route.len())
+            .saturating_add(self.source.len())
+    }
+
     fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
         put_i64(out, self.utime);
         put_i8(out, self.command);
+        put_string(out, "route", &self.route)?;
+        put_f64(out, self.spacing_m);
         put_string(out, "source", &self.source)?;
         put_i64(out, self.counter);
         put_bytes(out, &self.mac);
@@ -207,6 +227,8 @@ impl LcmMessage for OperatorCommand {
         Ok(Self {
             utime: r.read_i64()?,
             command: r.read_i8()?,
+            route: r.read_string("route")?,
+            spacing_m: r.read_f64()?,
             source: r.read_string("source")?,
             counter: r.read_i64()?,
             mac: r.read_array()?,

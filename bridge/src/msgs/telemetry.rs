@@ -225,6 +225,8 @@ const TELEMETRY_SCHEMA: Schema = Schema {
         Member::scalar("window_first", P::Int32),
         Member::scalar("num_window", P::Int32),
         floats("window_distances", &[Dim::Var("num_window")]),
+        Member::scalar("recording", P::String),
+        Member::scalar("recorded_nodes", P::Int32),
         Member::scalar("num_streams", P::Int32),
         Member::array(
             "streams",
@@ -318,6 +320,10 @@ pub struct Telemetry {
     /// The distance head's prediction for each node of that window, in order
     /// (`num_window` on the wire).
     pub window_distances: Vec<f32>,
+    /// The route being recorded (empty: none).
+    pub recording: String,
+    /// Nodes recorded so far.
+    pub recorded_nodes: i32,
     /// Input streams (`num_streams` on the wire).
     pub streams: Vec<StreamStat>,
     /// Depth frame received -> command published, milliseconds, median over the last 256
@@ -379,6 +385,7 @@ impl LcmMessage for Telemetry {
             .saturating_add(self.planner_mode.len())
             .saturating_add(self.goal_name.len())
             .saturating_add(self.route_name.len())
+            .saturating_add(self.recording.len())
             .saturating_add(self.window_distances.len().saturating_mul(4))
             .saturating_add(candidates)
             .saturating_add(self.points_x.len().saturating_mul(8))
@@ -425,6 +432,8 @@ impl LcmMessage for Telemetry {
         put_i32(out, self.window_first);
         put_len(out, "num_window", self.window_distances.len())?;
         put_f32s(out, &self.window_distances);
+        put_string(out, "recording", &self.recording)?;
+        put_i32(out, self.recorded_nodes);
         put_len(out, "num_streams", self.streams.len())?;
         encode_all(out, &self.streams)?;
         put_f64(out, self.latency_p50_ms);
@@ -473,6 +482,8 @@ impl LcmMessage for Telemetry {
         let window_first = r.read_i32()?;
         let n = r.read_len("num_window", 4)?;
         let window_distances = r.read_f32s(n)?;
+        let recording = r.read_string("recording")?;
+        let recorded_nodes = r.read_i32()?;
         let n = r.read_len("num_streams", StreamStat::MIN_BODY_LEN)?;
         let streams = decode_all(r, n)?;
         let latency_p50_ms = r.read_f64()?;
@@ -516,6 +527,8 @@ impl LcmMessage for Telemetry {
             route_subgoal,
             window_first,
             window_distances,
+            recording,
+            recorded_nodes,
             streams,
             latency_p50_ms,
             latency_p99_ms,

@@ -44,8 +44,8 @@ const LCM_GEN: [(&str, u64, u64); 9] = [
     ),
     (
         "semgeonav.operator_command_t",
-        0x9c0f_796e_94d1_fe15,
-        0x381e_f2dd_29a3_fc2b,
+        0xa9c2_9e5b_0f9e_0027,
+        0x5385_3cb6_1f3c_004f,
     ),
     (
         "semgeonav.candidate_t",
@@ -59,8 +59,8 @@ const LCM_GEN: [(&str, u64, u64); 9] = [
     ),
     (
         "semgeonav.telemetry_t",
-        0x5759_346f_0793_edb3,
-        0x5d2d_17cb_8a35_cc04,
+        0xc50d_d58b_202a_be60,
+        0x3896_5a03_bb63_6d5f,
     ),
 ];
 
@@ -316,6 +316,18 @@ fn constants_match_the_lcm_files() {
             OperatorCommand::ESTOP.into(),
         ),
         (
+            "operator_command_t",
+            "int8_t",
+            "RECORD_START",
+            OperatorCommand::RECORD_START.into(),
+        ),
+        (
+            "operator_command_t",
+            "int8_t",
+            "RECORD_STOP",
+            OperatorCommand::RECORD_STOP.into(),
+        ),
+        (
             "telemetry_t",
             "int8_t",
             "STATE_IDLE",
@@ -491,6 +503,8 @@ fn telemetry() -> Telemetry {
         route_subgoal: 8,
         window_first: 3,
         window_distances: vec![9.5, 7.25, 4.0, 1.5, 0.75, 2.5],
+        recording: "hall-2".into(),
+        recorded_nodes: 17,
         streams: vec![StreamStat {
             name: "depth".into(),
             age_s: 0.033,
@@ -569,6 +583,8 @@ fn samples() -> Vec<Vec<u8>> {
         OperatorCommand {
             utime: 77,
             command: OperatorCommand::START,
+            route: String::new(),
+            spacing_m: 0.0,
             source: "console@höst".into(),
             counter: 78,
             mac: [1; 32],
@@ -614,7 +630,9 @@ fn round_trips() {
     round_trip(&telemetry().streams[0]);
     round_trip(&OperatorCommand {
         utime: -1,
-        command: OperatorCommand::ESTOP,
+        command: OperatorCommand::RECORD_START,
+        route: "couloir 🤖".into(),
+        spacing_m: 0.75,
         source: "🤖".into(),
         counter: i64::MIN,
         mac: std::array::from_fn(|i| i as u8),
@@ -644,18 +662,22 @@ fn velocity_command_bytes() {
 fn operator_command_bytes() {
     let bytes = OperatorCommand {
         utime: -2,
-        command: OperatorCommand::STOP,
+        command: OperatorCommand::RECORD_START,
+        route: "r".into(),
+        spacing_m: 0.5,
         source: "é".into(),
         counter: 0x0102,
         mac: [0xee; 32],
     }
     .encode()
     .unwrap();
-    // The fingerprint of `lcm-gen -p`: `tmphash = (0x9c0f796e94d1fe15)`, rotated left by 1.
+    // The fingerprint of `lcm-gen -p`: `tmphash = (0xa9c29e5b0f9e0027)`, rotated left by 1.
     let expected: Vec<u8> = [
-        &0x381e_f2dd_29a3_fc2bu64.to_be_bytes()[..],
+        &0x5385_3cb6_1f3c_004fu64.to_be_bytes()[..],
         &[0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xfe], // utime = -2
-        &[2],                                              // command = STOP
+        &[4],                                              // command = RECORD_START
+        &[0, 0, 0, 2, b'r', 0],                            // route "r": 1 byte + NUL
+        &0.5f64.to_be_bytes()[..],                         // spacing_m
         &[0, 0, 0, 3, 0xc3, 0xa9, 0],                      // "é": 2 bytes + NUL
         &[0, 0, 0, 0, 0, 0, 1, 2],                         // counter = 0x0102
         &[0xee; 32],                                       // mac: 32 bytes, no length
@@ -775,7 +797,7 @@ fn invalid_lengths() {
         assert_eq!(
             OperatorCommand::decode(&op),
             Err(CodecError::InvalidLength {
-                field: "source",
+                field: "route",
                 value: bad.into()
             })
         );
@@ -810,6 +832,8 @@ fn invalid_bool_and_strings() {
     let op = |source: &[u8]| {
         let mut b = OperatorCommand::default().encode().unwrap();
         b.truncate(8 + 9);
+        b.extend_from_slice(&[0, 0, 0, 1, 0]); // route: ""
+        b.extend_from_slice(&[0; 8]); // spacing_m
         b.extend_from_slice(&(source.len() as i32).to_be_bytes());
         b.extend_from_slice(source);
         b.extend_from_slice(&[0; 8 + 32]); // counter, mac

@@ -330,6 +330,10 @@ impl Geometric {
                 }
                 self.candidates = Some(*set);
             }
+            Input::Note(text) => {
+                tracing::info!("{text}");
+                self.event(text);
+            }
             Input::SemanticError(e) => {
                 let now = self.clock.now();
                 if self

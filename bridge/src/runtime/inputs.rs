@@ -286,6 +286,11 @@ pub(super) struct Shared {
     pub(super) serial_trips: AtomicU64,
     /// Set when the runtime ends: the other threads finish.
     pub(super) stop: AtomicBool,
+    /// A signed RECORD_START (route name, spacing) or RECORD_STOP (`None`) for the semantic
+    /// loop, which records routes.
+    pub(super) record_request: Mutex<Option<Option<(String, f64)>>>,
+    /// The route being recorded and its nodes so far, for telemetry.
+    pub(super) recording: Mutex<Option<(String, usize)>>,
 }
 
 impl Shared {
@@ -302,6 +307,8 @@ impl Shared {
             estops: AtomicU64::new(0),
             serial_trips: AtomicU64::new(0),
             stop: AtomicBool::new(false),
+            record_request: Mutex::new(None),
+            recording: Mutex::new(None),
         }
     }
 
@@ -369,6 +376,8 @@ pub(super) enum Input {
     SemanticError(SourceError),
     /// The serial e-stop; trips carry their number in `Shared::serial_trips`.
     Estop(EstopEvent, u64),
+    /// Something for the log and telemetry's events (a route recorded, a recording refused).
+    Note(String),
 }
 
 /// `text`, cut to [`MAX_LABEL`] bytes on a character boundary.
@@ -488,6 +497,15 @@ pub(super) fn subscriptions(
                     msgs::OperatorCommand::START => OperatorInput::Start,
                     msgs::OperatorCommand::STOP => OperatorInput::Stop,
                     msgs::OperatorCommand::ESTOP => OperatorInput::Estop,
+                    c @ (msgs::OperatorCommand::RECORD_START
+                    | msgs::OperatorCommand::RECORD_STOP) => {
+                        // Recording writes files on the robot: only the operator may.
+                        verify(shared, &operator_channel, m, &msg, clock.utime())?;
+                        let request = (c == msgs::OperatorCommand::RECORD_START)
+                            .then(|| (msg.route.clone(), msg.spacing_m));
+                        *lock(&shared.record_request) = Some(request);
+                        return Ok(None);
+                    }
                     other => return Err(Malformed::UnknownOperatorCommand(other).into()),
                 };
                 // Anyone may stop the robot; only the operator may start it.

@@ -31,6 +31,8 @@ use crate::config::BridgeConfig;
 use crate::convert;
 use crate::logging::LogLimit;
 use crate::msgs::{self, LcmMessage};
+use crate::route::Route;
+use crate::route_record::{RouteRecording, Spacing};
 use crate::sync::lock;
 
 /// RGB frames older than this are not used, seconds.
@@ -55,6 +57,7 @@ pub(super) struct SemanticLoop {
     total_ms: f64,
     rgb_log: LogLimit,
     goal_channel: String,
+    rgb_channel: String,
     goal_logs: (LogLimit, LogLimit),
     /// `lcm.limits.image_side`.
     image_side: usize,
@@ -62,7 +65,22 @@ pub(super) struct SemanticLoop {
     route_root: std::path::PathBuf,
     /// The route being followed (empty: none).
     route_name: String,
+    /// The route being recorded, if any.
+    recording: Option<Recording>,
+    /// When the next frame is offered to the recording.
+    next_record: Instant,
 }
+
+/// A route recording started by the operator (`RECORD_START`).
+struct Recording {
+    name: String,
+    dir: std::path::PathBuf,
+    nodes: RouteRecording,
+    started: Instant,
+}
+
+/// Node spacing of a recording whose RECORD_START gives none, metres.
+pub const RECORD_SPACING_M: f64 = 0.5;
 
 impl SemanticLoop {
     pub(super) fn new(
@@ -100,9 +118,12 @@ impl SemanticLoop {
             total_ms: 0.0,
             rgb_log: LogLimit::new(Duration::from_secs(1)),
             goal_channel: bridge.lcm.channels.goal.clone(),
+            rgb_channel: bridge.lcm.channels.rgb.clone(),
             image_side: bridge.lcm.limits.image_side,
             route_root: cfg.route_root.clone(),
             route_name,
+            recording: None,
+            next_record: now,
             goal_logs: (
                 LogLimit::new(Duration::from_secs(1)),
                 LogLimit::new(Duration::from_secs(1)),
@@ -115,6 +136,7 @@ impl SemanticLoop {
     pub(super) fn poll(&mut self) -> Instant {
         let now = self.clock.now();
         self.take_goal(now);
+        self.record(now);
         if now < self.next {
             return self.next.min(now + NAP);
         }
@@ -298,6 +320,113 @@ impl SemanticLoop {
         )))
     }
 
+    /// Route recording: obeys a RECORD_START or RECORD_STOP that came, and offers the newest
+    /// frame with its pose to a recording in progress once per semantic period.
+    fn record(&mut self, now: Instant) {
+        let request = lock(&self.shared.record_request).take();
+        if let Some(request) = request {
+            match request {
+                Some((name, spacing_m)) => self.start_recording(now, name, spacing_m),
+                None => self.finish_recording(),
+            }
+        }
+        if self.recording.is_none() || now < self.next_record {
+            return;
+        }
+        self.next_record = now + self.period;
+        let frame = self.take_rgb(now);
+        let Some(rec) = self.recording.as_mut() else {
+            return;
+        };
+        let (rgb, pose) = match frame {
+            Some((image, pose, _)) => (Some(image), Some(pose)),
+            None => (None, *lock(&self.shared.pose)),
+        };
+        let t = now.saturating_duration_since(rec.started).as_secs_f64();
+        match rec.nodes.offer(t, rgb, pose) {
+            Ok(_) => {
+                *lock(&self.shared.recording) = Some((rec.name.clone(), rec.nodes.len()));
+            }
+            Err(e) => {
+                let text = format!("route recording {} stopped: {e}", rec.name);
+                self.recording = None;
+                *lock(&self.shared.recording) = None;
+                let _ = self.tx.send(Input::Note(text).into());
+            }
+        }
+    }
+
+    fn start_recording(&mut self, now: Instant, name: String, spacing_m: f64) {
+        let spacing = if spacing_m > 0.0 {
+            spacing_m
+        } else {
+            RECORD_SPACING_M
+        };
+        let started = (|| {
+            if let Some(r) = &self.recording {
+                return Err(format!("{} is being recorded", r.name));
+            }
+            let dir = crate::route::named_dir(&self.route_root, &name)
+                .map_err(|e| semgeonav_core::error::chain(&e))?;
+            if dir.exists() {
+                return Err(format!("{} exists; choose a new name", dir.display()));
+            }
+            let nodes = RouteRecording::new(Spacing::Metres(spacing)).map_err(|e| e.to_string())?;
+            Ok(Recording {
+                name: label(name.clone()),
+                dir,
+                nodes,
+                started: now,
+            })
+        })();
+        let text = match started {
+            Ok(rec) => {
+                let text = format!(
+                    "recording route {} (a node every {spacing} m) into {}",
+                    rec.name,
+                    rec.dir.display()
+                );
+                *lock(&self.shared.recording) = Some((rec.name.clone(), 0));
+                self.recording = Some(rec);
+                self.next_record = now;
+                text
+            }
+            Err(why) => {
+                self.shared.streams[Stream::Operator as usize]
+                    .refused
+                    .fetch_add(1, Ordering::Relaxed);
+                format!("route recording {} refused: {why}", label(name))
+            }
+        };
+        let _ = self.tx.send(Input::Note(text).into());
+    }
+
+    /// Ends the recording in progress, if any, and writes its route.
+    fn finish_recording(&mut self) {
+        let Some(rec) = self.recording.take() else {
+            return;
+        };
+        *lock(&self.shared.recording) = None;
+        let camera = Some(format!("LCM channel {}", self.rgb_channel));
+        let text = match rec.nodes.finish(camera) {
+            Ok((nodes, meta)) => match Route::write(&rec.dir, &nodes, &meta) {
+                Ok(()) => format!(
+                    "route {} recorded: {} nodes in {}",
+                    rec.name,
+                    nodes.len(),
+                    rec.dir.display()
+                ),
+                Err(e) => format!(
+                    "route {} not written: {}",
+                    rec.name,
+                    semgeonav_core::error::chain(&e)
+                ),
+            },
+            Err(e) => format!("route {} not written: {e}", rec.name),
+        };
+        let _ = self.tx.send(Input::Note(text).into());
+    }
+
     /// The thread's loop, until the runtime ends: (cycles, mean cycle in ms).
     pub(super) fn run(mut self) -> (u64, f64) {
         // Linux niceness is per thread: this one yields to the geometric loop.
@@ -314,6 +443,8 @@ impl SemanticLoop {
                 self.clock.sleep(next - now);
             }
         }
+        // A recording in progress is written when the bridge stops.
+        self.finish_recording();
         self.stats()
     }
 

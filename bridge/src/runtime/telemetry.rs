@@ -11,6 +11,7 @@ use super::geometric::Geometric;
 use super::inputs::{LINK_STREAM, STREAM_NAMES};
 use crate::msgs;
 use crate::safety::reason;
+use crate::sync::lock;
 use crate::transport::kernel_drops::{KERNEL_STREAM, udp_drops};
 
 /// How often the kernel's drop count is read (it is a walk over `/proc`).
@@ -82,6 +83,8 @@ impl Geometric {
         };
         let pose = self.pose.unwrap_or_default();
         let route = self.candidates.as_ref().and_then(|c| c.route.as_ref());
+        // One look: the guard is dropped before the message is built.
+        let (recording, recorded_nodes) = lock(&self.shared.recording).clone().unwrap_or_default();
         let node = |n: Option<usize>| n.map_or(-1, |n| n as i32);
         let (p50, p99) = self.latency();
         let cmd = if self.reasons != 0 {
@@ -140,6 +143,8 @@ impl Geometric {
             window_distances: route
                 .map(|r| r.1.window_distances.iter().map(|&d| d as f32).collect())
                 .unwrap_or_default(),
+            recording,
+            recorded_nodes: recorded_nodes as i32,
             streams: STREAM_NAMES
                 .iter()
                 .zip(&self.shared.streams)

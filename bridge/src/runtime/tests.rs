@@ -1408,3 +1408,109 @@ fn a_source_that_follows_no_routes_refuses_a_route_goal() {
     assert_eq!(h.refused(Stream::Goal), 1);
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn a_signed_record_start_records_a_route_of_the_live_drive_and_record_stop_writes_it() {
+    let root = std::env::temp_dir().join(format!("semgeonav-rt-record-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(root.join("taken")).unwrap();
+    let mut cfg = BridgeConfig::default();
+    cfg.semantic.route_root = root.clone();
+    let mut h = Harness::with_source(cfg, Box::new(Straight));
+    let (op, state, rgb, tel) = {
+        let c = &h.cfg.lcm.channels;
+        (
+            c.operator.clone(),
+            c.state.clone(),
+            c.rgb.clone(),
+            c.telemetry.clone(),
+        )
+    };
+    let record = |h: &mut Harness, command: i8, route: &str, signed: bool| {
+        let mut msg = msgs::OperatorCommand {
+            utime: h.clock.utime(),
+            command,
+            route: route.into(),
+            spacing_m: 0.5,
+            source: "console@test".into(),
+            ..Default::default()
+        };
+        let bytes = if signed {
+            h.signer.sign(&op, &mut msg, h.clock.utime()).unwrap()
+        } else {
+            msg.encode().unwrap()
+        };
+        h.feed(&op, &bytes);
+    };
+    // The operator drives the robot (by remote) at 0.3 m/s along x; the camera sees a
+    // grey level that changes with the distance.
+    let mut x = 0.0f64;
+    let mut drive = |h: &mut Harness, secs: f64| {
+        let end = h.now() + Duration::from_secs_f64(secs);
+        while h.now() + FRAME <= end {
+            x += 0.3 * FRAME.as_secs_f64();
+            let s = msgs::RobotState {
+                x,
+                ..Default::default()
+            };
+            h.feed(&state, &s.encode().unwrap());
+            let image = msgs::RgbImage {
+                width: 16,
+                height: 12,
+                encoding: msgs::RgbImage::ENCODING_RGB8,
+                data: vec![(x * 50.0) as u8; 16 * 12 * 3],
+                ..Default::default()
+            };
+            h.feed(&rgb, &image.encode().unwrap());
+            let next = h.now() + FRAME;
+            h.run_until(next);
+        }
+    };
+    let recording = |h: &mut Harness| {
+        let t = h
+            .sent
+            .iter()
+            .rev()
+            .find(|(o, _)| o.channel == tel)
+            .map(|(o, _)| msgs::Telemetry::decode(&o.bytes).unwrap())
+            .unwrap();
+        h.sent.clear();
+        (t.recording, t.recorded_nodes)
+    };
+    // Unsigned: refused, nothing recorded. A name that exists, or leaves the route root:
+    // refused too.
+    record(&mut h, msgs::OperatorCommand::RECORD_START, "walk", false);
+    record(&mut h, msgs::OperatorCommand::RECORD_START, "taken", true);
+    drive(&mut h, 0.3);
+    record(&mut h, msgs::OperatorCommand::RECORD_START, "../walk", true);
+    drive(&mut h, 0.3);
+    assert_eq!(recording(&mut h), (String::new(), 0));
+    assert_eq!(h.refused(Stream::Operator), 3);
+    // Signed: 4 s at 0.3 m/s is 1.2 m, a node every 0.5 m.
+    record(&mut h, msgs::OperatorCommand::RECORD_START, "walk", true);
+    drive(&mut h, 2.0);
+    let (name, nodes) = recording(&mut h);
+    assert_eq!(name, "walk");
+    assert!((1..=3).contains(&nodes), "{nodes}");
+    drive(&mut h, 2.0);
+    // A second RECORD_START while recording is refused; the recording goes on.
+    record(&mut h, msgs::OperatorCommand::RECORD_START, "other", true);
+    drive(&mut h, 0.1);
+    assert_eq!(h.refused(Stream::Operator), 4);
+    record(&mut h, msgs::OperatorCommand::RECORD_STOP, "", true);
+    drive(&mut h, 0.3);
+    assert_eq!(recording(&mut h), (String::new(), 0));
+    let route = crate::route::Route::load(&root.join("walk"), convert::SIZE_LIMIT).unwrap();
+    // Nodes at 0, 0.5, 1.0 m and the last frame at about 1.2 m.
+    assert_eq!(route.nodes.len(), 4, "{:?}", route.meta);
+    assert_eq!(route.meta.spacing_m, Some(0.5));
+    let xs: Vec<f64> = route.meta.poses.iter().map(|p| p[0]).collect();
+    assert_eq!(xs.len(), 4);
+    for pair in xs[..3].windows(2) {
+        assert!((pair[1] - pair[0] - 0.5).abs() < 0.1, "{xs:?}");
+    }
+    assert!(!root.join("other").exists());
+    let summary = h.finish();
+    let _ = summary;
+    let _ = std::fs::remove_dir_all(&root);
+}

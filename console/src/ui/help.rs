@@ -9,7 +9,7 @@ use super::{block, centered};
 use crate::theme;
 
 /// Keys and what they do, as shown.
-pub const KEYS: [(&str, &str); 13] = [
+pub const KEYS: [(&str, &str); 14] = [
     ("SPACE", "E-STOP (always; latched until start)"),
     ("s", "start / re-arm after an e-stop"),
     ("x", "stop"),
@@ -17,6 +17,7 @@ pub const KEYS: [(&str, &str); 13] = [
     ("Enter", "send the goal (Goals) or the route (Routes)"),
     ("Up Down j k", "goal / route cursor, scroll back (Log)"),
     ("Left Right", "destination node (Routes)"),
+    ("R", "record a new route / stop and write it (Routes)"),
     ("r", "rescan the goal and route directories"),
     ("1-7 Tab", "views"),
     ("? h F1", "this help"),

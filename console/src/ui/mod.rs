@@ -276,6 +276,13 @@ fn banner(app: &App) -> Option<Line<'static>> {
             gap(&mut spans);
             spans.push(Span::styled(" GOAL REACHED ", theme::SELECTED));
         }
+        if !t.recording.is_empty() {
+            gap(&mut spans);
+            spans.push(Span::styled(
+                format!(" RECORDING {}: {} nodes ", t.recording, t.recorded_nodes),
+                theme::ACK,
+            ));
+        }
     }
     if let Some(e) = &app.link_error {
         gap(&mut spans);

@@ -170,6 +170,16 @@ fn following(app: &App, area: Rect, buf: &mut Buffer) {
         return;
     };
     let mut lines = Vec::new();
+    if !t.recording.is_empty() {
+        lines.push(Line::from(vec![
+            Span::styled(
+                format!(" RECORDING {}: {} nodes ", t.recording, t.recorded_nodes),
+                theme::ACK,
+            ),
+            Span::styled(" R", theme::KEY),
+            Span::styled(" stops and writes it", theme::DIM),
+        ]));
+    }
     if t.latched_reasons & Telemetry::STOP_GOAL_REACHED != 0 {
         lines.push(Line::styled(
             format!(

@@ -116,6 +116,8 @@ pub fn telemetry(k: i64) -> Telemetry {
         route_subgoal: -1,
         window_first: -1,
         window_distances: Vec::new(),
+        recording: String::new(),
+        recorded_nodes: 0,
         streams: vec![
             stream("depth", 0.02, 30.0, 9000),
             stream("rgb", 0.1, 15.0, 4500),
