@@ -475,7 +475,10 @@ fn shift_r_in_the_routes_view_starts_a_recording_and_stops_the_one_the_bridge_re
     let base = Instant::now();
     let mut app = App::new(settings(), at(base, 0.0));
     // Not in the other views.
-    assert!(app.handle(at(base, 0.0), key(KeyCode::Char('R'))).is_empty());
+    assert!(
+        app.handle(at(base, 0.0), key(KeyCode::Char('R')))
+            .is_empty()
+    );
     app.handle(at(base, 0.0), key(KeyCode::Char('7')));
     let out = app.handle(at(base, 0.1), key(KeyCode::Char('R')));
     let [Effect::Operator(start)] = out.as_slice() else {

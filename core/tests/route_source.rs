@@ -274,3 +274,51 @@ fn a_source_that_follows_no_routes_says_so() {
         "the fixed candidate source does not follow routes"
     );
 }
+
+#[test]
+fn the_profile_times_every_node_of_the_context_graphs_on_the_injected_clock() {
+    use std::cell::Cell;
+    use std::time::Duration;
+    for (layout, graphs) in [
+        ("nomad3", vec!["encoder.onnx", "noise_pred.onnx"]),
+        (
+            "split",
+            vec![
+                "obs_encoder.onnx",
+                "goal_encoder.onnx",
+                "fusion.onnx",
+                "noise_pred.onnx",
+            ],
+        ),
+    ] {
+        let model = load(layout);
+        // A clock that advances 1 ms each time it is read: every node evaluation counts
+        // exactly 1 ms.
+        let now = Cell::new(Duration::ZERO);
+        let clock = || {
+            now.set(now.get() + Duration::from_millis(1));
+            now.get()
+        };
+        let profile = model.profile(3, &clock).unwrap();
+        let names: Vec<&str> = profile.iter().map(|(g, _)| g.as_str()).collect();
+        assert_eq!(names, graphs, "{layout}");
+        for (graph, ops) in &profile {
+            assert!(!ops.is_empty(), "{layout} {graph}");
+            for op in ops {
+                assert_eq!(
+                    op.total,
+                    Duration::from_millis(3 * op.nodes as u64),
+                    "{layout} {graph} {op:?}"
+                );
+            }
+            // Slowest first.
+            assert!(ops.windows(2).all(|w| w[0].total >= w[1].total));
+        }
+        // The encoders are convolutions, which tract runs as im2col and matrix products.
+        assert!(
+            profile[0].1.iter().any(|o| o.op.contains("Im2col")),
+            "{layout}: {:?}",
+            profile[0].1
+        );
+    }
+}

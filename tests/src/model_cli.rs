@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! semgeonav-hil infer --model DIR --obs IMG [IMG ...] --goal IMG [--samples N] [--seed S] [--json]
-//! semgeonav-hil bench-model --model DIR [--threads K] [--samples N] [--runs R] [--json]
+//! semgeonav-hil bench-model --model DIR [--threads K] [--samples N] [--runs R] [--window N]
+//!                            [--profile] [--json]
 //! ```
 //!
 //! `--obs` takes the context frames oldest first (P + 1 of them; fewer are padded with the
@@ -65,6 +66,10 @@ pub struct BenchArgs {
     /// with the goal fusions batched and one node at a time.
     #[arg(long, value_name = "NODES")]
     window: Option<usize>,
+    /// Also profile the context graphs and the noise net: time per kind of operation in
+    /// tract's optimized graphs, over `--runs` runs.
+    #[arg(long)]
+    profile: bool,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -197,8 +202,25 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         let batched = time(&mut model)?;
         window = json!({ "nodes": n, "batched_ms": batched, "one_by_one_ms": one_by_one });
     }
+    let mut profile = Vec::new();
+    if args.profile {
+        let t0 = Instant::now();
+        for (graph, ops) in model.profile(args.runs, &|| t0.elapsed())? {
+            let total: f64 = ops.iter().map(|o| ms(o.total)).sum();
+            let per_run = |d: std::time::Duration| ms(d) / args.runs as f64;
+            profile.push(json!({
+                "graph": graph,
+                "ms_per_run": total / args.runs as f64,
+                "ops": ops.iter().map(|o| json!({
+                    "op": o.op, "nodes": o.nodes, "ms_per_run": per_run(o.total),
+                    "share": if total > 0.0 { ms(o.total) / total } else { 0.0 },
+                })).collect::<Vec<_>>(),
+            }));
+        }
+    }
     if args.json {
         let v = json!({
+            "profile": profile,
             "encoder_ms": enc_ms, "step_ms": step_ms, "cycle_ms": cycle_ms,
             "threads": args.threads, "samples": args.samples, "steps": steps,
             "layout": format!("{:?}", cfg.layout).to_lowercase(),
@@ -216,6 +238,22 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
                 window["batched_ms"].as_f64().unwrap_or(f64::NAN),
                 window["one_by_one_ms"].as_f64().unwrap_or(f64::NAN)
             );
+        }
+        for g in &profile {
+            println!(
+                "{}: {:.2} ms per run (profiled node by node)",
+                g["graph"].as_str().unwrap_or(""),
+                g["ms_per_run"].as_f64().unwrap_or(f64::NAN)
+            );
+            for op in g["ops"].as_array().into_iter().flatten().take(8) {
+                println!(
+                    "  {:<24} {:>3} nodes {:>8.2} ms {:>5.1} %",
+                    op["op"].as_str().unwrap_or(""),
+                    op["nodes"].as_u64().unwrap_or(0),
+                    op["ms_per_run"].as_f64().unwrap_or(f64::NAN),
+                    100.0 * op["share"].as_f64().unwrap_or(0.0)
+                );
+            }
         }
     }
     Ok(())

@@ -36,6 +36,18 @@ fn model_err(graph: &str, e: impl std::fmt::Display) -> SemanticError {
 pub struct Graph {
     name: String,
     plan: Arc<TypedRunnableModel>,
+    inputs: Vec<InputSpec>,
+}
+
+/// The time one kind of operation took in a profiled graph ([`Graph::profile_on`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpTime {
+    /// The operation's name in tract's optimized graph (`Conv`, `EinSum`, `Add`, ...).
+    pub op: String,
+    /// Time over all runs.
+    pub total: std::time::Duration,
+    /// Nodes of this kind in the graph.
+    pub nodes: usize,
 }
 
 /// The element type and shape of one graph input.
@@ -94,7 +106,66 @@ impl Graph {
         Ok(Self {
             name: name.to_string(),
             plan,
+            inputs: inputs.to_vec(),
         })
+    }
+
+    /// The graph's name (its file).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Runs the graph `runs` times on `executor` with fixed inputs of its contract's shapes and
+    /// adds up the time each kind of operation takes, read from `clock` (a monotonic time,
+    /// injected) around every node; the slowest first.
+    pub fn profile_on(
+        &self,
+        executor: &Executor,
+        runs: usize,
+        clock: &dyn Fn() -> std::time::Duration,
+    ) -> Result<Vec<OpTime>, SemanticError> {
+        let inputs: TVec<TValue> = self
+            .inputs
+            .iter()
+            .map(|spec| {
+                let n: usize = spec.shape.iter().product();
+                if spec.datum == DatumType::I64 {
+                    i64_tensor(&spec.shape, &vec![0; n])
+                } else {
+                    let v: Vec<f32> = (0..n).map(|i| (i % 251) as f32 / 125.0 - 1.0).collect();
+                    f32_tensor(&spec.shape, &v)
+                }
+            })
+            .collect::<Result<_, _>>()?;
+        let mut by_op: std::collections::BTreeMap<String, (std::time::Duration, Vec<usize>)> =
+            Default::default();
+        for _ in 0..runs {
+            let mut state =
+                TypedSimpleState::new(&self.plan).map_err(|e| model_err(&self.name, e))?;
+            multithread_tract_scope(executor.clone(), || {
+                state.run_plan_with_eval(inputs.clone(), |ctx, op_state, node, input| {
+                    let t0 = clock();
+                    let out = tract_onnx::tract_core::plan::eval(ctx, op_state, node, input);
+                    let entry = by_op.entry(node.op().name().to_string()).or_default();
+                    entry.0 += clock().saturating_sub(t0);
+                    if !entry.1.contains(&node.id) {
+                        entry.1.push(node.id);
+                    }
+                    out
+                })
+            })
+            .map_err(|e| model_err(&self.name, e))?;
+        }
+        let mut times: Vec<OpTime> = by_op
+            .into_iter()
+            .map(|(op, (total, nodes))| OpTime {
+                op,
+                total,
+                nodes: nodes.len(),
+            })
+            .collect();
+        times.sort_by_key(|t| std::cmp::Reverse(t.total));
+        Ok(times)
     }
 
     /// Runs the graph on `executor` and returns its first output as f32 values.
@@ -306,6 +377,32 @@ impl NomadModel {
             executor: Executor::SingleThread,
             threads: 1,
         })
+    }
+
+    /// Profiles the graphs that compute the context and the noise net
+    /// ([`Graph::profile_on`], `runs` runs each, on this model's threads): `split`, the
+    /// observation encoder, goal encoder and fusion; `nomad3`, the encoder; then the noise
+    /// net at N samples.
+    pub fn profile(
+        &self,
+        runs: usize,
+        clock: &dyn Fn() -> std::time::Duration,
+    ) -> Result<Vec<(String, Vec<OpTime>)>, SemanticError> {
+        let graphs: Vec<&Graph> = match &self.encoders {
+            Encoders::Nomad3 { encoder } => vec![encoder, &self.noise],
+            Encoders::Split {
+                obs, goal, fusion, ..
+            } => vec![obs, goal, fusion, &self.noise],
+        };
+        graphs
+            .into_iter()
+            .map(|g| {
+                Ok((
+                    g.name().to_owned(),
+                    g.profile_on(&self.executor, runs, clock)?,
+                ))
+            })
+            .collect()
     }
 
     /// Runs the graphs' matrix products on `threads` threads (1 = single-threaded).
