@@ -72,6 +72,9 @@ pub struct SimConfig {
     /// Signs the goal and the operator commands with the operator key (`None`: sent
     /// unsigned, as anyone else on the bus could, which the bridge refuses).
     pub signer: Option<Signer>,
+    /// Send a route goal instead of the goal image: the name of a route under the bridge's
+    /// `semantic.route_root`, to its last node (as the console's route picker does).
+    pub goal_route: Option<String>,
 }
 
 impl Default for SimConfig {
@@ -89,6 +92,7 @@ impl Default for SimConfig {
             seed: 0,
             cameras: true,
             signer: None,
+            goal_route: None,
         }
     }
 }
@@ -150,6 +154,13 @@ pub struct SimOutcome {
     pub telemetry_malformed: Vec<(String, i64)>,
     /// Telemetry messages received.
     pub telemetry: u64,
+    /// The route the bridge's telemetry said it followed (empty: none), its nodes, and the
+    /// closest node it reported, each change once.
+    pub route_name: String,
+    /// Nodes of that route.
+    pub route_nodes: i32,
+    /// The closest node, as it changed.
+    pub route_closest: Vec<i32>,
     /// The last command received: (stop, stop reasons).
     pub last_command: Option<(bool, i32)>,
     /// Per operator command sent: what the bridge did after it.
@@ -341,6 +352,16 @@ pub fn run(
         source: "sim-robot".into(),
         ..Default::default()
     };
+    if let Some(route) = &cfg.goal_route {
+        goal_msg.name = format!("route {route}");
+        goal_msg.image = msgs::RgbImage {
+            utime: start_utime,
+            encoding: msgs::RgbImage::ENCODING_RGB8,
+            ..Default::default()
+        };
+        goal_msg.route = route.clone();
+        goal_msg.destination = -1;
+    }
     // Signed at every send, so each is fresh for the bridge's skew window.
     let mut signer = cfg.signer.clone();
     let mut out = SimOutcome::default();
@@ -401,6 +422,13 @@ pub fn run(
                 }
                 Received::Telemetry(tm) => {
                     out.telemetry += 1;
+                    if !tm.route_name.is_empty() {
+                        out.route_name = tm.route_name.clone();
+                        out.route_nodes = tm.route_nodes;
+                        if out.route_closest.last() != Some(&tm.route_closest) {
+                            out.route_closest.push(tm.route_closest);
+                        }
+                    }
                     out.telemetry_malformed = tm
                         .streams
                         .iter()

@@ -150,6 +150,10 @@ pub struct SimRobotArgs {
     /// Do not send the goal image.
     #[arg(long)]
     no_goal: bool,
+    /// Send a route goal instead of the goal image: a route under the bridge's
+    /// `semantic.route_root`, followed to its last node.
+    #[arg(long, value_name = "NAME")]
+    goal_route: Option<String>,
     /// Depth frame rate, Hz.
     #[arg(long, default_value_t = 30.0)]
     camera_hz: f64,
@@ -688,6 +692,7 @@ fn sim_robot_with(
         oversized_bytes: cfg.lcm.limits.depth_bytes + 1024,
         cameras,
         signer,
+        goal_route: args.goal_route.clone(),
         ..SimConfig::default()
     };
     tracing::info!(seed = args.world.seed, "simulated robot serving");

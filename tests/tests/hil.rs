@@ -990,6 +990,64 @@ fn record_route_writes_a_node_every_half_metre_of_a_live_drive() {
     }
 }
 
+#[test]
+fn a_route_goal_is_followed_from_the_route_root_to_its_last_node() {
+    // The route the operator picks: recorded in simulation in the same world.
+    let routes = std::env::temp_dir().join(format!("semgeonav-hil-routes-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&routes);
+    let rec = Command::new(HIL)
+        .args(["route", "--scenario", "free", "--seed", "1000", "--out"])
+        .arg(routes.join("free-1000"))
+        .output()
+        .unwrap();
+    assert!(
+        rec.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rec.stderr)
+    );
+    let nodes = semgeonav_bridge::route::Route::load(
+        &routes.join("free-1000"),
+        semgeonav_bridge::image_codec::SizeLimit::new(4096, 4096),
+    )
+    .unwrap()
+    .nodes
+    .len() as i64;
+    let rig = Rig::new("route-goal", 22, &format!("route_root = {routes:?}\n"));
+    let mut bridge = Kill(rig.bridge());
+    let mut sim = rig.sim_robot(&[
+        "--scenario",
+        "free",
+        "--seed",
+        "1000",
+        "--time-limit",
+        "60",
+        "--goal-route",
+        "free-1000",
+    ]);
+    let out = outcome(&mut sim, Duration::from_secs(90), &rig);
+    let _ = terminate(&mut bridge.0);
+    let _ = std::fs::remove_dir_all(&routes);
+    let logs = rig.logs();
+    // The bridge loaded the route the goal named and reported where it was on it.
+    assert_eq!(out["route_name"], "free-1000", "{out:#}\n{logs}");
+    assert_eq!(out["route_nodes"].as_i64(), Some(nodes), "{out:#}");
+    let trace: Vec<i64> = serde_json::from_value(out["route_closest"].clone()).unwrap();
+    eprintln!("closest nodes: {trace:?} of {nodes}");
+    assert!(
+        trace.last().is_some_and(|&c| c >= nodes - 2),
+        "localized near the end: {trace:?} of {nodes}\n{logs}"
+    );
+    // ... and declared the destination reached with its own model, as the goal-image run
+    // does.
+    assert!(out["declared_s"].is_number(), "{out:#}\n{logs}");
+    assert_eq!(
+        out["last_command"],
+        serde_json::json!([true, 1024]),
+        "{out:#}"
+    );
+    assert_eq!(out["collided"], false);
+}
+
 // ---------------------------------------------------------------------------------------
 // Through the mocked Go2
 // ---------------------------------------------------------------------------------------
