@@ -105,7 +105,7 @@ struct RecordRouteArgs {
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
     /// A node every this many metres of odometry.
-    #[arg(long, default_value_t = 0.5, conflicts_with = "every_s")]
+    #[arg(long, default_value_t = semgeonav_bridge::route_record::DEFAULT_SPACING_M, conflicts_with = "every_s")]
     spacing_m: f64,
     /// A node every this many seconds instead (create_topomap.py's 1 s; odometry optional).
     #[arg(long, value_name = "SECONDS")]

@@ -220,6 +220,12 @@ pub fn list(root: &Path) -> Result<Vec<String>, RouteError> {
 }
 
 impl Route {
+    /// Loads the route named `name` under `root` ([`named_dir`]), each image at most
+    /// `limit`.
+    pub fn load_named(root: &Path, name: &str, limit: SizeLimit) -> Result<Self, RouteError> {
+        Self::load(&named_dir(root, name)?, limit)
+    }
+
     /// Loads the route in `dir`, each image at most `limit`.
     pub fn load(dir: &Path, limit: SizeLimit) -> Result<Self, RouteError> {
         let io = |path: &Path| {

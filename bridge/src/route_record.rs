@@ -15,6 +15,10 @@ use thiserror::Error;
 
 use crate::route::RouteMeta;
 
+/// Odometry distance between nodes unless the operator says otherwise, metres
+/// (`record-route --spacing-m`, a RECORD_START without a spacing, the console's recordings).
+pub const DEFAULT_SPACING_M: f64 = 0.5;
+
 /// When a new node is taken.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Spacing {

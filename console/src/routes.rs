@@ -11,13 +11,10 @@
 use std::path::Path;
 
 use semgeonav_bridge::msgs::{GoalSelection, RgbImage as RgbMessage};
-use semgeonav_bridge::route::{self, Route, RouteError};
+use semgeonav_bridge::route::{Route, RouteError};
 use semgeonav_core::image::RgbImage;
 
 use crate::goals::{GoalImage, fit};
-
-/// Node spacing of the routes the console asks the bridge to record, metres.
-pub const SPACING_M: f64 = 0.5;
 
 /// The name of a route recorded at `utime` (µs since the Unix epoch):
 /// `route-YYYYMMDD-HHMMSS`, UTC.
@@ -62,8 +59,7 @@ pub struct RoutePreview {
 
 /// Loads route `name` of `root` as thumbnails.
 pub fn load(root: &Path, name: &str) -> Result<std::sync::Arc<RoutePreview>, RouteError> {
-    let dir = route::named_dir(root, name)?;
-    let route = Route::load(&dir, semgeonav_bridge::convert::SIZE_LIMIT)?;
+    let route = Route::load_named(root, name, semgeonav_bridge::convert::SIZE_LIMIT)?;
     let size = route.nodes.first().map_or((0, 0), |n| (n.width, n.height));
     let nodes = route
         .nodes

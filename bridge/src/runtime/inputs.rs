@@ -244,14 +244,12 @@ impl StreamCounters {
 }
 
 /// The operator's goal: a goal image, or a route (handed to the candidate source when it
-/// came, so only its name is kept).
+/// came, so nothing of it is kept here).
 #[derive(Debug, Clone)]
 pub(super) struct Goal {
     pub(super) id: i64,
     /// The goal image (`None`: a route is the goal).
     pub(super) image: Option<RgbImage>,
-    /// The route's name (empty: none).
-    pub(super) route: String,
 }
 
 /// The latest RGB frame as it arrived (a JPEG is decoded only by the semantic loop, and only

@@ -79,9 +79,6 @@ struct Recording {
     started: Instant,
 }
 
-/// Node spacing of a recording whose RECORD_START gives none, metres.
-pub const RECORD_SPACING_M: f64 = 0.5;
-
 impl SemanticLoop {
     pub(super) fn new(
         mut source: Box<dyn CandidateSource + Send>,
@@ -248,7 +245,6 @@ impl SemanticLoop {
             Ok(None) => {}
             Ok(Some((goal, label))) => {
                 let id = goal.id;
-                self.route_name = goal.route.clone();
                 *lock(&self.shared.goal) = Some(goal);
                 // Rare and never to be lost: wait for room in the queue.
                 let _ = self.tx.send(Input::Goal(id, label).into());
@@ -286,18 +282,16 @@ impl SemanticLoop {
             self.source
                 .set_route(None)
                 .map_err(|e| route_refused(&msg.route, &e))?;
+            self.route_name.clear();
             return Ok(Some((
                 Goal {
                     id: msg.goal_id,
                     image: Some(image),
-                    route: String::new(),
                 },
                 label(msg.name),
             )));
         }
-        let dir = crate::route::named_dir(&self.route_root, &msg.route)
-            .map_err(|e| route_refused(&msg.route, &e))?;
-        let route = crate::route::Route::load(&dir, convert::SIZE_LIMIT)
+        let route = Route::load_named(&self.route_root, &msg.route, convert::SIZE_LIMIT)
             .map_err(|e| route_refused(&msg.route, &e))?;
         let destination = usize::try_from(msg.destination).ok();
         self.source
@@ -306,6 +300,7 @@ impl SemanticLoop {
                 destination,
             }))
             .map_err(|e| route_refused(&msg.route, &e))?;
+        self.route_name = label(msg.route.clone());
         let text = match destination {
             Some(d) => format!("route {} to node {d}", msg.route),
             None => format!("route {} to its end", msg.route),
@@ -314,7 +309,6 @@ impl SemanticLoop {
             Goal {
                 id: msg.goal_id,
                 image: None,
-                route: label(msg.route),
             },
             label(if msg.name.is_empty() { text } else { msg.name }),
         )))
@@ -360,7 +354,7 @@ impl SemanticLoop {
         let spacing = if spacing_m > 0.0 {
             spacing_m
         } else {
-            RECORD_SPACING_M
+            crate::route_record::DEFAULT_SPACING_M
         };
         let started = (|| {
             if let Some(r) = &self.recording {

@@ -82,6 +82,11 @@ impl Widget for &App {
     }
 }
 
+/// A route node number from telemetry, `-` for none (negative).
+fn node_label(n: i32) -> String {
+    if n < 0 { "-".to_owned() } else { n.to_string() }
+}
+
 /// A bordered block with the console's title style.
 fn block(title: &str) -> Block<'static> {
     Block::default()
@@ -196,12 +201,11 @@ fn header_line(app: &App) -> Line<'static> {
             spans.push(Span::raw(t.planner_mode.clone()));
             spans.push(sep());
             let goal = if !t.route_name.is_empty() {
-                let node = |n: i32| if n < 0 { "-".to_owned() } else { n.to_string() };
                 format!(
                     "route {} node {}/{}",
                     t.route_name,
-                    node(t.route_closest),
-                    node(t.route_destination)
+                    node_label(t.route_closest),
+                    node_label(t.route_destination)
                 )
             } else if t.goal_id < 0 {
                 "no goal".to_owned()

@@ -8,8 +8,8 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{List, ListItem, ListState, Paragraph, StatefulWidget, Widget, Wrap};
 use semgeonav_bridge::msgs::Telemetry;
 
-use super::block;
 use super::goals::HalfBlocks;
+use super::{block, node_label};
 use crate::app::App;
 use crate::routes::RoutePreview;
 use crate::theme;
@@ -199,19 +199,16 @@ fn following(app: &App, area: Rect, buf: &mut Buffer) {
             theme::DIM,
         ));
     } else {
-        let node = |n: i32| {
-            if n < 0 { "-".to_owned() } else { n.to_string() }
-        };
         lines.push(Line::from(vec![
             Span::styled("route ", theme::LABEL),
             Span::styled(t.route_name.clone(), theme::VALUE),
             Span::raw(format!(" ({} nodes)  ", t.route_nodes)),
             Span::styled("closest ", theme::LABEL),
-            Span::styled(node(t.route_closest), theme::VALUE),
+            Span::styled(node_label(t.route_closest), theme::VALUE),
             Span::styled("  subgoal ", theme::LABEL),
-            Span::styled(node(t.route_subgoal), theme::VALUE),
+            Span::styled(node_label(t.route_subgoal), theme::VALUE),
             Span::styled("  destination ", theme::LABEL),
-            Span::styled(node(t.route_destination), theme::VALUE),
+            Span::styled(node_label(t.route_destination), theme::VALUE),
         ]));
         let mut spans = vec![Span::styled("window ", theme::LABEL)];
         if t.window_distances.is_empty() {

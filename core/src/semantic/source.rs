@@ -321,19 +321,7 @@ impl RouteSource {
         destination: Option<usize>,
         cfg: TopoConfig,
     ) -> Result<Self, Box<RouteRefused>> {
-        let destination = destination.unwrap_or(nodes.len().saturating_sub(1));
-        let prepared = (|| {
-            let nav = TopoNav::new(cfg.clone(), nodes.len(), destination)?;
-            let inputs = nodes
-                .iter()
-                .map(|n| model_input(&model, n))
-                .collect::<Result<Vec<_>, _>>()?;
-            // The window is at most 2 r + 2 nodes (closest - r ..= closest + r + 1), never
-            // past the destination: its goal fusions run as one batch.
-            model.set_goal_batch((2 * cfg.radius + 2).min(destination + 1))?;
-            Ok::<_, SourceError>((nav, inputs))
-        })();
-        let (nav, inputs) = match prepared {
+        let (destination, nav, inputs) = match prepare_route(&mut model, &cfg, nodes, destination) {
             Ok(p) => p,
             Err(error) => return Err(Box::new(RouteRefused { error, model })),
         };
@@ -366,15 +354,8 @@ impl RouteSource {
         nodes: &[RgbImage],
         destination: Option<usize>,
     ) -> Result<(), SourceError> {
-        let destination = destination.unwrap_or(nodes.len().saturating_sub(1));
-        let nav = TopoNav::new(self.cfg.clone(), nodes.len(), destination)?;
-        let inputs = nodes
-            .iter()
-            .map(|n| model_input(&self.model, n))
-            .collect::<Result<Vec<_>, _>>()?;
-        // A failed load keeps the graphs it had.
-        self.model
-            .set_goal_batch((2 * self.cfg.radius + 2).min(destination + 1))?;
+        let (destination, nav, inputs) =
+            prepare_route(&mut self.model, &self.cfg, nodes, destination)?;
         self.nodes = inputs;
         self.destination = destination;
         self.nav = nav;
@@ -392,6 +373,27 @@ impl RouteSource {
         let _ = model.set_goal_batch(1);
         model
     }
+}
+
+/// What following `nodes` to `destination` (`None`: the last node) takes, checked: the
+/// destination, the position on the route, the preprocessed nodes; `model` gets its batched
+/// window graphs. The window is at most 2 r + 2 nodes (closest - r ..= closest + r + 1),
+/// never past the destination: its goal fusions run as one batch. A failure leaves the
+/// model's graphs as they were.
+fn prepare_route(
+    model: &mut NomadModel,
+    cfg: &TopoConfig,
+    nodes: &[RgbImage],
+    destination: Option<usize>,
+) -> Result<(usize, TopoNav, Vec<Vec<f32>>), SourceError> {
+    let destination = destination.unwrap_or(nodes.len().saturating_sub(1));
+    let nav = TopoNav::new(cfg.clone(), nodes.len(), destination)?;
+    let inputs = nodes
+        .iter()
+        .map(|n| model_input(model, n))
+        .collect::<Result<Vec<_>, _>>()?;
+    model.set_goal_batch((2 * cfg.radius + 2).min(destination + 1))?;
+    Ok((destination, nav, inputs))
 }
 
 /// A route [`RouteSource::try_new`] cannot follow, and the model it was given.
@@ -538,6 +540,15 @@ impl GoalSource {
     }
 }
 
+/// What a [`GoalSource`] without its model says: only after a failure to hand the model
+/// back, which cannot happen.
+fn lost_model() -> SourceError {
+    SourceError::MissingInput {
+        source_name: "model",
+        input: "a model",
+    }
+}
+
 impl CandidateSource for GoalSource {
     fn name(&self) -> &str {
         if self.follows_route() {
@@ -564,11 +575,7 @@ impl CandidateSource for GoalSource {
     fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
         match self.source_mut() {
             Some(s) => s.propose(obs),
-            // Only after a failure to hand the model back, which cannot happen.
-            None => Err(SourceError::MissingInput {
-                source_name: "model",
-                input: "a model",
-            }),
+            None => Err(lost_model()),
         }
     }
 
@@ -593,12 +600,7 @@ impl CandidateSource for GoalSource {
         let image =
             |model| GoalMode::Image(Box::new(ModelSource::new(model).with_arrival(threshold)));
         let (mode, result) = match (self.mode.take(), route) {
-            (None, _) => {
-                return Err(SourceError::MissingInput {
-                    source_name: "model",
-                    input: "a model",
-                });
-            }
+            (None, _) => return Err(lost_model()),
             (Some(GoalMode::Image(s)), None) => (GoalMode::Image(s), Ok(())),
             (Some(GoalMode::Route(s)), None) => (image(s.into_model()), Ok(())),
             (Some(GoalMode::Route(mut s)), Some(r)) => {
