@@ -173,6 +173,13 @@ impl SafetyMonitor {
         }
     }
 
+    /// The operator sent a new goal: the previous goal's [`reason::GOAL_REACHED`] no longer
+    /// stops the robot (a robot that reached its goal waits for the next one). Every other
+    /// latch, an e-stop among them, stays until START.
+    pub fn new_goal(&mut self) {
+        self.latched &= !reason::GOAL_REACHED;
+    }
+
     /// An external latched stop (serial e-stop, robot link): `bits` stay until START.
     pub fn latch(&mut self, bits: u32) {
         self.latched |= bits;
@@ -303,6 +310,28 @@ mod tests {
         assert_eq!(m.reasons(0.1), 0);
         m.operator(OperatorInput::Stop);
         assert_eq!(m.reasons(0.1), reason::OPERATOR);
+    }
+
+    #[test]
+    fn a_new_goal_clears_goal_reached_and_nothing_else() {
+        let mut m = SafetyMonitor::new(SafetyConfig::default(), true, true);
+        m.goal(true);
+        fresh(&mut m, 0.0);
+        m.latch(reason::GOAL_REACHED);
+        assert_eq!(m.reasons(0.0), reason::GOAL_REACHED);
+        m.new_goal();
+        assert_eq!(m.reasons(0.0), 0);
+        // An e-stop and a serial e-stop latch stay through a new goal.
+        m.latch(reason::GOAL_REACHED | reason::SERIAL_ESTOP);
+        m.operator(OperatorInput::Estop);
+        m.new_goal();
+        assert_eq!(m.latched(), reason::ESTOP | reason::SERIAL_ESTOP);
+        assert_eq!(m.reasons(0.0), reason::ESTOP | reason::SERIAL_ESTOP);
+        // An operator's STOP is not undone by a goal either.
+        m.operator(OperatorInput::Start);
+        m.operator(OperatorInput::Stop);
+        m.new_goal();
+        assert_eq!(m.reasons(0.0), reason::OPERATOR);
     }
 
     #[test]

@@ -320,7 +320,7 @@ impl Geometric {
                 self.safety.candidates(self.secs(at));
                 if set.reached && self.safety.latched() & reason::GOAL_REACHED == 0 {
                     // The source says the destination is reached: stop, and stay stopped
-                    // until the operator's START.
+                    // until the operator's next goal or START.
                     tracing::info!("goal reached");
                     self.event("goal reached".into());
                     self.safety.latch(reason::GOAL_REACHED);
@@ -395,6 +395,8 @@ impl Geometric {
                 self.goal = Some((id, name));
                 self.candidates = None;
                 self.safety.goal(true);
+                // The candidates for the new goal decide again whether it is reached.
+                self.safety.new_goal();
             }
         }
         Ok(())

@@ -1167,7 +1167,9 @@ impl CandidateSource for ReachesAfter {
     fn needs_rgb(&self) -> bool {
         false
     }
-    fn reset(&mut self, _seed: u64) {}
+    fn reset(&mut self, _seed: u64) {
+        self.cycles = 0;
+    }
     fn propose(&mut self, obs: &Observation<'_>) -> Result<Vec<Trajectory>, SourceError> {
         self.cycles += 1;
         Straight.propose(obs)
@@ -1203,6 +1205,88 @@ fn a_source_that_declares_its_destination_reached_stops_the_robot_until_start() 
     );
     h.run_frames(1.0);
     assert!(h.commands().iter().all(|(c, _)| c.stop), "stays stopped");
+    let summary = h.finish();
+    assert!(
+        summary.stops.iter().any(|s| s.contains("goal reached")),
+        "{:?}",
+        summary.stops
+    );
+}
+
+#[test]
+fn a_robot_at_its_goal_waits_for_the_next_goal_and_an_estop_outlasts_it() {
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    let mut h = Harness::with_source(
+        cfg,
+        Box::new(ReachesAfter {
+            after: 6,
+            cycles: 0,
+        }),
+    );
+    let ch = h.cfg.lcm.channels.goal.clone();
+    let goal = |id: i64| msgs::GoalSelection {
+        goal_id: id,
+        name: format!("goal {id}"),
+        source: "console@test".into(),
+        image: msgs::RgbImage {
+            width: 16,
+            height: 12,
+            encoding: msgs::RgbImage::ENCODING_RGB8,
+            data: vec![100; 16 * 12 * 3],
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    h.run_frames(2.0);
+    let reached = |cmds: &[(msgs::VelocityCommand, Duration)]| {
+        cmds.iter()
+            .any(|(c, _)| c.stop && c.stop_reasons as u32 & reason::GOAL_REACHED != 0)
+    };
+    let cmds = h.commands();
+    assert!(reached(&cmds), "the first goal is reached");
+    h.run_frames(1.0);
+    assert!(h.commands().iter().all(|(c, _)| c.stop), "waits");
+    // The next goal, signed: the robot drives again without START, until the source
+    // declares that one reached too (6 cycles of the new goal).
+    let signed = h.signed_goal(goal(2));
+    h.feed(&ch, &signed);
+    h.run_frames(1.0);
+    let cmds = h.commands();
+    assert!(Harness::moving(&cmds), "moving for the next goal");
+    assert!(!reached(&cmds), "{cmds:?}");
+    h.run_frames(1.5);
+    assert!(reached(&h.commands()), "the next goal is reached");
+    // An unsigned goal changes nothing: still stopped.
+    h.feed(&ch, &goal(3).encode().unwrap());
+    h.run_frames(1.0);
+    assert!(
+        !Harness::moving(&h.commands()),
+        "an unsigned goal does not re-arm"
+    );
+    // An e-stop while driving to a goal outlasts the next goal; START re-arms.
+    let signed = h.signed_goal(goal(4));
+    h.feed(&ch, &signed);
+    h.run_frames(0.5);
+    assert!(Harness::moving(&h.commands()));
+    h.operator(msgs::OperatorCommand::ESTOP);
+    h.run_frames(0.5);
+    let signed = h.signed_goal(goal(5));
+    h.feed(&ch, &signed);
+    h.run_frames(1.0);
+    let cmds = h.commands();
+    assert!(
+        !Harness::moving(&cmds),
+        "the e-stop holds through a new goal"
+    );
+    assert!(
+        cmds.iter()
+            .all(|(c, _)| c.stop_reasons as u32 & reason::ESTOP != 0),
+        "{cmds:?}"
+    );
+    h.operator(msgs::OperatorCommand::START);
+    h.run_frames(0.5);
+    assert!(Harness::moving(&h.commands()), "START re-arms");
     let summary = h.finish();
     assert!(
         summary.stops.iter().any(|s| s.contains("goal reached")),
