@@ -1088,14 +1088,11 @@ fn only_a_signed_start_starts_and_anyone_may_stop() {
     assert_eq!((stat.refused, stat.malformed), (5, 0));
 }
 
-#[test]
-fn goals_are_checked_off_the_bus_thread_and_only_signed_ones_count() {
-    let mut cfg = BridgeConfig::default();
-    cfg.runtime.require_start = false;
-    let mut h = Harness::with_source(cfg, Box::new(NeedsRgb));
-    let goal = |id| msgs::GoalSelection {
+/// A goal image from the operator's console: 16 x 12, uniform grey 100, unsigned.
+fn image_goal(id: i64, name: &str) -> msgs::GoalSelection {
+    msgs::GoalSelection {
         goal_id: id,
-        name: format!("goal {id}"),
+        name: name.into(),
         source: "console@test".into(),
         image: msgs::RgbImage {
             width: 16,
@@ -1105,7 +1102,15 @@ fn goals_are_checked_off_the_bus_thread_and_only_signed_ones_count() {
             ..Default::default()
         },
         ..Default::default()
-    };
+    }
+}
+
+#[test]
+fn goals_are_checked_off_the_bus_thread_and_only_signed_ones_count() {
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    let mut h = Harness::with_source(cfg, Box::new(NeedsRgb));
+    let goal = |id| image_goal(id, &format!("goal {id}"));
     let ch = h.cfg.lcm.channels.goal.clone();
     // Unsigned: received on the bus thread (size and type only), refused by the semantic
     // loop.
@@ -1225,19 +1230,7 @@ fn a_robot_at_its_goal_waits_for_the_next_goal_and_an_estop_outlasts_it() {
         }),
     );
     let ch = h.cfg.lcm.channels.goal.clone();
-    let goal = |id: i64| msgs::GoalSelection {
-        goal_id: id,
-        name: format!("goal {id}"),
-        source: "console@test".into(),
-        image: msgs::RgbImage {
-            width: 16,
-            height: 12,
-            encoding: msgs::RgbImage::ENCODING_RGB8,
-            data: vec![100; 16 * 12 * 3],
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let goal = |id| image_goal(id, &format!("goal {id}"));
     h.run_frames(2.0);
     let reached = |cmds: &[(msgs::VelocityCommand, Duration)]| {
         cmds.iter()
@@ -1432,19 +1425,7 @@ fn a_signed_route_goal_names_a_route_of_the_route_root_and_telemetry_follows_it(
     assert_eq!(lock(&calls).len(), 1);
     assert_eq!(lock(&h.shared.goal).as_ref().map(|g| g.id), Some(5));
     // A goal image takes the source back off the route.
-    let image_goal = msgs::GoalSelection {
-        goal_id: 10,
-        name: "door.png".into(),
-        source: "console@test".into(),
-        image: msgs::RgbImage {
-            width: 16,
-            height: 12,
-            encoding: msgs::RgbImage::ENCODING_RGB8,
-            data: vec![100; 16 * 12 * 3],
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let image_goal = image_goal(10, "door.png");
     let signed = h.signed_goal(image_goal);
     h.feed(&goal_ch, &signed);
     h.run_frames(0.6);
