@@ -33,6 +33,7 @@ import json
 import pathlib
 import shutil
 import time
+import types
 
 import numpy as np
 
@@ -59,32 +60,20 @@ def sessions(model: pathlib.Path, threads: int):
     }
 
 
-def load_images(path: pathlib.Path, count: int, size: int, resize: str) -> np.ndarray:
-    """Normalized float32 [count, 3, S, S], as train.py feeds them."""
-    import torch
-
-    from train import MEAN, STD, load_frames
-
-    u8 = load_frames(path, count, size, resize)
-    x = (u8.float() / 255.0 - MEAN) / STD
-    return x.numpy().astype(np.float32)
-
-
 def load_data(root: pathlib.Path, names: list[str], size: int, resize: str):
-    import pickle
+    """Frames and clear views as normalized float32 [N, 3, S, S] (train.py's loading and
+    normalization), with each trajectory's first index and length."""
+    from train import load_trajectory, normalize
 
     frames, clears, offsets, lengths = [], [], [], []
     total = 0
     for name in names:
-        with open(root / name / "traj_data.pkl", "rb") as f:
-            n = len(pickle.load(f)["position"])
-        x = load_images(root / name, n, size, resize)
-        frames.append(x)
-        c = root / name / "clear"
-        clears.append(load_images(c, n, size, resize) if (c / "traj_data.pkl").is_file() else x)
+        x, clear, pos, _ = load_trajectory(root / name, size, resize)
+        frames.append(normalize(x).numpy())
+        clears.append(frames[-1] if clear is None else normalize(clear).numpy())
         offsets.append(total)
-        lengths.append(n)
-        total += n
+        lengths.append(len(pos))
+        total += len(pos)
     return np.concatenate(frames), np.concatenate(clears), np.array(offsets), np.array(lengths)
 
 
@@ -136,7 +125,8 @@ def features(rows, frames, clears, offsets, sess, context_size: int, batch: int 
 
 
 def head_from_onnx(path: pathlib.Path, dim: int):
-    """DenseNetwork(dim) with the weights of a distance.onnx exported from one."""
+    """DenseNetwork(dim) with the weights of a distance.onnx exported from one: export.py
+    names them `d.network.N.weight` / `.bias`, a bare head `network.N.*`."""
     import onnx
     import torch
     from onnx import numpy_helper
@@ -145,20 +135,11 @@ def head_from_onnx(path: pathlib.Path, dim: int):
 
     head = DenseNetwork(dim)
     inits = {i.name: numpy_helper.to_array(i) for i in onnx.load(str(path)).graph.initializer}
-    linears = [m for m in head.network if isinstance(m, torch.nn.Linear)]
-    for j, lin in enumerate(linears):
-        idx = 2 * j
-        w = inits.get(f"network.{idx}.weight")
-        b = inits.get(f"network.{idx}.bias")
-        if w is None or b is None:
-            # Gemm with folded names: match by shape, in order.
-            mats = [v for v in inits.values() if v.ndim == 2]
-            vecs = [v for v in inits.values() if v.ndim == 1]
-            w, b = mats[j], vecs[j]
-            if w.shape != tuple(lin.weight.shape):
-                w = w.T
-        lin.weight.data = torch.from_numpy(np.array(w, np.float32))
-        lin.bias.data = torch.from_numpy(np.array(b, np.float32))
+    for name, param in head.named_parameters():
+        found = [v for k, v in inits.items() if k == name or k.endswith("." + name)]
+        if len(found) != 1 or found[0].shape != tuple(param.shape):
+            raise SystemExit(f"{path}: no single initializer {name} of shape {tuple(param.shape)}")
+        param.data = torch.from_numpy(np.array(found[0], np.float32))
     return head
 
 
@@ -204,6 +185,8 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
+
+    from export import Distance, export
 
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -284,17 +267,14 @@ def main() -> None:
     if args.export:
         if args.export.resolve() != args.model.resolve():
             shutil.copytree(args.model, args.export, dirs_exist_ok=True)
-        head.eval()
-        torch.onnx.export(
-            head,
+        # export.py's wrapper and settings, so the graph is named as the others.
+        export(
+            Distance(types.SimpleNamespace(dist_pred_net=head)),
             (torch.randn(1, dim),),
-            str(args.export / "distance.onnx"),
-            input_names=["obsgoal_cond"],
-            output_names=["dist"],
-            dynamic_axes={"obsgoal_cond": {0: "batch"}, "dist": {0: "batch"}},
-            opset_version=17,
-            do_constant_folding=True,
-            dynamo=False,
+            args.export / "distance.onnx",
+            ["obsgoal_cond"],
+            ["dist"],
+            {"obsgoal_cond": {0: "batch"}, "dist": {0: "batch"}},
         )
         print(f"exported to {args.export}")
 
