@@ -23,7 +23,8 @@ name (the last `--val-fraction`).
 The head starts from the shipped head's weights (read from distance.onnx) or from
 `--init` (a head.pt written by an earlier run), so a run can be continued. Writes
 RUN/head.pt, RUN/metrics.json (validation error of the old and the new head by distance
-band) and, with --export, a copy of the model directory with the new distance.onnx.
+band) and, with --export, a copy of the model directory with the new distance.onnx (and the
+new head in its weights.pt, where it has one).
 """
 
 from __future__ import annotations
@@ -276,6 +277,15 @@ def main() -> None:
             ["dist"],
             {"obsgoal_cond": {0: "batch"}, "dist": {0: "batch"}},
         )
+        weights = args.export / "weights.pt"
+        if weights.exists():
+            # The model's state dict (train.py's --init) carries the new head too.
+            state = torch.load(weights, map_location="cpu", weights_only=True)
+            for k, v in head.state_dict().items():
+                if f"dist_pred_net.{k}" not in state:
+                    raise SystemExit(f"{weights}: no dist_pred_net.{k} to replace")
+                state[f"dist_pred_net.{k}"] = v.detach().clone()
+            torch.save(state, weights)
         print(f"exported to {args.export}")
 
 

@@ -8,6 +8,7 @@ skipped without.
 import json
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
 
@@ -21,6 +22,7 @@ FIXTURE = HERE.parent / "fixtures" / "tiny" / "split"
 sys.path.insert(0, str(HERE))
 
 import distance_head  # noqa: E402
+import weights_from_onnx  # noqa: E402
 
 HIL = os.environ.get("SEMGEONAV_HIL")
 
@@ -65,8 +67,12 @@ def test_draw_labels_frames_in_half_units_and_negatives_at_max_dist():
 def test_retrain_continue_and_export(tmp_path):
     data = tmp_path / "ds"
     subprocess.run([HIL, "datagen", "--out", str(data), "--trajectories", "4", "--seed", "9"], check=True, timeout=300)
-    run, model = tmp_path / "run", tmp_path / "model"
-    base = [sys.executable, str(HERE / "distance_head.py"), "--model", str(FIXTURE), "--data", str(data),
+    run, model, src = tmp_path / "run", tmp_path / "model", tmp_path / "src"
+    # The fixture with its state dict beside the graphs, as a shipped model has it.
+    shutil.copytree(FIXTURE, src)
+    recovered, _ = weights_from_onnx.recover(FIXTURE, "tiny")
+    torch.save(recovered.state_dict(), src / "weights.pt")
+    base = [sys.executable, str(HERE / "distance_head.py"), "--model", str(src), "--data", str(data),
             "--out", str(run), "--samples", "256", "--val-samples", "64", "--val-fraction", "0.25",
             "--batch", "32", "--steps", "20"]
     subprocess.run(base + ["--export", str(model)], check=True, timeout=600)
@@ -81,6 +87,15 @@ def test_retrain_continue_and_export(tmp_path):
     new = ort.InferenceSession(str(model / "distance.onnx")).run(None, {"obsgoal_cond": x})[0]
     old = ort.InferenceSession(str(FIXTURE / "distance.onnx")).run(None, {"obsgoal_cond": x})[0]
     assert new.shape == (2, 1) and not np.allclose(new, old)
+    # weights.pt now carries the new head, and everything else as before.
+    head = torch.load(run / "head.pt", weights_only=True)
+    state = torch.load(model / "weights.pt", weights_only=True)
+    before = recovered.state_dict()
+    for k, v in state.items():
+        if k.startswith("dist_pred_net."):
+            assert torch.equal(v, head[k.removeprefix("dist_pred_net.")]), k
+        else:
+            assert torch.equal(v, before[k]), k
     # Continued from the first run's head.pt.
     subprocess.run(base + ["--out", str(tmp_path / "run2"), "--init", str(run / "head.pt")], check=True, timeout=600)
     assert (tmp_path / "run2" / "head.pt").is_file()

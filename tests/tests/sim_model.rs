@@ -41,3 +41,22 @@ fn shipped_model_reaches_the_goal_in_free() {
     assert!(time >= 26.25, "{time}");
     assert!(t.path_length_m < 16.0, "{}", t.path_length_m);
 }
+
+#[test]
+fn shipped_model_stays_under_30_mb_and_keeps_its_weights() {
+    // Issue 16: the shipped model (graphs, model card, the state dict training continues
+    // from) stays under 30 MB.
+    let dir = shipped_model();
+    let mut total = 0u64;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let entry = entry.unwrap();
+        total += entry.metadata().unwrap().len();
+    }
+    assert!(total < 30_000_000, "{} holds {total} bytes", dir.display());
+    let weights = std::fs::metadata(dir.join("weights.pt")).unwrap();
+    assert!(
+        weights.len() > 1_000_000,
+        "weights.pt is {} bytes",
+        weights.len()
+    );
+}
