@@ -24,11 +24,11 @@ from __future__ import annotations
 import argparse
 import pathlib
 import tempfile
-import tomllib
 
 import numpy as np
 import torch
 
+from distance_head import model_toml
 from export import Distance, GoalEncoder, Noise, ObsFrameEncoder, Fusion, config_named, export_dir
 from nomad import NoMaD
 
@@ -85,7 +85,7 @@ def match(value: np.ndarray, params: dict[str, np.ndarray]) -> tuple[str, str] |
 
 
 def recover(model_dir: pathlib.Path, config: str) -> tuple[NoMaD, list[str]]:
-    toml = tomllib.loads((model_dir / "model.toml").read_text())
+    toml = model_toml(model_dir)
     if toml.get("layout") != "split":
         raise RecoveryError(f"{model_dir / 'model.toml'}: layout {toml.get('layout')!r}, only `split` is read back")
     size = int(toml["image_size"][0])
@@ -137,7 +137,7 @@ def check(model: NoMaD, model_dir: pathlib.Path, tolerance: float) -> dict[str, 
     shipped graphs, per graph, on random inputs."""
     import onnxruntime as ort
 
-    toml = tomllib.loads((model_dir / "model.toml").read_text())
+    toml = model_toml(model_dir)
     h = w = int(toml["image_size"][0])
     cfg = model.cfg
     p1, d = cfg.context_size + 1, cfg.encoding_size

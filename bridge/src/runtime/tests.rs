@@ -1184,17 +1184,17 @@ impl CandidateSource for ReachesAfter {
     }
 }
 
-#[test]
-fn a_source_that_declares_its_destination_reached_stops_the_robot_until_start() {
+/// A running robot (no START needed) whose source declares its destination reached from
+/// semantic cycle `after` on.
+fn reaching_after(after: usize) -> Harness {
     let mut cfg = BridgeConfig::default();
     cfg.runtime.require_start = false;
-    let mut h = Harness::with_source(
-        cfg,
-        Box::new(ReachesAfter {
-            after: 6,
-            cycles: 0,
-        }),
-    );
+    Harness::with_source(cfg, Box::new(ReachesAfter { after, cycles: 0 }))
+}
+
+#[test]
+fn a_source_that_declares_its_destination_reached_stops_the_robot_until_start() {
+    let mut h = reaching_after(6);
     // 4 Hz semantic cycles: moving during the first 5.
     h.run_frames(1.0);
     assert!(Harness::moving(&h.commands()), "moving before the goal");
@@ -1220,15 +1220,7 @@ fn a_source_that_declares_its_destination_reached_stops_the_robot_until_start() 
 
 #[test]
 fn a_robot_at_its_goal_waits_for_the_next_goal_and_an_estop_outlasts_it() {
-    let mut cfg = BridgeConfig::default();
-    cfg.runtime.require_start = false;
-    let mut h = Harness::with_source(
-        cfg,
-        Box::new(ReachesAfter {
-            after: 6,
-            cycles: 0,
-        }),
-    );
+    let mut h = reaching_after(6);
     let ch = h.cfg.lcm.channels.goal.clone();
     let goal = |id| image_goal(id, &format!("goal {id}"));
     h.run_frames(2.0);
