@@ -142,6 +142,14 @@ impl<'w> Episode<'w> {
         (self.robot.pose().position() - self.world.goal.position()).norm()
     }
 
+    /// Robot centre in the goal's frame, metres: (ahead of the goal along its heading, to
+    /// its left). Tells an overshoot or a stop short on the way from a stop beside the goal.
+    pub fn goal_offset_m(&self) -> (f64, f64) {
+        let d = self.robot.pose().position() - self.world.goal.position();
+        let h = self.world.goal.heading();
+        (d.dot(&h), h.x * d.y - h.y * d.x)
+    }
+
     /// Ends a declared episode once the robot is at rest (or [`SETTLE_S`] after the
     /// declaration), at the goal or short of it; else ends it at the time limit. Returns how
     /// the episode ended, if it has.
@@ -322,6 +330,9 @@ mod tests {
         assert_eq!(e.time_s(), 2.75);
         assert!((e.path_length_m() - 1.0).abs() < 1e-12);
         assert!((e.goal_distance_m() - 0.45).abs() < 1e-12);
+        // 0.45 m before the goal along its heading, on its line.
+        let (ahead, left) = e.goal_offset_m();
+        assert!((ahead + 0.45).abs() < 1e-12 && left.abs() < 1e-12);
         assert_eq!(e.path().len(), 12);
         assert!((e.path()[10].x - 1.0).abs() < 1e-12 && e.path()[10].y == 0.0);
         // The rear wall stays the nearest thing: the tail at x = 0.65 is 1.65 m from it.
@@ -330,6 +341,21 @@ mod tests {
         // Ended: no more moving.
         assert_eq!(e.step(0.25), Some(End::Goal));
         assert_eq!(e.time_s(), 2.75);
+    }
+
+    #[test]
+    fn the_goal_offset_is_in_the_goals_own_frame() {
+        // A goal at (1.45, 0.3) facing back along -x. Declared within 0.6 m: at x = 1.0
+        // (after frame 10) it is sqrt(0.45^2 + 0.3^2) = 0.541 m away, at x = 0.9 0.626 m.
+        // From the goal, the robot at (1.0, 0) is 0.45 m ahead (its heading points at the
+        // robot) and 0.3 m to its left (the goal's left is -y).
+        let w = world("[goal]\nx = 1.45\ny = 0.3\nyaw = 3.141592653589793\n");
+        let mut e = Episode::new(&w, &cfg(0.5, 60.0));
+        let (end, _) = drive_declaring(&mut e, AHEAD, 0.6);
+        assert_eq!(end, End::StoppedShort);
+        let (ahead, left) = e.goal_offset_m();
+        assert!((ahead - 0.45).abs() < 1e-12, "{ahead}");
+        assert!((left - 0.3).abs() < 1e-12, "{left}");
     }
 
     #[test]

@@ -99,10 +99,16 @@ pub struct TrialResult {
     pub reached_s: Option<f64>,
     /// Robot centre to goal at the end, metres.
     pub final_goal_distance_m: f64,
+    /// Robot centre at the end in the goal's frame: (ahead, left), metres.
+    pub final_goal_offset_m: (f64, f64),
     /// Nodes of the trial's route (route mode).
     pub nodes: Option<usize>,
     /// The closest node after each semantic cycle (route mode).
     pub closest_trace: Vec<usize>,
+    /// Per semantic cycle of a source with a distance head: (robot centre to the goal,
+    /// metres; the head's distance for the goal image, or for the closest node of a route,
+    /// in the model's units).
+    pub distance_trace: Vec<(f64, f64)>,
     /// Ended by a collision.
     pub collided: bool,
     /// Ended by the time limit.
@@ -145,6 +151,7 @@ pub fn run_episode(
     let mut planner_errors = 0;
     let mut declared = false;
     let mut closest_trace = Vec::new();
+    let mut distance_trace = Vec::new();
     while episode.check_end().is_none() {
         let t = episode.time_s();
         let pose = episode.robot().pose();
@@ -160,6 +167,9 @@ pub fn run_episode(
             next_semantic += semantic_dt;
             if let Some(step) = source.route_step() {
                 closest_trace.push(step.closest);
+            }
+            if let Some(d) = source.goal_distance() {
+                distance_trace.push((episode.goal_distance_m(), d));
             }
         }
         // A source that declared its destination reached stops the robot, and it stays
@@ -198,8 +208,10 @@ pub fn run_episode(
         declared_s: episode.declared_s(),
         reached_s: episode.reached_s(),
         final_goal_distance_m: episode.goal_distance_m(),
+        final_goal_offset_m: episode.goal_offset_m(),
         nodes: None,
         closest_trace,
+        distance_trace,
         collided: episode.collided(),
         timed_out: episode.timed_out(),
         min_clearance_m: episode.min_clearance_m(),
@@ -305,8 +317,10 @@ impl MethodSummary {
                 "declared_s": t.declared_s,
                 "reached_s": t.reached_s,
                 "final_goal_distance_m": t.final_goal_distance_m,
+                "final_goal_offset_m": [t.final_goal_offset_m.0, t.final_goal_offset_m.1],
                 "nodes": t.nodes,
                 "closest_trace": t.closest_trace,
+                "distance_trace": t.distance_trace,
                 "simulated_s": t.simulated_s,
                 "collided": t.collided,
                 "timed_out": t.timed_out,

@@ -123,6 +123,12 @@ pub struct SimOutcome {
     pub min_clearance_m: f64,
     /// Distance walked, metres.
     pub path_length_m: f64,
+    /// Robot centre to goal at the end, metres.
+    pub final_goal_distance_m: f64,
+    /// The goal tolerance the episode was judged by, metres.
+    pub goal_tolerance_m: f64,
+    /// Robot centre at the end in the goal's frame: (ahead, left), metres.
+    pub final_goal_offset_m: (f64, f64),
     /// Velocity commands received.
     pub commands: u64,
     /// Commands that could not be decoded.
@@ -589,5 +595,8 @@ pub fn run(
     out.time_s = episode.time_s();
     out.min_clearance_m = episode.min_clearance_m();
     out.path_length_m = episode.path_length_m();
+    out.final_goal_distance_m = episode.goal_distance_m();
+    out.goal_tolerance_m = eval.goal_tolerance_m;
+    out.final_goal_offset_m = episode.goal_offset_m();
     Ok(out)
 }

@@ -420,16 +420,29 @@ fn report(outcome: &SimOutcome, summary: &RunSummary, json: bool) -> Result<()> 
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
+    let (ahead, left) = outcome.final_goal_offset_m;
     let result = if outcome.success {
-        "reached the goal"
+        "reached the goal".to_string()
     } else if outcome.collided {
-        "COLLISION"
+        "COLLISION".to_string()
+    } else if outcome.stopped_short {
+        format!(
+            "declared the goal reached but stopped {:.2} m from it ({ahead:+.2} m ahead, \
+             {left:+.2} m to its left)",
+            outcome.final_goal_distance_m
+        )
+    } else if outcome.timed_out && outcome.passed {
+        "timed out (passed through the goal without declaring it)".to_string()
     } else if outcome.timed_out {
-        "timed out"
+        "timed out".to_string()
     } else {
-        "interrupted"
+        "interrupted".to_string()
     };
     println!("result:          {result}");
+    println!(
+        "goal distance:   {:.2} m at the end (tolerance {:.2} m)",
+        outcome.final_goal_distance_m, outcome.goal_tolerance_m
+    );
     println!("time:            {:.2} s", outcome.time_s);
     println!("path length:     {:.2} m", outcome.path_length_m);
     println!("min clearance:   {:.3} m", outcome.min_clearance_m);

@@ -175,6 +175,16 @@ fn the_learned_model_follows_a_route_to_the_goal() {
         r.final_goal_distance_m
     );
     assert_eq!(r.nodes, Some(r.closest_trace.iter().max().unwrap() + 1));
+    // One head reading per cycle, beside the true distance, which starts at the start's.
+    assert_eq!(r.distance_trace.len(), r.closest_trace.len());
+    let world = Scenario::Multi.world(1005).unwrap();
+    let start_m = (world.start.position() - world.goal.position()).norm();
+    assert!((r.distance_trace[0].0 - start_m).abs() < 1e-9);
+    assert!(
+        r.distance_trace
+            .iter()
+            .all(|(m, u)| m.is_finite() && u.is_finite())
+    );
     // Rerun: recording and navigation are seeded.
     let again = run();
     assert_eq!(r.path_length_m, again.path_length_m);
