@@ -13,7 +13,12 @@
 //! cycle the goal comes in reach it keeps heading for it for the distance the head
 //! predicted (units times the model's metres per unit), then declares the goal reached; it
 //! declares it sooner if the robot stands still for `STALL_S` (the policy itself stops at
-//! its goal: the training drives end standing there).
+//! its goal: the training drives end standing there), or as soon as the head's reading
+//! rises more than `RISE_UNITS` above its lowest since the goal came in reach. A robot that
+//! comes to the goal from the side passes it: its reading falls while it closes in and
+//! rises from the cycle it has passed its nearest point, where covering the whole
+//! predicted distance took it on past the goal (in `multi` with one goal image it came to
+//! rest 0.42-0.75 m past the goal in 13 of 16 trials).
 //!
 //! The window is `[closest - radius, min(closest + radius + 1, destination)]`, both ends
 //! included, as upstream builds it; `radius` and `close_threshold` are in the model's distance
@@ -191,6 +196,9 @@ impl TopoNav {
 pub const STALL_M: f64 = 0.05;
 /// How long a robot with its goal in reach may stand still before it counts as arrived, s.
 pub const STALL_S: f64 = 2.0;
+/// A reading this much (model units) above the lowest since the goal came in reach means
+/// the robot has passed its nearest point to the goal.
+pub const RISE_UNITS: f64 = 0.25;
 
 /// The last stretch to a goal in reach, by odometry (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
@@ -204,6 +212,8 @@ pub struct Arrival {
 struct Armed {
     remaining_m: f64,
     travelled_m: f64,
+    lowest: f64,
+    risen: bool,
     last: crate::geometry::Pose2,
     still_since: (f64, crate::geometry::Pose2),
 }
@@ -242,6 +252,8 @@ impl Arrival {
                 self.armed = Some(Armed {
                     remaining_m: distance.max(0.0) * self.metres_per_unit,
                     travelled_m: 0.0,
+                    lowest: distance,
+                    risen: false,
                     last: pose,
                     still_since: (t_s, pose),
                 });
@@ -250,13 +262,18 @@ impl Arrival {
             Some(a) => {
                 a.travelled_m += (pose.position() - a.last.position()).norm();
                 a.last = pose;
+                if distance > a.lowest + RISE_UNITS {
+                    a.risen = true;
+                }
+                a.lowest = a.lowest.min(distance);
                 if (pose.position() - a.still_since.1.position()).norm() > STALL_M {
                     a.still_since = (t_s, pose);
                 }
             }
         }
         if let Some(a) = &self.armed {
-            self.arrived = a.travelled_m >= a.remaining_m || t_s - a.still_since.0 >= STALL_S;
+            self.arrived =
+                a.travelled_m >= a.remaining_m || a.risen || t_s - a.still_since.0 >= STALL_S;
         }
         self.arrived
     }
@@ -279,9 +296,10 @@ mod arrival_tests {
         assert!(!a.update(0.0, Pose2::new(0.0, 0.0, 0.0), false, 9.0));
         // In reach at 2.5 units: 0.5 m to go.
         assert!(!a.update(0.25, Pose2::new(0.1, 0.0, 0.0), true, 2.5));
-        // 0.1 m a cycle; later predictions do not move the mark.
-        assert!(!a.update(0.5, Pose2::new(0.2, 0.0, 0.0), true, 0.5));
-        assert!(!a.update(0.75, Pose2::new(0.3, 0.0, 0.0), false, 4.0));
+        // 0.1 m a cycle; later predictions do not move the mark, and readings that do not
+        // rise above the lowest by more than 0.25 units do not end it.
+        assert!(!a.update(0.5, Pose2::new(0.2, 0.0, 0.0), true, 2.2));
+        assert!(!a.update(0.75, Pose2::new(0.3, 0.0, 0.0), true, 2.4));
         assert!(!a.update(1.0, Pose2::new(0.4, 0.0, 0.0), true, 2.0));
         assert!(!a.update(1.25, Pose2::new(0.5, 0.0, 0.0), true, 2.0));
         assert!(
@@ -294,6 +312,25 @@ mod arrival_tests {
         );
         a.reset();
         assert!(!a.arrived());
+    }
+
+    #[test]
+    fn a_reading_that_rises_after_the_goal_came_in_reach_arrives_at_once() {
+        // Seed 2006 of `multi` with one goal image, rounded: the robot passes 0.48 m beside
+        // the goal; the reading falls 2.55 -> 2.34 -> 2.22 while it closes in and rises to
+        // 2.6 (0.38 above the lowest) once it has passed its nearest point. In reach at
+        // 2.55 asked for 0.51 m; 0.2 m are covered when the rise ends the approach.
+        let mut a = Arrival::new(0.2);
+        assert!(!a.update(0.0, Pose2::new(0.0, 0.0, 0.0), false, 3.01));
+        assert!(!a.update(0.25, Pose2::new(0.1, 0.0, 0.0), true, 2.55));
+        assert!(!a.update(0.5, Pose2::new(0.2, 0.0, 0.0), true, 2.34));
+        assert!(!a.update(0.75, Pose2::new(0.3, 0.0, 0.0), true, 2.22));
+        assert!(a.update(1.0, Pose2::new(0.4, 0.0, 0.0), true, 2.6));
+        // A rise of 0.25 units exactly is not one; out of reach, a rise counts all the same.
+        let mut a = Arrival::new(0.2);
+        assert!(!a.update(0.0, Pose2::new(0.0, 0.0, 0.0), true, 2.0));
+        assert!(!a.update(0.25, Pose2::new(0.1, 0.0, 0.0), true, 2.25));
+        assert!(a.update(0.5, Pose2::new(0.2, 0.0, 0.0), false, 30.0));
     }
 
     #[test]
