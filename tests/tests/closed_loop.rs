@@ -138,7 +138,8 @@ fn eval_cli_json_table_plots_and_errors() {
 /// `--goal route` in the library: the learned model follows a route recorded in the trial's
 /// world (with its obstacles), declares the goal of `multi` seed 1005 reached and stops
 /// within the tolerance. (Seed 1005 is one of the 6 in 1000-1009 where the shipped model
-/// does; on 1000 it declares the destination in reach and overshoots to 0.55 m.)
+/// did before the rising-reading arrival rule; with it, seed 1000 succeeds too, coming to
+/// rest 0.16 m from the goal where it used to overshoot to 0.55 m.)
 #[test]
 fn the_learned_model_follows_a_route_to_the_goal() {
     use semgeonav_core::semantic::topomap::TopoConfig;
