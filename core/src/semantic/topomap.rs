@@ -18,7 +18,7 @@
 //! comes to the goal from the side passes it: its reading falls while it closes in and
 //! rises from the cycle it has passed its nearest point, where covering the whole
 //! predicted distance took it on past the goal (in `multi` with one goal image it came to
-//! rest 0.42-0.75 m past the goal in 13 of 16 trials).
+//! rest 0.32-0.75 m past the goal in 13 of 16 trials).
 //!
 //! The window is `[closest - radius, min(closest + radius + 1, destination)]`, both ends
 //! included, as upstream builds it; `radius` and `close_threshold` are in the model's distance
@@ -319,7 +319,7 @@ mod arrival_tests {
         // Seed 2006 of `multi` with one goal image, rounded: the robot passes 0.48 m beside
         // the goal; the reading falls 2.55 -> 2.34 -> 2.22 while it closes in and rises to
         // 2.6 (0.38 above the lowest) once it has passed its nearest point. In reach at
-        // 2.55 asked for 0.51 m; 0.2 m are covered when the rise ends the approach.
+        // 2.55 asked for 0.51 m; 0.3 m are covered when the rise ends the approach.
         let mut a = Arrival::new(0.2);
         assert!(!a.update(0.0, Pose2::new(0.0, 0.0, 0.0), false, 3.01));
         assert!(!a.update(0.25, Pose2::new(0.1, 0.0, 0.0), true, 2.55));
