@@ -100,17 +100,24 @@ impl ObstacleSet {
 
     /// All points within `radius` of `q`, in no particular order.
     pub fn within(&self, q: &Vec2, radius: f64) -> Vec<Vec2> {
+        let mut out = Vec::new();
+        self.within_into(q, radius, &mut out);
+        out
+    }
+
+    /// [`Self::within`] into `out` (cleared first), which keeps its allocation for the
+    /// next query.
+    pub fn within_into(&self, q: &Vec2, radius: f64, out: &mut Vec<Vec2>) {
+        out.clear();
         let Some(tree) = self.tree.as_ref() else {
-            return Vec::new();
+            return;
         };
+        // Streamed: no result vector per query.
         tree.query(&[q.x, q.y])
             .within::<SquaredEuclidean<f64>>(radius * radius)
             .unsorted()
-            .execute()
-            .into_iter()
-            .filter_map(|r| self.points.get(r.item as usize))
-            .map(|p| Vec2::new(p[0], p[1]))
-            .collect()
+            .with_points()
+            .visit(|r| out.push(Vec2::new(r.point[0], r.point[1])));
     }
 }
 

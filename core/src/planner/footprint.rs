@@ -188,6 +188,7 @@ pub fn clearance_profile(
     let heads = headings(q);
     let mut out = Vec::with_capacity(m);
     let mut body = Vec::with_capacity(footprint.offsets.len());
+    let mut near = Vec::new();
     for i in 0..m {
         let radius = if cutoff.is_finite() {
             cutoff + footprint.radius
@@ -203,7 +204,7 @@ pub fn clearance_profile(
                 }
             }
         };
-        let near = obstacles.within(&q[i], radius);
+        obstacles.within_into(&q[i], radius, &mut near);
         if near.is_empty() {
             out.push(WaypointClearance {
                 delta: cutoff,
@@ -226,6 +227,15 @@ pub fn clearance_profile(
                 );
                 let mut best = (f64::INFINITY, Vec2::zeros(), Vec2::zeros(), Vec2::zeros());
                 for p in &near {
+                    // No body sample is nearer to p than the rectangle they lie on: a point
+                    // whose distance to it is not below the best so far cannot be nearer
+                    // (the bound is shrunk well past rounding, so the pair found is the same
+                    // as without it).
+                    if rectangle_distance_squared(*p - q[i], s, c, footprint) * BOUND_SHRINK
+                        >= best.0
+                    {
+                        continue;
+                    }
                     for (b, o) in &body {
                         let d2 = (b - p).norm_squared();
                         if d2 < best.0 {
@@ -263,6 +273,20 @@ pub fn clearance_profile(
         out.push(WaypointClearance { delta, grad });
     }
     out
+}
+
+/// Factor below 1 applied to [`rectangle_distance_squared`] before it prunes a point: far
+/// beyond the few ulps of rounding between it and the body samples' distances.
+const BOUND_SHRINK: f64 = 1.0 - 1e-9;
+
+/// Squared distance from a point at `d` from the centre to the solid footprint rectangle
+/// with heading (sin, cos) `(s, c)`: 0 inside, a lower bound of its distance to every body
+/// sample.
+fn rectangle_distance_squared(d: Vec2, s: f64, c: f64, footprint: &Footprint) -> f64 {
+    let lx = (c * d.x + s * d.y).abs() - footprint.half_length;
+    let ly = (-s * d.x + c * d.y).abs() - footprint.half_width;
+    let (ex, ey) = (lx.max(0.0), ly.max(0.0));
+    ex * ex + ey * ey
 }
 
 /// The deepest of `points` inside the footprint at `center` with heading (sin, cos)
@@ -347,6 +371,78 @@ mod tests {
                 .fold(f64::INFINITY, f64::min);
             assert!((got - want).abs() < 1e-12, "{q:?}: {got} vs {want}");
         }
+    }
+
+    /// The rectangle bound only skips points that cannot be nearer: on scattered
+    /// obstacles around bent trajectories, every waypoint's delta and gradient equal those
+    /// of the full search over every (body sample, point) pair, bit for bit.
+    #[test]
+    fn pruned_search_finds_the_same_pair_as_the_full_one() {
+        let f = Footprint::new(&FootprintConfig::default());
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for _ in 0..200 {
+            let pts: Vec<[f64; 2]> = (0..40).map(|_| [3.0 * rnd(), 3.0 * rnd() - 1.5]).collect();
+            let obs = ObstacleSet::new(pts.clone()).unwrap();
+            let bend = rnd() - 0.5;
+            let q: Vec<Vec2> = (1..=8)
+                .map(|j| {
+                    let a = bend * j as f64 / 8.0;
+                    Vec2::new(a.cos(), a.sin()) * (0.25 * j as f64)
+                })
+                .collect();
+            let heads = headings(&q);
+            for (cutoff, profile) in [
+                (
+                    f64::INFINITY,
+                    clearance_profile(&q, &f, &obs, f64::INFINITY),
+                ),
+                (0.25, clearance_profile(&q, &f, &obs, 0.25)),
+            ] {
+                for (i, got) in profile.iter().enumerate() {
+                    let (s, c) = heads[i].0.sin_cos();
+                    let inside = pts.iter().any(|p| {
+                        let d = Vec2::new(p[0], p[1]) - q[i];
+                        (c * d.x + s * d.y).abs() < f.half_length
+                            && (-s * d.x + c * d.y).abs() < f.half_width
+                    });
+                    let radius = match obs.nearest(&q[i]) {
+                        _ if cutoff.is_finite() => cutoff + f.radius,
+                        Some(n) => n.distance + 2.0 * f.radius,
+                        None => unreachable!(),
+                    };
+                    let near = obs.within(&q[i], radius);
+                    if inside || near.is_empty() {
+                        continue;
+                    }
+                    // The full search, in the same order, no bound.
+                    let mut best = (f64::INFINITY, Vec2::zeros(), Vec2::zeros());
+                    for p in &near {
+                        for o in f.offsets() {
+                            let b = q[i] + Vec2::new(c * o.x - s * o.y, s * o.x + c * o.y);
+                            let d2 = (b - p).norm_squared();
+                            if d2 < best.0 {
+                                best = (d2, b, *p);
+                            }
+                        }
+                    }
+                    assert_eq!(got.delta, best.0.sqrt(), "waypoint {i}");
+                    let normal = (best.1 - best.2) / best.0.sqrt();
+                    let (_, g) = got.grad[0].unwrap();
+                    if i + 1 < q.len() {
+                        assert_eq!(g, normal, "waypoint {i}");
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked} waypoints compared");
     }
 
     /// The signed extension of eq. 13 (beyond the paper), by hand.
