@@ -119,7 +119,7 @@ struct RecordRouteArgs {
 }
 
 fn main() -> ExitCode {
-    return_large_buffers();
+    tune_allocator();
     let cli = Cli::parse();
     semgeonav_bridge::logging::init("info");
     match dispatch(cli) {
@@ -178,20 +178,31 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-/// Makes glibc's allocator give large blocks (a multi-megabyte camera frame, its decoded
-/// pixels, liblcm's reassembly buffers) back to the system when they are freed, instead of
-/// raising its mmap threshold and keeping them in the heap: after a burst of large frames
-/// the bridge's resident memory returns to its level before (`cargo bench --bench
-/// estop_flood`).
+/// Sets glibc's allocator for a frame-rate loop: blocks up to [`HEAP_BLOCK_MAX`] (a depth
+/// or colour frame up to 1280 x 720, its decoded pixels, a ROS 2 sample) come from the heap
+/// and stay there for the next frame, so a frame costs no page faults and no munmap (whose
+/// TLB shootdown stalls every core); larger ones (a flood of 4096 x 4096 JPEGs) are mapped
+/// and given back to the system when freed, and free heap beyond [`HEAP_TRIM`] is given
+/// back, so after a burst the bridge's resident memory returns to its level before (`cargo
+/// bench --bench estop_flood`). Without the first, every frame's buffers are mapped and
+/// unmapped (glibc's mmap threshold starts at 128 KiB); without the second, glibc raises
+/// the threshold to the largest block ever freed and keeps a flood's memory.
 #[allow(unsafe_code)]
-fn return_large_buffers() {
+fn tune_allocator() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets allocator parameters; called first thing in `main`, before
     // any thread exists.
     unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 256 * 1024);
+        libc::mallopt(libc::M_MMAP_THRESHOLD, HEAP_BLOCK_MAX);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, HEAP_TRIM);
     }
 }
+
+/// Largest block the allocator takes from the heap (see [`tune_allocator`]): a 1280 x 720
+/// RGB frame is 2.6 MiB.
+const HEAP_BLOCK_MAX: libc::c_int = 4 << 20;
+/// Free heap the allocator keeps for the next frames (see [`tune_allocator`]).
+const HEAP_TRIM: libc::c_int = 32 << 20;
 
 /// Makes liblcm use `url`; called first thing in each command, before any thread starts.
 #[allow(unsafe_code)]
@@ -262,7 +273,12 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
             return Err(e.into());
         }
     };
-    let bus = LcmBus::start(Some(&cfg.lcm.url), runtime.subscriptions()).context("opening LCM")?;
+    let bus = LcmBus::start_with_priority(
+        Some(&cfg.lcm.url),
+        runtime.subscriptions(),
+        cfg.runtime.realtime_priority,
+    )
+    .context("opening LCM")?;
     let notifier = Notifier::from_env().map(|n| Arc::new(Mutex::new(n)));
     let hooks = Hooks {
         on_ready: notifier
