@@ -236,6 +236,9 @@ pub struct RuntimeConfig {
     pub require_start: bool,
     /// Explicit stop commands sent on exit.
     pub exit_stop_repeats: u32,
+    /// `SCHED_FIFO` priority of the frame path's threads (1-89; 0: normal priority), see
+    /// [`crate::realtime`].
+    pub realtime_priority: u8,
 }
 
 impl Default for RuntimeConfig {
@@ -245,6 +248,7 @@ impl Default for RuntimeConfig {
             telemetry_hz: 10.0,
             require_start: true,
             exit_stop_repeats: 5,
+            realtime_priority: 0,
         }
     }
 }
@@ -754,6 +758,16 @@ impl BridgeConfig {
                 ),
             ));
         }
+        if self.runtime.realtime_priority > crate::realtime::MAX_PRIORITY {
+            return Err(ConfigError::invalid(
+                "runtime.realtime_priority",
+                format!(
+                    "must be within 0 (normal priority) and {}, got {}",
+                    crate::realtime::MAX_PRIORITY,
+                    self.runtime.realtime_priority
+                ),
+            ));
+        }
         for (key, source) in [
             ("inputs.depth", self.inputs.depth),
             ("inputs.state", self.inputs.state),
@@ -984,6 +998,10 @@ mod tests {
             (
                 "[safety]\nplanner_error_latch = 1001\n",
                 "safety.planner_error_latch",
+            ),
+            (
+                "[runtime]\nrealtime_priority = 90\n",
+                "runtime.realtime_priority",
             ),
         ] {
             let err = BridgeConfig::from_toml_str(text).unwrap_err();

@@ -46,6 +46,7 @@ pub mod msgs;
 pub mod notify;
 pub mod plan;
 pub mod png_io;
+pub mod realtime;
 pub mod record;
 pub mod ros2;
 pub mod route;

@@ -229,6 +229,7 @@ impl Geometric {
         shutdown: &AtomicBool,
         hooks: &mut Hooks,
     ) -> Result<(), RuntimeError> {
+        crate::realtime::promote("geometric loop", self.cfg.runtime.realtime_priority);
         let result = self.run_loop(rx, shutdown, hooks);
         if let Err(e) = &result {
             tracing::error!("runtime error: {}", semgeonav_core::error::chain(e));

@@ -73,6 +73,7 @@ pub(super) fn open(
         LinkKind::Go2 => Box::new(Go2Link::start(
             &cfg.robot.go2,
             cfg.runtime.command_hz,
+            cfg.runtime.realtime_priority,
             Arc::clone(shared),
             tx.clone(),
             Arc::clone(clock),
@@ -308,6 +309,7 @@ impl Go2Link {
     fn start(
         cfg: &Go2LinkConfig,
         command_hz: f64,
+        realtime_priority: u8,
         shared: Arc<Shared>,
         tx: SyncSender<Event>,
         clock: Arc<dyn Clock>,
@@ -321,6 +323,7 @@ impl Go2Link {
         let thread = std::thread::Builder::new()
             .name("go2-link".into())
             .spawn(move || {
+                crate::realtime::promote("Go2 link", realtime_priority);
                 go2_loop(
                     domain,
                     &networks,

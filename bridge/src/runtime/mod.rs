@@ -289,9 +289,15 @@ impl Runtime {
         let estop = if cfg.estop.enabled {
             let (shared, tx) = (Arc::clone(&shared), tx.clone());
             let stop = Arc::new(AtomicBool::new(false));
-            let thread = estop::spawn(cfg.estop.clone(), Arc::clone(&stop), move |e| {
-                shared.serial_estop(e, &tx);
-            })
+            let priority = cfg.runtime.realtime_priority;
+            let thread = estop::spawn(
+                cfg.estop.clone(),
+                Arc::clone(&stop),
+                move |e| {
+                    shared.serial_estop(e, &tx);
+                },
+                priority,
+            )
             .map_err(RuntimeError::Thread)?;
             Some((thread, stop))
         } else {

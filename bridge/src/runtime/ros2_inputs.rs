@@ -73,11 +73,22 @@ pub(super) fn start(
     let node = Ros2Node::new(r.domain_id, &r.networks).map_err(create)?;
     let sensor_qos = node::qos(r.sensor_reliability, r.history_depth);
     let mut threads = Vec::new();
+    // The depth reader is on the frame path (see crate::realtime); colour and odometry are
+    // not.
+    let depth_priority = cfg.runtime.realtime_priority;
     let mut spawn = |name: &str, readers: Vec<RawReader>, handle: SampleHandler| {
         let (shared, clock) = (Arc::clone(shared), Arc::clone(clock));
+        let priority = if name == DEPTH_THREAD {
+            depth_priority
+        } else {
+            0
+        };
         std::thread::Builder::new()
             .name(name.to_owned())
-            .spawn(move || reader_loop(readers, handle, &shared, &*clock))
+            .spawn(move || {
+                crate::realtime::promote("ROS 2 depth reader", priority);
+                reader_loop(readers, handle, &shared, &*clock);
+            })
             .map(|t| threads.push(t))
             .map_err(RuntimeError::Thread)
     };
@@ -97,7 +108,7 @@ pub(super) fn start(
             .map_err(create)?;
         let mut d = DepthStream::new(cfg, Arc::clone(shared), tx.clone());
         spawn(
-            "ros2-depth",
+            DEPTH_THREAD,
             vec![depth, info],
             Box::new(move |i, s, at| d.sample(i, &s, at)),
         )?;
@@ -183,6 +194,9 @@ pub(super) fn start(
         _node: node,
     }))
 }
+
+/// The depth reader's thread name.
+const DEPTH_THREAD: &str = "ros2-depth";
 
 /// What a reader thread does with a sample: the index of the reader it came from, the
 /// sample, its arrival.

@@ -228,15 +228,18 @@ pub enum EstopEvent {
 }
 
 /// Starts the reader thread for `cfg.device`; `report` is called from it with every event.
-/// The thread ends when `stop` is set.
+/// The thread ends when `stop` is set. It runs at `realtime_priority` (see
+/// [`crate::realtime`]; 0: normal priority).
 pub fn spawn(
     cfg: EstopConfig,
     stop: Arc<AtomicBool>,
     mut report: impl FnMut(EstopEvent) + Send + 'static,
+    realtime_priority: u8,
 ) -> std::io::Result<JoinHandle<()>> {
     std::thread::Builder::new()
         .name("estop".into())
         .spawn(move || {
+            crate::realtime::promote("serial e-stop", realtime_priority);
             let start = Instant::now();
             let now = || start.elapsed().as_secs_f64();
             let mut monitor = EstopMonitor::new(cfg.heartbeat_timeout_s);
@@ -376,9 +379,14 @@ mod tests {
         };
         let stop = Arc::new(AtomicBool::new(false));
         let (tx, rx) = std::sync::mpsc::channel();
-        let reader = spawn(cfg, Arc::clone(&stop), move |e| {
-            let _ = tx.send((e, Instant::now()));
-        })
+        let reader = spawn(
+            cfg,
+            Arc::clone(&stop),
+            move |e| {
+                let _ = tx.send((e, Instant::now()));
+            },
+            0,
+        )
         .unwrap();
         // Heartbeats at 20 Hz: healthy.
         for _ in 0..10 {

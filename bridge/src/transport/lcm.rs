@@ -256,6 +256,17 @@ impl LcmBus {
         url: Option<&str>,
         subscriptions: Vec<Subscription>,
     ) -> Result<Self, TransportError> {
+        Self::start_with_priority(url, subscriptions, 0)
+    }
+
+    /// [`Self::start`] with the bus thread at `realtime_priority` (see
+    /// [`crate::realtime`]; 0: normal priority): `run`'s bus, which carries depth, state and
+    /// the operator's stops.
+    pub fn start_with_priority(
+        url: Option<&str>,
+        subscriptions: Vec<Subscription>,
+        realtime_priority: u8,
+    ) -> Result<Self, TransportError> {
         let actual = effective_url();
         if let Some(wanted) = url
             && actual.as_deref() != Some(wanted)
@@ -282,6 +293,7 @@ impl LcmBus {
             std::thread::Builder::new()
                 .name("lcm-bus".into())
                 .spawn(move || {
+                    crate::realtime::promote("LCM bus", realtime_priority);
                     if thread_url.starts_with("udpm://") {
                         let socket = match super::udpm::open(&thread_url, UDPM_POLL) {
                             Ok(s) => s,
