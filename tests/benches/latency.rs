@@ -1,6 +1,8 @@
 //! Depth frame received -> velocity command published, over LCM on loopback, with the
 //! semantic loop busy on the shipped model; then the same with the sensors over ROS 2
 //! (depth with its camera info, colour and odometry as ROS 2 topics, `[inputs]` = `ros2`).
+//! Both run the bridge as `bridge/config/robot.toml` does, with the frame path at real-time
+//! priority 40 (`runtime.realtime_priority`); a third run repeats ROS 2 at normal priority.
 //!
 //! The bench is the camera and the robot: it starts `semgeonav-bridge run` as its own process,
 //! publishes odometry and depth frames at 30 Hz, RGB at 10 Hz and the goal image at 1 Hz
@@ -52,13 +54,21 @@ fn main() -> Result<()> {
         measure = s;
     }
     let (warmup, measure) = (Duration::from_secs(warmup), Duration::from_secs(measure));
-    run(warmup, measure, false)?;
-    run(warmup, measure, true)
+    // As robot.toml runs it: the frame path at real-time priority 40 (SCHED_FIFO, which
+    // needs root or an RLIMIT_RTPRIO of 40; without, the bridge runs at normal priority and
+    // the bench says so). Then ROS 2 once more at normal priority, for comparison.
+    run(warmup, measure, false, ROBOT_PRIORITY)?;
+    run(warmup, measure, true, ROBOT_PRIORITY)?;
+    run(warmup, measure, true, 0)
 }
 
+/// `runtime.realtime_priority` in bridge/config/robot.toml.
+const ROBOT_PRIORITY: u8 = 40;
+
 /// One run; with `ros2`, the sensors go out as ROS 2 topics (the goal stays on LCM and the
-/// commands are read from LCM, matched by their `depth_utime` as before).
-fn run(warmup: Duration, measure: Duration, ros2: bool) -> Result<()> {
+/// commands are read from LCM, matched by their `depth_utime` as before); `priority` is the
+/// bridge's `runtime.realtime_priority`.
+fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<()> {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let model = manifest.join("../models/sim-nomad");
     if !model.join("model.toml").is_file() {
@@ -80,7 +90,7 @@ fn run(warmup: Duration, measure: Duration, ros2: bool) -> Result<()> {
     std::fs::write(
         &config,
         format!(
-            "[lcm]\nurl = \"{URL}\"\n[runtime]\nrequire_start = false\n\
+            "[lcm]\nurl = \"{URL}\"\n[runtime]\nrequire_start = false\nrealtime_priority = {priority}\n\
              [operator]\nkey_file = {key_file:?}\n[semantic]\nmodel_dir = {model:?}\n{ros2_text}"
         ),
     )?;
@@ -117,7 +127,8 @@ fn run(warmup: Duration, measure: Duration, ros2: bool) -> Result<()> {
     let received: Arc<Mutex<HashMap<i64, Instant>>> = Arc::default();
     let semantic: Arc<Mutex<Vec<f64>>> = Arc::default();
     let running: Arc<Mutex<(u64, u64)>> = Arc::default();
-    let inside: Arc<Mutex<(f64, f64)>> = Arc::default();
+    // Every telemetry message's (arrival, p50, p99 over the bridge's last 256 frames).
+    let inside: Arc<Mutex<Vec<(Instant, f64, f64)>>> = Arc::default();
     let subs = {
         let received = Arc::clone(&received);
         let semantic = Arc::clone(&semantic);
@@ -136,7 +147,7 @@ fn run(warmup: Duration, measure: Duration, ros2: bool) -> Result<()> {
                 if let Ok(t) = msgs::Telemetry::decode(b) {
                     let mut r = lock(&running);
                     r.1 += 1;
-                    *lock(&inside) = (t.latency_p50_ms, t.latency_p99_ms);
+                    lock(&inside).push((Instant::now(), t.latency_p50_ms, t.latency_p99_ms));
                     if t.state == msgs::Telemetry::STATE_RUNNING {
                         r.0 += 1;
                     }
@@ -163,6 +174,7 @@ fn run(warmup: Duration, measure: Duration, ros2: bool) -> Result<()> {
     let start = Instant::now();
     let mut published: Vec<(i64, Instant)> = Vec::new();
     let mut rss_start = None;
+    let mut realtime = Vec::new();
     let mut rss_series: Vec<(u64, u64)> = Vec::new();
     let (mut tick, mut seq) = (0u64, 0i64);
     while start.elapsed() < warmup + measure {
@@ -206,7 +218,10 @@ fn run(warmup: Duration, measure: Duration, ros2: bool) -> Result<()> {
         };
         if t >= warmup {
             published.push((utime, sent));
-            rss_start = rss_start.or_else(|| rss_kib(bridge.id()));
+            if rss_start.is_none() {
+                rss_start = rss_kib(bridge.id());
+                realtime = realtime_threads(bridge.id());
+            }
             if tick % 1800 == 0
                 && let Some(r) = rss_kib(bridge.id())
             {
@@ -255,6 +270,14 @@ fn run(warmup: Duration, measure: Duration, ros2: bool) -> Result<()> {
         published.len()
     );
     println!(
+        "  runtime.realtime_priority = {priority}: {}",
+        match (priority, realtime.is_empty()) {
+            (0, _) => "every thread at normal priority".to_owned(),
+            (_, true) => "not granted (no root, no RLIMIT_RTPRIO): normal priority".to_owned(),
+            (_, false) => format!("SCHED_FIFO threads {}", realtime.join(", ")),
+        }
+    );
+    println!(
         "  p50 {:.3} ms   p99 {:.3} ms   max {:.3} ms",
         pick(0.5),
         pick(0.99),
@@ -264,10 +287,28 @@ fn run(warmup: Duration, measure: Duration, ros2: bool) -> Result<()> {
         "  semantic loop busy: {} cycles seen, {sem_mean:.1} ms mean cycle; running in {run} of {tele} telemetry messages",
         sem.len()
     );
-    let (in50, in99) = *lock(&inside);
-    println!(
-        "  inside the bridge (packet received -> command sent, last 256 frames): p50 {in50:.3} ms   p99 {in99:.3} ms"
-    );
+    let inside = lock(&inside).clone();
+    let windows = windows(&inside, start + warmup, start + warmup + measure);
+    if windows.is_empty() {
+        let (_, in50, in99) = inside
+            .last()
+            .copied()
+            .unwrap_or((start, f64::NAN, f64::NAN));
+        println!(
+            "  inside the bridge (packet received -> command sent, last 256 frames): p50 {in50:.3} ms   p99 {in99:.3} ms"
+        );
+    } else {
+        let p99s: Vec<String> = windows.iter().map(|(_, p99)| format!("{p99:.3}")).collect();
+        let p50s: Vec<String> = windows.iter().map(|(p50, _)| format!("{p50:.3}")).collect();
+        let worst = windows.iter().map(|w| w.1).fold(0.0, f64::max);
+        println!(
+            "  inside the bridge (packet received -> command sent), {} windows of 256 frames \
+             after warm-up: p99 {} ms (worst {worst:.3}); p50 {} ms",
+            windows.len(),
+            p99s.join(" / "),
+            p50s.join(" / ")
+        );
+    }
     if let (Some(a), Some(b)) = (rss_start, rss_end) {
         println!(
             "  bridge resident memory: {:.1} MiB after warm-up, {:.1} MiB at the end",
@@ -344,6 +385,42 @@ fn stages(frames: &[semgeonav_core::geometry::DepthFrame]) -> Result<()> {
         q(&plan, 0.99)
     );
     Ok(())
+}
+
+/// The bridge's (p50, p99) over back-to-back windows of its last 256 frames (8.5 s at
+/// 30 Hz) within `[from, to]`: the first telemetry message after each window's end.
+fn windows(telemetry: &[(Instant, f64, f64)], from: Instant, to: Instant) -> Vec<(f64, f64)> {
+    let span = Duration::from_secs_f64(256.0 / 30.0);
+    let mut out = Vec::new();
+    let mut end = from + span;
+    while end <= to {
+        if let Some(&(_, p50, p99)) = telemetry.iter().find(|(at, _, _)| *at >= end) {
+            out.push((p50, p99));
+        }
+        end += span;
+    }
+    out
+}
+
+/// Names of process `pid`'s threads that run under SCHED_FIFO (policy 1, field 41 of
+/// `/proc/PID/task/TID/stat`).
+fn realtime_threads(pid: u32) -> Vec<String> {
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return Vec::new();
+    };
+    let mut names: Vec<String> = tasks
+        .flatten()
+        .filter_map(|t| {
+            let stat = std::fs::read_to_string(t.path().join("stat")).ok()?;
+            // The name is in parentheses and may hold spaces: fields count after the last ')'.
+            let (head, rest) = stat.rsplit_once(')')?;
+            let name = head.split_once('(')?.1.to_owned();
+            let policy: u32 = rest.split_whitespace().nth(38)?.parse().ok()?;
+            (policy == 1).then_some(name)
+        })
+        .collect();
+    names.sort();
+    names
 }
 
 /// Resident set size of process `pid`, KiB.
