@@ -182,7 +182,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
 /// or colour frame up to 1280 x 720, its decoded pixels, a ROS 2 sample) come from the heap
 /// and stay there for the next frame, so a frame costs no page faults and no munmap (whose
 /// TLB shootdown stalls every core); larger ones (a flood of 4096 x 4096 JPEGs) are mapped
-/// and given back to the system when freed, and free heap beyond [`HEAP_TRIM`] is given
+/// and given back to the system when freed, and free heap beyond [`HEAP_TRIM`] (a few frames) is given
 /// back, so after a burst the bridge's resident memory returns to its level before (`cargo
 /// bench --bench estop_flood`). Without the first, every frame's buffers are mapped and
 /// unmapped (glibc's mmap threshold starts at 128 KiB); without the second, glibc raises
@@ -202,7 +202,7 @@ fn tune_allocator() {
 /// RGB frame is 2.6 MiB.
 const HEAP_BLOCK_MAX: libc::c_int = 4 << 20;
 /// Free heap the allocator keeps for the next frames (see [`tune_allocator`]).
-const HEAP_TRIM: libc::c_int = 32 << 20;
+const HEAP_TRIM: libc::c_int = 8 << 20;
 
 /// Makes liblcm use `url`; called first thing in each command, before any thread starts.
 #[allow(unsafe_code)]
