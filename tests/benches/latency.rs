@@ -172,6 +172,7 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
     .context("starting the bridge")?;
 
     let start = Instant::now();
+    let probe = Probe::start(start + warmup, start + warmup + measure);
     let mut published: Vec<(i64, Instant)> = Vec::new();
     let mut rss_start = None;
     let mut realtime = Vec::new();
@@ -309,6 +310,7 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
             p50s.join(" / ")
         );
     }
+    println!("  {}", probe.finish());
     if let (Some(a), Some(b)) = (rss_start, rss_end) {
         println!(
             "  bridge resident memory: {:.1} MiB after warm-up, {:.1} MiB at the end",
@@ -385,6 +387,64 @@ fn stages(frames: &[semgeonav_core::geometry::DepthFrame]) -> Result<()> {
         q(&plan, 0.99)
     );
     Ok(())
+}
+
+/// The machine's own scheduling noise during a run, cyclictest-style: a thread above the
+/// bridge's frame path (SCHED_FIFO 41 where allowed) sleeps to 1 ms deadlines and records
+/// how late it wakes. Nothing in this system preempts it but interrupts and whatever runs
+/// the machine itself (a virtual machine's host), so a late wake-up here is a stall that no
+/// priority in the bridge can avoid.
+struct Probe {
+    thread: std::thread::JoinHandle<(bool, Vec<u32>)>,
+}
+
+impl Probe {
+    fn start(from: Instant, to: Instant) -> Self {
+        let thread = std::thread::spawn(move || {
+            let fifo = semgeonav_bridge::realtime::promote("latency probe", ROBOT_PRIORITY + 1);
+            if let Some(wait) = from.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            let mut late_us = Vec::new();
+            let mut due = from;
+            while due < to {
+                due += Duration::from_millis(1);
+                if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+                late_us.push(Instant::now().saturating_duration_since(due).as_micros() as u32);
+            }
+            (fifo, late_us)
+        });
+        Self { thread }
+    }
+
+    fn finish(self) -> String {
+        let Ok((fifo, mut late)) = self.thread.join() else {
+            return "scheduling probe: failed".into();
+        };
+        if late.is_empty() {
+            return "scheduling probe: no measurement".into();
+        }
+        late.sort_unstable();
+        let q = |f: f64| f64::from(late[((late.len() - 1) as f64 * f).round() as usize]) / 1e3;
+        let over = |ms: u32| late.iter().filter(|&&u| u > ms * 1000).count();
+        format!(
+            "scheduling probe ({}, 1 ms deadlines, {} wake-ups): late p50 {:.3} ms, p99 {:.3} ms, \
+             max {:.3} ms; {} over 2 ms, {} over 5 ms",
+            if fifo {
+                "SCHED_FIFO 41"
+            } else {
+                "normal priority"
+            },
+            late.len(),
+            q(0.5),
+            q(0.99),
+            q(1.0),
+            over(2),
+            over(5)
+        )
+    }
 }
 
 /// The bridge's (p50, p99) over back-to-back windows of its last 256 frames (8.5 s at
