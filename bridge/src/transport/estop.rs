@@ -389,18 +389,20 @@ mod tests {
         )
         .unwrap();
         // Heartbeats at 20 Hz: healthy.
+        let mut last_beat = Instant::now();
         for _ in 0..10 {
             master.write_all(&HEARTBEAT).unwrap();
+            last_beat = Instant::now();
             std::thread::sleep(Duration::from_millis(50));
         }
         assert!(collect(&rx).contains(&EstopEvent::Healthy(true)));
-        // Silence: tripped about 0.3 s after the last heartbeat.
-        let silent = Instant::now();
+        // Silence: tripped 0.3 s after the reader got the last heartbeat, which is after it
+        // was written (timed from the write: the sleep after it may overrun).
         let (event, at) = rx.recv_timeout(Duration::from_secs(2)).unwrap();
         assert_eq!(event, EstopEvent::Tripped(Trip::HeartbeatLost));
-        let after = at.duration_since(silent);
+        let after = at.duration_since(last_beat);
         assert!(
-            after >= Duration::from_millis(250) && after <= Duration::from_millis(400),
+            after >= Duration::from_millis(300) && after <= Duration::from_millis(450),
             "{after:?}"
         );
         // Back, then the button.
