@@ -37,6 +37,7 @@ pub mod clock;
 pub mod config;
 pub mod convert;
 pub mod dataset;
+pub mod eventlog;
 pub mod go2link;
 pub mod health;
 pub mod image_codec;

@@ -1,0 +1,686 @@
+//! Field logs in the LCM log file format (what `lcm-logger` writes, `lcm-logplayer` replays
+//! and Python's `lcm.EventLog` reads).
+//!
+//! A file is a sequence of events, each
+//!
+//! ```text
+//! sync word  0xEDA1DA01   u32, big-endian
+//! event number            i64, big-endian, from 0, consecutive within a file
+//! timestamp               i64, big-endian, microseconds since the Unix epoch
+//! channel length          i32, big-endian
+//! data length             i32, big-endian
+//! channel                 UTF-8, no terminator
+//! data                    the message as it went over the bus (an LCM-encoded message)
+//! ```
+//!
+//! [`EventLog`] writes on its own thread behind a bounded queue, so recording never delays
+//! the caller (the geometric loop, the bus thread): when the queue is full, or the disk is
+//! slow, full or read-only, the record is dropped and counted ([`LogStats`]) and the first
+//! failure is logged once. The file is flushed every `flush_interval` and rotated at
+//! `max_file_bytes` (`NAME.lcmlog`, `NAME.1.lcmlog`, `NAME.2.lcmlog`, ...; the oldest beyond
+//! `max_files` are removed). After a crash (`kill -9`) the file reads back cleanly up to the
+//! last flush: [`EventLogReader`] stops at a partial last event and reports its size.
+
+use std::fs::File;
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// The LCM log sync word.
+pub const SYNC: u32 = 0xEDA1_DA01;
+/// Bytes before the channel name: sync, event number, timestamp, two lengths.
+pub const HEADER_LEN: usize = 4 + 8 + 8 + 4 + 4;
+/// Longest channel name accepted (LCM's own limit is 63 bytes).
+pub const MAX_CHANNEL: usize = 255;
+
+/// Failures of the log files.
+#[derive(Debug, thiserror::Error)]
+pub enum EventLogError {
+    /// A file could not be opened, read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Bytes where an event should start are not one.
+    #[error("{path}: no event at byte {offset} ({what})")]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// Where.
+        offset: u64,
+        /// What is wrong there.
+        what: String,
+    },
+    /// An event that cannot be written as one.
+    #[error("event on channel {channel:?} not recordable: {what}")]
+    Unrecordable {
+        /// Its channel.
+        channel: String,
+        /// Why.
+        what: String,
+    },
+}
+
+/// One logged message.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Event {
+    /// Its number in its file (from 0).
+    pub number: i64,
+    /// When it was received or sent, microseconds since the Unix epoch.
+    pub utime: i64,
+    /// The LCM channel.
+    pub channel: String,
+    /// The encoded message.
+    pub data: Vec<u8>,
+}
+
+/// Appends `event` in the log format to `out`.
+pub fn encode(event: &Event, out: &mut Vec<u8>) -> Result<(), EventLogError> {
+    let unrecordable = |what: &str| EventLogError::Unrecordable {
+        channel: event.channel.clone(),
+        what: what.to_owned(),
+    };
+    if event.channel.is_empty() || event.channel.len() > MAX_CHANNEL {
+        return Err(unrecordable("channel name must be 1-255 bytes"));
+    }
+    let data_len = i32::try_from(event.data.len()).map_err(|_| unrecordable("over 2 GiB"))?;
+    out.reserve(HEADER_LEN + event.channel.len() + event.data.len());
+    out.extend_from_slice(&SYNC.to_be_bytes());
+    out.extend_from_slice(&event.number.to_be_bytes());
+    out.extend_from_slice(&event.utime.to_be_bytes());
+    // The channel length fits: at most MAX_CHANNEL.
+    out.extend_from_slice(&(event.channel.len() as i32).to_be_bytes());
+    out.extend_from_slice(&data_len.to_be_bytes());
+    out.extend_from_slice(event.channel.as_bytes());
+    out.extend_from_slice(&event.data);
+    Ok(())
+}
+
+/// Reads a log file event by event.
+pub struct EventLogReader {
+    path: PathBuf,
+    bytes: Vec<u8>,
+    offset: usize,
+    truncated: usize,
+}
+
+impl EventLogReader {
+    /// Reads `path` (the whole file: a field log of a run is read once, front to back).
+    pub fn open(path: &Path) -> Result<Self, EventLogError> {
+        let io = |source| EventLogError::Io {
+            path: path.to_owned(),
+            source,
+        };
+        let mut bytes = Vec::new();
+        File::open(path)
+            .and_then(|mut f| f.read_to_end(&mut bytes))
+            .map_err(io)?;
+        Ok(Self {
+            path: path.to_owned(),
+            bytes,
+            offset: 0,
+            truncated: 0,
+        })
+    }
+
+    /// Bytes of a partial last event that were not returned (a file cut by a crash), once
+    /// the reader has reached the end.
+    pub fn truncated_bytes(&self) -> usize {
+        self.truncated
+    }
+
+    fn corrupt(&self, what: impl Into<String>) -> EventLogError {
+        EventLogError::Corrupt {
+            path: self.path.clone(),
+            offset: self.offset as u64,
+            what: what.into(),
+        }
+    }
+
+    /// The next event, `None` at the end (or at a partial last event).
+    pub fn next_event(&mut self) -> Result<Option<Event>, EventLogError> {
+        let rest = &self.bytes[self.offset..];
+        if rest.is_empty() {
+            return Ok(None);
+        }
+        if rest.len() < HEADER_LEN {
+            return self.partial();
+        }
+        let word = |i: usize| [rest[i], rest[i + 1], rest[i + 2], rest[i + 3]];
+        let long = |i: usize| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&rest[i..i + 8]);
+            i64::from_be_bytes(b)
+        };
+        let sync = u32::from_be_bytes(word(0));
+        if sync != SYNC {
+            return Err(self.corrupt(format!("sync word {sync:#010x}")));
+        }
+        let number = long(4);
+        let utime = long(12);
+        let channel_len = i32::from_be_bytes(word(20));
+        let data_len = i32::from_be_bytes(word(24));
+        let (Ok(channel_len), Ok(data_len)) =
+            (usize::try_from(channel_len), usize::try_from(data_len))
+        else {
+            return Err(self.corrupt(format!("lengths {channel_len}, {data_len}")));
+        };
+        if channel_len == 0 || channel_len > MAX_CHANNEL {
+            return Err(self.corrupt(format!("channel length {channel_len}")));
+        }
+        let end = HEADER_LEN + channel_len + data_len;
+        if rest.len() < end {
+            return self.partial();
+        }
+        let channel = std::str::from_utf8(&rest[HEADER_LEN..HEADER_LEN + channel_len])
+            .map_err(|_| self.corrupt("channel name is not UTF-8"))?
+            .to_owned();
+        let data = rest[HEADER_LEN + channel_len..end].to_vec();
+        self.offset += end;
+        Ok(Some(Event {
+            number,
+            utime,
+            channel,
+            data,
+        }))
+    }
+
+    /// The file ends inside an event: what a crash between two flushes leaves.
+    fn partial(&mut self) -> Result<Option<Event>, EventLogError> {
+        self.truncated = self.bytes.len() - self.offset;
+        self.offset = self.bytes.len();
+        Ok(None)
+    }
+}
+
+impl Iterator for EventLogReader {
+    type Item = Result<Event, EventLogError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_event().transpose()
+    }
+}
+
+/// Where and how the log is written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogSettings {
+    /// The first file (`NAME.lcmlog`); rotated files are `NAME.1.lcmlog`, `NAME.2.lcmlog`, ...
+    pub path: PathBuf,
+    /// A file is closed and the next begun at this size.
+    pub max_file_bytes: u64,
+    /// Files kept; the oldest beyond are removed (0: all kept).
+    pub max_files: u32,
+    /// Records waiting for the writer before new ones are dropped.
+    pub queue: usize,
+    /// Written data reaches the file at least this often.
+    pub flush_interval: Duration,
+}
+
+/// What the log did, shared with the caller (telemetry).
+#[derive(Debug, Default)]
+pub struct LogStats {
+    /// Events written.
+    pub written: AtomicU64,
+    /// Events dropped: queue full, or the file not writable.
+    pub dropped: AtomicU64,
+    /// Bytes written, all files.
+    pub bytes: AtomicU64,
+    /// Files begun.
+    pub files: AtomicU64,
+}
+
+/// One record on its way to the writer.
+struct Record {
+    utime: i64,
+    channel: String,
+    data: Vec<u8>,
+}
+
+/// The log writer: [`EventLog::record`] never blocks.
+pub struct EventLog {
+    tx: Option<SyncSender<Record>>,
+    stats: Arc<LogStats>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl EventLog {
+    /// Starts the writer thread. The first file is created here, so a location that cannot
+    /// be written is an error now (the caller decides whether to go on without a log).
+    pub fn start(settings: LogSettings) -> Result<Self, EventLogError> {
+        let writer = Writer::open(settings.clone())?;
+        let stats = Arc::clone(&writer.stats);
+        let (tx, rx) = std::sync::mpsc::sync_channel(settings.queue.max(1));
+        let thread = std::thread::Builder::new()
+            .name("event-log".into())
+            .spawn(move || writer.run(&rx))
+            .map_err(|source| EventLogError::Io {
+                path: settings.path.clone(),
+                source,
+            })?;
+        Ok(Self {
+            tx: Some(tx),
+            stats,
+            thread: Some(thread),
+        })
+    }
+
+    /// Queues one message for the log; dropped and counted when the writer is behind.
+    pub fn record(&self, channel: &str, utime: i64, data: &[u8]) {
+        let Some(tx) = &self.tx else {
+            return;
+        };
+        let record = Record {
+            utime,
+            channel: channel.to_owned(),
+            data: data.to_vec(),
+        };
+        match tx.try_send(record) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
+                self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// The counters.
+    pub fn stats(&self) -> Arc<LogStats> {
+        Arc::clone(&self.stats)
+    }
+
+    /// Writes what is queued, flushes and closes the file.
+    pub fn close(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for EventLog {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+/// The writer thread's state.
+struct Writer {
+    settings: LogSettings,
+    stats: Arc<LogStats>,
+    file: Option<BufWriter<File>>,
+    /// Index of the current file (0: `NAME.lcmlog`).
+    index: u32,
+    /// Next event number and bytes in the current file.
+    number: i64,
+    size: u64,
+    failed: bool,
+    buf: Vec<u8>,
+}
+
+impl Writer {
+    fn open(settings: LogSettings) -> Result<Self, EventLogError> {
+        let mut w = Self {
+            settings,
+            stats: Arc::default(),
+            file: None,
+            index: 0,
+            number: 0,
+            size: 0,
+            failed: false,
+            buf: Vec::new(),
+        };
+        w.begin(0)?;
+        Ok(w)
+    }
+
+    /// The path of file `index`.
+    fn path_of(&self, index: u32) -> PathBuf {
+        rotated_path(&self.settings.path, index)
+    }
+
+    fn begin(&mut self, index: u32) -> Result<(), EventLogError> {
+        let path = self.path_of(index);
+        let file = File::create(&path).map_err(|source| EventLogError::Io { path, source })?;
+        self.file = Some(BufWriter::with_capacity(1 << 20, file));
+        self.index = index;
+        self.number = 0;
+        self.size = 0;
+        self.stats.files.fetch_add(1, Ordering::Relaxed);
+        let keep = self.settings.max_files;
+        if keep > 0 && index >= keep {
+            let _ = std::fs::remove_file(self.path_of(index - keep));
+        }
+        Ok(())
+    }
+
+    fn run(mut self, rx: &Receiver<Record>) {
+        let mut last_flush = Instant::now();
+        loop {
+            let wait = self
+                .settings
+                .flush_interval
+                .saturating_sub(last_flush.elapsed());
+            match rx.recv_timeout(wait) {
+                Ok(r) => self.write(&r),
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+            if last_flush.elapsed() >= self.settings.flush_interval {
+                self.flush();
+                last_flush = Instant::now();
+            }
+        }
+        self.flush();
+    }
+
+    fn write(&mut self, r: &Record) {
+        self.buf.clear();
+        let event = Event {
+            number: self.number,
+            utime: r.utime,
+            channel: r.channel.clone(),
+            data: Vec::new(),
+        };
+        if let Err(e) = encode(&event, &mut self.buf) {
+            self.fail(&e);
+            return;
+        }
+        // The header and channel are encoded; the data goes after them unchanged.
+        let n = (self.buf.len() + r.data.len()) as u64;
+        if self.size > 0 && self.size + n > self.settings.max_file_bytes {
+            self.flush();
+            if let Err(e) = self.begin(self.index + 1) {
+                self.file = None;
+                self.fail(&e);
+            }
+            // The header carries the event number of the new file.
+            self.buf[4..12].copy_from_slice(&self.number.to_be_bytes());
+        }
+        let Some(file) = self.file.as_mut() else {
+            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+            return;
+        };
+        // The data length was written as 0 by `encode`: the real one.
+        let len = (r.data.len() as i32).to_be_bytes();
+        self.buf[24..28].copy_from_slice(&len);
+        let result = file
+            .write_all(&self.buf)
+            .and_then(|()| file.write_all(&r.data));
+        match result {
+            Ok(()) => {
+                self.number += 1;
+                self.size += n;
+                self.stats.written.fetch_add(1, Ordering::Relaxed);
+                self.stats.bytes.fetch_add(n, Ordering::Relaxed);
+            }
+            Err(source) => {
+                self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+                let path = self.path_of(self.index);
+                self.fail(&EventLogError::Io { path, source });
+            }
+        }
+    }
+
+    fn flush(&mut self) {
+        if let Some(f) = self.file.as_mut()
+            && let Err(source) = f.flush()
+        {
+            let path = self.path_of(self.index);
+            self.fail(&EventLogError::Io { path, source });
+        }
+    }
+
+    /// The first failure is logged; later ones are only counted.
+    fn fail(&mut self, e: &EventLogError) {
+        if !self.failed {
+            self.failed = true;
+            tracing::error!(
+                "field log: {}; records are dropped and counted from now on",
+                semgeonav_core::error::chain(e)
+            );
+        }
+    }
+}
+
+/// `NAME.lcmlog` for index 0, `NAME.K.lcmlog` after (the extension kept last, so every file
+/// opens as a log).
+pub fn rotated_path(first: &Path, index: u32) -> PathBuf {
+    if index == 0 {
+        return first.to_owned();
+    }
+    let stem = first
+        .file_stem()
+        .map_or_else(|| "log".into(), |s| s.to_string_lossy().into_owned());
+    let name = match first.extension() {
+        Some(ext) => format!("{stem}.{index}.{}", ext.to_string_lossy()),
+        None => format!("{stem}.{index}"),
+    };
+    first.with_file_name(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fresh directory, removed at the end of the test.
+    struct Scratch(PathBuf);
+
+    impl Scratch {
+        fn new() -> Self {
+            static N: AtomicU64 = AtomicU64::new(0);
+            let dir = std::env::temp_dir().join(format!(
+                "semgeonav-eventlog-{}-{}",
+                std::process::id(),
+                N.fetch_add(1, Ordering::Relaxed)
+            ));
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).unwrap();
+            Self(dir)
+        }
+
+        fn path(&self) -> &Path {
+            &self.0
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    fn settings(dir: &Path, max_file_bytes: u64) -> LogSettings {
+        LogSettings {
+            path: dir.join("run.lcmlog"),
+            max_file_bytes,
+            max_files: 0,
+            queue: 1024,
+            flush_interval: Duration::from_millis(20),
+        }
+    }
+
+    fn read_all(path: &Path) -> (Vec<Event>, usize) {
+        let mut r = EventLogReader::open(path).unwrap();
+        let events: Vec<Event> = r.by_ref().map(Result::unwrap).collect();
+        (events, r.truncated_bytes())
+    }
+
+    /// The format by hand: event 1 at utime 0x0102030405060708 on "AB" with data [9, 10].
+    #[test]
+    fn one_event_has_the_lcm_log_layout() {
+        let mut out = Vec::new();
+        let e = Event {
+            number: 1,
+            utime: 0x0102_0304_0506_0708,
+            channel: "AB".into(),
+            data: vec![9, 10],
+        };
+        encode(&e, &mut out).unwrap();
+        assert_eq!(
+            out,
+            [
+                0xED, 0xA1, 0xDA, 0x01, // sync
+                0, 0, 0, 0, 0, 0, 0, 1, // event number
+                1, 2, 3, 4, 5, 6, 7, 8, // utime
+                0, 0, 0, 2, // channel length
+                0, 0, 0, 2, // data length
+                b'A', b'B', 9, 10,
+            ]
+        );
+        let dir = Scratch::new();
+        let path = dir.path().join("one.lcmlog");
+        std::fs::write(&path, &out).unwrap();
+        assert_eq!(read_all(&path), (vec![e], 0));
+    }
+
+    #[test]
+    fn written_events_read_back_in_order_and_rotate_at_the_size() {
+        let dir = Scratch::new();
+        // Each event: 28 header + 5 channel ("DEPTH") + 100 data = 133 bytes; 4 per file.
+        let log = EventLog::start(settings(dir.path(), 4 * 133)).unwrap();
+        for i in 0..10u8 {
+            log.record("DEPTH", 1000 + i64::from(i), &[i; 100]);
+        }
+        let stats = log.stats();
+        log.close();
+        assert_eq!(stats.written.load(Ordering::Relaxed), 10);
+        assert_eq!(stats.dropped.load(Ordering::Relaxed), 0);
+        assert_eq!(stats.files.load(Ordering::Relaxed), 3);
+        let mut all = Vec::new();
+        for (k, want) in [(0, 4), (1, 4), (2, 2)] {
+            let (events, cut) = read_all(&rotated_path(&dir.path().join("run.lcmlog"), k));
+            assert_eq!((events.len(), cut), (want, 0), "file {k}");
+            // Event numbers restart in every file, as lcm-logger's do.
+            let numbers: Vec<i64> = events.iter().map(|e| e.number).collect();
+            assert_eq!(numbers, (0..want as i64).collect::<Vec<_>>());
+            all.extend(events);
+        }
+        for (i, e) in all.iter().enumerate() {
+            assert_eq!((e.utime, e.channel.as_str()), (1000 + i as i64, "DEPTH"));
+            assert_eq!(e.data, vec![i as u8; 100]);
+        }
+    }
+
+    #[test]
+    fn only_the_newest_files_are_kept() {
+        let dir = Scratch::new();
+        let mut s = settings(dir.path(), 133);
+        s.max_files = 2;
+        let log = EventLog::start(s).unwrap();
+        for i in 0..5u8 {
+            log.record("DEPTH", i64::from(i), &[i; 100]);
+        }
+        log.close();
+        let first = dir.path().join("run.lcmlog");
+        let present: Vec<u32> = (0..5)
+            .filter(|&k| rotated_path(&first, k).exists())
+            .collect();
+        assert_eq!(present, vec![3, 4]);
+    }
+
+    /// A crash between flushes leaves a partial last event: the reader returns every whole
+    /// one and reports the rest.
+    #[test]
+    fn a_file_cut_inside_an_event_reads_up_to_it() {
+        let mut bytes = Vec::new();
+        for n in 0..3 {
+            let e = Event {
+                number: n,
+                utime: n,
+                channel: "STATE".into(),
+                data: vec![7; 50],
+            };
+            encode(&e, &mut bytes).unwrap();
+        }
+        let whole = bytes.len();
+        let dir = Scratch::new();
+        let path = dir.path().join("cut.lcmlog");
+        for cut in [whole - 1, whole - 60, whole - 83 + 10] {
+            std::fs::write(&path, &bytes[..cut]).unwrap();
+            let (events, rest) = read_all(&path);
+            assert_eq!(events.len(), 2, "cut at {cut}");
+            assert_eq!(rest, cut - 2 * 83, "cut at {cut}");
+        }
+    }
+
+    #[test]
+    fn bytes_that_are_not_an_event_are_an_error_naming_the_offset() {
+        let mut bytes = Vec::new();
+        let e = Event {
+            number: 0,
+            utime: 0,
+            channel: "A".into(),
+            data: vec![1, 2, 3],
+        };
+        encode(&e, &mut bytes).unwrap();
+        let first = bytes.len();
+        bytes.extend_from_slice(&[0u8; 40]);
+        let dir = Scratch::new();
+        let path = dir.path().join("bad.lcmlog");
+        std::fs::write(&path, &bytes).unwrap();
+        let mut r = EventLogReader::open(&path).unwrap();
+        assert!(r.next().unwrap().is_ok());
+        let err = r.next().unwrap().unwrap_err().to_string();
+        assert!(err.contains(&format!("byte {first}")), "{err}");
+    }
+
+    /// A full disk (`/dev/full`: every write fails with ENOSPC): `record` keeps returning at
+    /// once and every record is counted as dropped.
+    #[test]
+    fn a_full_disk_drops_and_counts() {
+        let log = EventLog::start(LogSettings {
+            path: PathBuf::from("/dev/full"),
+            max_file_bytes: u64::MAX,
+            max_files: 0,
+            queue: 4,
+            flush_interval: Duration::from_millis(1),
+        })
+        .unwrap();
+        // 8 MiB of records through a 1 MiB buffer: the writes reach the device and fail.
+        for i in 0..64 {
+            log.record("DEPTH", i, &[0; 128 * 1024]);
+        }
+        let stats = log.stats();
+        log.close();
+        let (written, dropped) = (
+            stats.written.load(Ordering::Relaxed),
+            stats.dropped.load(Ordering::Relaxed),
+        );
+        assert!(dropped > 0, "{written} written, {dropped} dropped");
+        assert!(
+            written + dropped == 64,
+            "{written} written, {dropped} dropped"
+        );
+    }
+
+    #[test]
+    fn a_location_that_cannot_be_written_is_an_error_at_start() {
+        let err = EventLog::start(settings(Path::new("/proc/no-such-dir"), 1 << 20))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("/proc/no-such-dir/run.lcmlog"), "{err}");
+    }
+
+    #[test]
+    fn rotated_names_keep_the_extension_last() {
+        let p = Path::new("/var/log/semgeonav/run.lcmlog");
+        assert_eq!(rotated_path(p, 0), p);
+        assert_eq!(
+            rotated_path(p, 12),
+            Path::new("/var/log/semgeonav/run.12.lcmlog")
+        );
+        assert_eq!(rotated_path(Path::new("x"), 1), Path::new("x.1"));
+    }
+}
