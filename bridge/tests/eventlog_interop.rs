@@ -15,15 +15,7 @@ use semgeonav_bridge::eventlog::{EventLog, EventLogReader, LogSettings, rotated_
 use semgeonav_bridge::msgs::{LcmMessage, RobotState, VelocityCommand};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("semgeonav-eventlog-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn hex(b: &[u8]) -> String {
-    b.iter().map(|x| format!("{x:02x}")).collect()
+    common::scratch(&format!("eventlog-{name}"))
 }
 
 /// `lcm.EventLog` over `path`: one line per event, "eventnum timestamp channel hex(data)".
@@ -92,7 +84,7 @@ fn lcm_event_log_reads_the_bridge_log_event_for_event() {
     }
     let want: Vec<String> = sent
         .iter()
-        .map(|(utime, channel, data)| format!("{utime} {channel} {}", hex(data)))
+        .map(|(utime, channel, data)| format!("{utime} {channel} {}", common::hex(data)))
         .collect();
     let got: Vec<String> = lines
         .iter()

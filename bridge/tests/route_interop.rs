@@ -12,10 +12,7 @@ use semgeonav_bridge::route::{Route, RouteMeta};
 use semgeonav_core::image::RgbImage;
 
 fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("semgeonav-route-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::scratch(&format!("route-{name}"))
 }
 
 /// The pixel both sides draw: node `n`, column `x`, row `y`, channel `c`.

@@ -31,6 +31,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::world::{Hit, Texture, World};
 
+/// The small depth camera of the runtime tests (80 x 60, the default camera's field of view):
+/// frames cheap enough to plan on by the hundred; the one camera of the bridge's runtime
+/// tests, its ROS 2 tests and their Python peer (`ros2_cyclone.py`), and the Go2 link tests.
+pub const SMALL_CAMERA: Intrinsics = Intrinsics {
+    width: 80,
+    height: 60,
+    fx: 48.0,
+    fy: 48.0,
+    cx: 40.0,
+    cy: 30.0,
+};
+
 /// Renderer settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -21,14 +21,7 @@ use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
 use semgeonav_hil::candidates::OracleSource;
 
 /// The small depth camera of the test frames (and of the runtime's configuration).
-const TEST_CAMERA: Intrinsics = Intrinsics {
-    width: 80,
-    height: 60,
-    fx: 48.0,
-    fy: 48.0,
-    cx: 40.0,
-    cy: 30.0,
-};
+const TEST_CAMERA: Intrinsics = semgeonav_hil::render::SMALL_CAMERA;
 
 /// The runtime on its own thread, fed through its bus handlers.
 struct Harness {

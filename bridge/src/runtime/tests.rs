@@ -49,14 +49,7 @@ const FRAME: Duration = Duration::from_micros(33_333);
 const KEY: OperatorKey = OperatorKey::from_bytes([0x5a; crate::auth::KEY_LEN]);
 
 /// The small depth camera of the test frames.
-const TEST_CAMERA: Intrinsics = Intrinsics {
-    width: 80,
-    height: 60,
-    fx: 48.0,
-    fy: 48.0,
-    cx: 40.0,
-    cy: 30.0,
-};
+const TEST_CAMERA: Intrinsics = semgeonav_hil::render::SMALL_CAMERA;
 
 /// The runtime's loops, stepped by hand on a manual clock.
 struct Harness {

@@ -231,6 +231,14 @@ pub fn poll<T>(until: Instant, mut f: impl FnMut() -> Option<T>) -> Option<T> {
     }
 }
 
+/// A fresh, empty `semgeonav-{what}-{pid}` directory under the system's temporary one.
+pub fn scratch(what: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("semgeonav-{what}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 /// Lower-case hexadecimal.
 pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
@@ -268,15 +276,7 @@ pub const KEY: semgeonav_bridge::auth::OperatorKey =
     semgeonav_bridge::auth::OperatorKey::from_bytes([0x5a; 32]);
 
 /// The small depth camera of the ROS 2 runtime tests and their peers (ros2_cyclone.py too).
-pub const SMALL_CAMERA: semgeonav_core::geometry::Intrinsics =
-    semgeonav_core::geometry::Intrinsics {
-        width: 80,
-        height: 60,
-        fx: 48.0,
-        fy: 48.0,
-        cx: 40.0,
-        cy: 30.0,
-    };
+pub use semgeonav_hil::render::SMALL_CAMERA;
 
 /// A bridge on `memq://` that needs no START, with [`SMALL_CAMERA`], every sensor stream
 /// from ROS 2 and Twist commands out, on DDS domain `domain` over loopback.
