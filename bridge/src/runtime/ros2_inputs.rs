@@ -73,20 +73,14 @@ pub(super) fn start(
     let node = Ros2Node::new(r.domain_id, &r.networks).map_err(create)?;
     let sensor_qos = node::qos(r.sensor_reliability, r.history_depth);
     let mut threads = Vec::new();
-    // The depth reader is on the frame path (see crate::realtime); colour and odometry are
-    // not.
-    let depth_priority = cfg.runtime.realtime_priority;
-    let mut spawn = |name: &str, readers: Vec<RawReader>, handle: SampleHandler| {
+    // `priority`: see crate::realtime (0: normal priority).
+    let mut spawn = |name: &str, priority: u8, readers: Vec<RawReader>, handle: SampleHandler| {
         let (shared, clock) = (Arc::clone(shared), Arc::clone(clock));
-        let priority = if name == DEPTH_THREAD {
-            depth_priority
-        } else {
-            0
-        };
+        let what = name.to_owned();
         std::thread::Builder::new()
             .name(name.to_owned())
             .spawn(move || {
-                crate::realtime::promote("ROS 2 depth reader", priority);
+                crate::realtime::promote(&what, priority);
                 reader_loop(readers, handle, &shared, &*clock);
             })
             .map(|t| threads.push(t))
@@ -107,8 +101,10 @@ pub(super) fn start(
             )
             .map_err(create)?;
         let mut d = DepthStream::new(cfg, Arc::clone(shared), tx.clone());
+        // The depth reader is on the frame path; colour and odometry are not.
         spawn(
-            DEPTH_THREAD,
+            "ros2-depth",
+            cfg.runtime.realtime_priority,
             vec![depth, info],
             Box::new(move |i, s, at| d.sample(i, &s, at)),
         )?;
@@ -131,6 +127,7 @@ pub(super) fn start(
         let tx2 = tx.clone();
         spawn(
             "ros2-rgb",
+            0,
             vec![colour],
             Box::new(move |_, s, at| {
                 seq += 1;
@@ -167,6 +164,7 @@ pub(super) fn start(
         let (shared2, tx2, mut logs) = (Arc::clone(shared), tx.clone(), logs());
         spawn(
             "ros2-odom",
+            0,
             vec![odom],
             Box::new(move |_, s, at| match odom_sample(&s, limit) {
                 Ok(pose) => {
@@ -194,9 +192,6 @@ pub(super) fn start(
         _node: node,
     }))
 }
-
-/// The depth reader's thread name.
-const DEPTH_THREAD: &str = "ros2-depth";
 
 /// What a reader thread does with a sample: the index of the reader it came from, the
 /// sample, its arrival.
