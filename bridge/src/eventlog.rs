@@ -84,23 +84,42 @@ pub struct Event {
 
 /// Appends `event` in the log format to `out`.
 pub fn encode(event: &Event, out: &mut Vec<u8>) -> Result<(), EventLogError> {
+    encode_header(
+        event.number,
+        event.utime,
+        &event.channel,
+        event.data.len(),
+        out,
+    )?;
+    out.extend_from_slice(&event.data);
+    Ok(())
+}
+
+/// Appends the header and channel of an event whose data is `data_len` bytes (the data
+/// follows them unchanged).
+fn encode_header(
+    number: i64,
+    utime: i64,
+    channel: &str,
+    data_len: usize,
+    out: &mut Vec<u8>,
+) -> Result<(), EventLogError> {
     let unrecordable = |what: &str| EventLogError::Unrecordable {
-        channel: event.channel.clone(),
+        channel: channel.to_owned(),
         what: what.to_owned(),
     };
-    if event.channel.is_empty() || event.channel.len() > MAX_CHANNEL {
+    if channel.is_empty() || channel.len() > MAX_CHANNEL {
         return Err(unrecordable("channel name must be 1-255 bytes"));
     }
-    let data_len = i32::try_from(event.data.len()).map_err(|_| unrecordable("over 2 GiB"))?;
-    out.reserve(HEADER_LEN + event.channel.len() + event.data.len());
+    let data_len = i32::try_from(data_len).map_err(|_| unrecordable("over 2 GiB"))?;
+    out.reserve(HEADER_LEN + channel.len());
     out.extend_from_slice(&SYNC.to_be_bytes());
-    out.extend_from_slice(&event.number.to_be_bytes());
-    out.extend_from_slice(&event.utime.to_be_bytes());
+    out.extend_from_slice(&number.to_be_bytes());
+    out.extend_from_slice(&utime.to_be_bytes());
     // The channel length fits: at most MAX_CHANNEL.
-    out.extend_from_slice(&(event.channel.len() as i32).to_be_bytes());
+    out.extend_from_slice(&(channel.len() as i32).to_be_bytes());
     out.extend_from_slice(&data_len.to_be_bytes());
-    out.extend_from_slice(event.channel.as_bytes());
-    out.extend_from_slice(&event.data);
+    out.extend_from_slice(channel.as_bytes());
     Ok(())
 }
 
@@ -384,52 +403,54 @@ impl Writer {
         self.flush();
     }
 
+    /// Writes one record; one that cannot be written is counted as dropped.
     fn write(&mut self, r: &Record) {
-        self.buf.clear();
-        let event = Event {
-            number: self.number,
-            utime: r.utime,
-            channel: r.channel.clone(),
-            data: Vec::new(),
-        };
-        if let Err(e) = encode(&event, &mut self.buf) {
+        if let Err(e) = self.try_write(r) {
+            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
             self.fail(&e);
-            return;
         }
-        // The header and channel are encoded; the data goes after them unchanged.
+    }
+
+    fn try_write(&mut self, r: &Record) -> Result<(), EventLogError> {
+        self.buf.clear();
+        encode_header(
+            self.number,
+            r.utime,
+            &r.channel,
+            r.data.len(),
+            &mut self.buf,
+        )?;
         let n = (self.buf.len() + r.data.len()) as u64;
         if self.size > 0 && self.size + n > self.settings.max_file_bytes {
             self.flush();
-            if let Err(e) = self.begin(self.index + 1) {
-                self.file = None;
-                self.fail(&e);
-            }
-            // The header carries the event number of the new file.
-            self.buf[4..12].copy_from_slice(&self.number.to_be_bytes());
+            self.file = None;
+            self.begin(self.index + 1)?;
+            // Numbered from 0 in the new file.
+            self.buf.clear();
+            encode_header(
+                self.number,
+                r.utime,
+                &r.channel,
+                r.data.len(),
+                &mut self.buf,
+            )?;
         }
+        let io = |path, source| EventLogError::Io { path, source };
         let Some(file) = self.file.as_mut() else {
-            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
-            return;
+            let why = std::io::Error::other("the file could not be begun");
+            return Err(io(self.path_of(self.index), why));
         };
-        // The data length was written as 0 by `encode`: the real one.
-        let len = (r.data.len() as i32).to_be_bytes();
-        self.buf[24..28].copy_from_slice(&len);
-        let result = file
+        if let Err(e) = file
             .write_all(&self.buf)
-            .and_then(|()| file.write_all(&r.data));
-        match result {
-            Ok(()) => {
-                self.number += 1;
-                self.size += n;
-                self.stats.written.fetch_add(1, Ordering::Relaxed);
-                self.stats.bytes.fetch_add(n, Ordering::Relaxed);
-            }
-            Err(source) => {
-                self.stats.dropped.fetch_add(1, Ordering::Relaxed);
-                let path = self.path_of(self.index);
-                self.fail(&EventLogError::Io { path, source });
-            }
+            .and_then(|()| file.write_all(&r.data))
+        {
+            return Err(io(self.path_of(self.index), e));
         }
+        self.number += 1;
+        self.size += n;
+        self.stats.written.fetch_add(1, Ordering::Relaxed);
+        self.stats.bytes.fetch_add(n, Ordering::Relaxed);
+        Ok(())
     }
 
     fn flush(&mut self) {
