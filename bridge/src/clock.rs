@@ -116,6 +116,127 @@ impl Clock for ManualClock {
     }
 }
 
+/// Nanoseconds from `epoch` to `at` (negative before it).
+pub fn ns_since(epoch: Instant, at: Instant) -> i64 {
+    match at.checked_duration_since(epoch) {
+        Some(d) => i64::try_from(d.as_nanos()).unwrap_or(i64::MAX),
+        None => -i64::try_from(epoch.duration_since(at).as_nanos()).unwrap_or(i64::MAX),
+    }
+}
+
+/// The instant `ns` nanoseconds after `epoch` (before it when negative, as far as the
+/// platform's instants reach).
+pub fn at_ns(epoch: Instant, ns: i64) -> Instant {
+    let d = Duration::from_nanos(ns.unsigned_abs());
+    if ns >= 0 {
+        epoch + d
+    } else {
+        epoch.checked_sub(d).unwrap_or(epoch)
+    }
+}
+
+/// A clock that keeps a tape of its readings (field logs, exact replay).
+///
+/// [`TapeClock::recording`] reads the clock it wraps and writes every reading down
+/// (monotonic readings as nanoseconds since `epoch`, wall-clock readings in µs), for
+/// [`TapeClock::take`] to hand over; [`TapeClock::playing`] gives back readings
+/// [`TapeClock::load`]ed into it, in order, so a loop replayed on it sees exactly the times it
+/// saw when it ran. A playing tape that runs out repeats its last reading (a replay with
+/// another configuration may read the clock more often), and its `sleep` does nothing.
+pub struct TapeClock {
+    inner: Option<Arc<dyn Clock>>,
+    epoch: Instant,
+    tape: Mutex<Tape>,
+}
+
+#[derive(Default)]
+struct Tape {
+    readings: std::collections::VecDeque<i64>,
+    utimes: std::collections::VecDeque<i64>,
+    last_ns: i64,
+    last_utime: i64,
+}
+
+impl TapeClock {
+    /// Reads `inner` and records; `epoch` is the zero of the monotonic readings.
+    pub fn recording(inner: Arc<dyn Clock>, epoch: Instant) -> Self {
+        Self {
+            inner: Some(inner),
+            epoch,
+            tape: Mutex::new(Tape::default()),
+        }
+    }
+
+    /// Plays back what is loaded; `epoch` is where reading 0 lies.
+    pub fn playing(epoch: Instant) -> Self {
+        Self {
+            inner: None,
+            epoch,
+            tape: Mutex::new(Tape::default()),
+        }
+    }
+
+    /// The zero of the monotonic readings.
+    pub fn epoch(&self) -> Instant {
+        self.epoch
+    }
+
+    /// The readings made since the last call (recording), or those not yet played back.
+    pub fn take(&self) -> (Vec<i64>, Vec<i64>) {
+        let mut t = lock(&self.tape);
+        (t.readings.drain(..).collect(), t.utimes.drain(..).collect())
+    }
+
+    /// Readings to play back next, after those still loaded.
+    pub fn load(&self, readings: &[i64], utimes: &[i64]) {
+        let mut t = lock(&self.tape);
+        t.readings.extend(readings);
+        t.utimes.extend(utimes);
+    }
+}
+
+impl Clock for TapeClock {
+    fn now(&self) -> Instant {
+        let mut t = lock(&self.tape);
+        match &self.inner {
+            Some(inner) => {
+                let now = inner.now();
+                t.readings.push_back(ns_since(self.epoch, now));
+                now
+            }
+            None => {
+                if let Some(ns) = t.readings.pop_front() {
+                    t.last_ns = ns;
+                }
+                at_ns(self.epoch, t.last_ns)
+            }
+        }
+    }
+
+    fn utime(&self) -> i64 {
+        let mut t = lock(&self.tape);
+        match &self.inner {
+            Some(inner) => {
+                let u = inner.utime();
+                t.utimes.push_back(u);
+                u
+            }
+            None => {
+                if let Some(u) = t.utimes.pop_front() {
+                    t.last_utime = u;
+                }
+                t.last_utime
+            }
+        }
+    }
+
+    fn sleep(&self, d: Duration) {
+        if let Some(inner) = &self.inner {
+            inner.sleep(d);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,5 +257,34 @@ mod tests {
     #[test]
     fn the_system_clock_reads_the_wall_clock() {
         assert!(SystemClock.utime() > 1_600_000_000_000_000);
+    }
+
+    #[test]
+    fn a_tape_plays_back_what_it_recorded() {
+        let manual = ManualClock::new(1_000_000);
+        let epoch = manual.now();
+        let rec = TapeClock::recording(Arc::new(manual.clone()), epoch);
+        manual.advance(Duration::from_micros(1500));
+        let a = rec.now();
+        let ua = rec.utime();
+        manual.advance(Duration::from_nanos(7));
+        let b = rec.now();
+        let (readings, utimes) = rec.take();
+        assert_eq!(readings, vec![1_500_000, 1_500_007]);
+        assert_eq!(utimes, vec![1_001_500]);
+        assert!(rec.take().0.is_empty());
+
+        let play_epoch = Instant::now();
+        let play = TapeClock::playing(play_epoch);
+        play.load(&readings, &utimes);
+        assert_eq!(play.now() - play_epoch, a - epoch);
+        assert_eq!(play.utime(), ua);
+        assert_eq!(play.now() - play_epoch, b - epoch);
+        // Run out: the last reading again; sleeping does not move it.
+        play.sleep(Duration::from_secs(1));
+        assert_eq!(play.now() - play_epoch, b - epoch);
+        assert_eq!(play.utime(), ua);
+        assert_eq!(ns_since(epoch, at_ns(epoch, 42)), 42);
+        assert_eq!(ns_since(b, a), -7);
     }
 }

@@ -76,6 +76,8 @@ pub struct BridgeConfig {
     pub inputs: InputsConfig,
     /// ROS 2 topics, for streams and links that use them.
     pub ros2: Ros2Config,
+    /// The field log.
+    pub log: LogConfig,
     /// Geometric module.
     pub planner: semgeonav_core::Config,
 }
@@ -251,6 +253,75 @@ impl Default for RuntimeConfig {
             realtime_priority: 0,
         }
     }
+}
+
+/// `[log]`: the field log (LCM log files: every input as received, every output, the
+/// geometric loop's steps; see [`crate::eventlog`] and `semgeonav-bridge replay`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LogConfig {
+    /// Keep a field log.
+    pub enabled: bool,
+    /// Folder of the logs: every run writes `bridge-YYYYMMDD-HHMMSS.lcmlog` (UTC) there.
+    pub dir: PathBuf,
+    /// One fixed file instead (what `--log FILE` sets); empty: a new file per run in `dir`.
+    pub file: PathBuf,
+    /// A file is closed and the next begun at this size, MiB (`NAME.1.lcmlog`, ...).
+    pub max_file_mb: u64,
+    /// Files of a run kept, the oldest removed beyond (0: all).
+    pub max_files: u32,
+    /// Bytes waiting for the disk before new records are dropped (and counted), MiB.
+    pub queue_mb: u64,
+    /// Written records reach the file at least this often, seconds (what survives a crash).
+    pub flush_s: f64,
+}
+
+impl Default for LogConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            dir: PathBuf::from("/var/log/semgeonav"),
+            file: PathBuf::new(),
+            max_file_mb: 1024,
+            max_files: 0,
+            queue_mb: 64,
+            flush_s: 0.5,
+        }
+    }
+}
+
+impl LogConfig {
+    /// The first file of a run that starts at `utime` (µs since the Unix epoch).
+    pub fn path_at(&self, utime: i64) -> PathBuf {
+        if !self.file.as_os_str().is_empty() {
+            return self.file.clone();
+        }
+        self.dir.join(format!(
+            "bridge-{}.lcmlog",
+            utc_stamp(utime.div_euclid(1_000_000))
+        ))
+    }
+}
+
+/// `YYYYMMDD-HHMMSS` in UTC for `secs` since the Unix epoch (proleptic Gregorian).
+pub fn utc_stamp(secs: i64) -> String {
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// `[safety]`: deadlines after which the robot is stopped.
@@ -627,6 +698,11 @@ impl BridgeConfig {
             let base = path.parent().unwrap_or(Path::new("."));
             cfg.semantic.route_root = base.join(&cfg.semantic.route_root);
         }
+        for p in [&mut cfg.log.dir, &mut cfg.log.file] {
+            if !p.as_os_str().is_empty() && p.is_relative() {
+                *p = path.parent().unwrap_or(Path::new(".")).join(&*p);
+            }
+        }
         if cfg.operator.key_file.is_relative() {
             let base = path.parent().unwrap_or(Path::new("."));
             cfg.operator.key_file = base.join(&cfg.operator.key_file);
@@ -756,6 +832,31 @@ impl BridgeConfig {
                     "must be within 1 and 100, got {}",
                     self.runtime.exit_stop_repeats
                 ),
+            ));
+        }
+        let log = &self.log;
+        if log.enabled && log.file.as_os_str().is_empty() && log.dir.as_os_str().is_empty() {
+            return Err(ConfigError::invalid(
+                "log.dir",
+                "must name a folder (or log.file a file)",
+            ));
+        }
+        if !(1..=1 << 20).contains(&log.max_file_mb) {
+            return Err(ConfigError::invalid(
+                "log.max_file_mb",
+                format!("must be within 1 and 1048576 MiB, got {}", log.max_file_mb),
+            ));
+        }
+        if !(1..=4096).contains(&log.queue_mb) {
+            return Err(ConfigError::invalid(
+                "log.queue_mb",
+                format!("must be within 1 and 4096 MiB, got {}", log.queue_mb),
+            ));
+        }
+        if !(log.flush_s > 0.0 && log.flush_s <= 60.0) {
+            return Err(ConfigError::invalid(
+                "log.flush_s",
+                format!("must be within (0, 60] s, got {}", log.flush_s),
             ));
         }
         if self.runtime.realtime_priority > crate::realtime::MAX_PRIORITY {
@@ -936,6 +1037,37 @@ mod tests {
         let text = include_str!("../config/default.toml");
         let cfg = BridgeConfig::from_toml_str(text).unwrap();
         assert_eq!(cfg, BridgeConfig::default());
+    }
+
+    #[test]
+    fn field_log_files_are_named_by_their_utc_start() {
+        // 2026-12-22 04:31:36 UTC.
+        assert_eq!(utc_stamp(1_797_913_896), "20261222-043136");
+        assert_eq!(utc_stamp(0), "19700101-000000");
+        // 2024-02-29, a leap day.
+        assert_eq!(utc_stamp(1_709_210_096), "20240229-123456");
+        let log = LogConfig {
+            dir: "/var/log/semgeonav".into(),
+            ..LogConfig::default()
+        };
+        assert_eq!(
+            log.path_at(1_797_913_896_123_456),
+            PathBuf::from("/var/log/semgeonav/bridge-20261222-043136.lcmlog")
+        );
+        let fixed = LogConfig {
+            file: "/tmp/run.lcmlog".into(),
+            ..log
+        };
+        assert_eq!(fixed.path_at(0), PathBuf::from("/tmp/run.lcmlog"));
+        for (text, key) in [
+            ("[log]\nflush_s = 0.0\n", "log.flush_s"),
+            ("[log]\nqueue_mb = 0\n", "log.queue_mb"),
+            ("[log]\nmax_file_mb = 0\n", "log.max_file_mb"),
+            ("[log]\nenabled = true\ndir = \"\"\n", "log.dir"),
+        ] {
+            let err = chain(&BridgeConfig::from_toml_str(text).unwrap_err());
+            assert!(err.contains(key), "{text}: {err}");
+        }
     }
 
     #[test]

@@ -24,9 +24,9 @@
 use std::fs::File;
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -239,6 +239,9 @@ pub struct LogSettings {
     pub max_files: u32,
     /// Records waiting for the writer before new ones are dropped.
     pub queue: usize,
+    /// Bytes waiting for the writer before new records are dropped (0: no limit but
+    /// `queue`).
+    pub queue_bytes: u64,
     /// Written data reaches the file at least this often.
     pub flush_interval: Duration,
 }
@@ -254,27 +257,43 @@ pub struct LogStats {
     pub bytes: AtomicU64,
     /// Files begun.
     pub files: AtomicU64,
+    /// Bytes waiting for the writer now.
+    pub queued_bytes: AtomicU64,
 }
 
 /// One record on its way to the writer.
-struct Record {
-    utime: i64,
-    channel: String,
-    data: Vec<u8>,
+enum Record {
+    /// A message.
+    Message {
+        utime: i64,
+        channel: String,
+        data: Vec<u8>,
+    },
+    /// Write what came before, flush and end.
+    Close,
 }
 
-/// The log writer: [`EventLog::record`] never blocks.
+/// How often a writer that could not begin its file tries again.
+const RETRY: Duration = Duration::from_secs(5);
+
+/// The log writer: [`EventLog::record`] never blocks. Shared by reference between the
+/// threads that record (`Sync`).
 pub struct EventLog {
-    tx: Option<SyncSender<Record>>,
+    tx: SyncSender<Record>,
+    queue_bytes: u64,
+    closed: AtomicBool,
     stats: Arc<LogStats>,
-    thread: Option<JoinHandle<()>>,
+    path: PathBuf,
+    thread: Mutex<Option<JoinHandle<()>>>,
 }
 
 impl EventLog {
-    /// Starts the writer thread. The first file is created here, so a location that cannot
-    /// be written is an error now (the caller decides whether to go on without a log).
+    /// Starts the writer thread and begins the first file. A location that cannot be
+    /// written is not an error: the failure is logged once and every record is dropped and
+    /// counted, and the writer tries to begin the file again every few seconds (a disk
+    /// remounted writable). Only a thread that cannot start is an error.
     pub fn start(settings: LogSettings) -> Result<Self, EventLogError> {
-        let writer = Writer::open(settings.clone())?;
+        let writer = Writer::open(settings.clone());
         let stats = Arc::clone(&writer.stats);
         let (tx, rx) = std::sync::mpsc::sync_channel(settings.queue.max(1));
         let thread = std::thread::Builder::new()
@@ -285,27 +304,43 @@ impl EventLog {
                 source,
             })?;
         Ok(Self {
-            tx: Some(tx),
+            tx,
+            queue_bytes: settings.queue_bytes,
+            closed: AtomicBool::new(false),
             stats,
-            thread: Some(thread),
+            path: settings.path,
+            thread: Mutex::new(Some(thread)),
         })
     }
 
+    /// The first file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
     /// Queues one message for the log; dropped and counted when the writer is behind.
+    /// Nothing is recorded (nor counted) once the log is closed.
     pub fn record(&self, channel: &str, utime: i64, data: &[u8]) {
-        let Some(tx) = &self.tx else {
+        if self.closed.load(Ordering::Relaxed) {
             return;
-        };
-        let record = Record {
+        }
+        let n = data.len() as u64;
+        let queued = self.stats.queued_bytes.fetch_add(n, Ordering::Relaxed) + n;
+        if self.queue_bytes > 0 && queued > self.queue_bytes {
+            // The disk is behind by more than the limit: this one is not even copied.
+            self.stats.queued_bytes.fetch_sub(n, Ordering::Relaxed);
+            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
+        let record = Record::Message {
             utime,
             channel: channel.to_owned(),
             data: data.to_vec(),
         };
-        match tx.try_send(record) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => {
-                self.stats.dropped.fetch_add(1, Ordering::Relaxed);
-            }
+        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = self.tx.try_send(record)
+        {
+            self.stats.queued_bytes.fetch_sub(n, Ordering::Relaxed);
+            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
         }
     }
 
@@ -314,14 +349,16 @@ impl EventLog {
         Arc::clone(&self.stats)
     }
 
-    /// Writes what is queued, flushes and closes the file.
-    pub fn close(mut self) {
-        self.shutdown();
-    }
-
-    fn shutdown(&mut self) {
-        self.tx = None;
-        if let Some(t) = self.thread.take() {
+    /// Writes what is queued, flushes and closes the file, and waits for the writer. Later
+    /// records are ignored. Safe to call more than once.
+    pub fn close(&self) {
+        if self.closed.swap(true, Ordering::SeqCst) {
+            return;
+        }
+        // Waits for room: everything queued before is written first.
+        let _ = self.tx.send(Record::Close);
+        let thread = crate::sync::lock(&self.thread).take();
+        if let Some(t) = thread {
             let _ = t.join();
         }
     }
@@ -329,7 +366,7 @@ impl EventLog {
 
 impl Drop for EventLog {
     fn drop(&mut self) {
-        self.shutdown();
+        self.close();
     }
 }
 
@@ -345,10 +382,12 @@ struct Writer {
     size: u64,
     failed: bool,
     buf: Vec<u8>,
+    /// When a file was last begun or tried.
+    last_try: Instant,
 }
 
 impl Writer {
-    fn open(settings: LogSettings) -> Result<Self, EventLogError> {
+    fn open(settings: LogSettings) -> Self {
         let mut w = Self {
             settings,
             stats: Arc::default(),
@@ -358,9 +397,12 @@ impl Writer {
             size: 0,
             failed: false,
             buf: Vec::new(),
+            last_try: Instant::now(),
         };
-        w.begin(0)?;
-        Ok(w)
+        if let Err(e) = w.begin(0) {
+            w.fail(&e);
+        }
+        w
     }
 
     /// The path of file `index`.
@@ -369,6 +411,7 @@ impl Writer {
     }
 
     fn begin(&mut self, index: u32) -> Result<(), EventLogError> {
+        self.last_try = Instant::now();
         let path = self.path_of(index);
         let file = File::create(&path).map_err(|source| EventLogError::Io { path, source })?;
         self.file = Some(BufWriter::with_capacity(1 << 20, file));
@@ -391,9 +434,18 @@ impl Writer {
                 .flush_interval
                 .saturating_sub(last_flush.elapsed());
             match rx.recv_timeout(wait) {
-                Ok(r) => self.write(&r),
+                Ok(Record::Message {
+                    utime,
+                    channel,
+                    data,
+                }) => {
+                    self.write(utime, &channel, &data);
+                    self.stats
+                        .queued_bytes
+                        .fetch_sub(data.len() as u64, Ordering::Relaxed);
+                }
+                Ok(Record::Close) | Err(RecvTimeoutError::Disconnected) => break,
                 Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => break,
             }
             if last_flush.elapsed() >= self.settings.flush_interval {
                 self.flush();
@@ -404,36 +456,34 @@ impl Writer {
     }
 
     /// Writes one record; one that cannot be written is counted as dropped.
-    fn write(&mut self, r: &Record) {
-        if let Err(e) = self.try_write(r) {
+    fn write(&mut self, utime: i64, channel: &str, data: &[u8]) {
+        if self.file.is_none() && self.last_try.elapsed() >= RETRY {
+            // The file could not be begun: try again now and then.
+            if self.begin(self.index).is_ok() {
+                tracing::warn!(
+                    "field log: writing to {} again",
+                    self.path_of(self.index).display()
+                );
+                self.failed = false;
+            }
+        }
+        if let Err(e) = self.try_write(utime, channel, data) {
             self.stats.dropped.fetch_add(1, Ordering::Relaxed);
             self.fail(&e);
         }
     }
 
-    fn try_write(&mut self, r: &Record) -> Result<(), EventLogError> {
+    fn try_write(&mut self, utime: i64, channel: &str, data: &[u8]) -> Result<(), EventLogError> {
         self.buf.clear();
-        encode_header(
-            self.number,
-            r.utime,
-            &r.channel,
-            r.data.len(),
-            &mut self.buf,
-        )?;
-        let n = (self.buf.len() + r.data.len()) as u64;
+        encode_header(self.number, utime, channel, data.len(), &mut self.buf)?;
+        let n = (self.buf.len() + data.len()) as u64;
         if self.size > 0 && self.size + n > self.settings.max_file_bytes {
             self.flush();
             self.file = None;
             self.begin(self.index + 1)?;
             // Numbered from 0 in the new file.
             self.buf.clear();
-            encode_header(
-                self.number,
-                r.utime,
-                &r.channel,
-                r.data.len(),
-                &mut self.buf,
-            )?;
+            encode_header(self.number, utime, channel, data.len(), &mut self.buf)?;
         }
         let io = |path, source| EventLogError::Io { path, source };
         let Some(file) = self.file.as_mut() else {
@@ -442,7 +492,7 @@ impl Writer {
         };
         if let Err(e) = file
             .write_all(&self.buf)
-            .and_then(|()| file.write_all(&r.data))
+            .and_then(|()| file.write_all(data))
         {
             return Err(io(self.path_of(self.index), e));
         }
@@ -527,6 +577,7 @@ mod tests {
             max_file_bytes,
             max_files: 0,
             queue: 1024,
+            queue_bytes: 0,
             flush_interval: Duration::from_millis(20),
         }
     }
@@ -665,6 +716,7 @@ mod tests {
             max_file_bytes: u64::MAX,
             max_files: 0,
             queue: 4,
+            queue_bytes: 0,
             flush_interval: Duration::from_millis(1),
         })
         .unwrap();
@@ -686,12 +738,21 @@ mod tests {
     }
 
     #[test]
-    fn a_location_that_cannot_be_written_is_an_error_at_start() {
-        let err = EventLog::start(settings(Path::new("/proc/no-such-dir"), 1 << 20))
-            .err()
-            .unwrap()
-            .to_string();
-        assert!(err.contains("/proc/no-such-dir/run.lcmlog"), "{err}");
+    fn a_location_that_cannot_be_written_drops_and_counts_every_record() {
+        let log = EventLog::start(settings(Path::new("/proc/no-such-dir"), 1 << 20)).unwrap();
+        assert_eq!(log.path(), Path::new("/proc/no-such-dir/run.lcmlog"));
+        for i in 0..5 {
+            log.record("CH", i, b"data");
+        }
+        let stats = log.stats();
+        log.close();
+        assert_eq!(stats.written.load(Ordering::Relaxed), 0);
+        assert_eq!(stats.dropped.load(Ordering::Relaxed), 5);
+        assert_eq!(stats.files.load(Ordering::Relaxed), 0);
+        // Closed: nothing more is recorded or counted, and closing again is harmless.
+        log.record("CH", 6, b"data");
+        log.close();
+        assert_eq!(stats.dropped.load(Ordering::Relaxed), 5);
     }
 
     #[test]

@@ -9,6 +9,8 @@
 //! semgeonav-bridge check-config FILE [--print] validate a configuration
 //! semgeonav-bridge keygen FILE                a new operator key (mode 0600)
 //! semgeonav-bridge plan ...                   the offline planner on a depth PNG
+//! semgeonav-bridge replay LOG [--config FILE] [--mode MODE] [--from S --to S] [--out LOG2] [--json]
+//!                                             a field log through the same loop again
 //! ```
 //!
 //! The simulator, the mocked Go2 and the main job are `semgeonav-hil`'s: this binary contains
@@ -52,7 +54,13 @@ enum Command {
         /// Configuration file.
         #[arg(long, value_name = "FILE")]
         config: PathBuf,
+        /// Keep a field log in FILE (whatever `[log]` says).
+        #[arg(long, value_name = "FILE")]
+        log: Option<PathBuf>,
     },
+    /// Replay a field log through the same geometric loop, on the recorded times, and
+    /// compare the commands with the recorded ones.
+    Replay(ReplayArgs),
     /// Record live RGB and odometry as a visualnav-transformer dataset.
     Record(RecordArgs),
     /// Record a route (numbered node images and route.toml) while the robot is driven.
@@ -72,6 +80,33 @@ enum Command {
         /// The key file, for example /etc/semgeonav/operator.key.
         file: PathBuf,
     },
+}
+
+#[derive(Debug, Args)]
+struct ReplayArgs {
+    /// The log's first file (`NAME.lcmlog`; `NAME.1.lcmlog`, ... follow).
+    log: PathBuf,
+    /// Replay with this configuration instead of the one the log recorded.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Replay in this planner mode.
+    #[arg(long, value_parser = semgeonav_bridge::cli::mode_parser())]
+    mode: Option<semgeonav_core::config::Mode>,
+    /// Compare from this many seconds after the log's start.
+    #[arg(long, value_name = "S")]
+    from: Option<f64>,
+    /// End this many seconds after the log's start.
+    #[arg(long, value_name = "S")]
+    to: Option<f64>,
+    /// Write the replayed run as a field log.
+    #[arg(long, value_name = "LOG2")]
+    out: Option<PathBuf>,
+    /// The report as JSON on stdout, every frame included.
+    #[arg(long)]
+    json: bool,
+    /// Exit with status 3 when any command differs (a regression check).
+    #[arg(long)]
+    expect_identical: bool,
 }
 
 #[derive(Debug, Args)]
@@ -133,8 +168,9 @@ fn main() -> ExitCode {
 
 fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        Command::Run { config } => {
-            let cfg = match BridgeConfig::load(&config) {
+        Command::Replay(args) => replay(&args),
+        Command::Run { config, log } => {
+            let mut cfg = match BridgeConfig::load(&config) {
                 Ok(cfg) => cfg,
                 Err(e) => {
                     // Tell the robot to stop, where the file still says it listens.
@@ -148,6 +184,10 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                     });
                 }
             };
+            if let Some(file) = log {
+                cfg.log.enabled = true;
+                cfg.log.file = file;
+            }
             run(cfg)
         }
         Command::Record(args) => record(args),
@@ -295,6 +335,16 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
     }
     bus.shutdown();
     let summary = result?;
+    if let Some(log) = &summary.log {
+        tracing::info!(
+            files = log.files,
+            written = log.written,
+            dropped = log.dropped,
+            bytes = log.bytes,
+            "field log: {}",
+            log.path.display()
+        );
+    }
     // Every packet that reached the bridge's socket, in exactly one of these (per stream:
     // depth, rgb, state, candidates, goal, operator), plus the kernel's drops.
     tracing::info!(
@@ -312,6 +362,79 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
         "bridge stopped"
     );
     Ok(ExitCode::SUCCESS)
+}
+
+fn replay(args: &ReplayArgs) -> Result<ExitCode> {
+    use semgeonav_bridge::runtime::{ReplayOptions, replay};
+    let config = match &args.config {
+        Some(p) => Some(BridgeConfig::load(p).with_context(|| p.display().to_string())?),
+        None => None,
+    };
+    let options = ReplayOptions {
+        config,
+        mode: args.mode,
+        from_s: args.from,
+        to_s: args.to,
+        out: args.out.clone(),
+    };
+    let r = replay(&args.log, &options).with_context(|| args.log.display().to_string())?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "log:             {} ({} file{})",
+            r.log.display(),
+            r.files,
+            if r.files == 1 { "" } else { "s" }
+        );
+        if r.truncated_bytes > 0 {
+            println!(
+                "                 its last {} bytes are a cut-off event (not flushed before the end)",
+                r.truncated_bytes
+            );
+        }
+        println!(
+            "replayed:        {:.2} s, {} steps in {:.2} s ({:.0}x real time)",
+            r.duration_s,
+            r.steps,
+            r.wall_s,
+            r.duration_s / r.wall_s.max(1e-9)
+        );
+        println!(
+            "configuration:   {} (mode {}; the run's mode {})",
+            r.config, r.mode, r.recorded_mode
+        );
+        println!(
+            "frames:          {} compared, {} differ ({} selected another candidate, {} other stop reasons)",
+            r.frames, r.frames_differing, r.selection_changed, r.reasons_changed
+        );
+        println!(
+            "|dv|:            max {:.4} m/s, p99 {:.4} m/s",
+            r.max_dv, r.p99_dv
+        );
+        println!(
+            "|dw|:            max {:.4} rad/s, p99 {:.4} rad/s",
+            r.max_dw, r.p99_dw
+        );
+        println!(
+            "commands:        {} recorded, {} replayed, {} differ",
+            r.commands_recorded, r.commands_replayed, r.commands_differing
+        );
+        if r.missing_depth > 0 {
+            println!(
+                "missing:         {} steps refer to a depth frame the log does not hold",
+                r.missing_depth
+            );
+        }
+        if let Some(out) = &args.out {
+            println!("written:         {}", out.display());
+        }
+    }
+    Ok(if args.expect_identical && !r.identical() {
+        ExitCode::from(3)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
 /// Tells the robot to stop when the bridge cannot start (best effort: the error that made it

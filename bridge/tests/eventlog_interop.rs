@@ -66,6 +66,7 @@ fn lcm_event_log_reads_the_bridge_log_event_for_event() {
         max_file_bytes: 3 * per_event,
         max_files: 0,
         queue: 64,
+        queue_bytes: 0,
         flush_interval: Duration::from_millis(10),
     })
     .unwrap();

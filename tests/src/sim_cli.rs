@@ -121,6 +121,9 @@ pub struct SimArgs {
     /// Start even where the LCM traffic could leave this computer.
     #[arg(long)]
     allow_network: bool,
+    /// Keep the bridge's field log in FILE (`semgeonav-bridge replay FILE` replays it).
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -214,6 +217,10 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
     // operator starts at once.
     cfg.lcm.url = args.lcm_url.clone().unwrap_or_else(|| "memq://".into());
     cfg.runtime.require_start = args.wait_operator;
+    if let Some(file) = &args.log {
+        cfg.log.enabled = true;
+        cfg.log.file = file.clone();
+    }
     if !args.allow_network {
         network::check_lcm_url("simulator", "--lcm-url", &cfg.lcm.url, &host_interfaces())?;
     }
@@ -477,6 +484,21 @@ fn report(outcome: &SimOutcome, summary: &RunSummary, json: bool) -> Result<()> 
         "semantic:        {} cycles, {:.1} ms mean",
         summary.semantic_cycles, summary.semantic_mean_ms
     );
+    if let Some(log) = &summary.log {
+        println!(
+            "field log:       {} ({} records, {} dropped, {:.1} MB in {} file{})",
+            log.path.display(),
+            log.written,
+            log.dropped,
+            log.bytes as f64 / 1e6,
+            log.files,
+            if log.files == 1 { "" } else { "s" }
+        );
+        println!(
+            "                 replay: semgeonav-bridge replay {}",
+            log.path.display()
+        );
+    }
     Ok(())
 }
 

@@ -16,7 +16,7 @@ use super::*;
 /// What `lcm-gen` 1.4 generates for `bridge/lcm/*.lcm`: the base hash (the constant in the
 /// C `__semgeonav_X_hash_recursive` and the Python `_get_hash_recursive`) and the packed
 /// fingerprint (the Python `_get_packed_fingerprint()`, big-endian).
-const LCM_GEN: [(&str, u64, u64); 9] = [
+const LCM_GEN: [(&str, u64, u64); 12] = [
     (
         "semgeonav.depth_image_t",
         0xdbc9_fd7a_3770_0fed,
@@ -62,10 +62,25 @@ const LCM_GEN: [(&str, u64, u64); 9] = [
         0x9775_6ed3_4aba_4749,
         0xdd65_8c94_1082_7f30,
     ),
+    (
+        "semgeonav.log_info_t",
+        0x6a06_8d67_5235_3099,
+        0xd40d_1ace_a46a_6132,
+    ),
+    (
+        "semgeonav.loop_event_t",
+        0x6377_b658_f44c_b771,
+        0xc6ef_6cb1_e899_6ee2,
+    ),
+    (
+        "semgeonav.loop_step_t",
+        0x601f_12c8_62fa_8e6d,
+        0x4e1c_fef4_9727_fa9e,
+    ),
 ];
 
 /// (schema, packed fingerprint through the trait) of every type.
-fn all_types() -> [(&'static Schema, u64); 9] {
+fn all_types() -> [(&'static Schema, u64); 12] {
     [
         (DepthImage::SCHEMA, DepthImage::fingerprint()),
         (RgbImage::SCHEMA, RgbImage::fingerprint()),
@@ -76,6 +91,9 @@ fn all_types() -> [(&'static Schema, u64); 9] {
         (Candidate::SCHEMA, Candidate::fingerprint()),
         (StreamStat::SCHEMA, StreamStat::fingerprint()),
         (Telemetry::SCHEMA, Telemetry::fingerprint()),
+        (LogInfo::SCHEMA, LogInfo::fingerprint()),
+        (LoopEvent::SCHEMA, LoopEvent::fingerprint()),
+        (LoopStep::SCHEMA, LoopStep::fingerprint()),
     ]
 }
 
@@ -459,6 +477,65 @@ fn constants_match_the_lcm_files() {
             "HEALTH_CRITICAL",
             Telemetry::HEALTH_CRITICAL.into(),
         ),
+        ("loop_event_t", "int8_t", "DEPTH", LoopEvent::DEPTH.into()),
+        ("loop_event_t", "int8_t", "STATE", LoopEvent::STATE.into()),
+        (
+            "loop_event_t",
+            "int8_t",
+            "OPERATOR",
+            LoopEvent::OPERATOR.into(),
+        ),
+        ("loop_event_t", "int8_t", "GOAL", LoopEvent::GOAL.into()),
+        (
+            "loop_event_t",
+            "int8_t",
+            "CANDIDATES",
+            LoopEvent::CANDIDATES.into(),
+        ),
+        (
+            "loop_event_t",
+            "int8_t",
+            "SEMANTIC_ERROR",
+            LoopEvent::SEMANTIC_ERROR.into(),
+        ),
+        (
+            "loop_event_t",
+            "int8_t",
+            "ESTOP_TRIPPED",
+            LoopEvent::ESTOP_TRIPPED.into(),
+        ),
+        (
+            "loop_event_t",
+            "int8_t",
+            "ESTOP_HEALTHY",
+            LoopEvent::ESTOP_HEALTHY.into(),
+        ),
+        ("loop_event_t", "int8_t", "NOTE", LoopEvent::NOTE.into()),
+        ("loop_event_t", "int8_t", "HEALTH", LoopEvent::HEALTH.into()),
+        ("loop_event_t", "int8_t", "START", LoopEvent::START.into()),
+        ("loop_event_t", "int8_t", "STOP", LoopEvent::STOP.into()),
+        ("loop_event_t", "int8_t", "ESTOP", LoopEvent::ESTOP.into()),
+        (
+            "loop_event_t",
+            "int8_t",
+            "TRIP_STOP_PRESSED",
+            LoopEvent::TRIP_STOP_PRESSED.into(),
+        ),
+        (
+            "loop_event_t",
+            "int8_t",
+            "TRIP_HEARTBEAT_LOST",
+            LoopEvent::TRIP_HEARTBEAT_LOST.into(),
+        ),
+        (
+            "loop_event_t",
+            "int8_t",
+            "TRIP_PORT_LOST",
+            LoopEvent::TRIP_PORT_LOST.into(),
+        ),
+        ("loop_step_t", "int8_t", "BEGIN", LoopStep::BEGIN.into()),
+        ("loop_step_t", "int8_t", "STEP", LoopStep::STEP.into()),
+        ("loop_step_t", "int8_t", "FINISH", LoopStep::FINISH.into()),
     ]
     .into_iter()
     .collect();
@@ -1153,4 +1230,75 @@ fn every_stop_reason_is_a_telemetry_bit_of_the_lcm_file_and_back() {
         reason::describe(reason::DEPTH_STALE | reason::ESTOP),
         "depth stale, e-stop"
     );
+}
+
+#[test]
+fn field_log_records_round_trip_bit_for_bit() {
+    let event = LoopEvent {
+        kind: LoopEvent::CANDIDATES,
+        at_ns: -1_250_000,
+        utime: 1_700_000_000_000_001,
+        number: 7,
+        code: LoopEvent::ESTOP,
+        text: "console@host".into(),
+        pose: [1.5, -0.25, std::f64::consts::PI],
+        candidate_len: vec![2, 1],
+        // Doubles, not floats: a replay plans on exactly these.
+        x: vec![0.1, 0.2, 1.0 / 3.0],
+        y: vec![-0.1, f64::MIN_POSITIVE, 2.5],
+        has_distance: true,
+        distance: 4.75,
+        reached: true,
+        route: "hall".into(),
+        route_nodes: 12,
+        route_destination: 11,
+        route_closest: 3,
+        route_subgoal: 4,
+        route_distance: 1.5,
+        route_in_reach: false,
+        window_first: 2,
+        window_distances: vec![3.0, 2.0],
+        cycle_ms: 79.5,
+        soc_pct: 55.0,
+        voltage_v: 28.8,
+        current_a: -3.5,
+        motor_max_c: 61.0,
+        motor_max_index: 11,
+        foot_force: [-1, 2, 300, -32768],
+    };
+    let step = LoopStep {
+        utime: 1_700_000_000_000_123,
+        number: 42,
+        kind: LoopStep::STEP,
+        readings_ns: vec![10, 11, 12],
+        utimes: vec![1_700_000_000_000_100],
+        estops: 1,
+        serial_trips: 2,
+        events: vec![event.clone(), LoopEvent::default()],
+        depth_utime: 1_700_000_000_000_001,
+        selected: 3,
+        v: 0.25,
+        w: -0.125,
+        stop_reasons: 0,
+    };
+    let bytes = step.encode().unwrap();
+    assert_eq!(&bytes[..8], &LoopStep::fingerprint().to_be_bytes());
+    assert_eq!(LoopStep::decode(&bytes).unwrap(), step);
+    assert_eq!(LoopEvent::decode(&event.encode().unwrap()).unwrap(), event);
+    // Arrays that share a length must agree.
+    let mut bad = event.clone();
+    bad.y.pop();
+    assert!(bad.encode().is_err());
+    let info = LogInfo {
+        utime: 5,
+        version: "0.1.0".into(),
+        config: "[planner]\nmode = \"full\"\n".into(),
+        source: "learned".into(),
+        needs_goal: true,
+    };
+    assert_eq!(LogInfo::decode(&info.encode().unwrap()).unwrap(), info);
+    // Every truncation is an error, never a panic.
+    for n in 0..bytes.len() {
+        assert!(LoopStep::decode(&bytes[..n]).is_err(), "{n}");
+    }
 }

@@ -23,12 +23,13 @@ use semgeonav_core::geometry::{DepthFrame, ObstacleSet, Pose2, RiskEstimate, ref
 use semgeonav_core::planner::{PlanOutput, Planner, Trajectory};
 
 use super::inputs::{Event, Input, Shared, Stream};
+use super::journal::{self, FrameOutcome, Journal};
 use super::link::{Commanded, RobotLink};
 use super::{CandidateSet, Hooks, RunSummary, RuntimeError, STOPS_KEPT};
 use crate::clock::Clock;
 use crate::config::BridgeConfig;
 use crate::logging::LogLimit;
-use crate::msgs::{self, LcmMessage};
+use crate::msgs::{self, LcmMessage, LoopEvent, LoopStep};
 use crate::safety::{OperatorInput, SafetyMonitor, reason};
 use crate::transport::estop::EstopEvent;
 use crate::transport::lcm::Publisher;
@@ -93,6 +94,12 @@ pub(super) struct Geometric {
     pub(super) health_monitor: crate::health::HealthMonitor,
     /// The last robot health, when it came, and its level.
     pub(super) health: Option<(crate::health::Health, Instant, crate::health::Level)>,
+    /// What the current step decided on its frame (`None`: it planned on none).
+    pub(super) frame: Option<FrameOutcome>,
+    /// The candidate selected on the current frame (-1: none).
+    frame_selected: i32,
+    /// The field log's side of the loop (`[log]`).
+    pub(super) journal: Option<Journal>,
 }
 
 impl Geometric {
@@ -150,6 +157,9 @@ impl Geometric {
             kernel_drops: (0, None),
             health_monitor: crate::health::HealthMonitor::new(cfg.robot.health.clone()),
             health: None,
+            frame: None,
+            frame_selected: -1,
+            journal: None,
         })
     }
 
@@ -192,6 +202,7 @@ impl Geometric {
 
     /// The first look at the inputs: the initial stop reasons, command and telemetry.
     pub(super) fn begin(&mut self, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        self.frame = None;
         let now = self.clock.now();
         self.update_reasons(now, hooks)
     }
@@ -203,6 +214,7 @@ impl Geometric {
         events: impl IntoIterator<Item = Event>,
         hooks: &mut Hooks,
     ) -> Result<(), RuntimeError> {
+        self.frame = None;
         self.handle_all(events, hooks)?;
         let now = self.clock.now();
         self.update_reasons(now, hooks)?;
@@ -234,7 +246,29 @@ impl Geometric {
         if let Err(e) = &result {
             tracing::error!("runtime error: {}", semgeonav_core::error::chain(e));
         }
-        result.and(self.finish(hooks))
+        self.journal_discard();
+        let finished = self.finish(hooks);
+        self.journal_record(LoopStep::FINISH, Vec::new());
+        result.and(finished)
+    }
+
+    /// Forgets the clock readings made outside a step (field log).
+    fn journal_discard(&self) {
+        if let Some(j) = &self.journal {
+            j.discard();
+        }
+    }
+
+    /// Logs the step just made (field log).
+    fn journal_record(&mut self, kind: i8, events: Vec<LoopEvent>) {
+        let counters = (
+            self.shared.estops.load(Ordering::SeqCst),
+            self.shared.serial_trips.load(Ordering::SeqCst),
+        );
+        let frame = self.frame;
+        if let Some(j) = self.journal.as_mut() {
+            j.record(kind, events, counters, frame);
+        }
     }
 
     fn run_loop(
@@ -243,7 +277,9 @@ impl Geometric {
         shutdown: &AtomicBool,
         hooks: &mut Hooks,
     ) -> Result<(), RuntimeError> {
+        self.journal_discard();
         self.begin(hooks)?;
+        self.journal_record(LoopStep::BEGIN, Vec::new());
         loop {
             if shutdown.load(Ordering::SeqCst) {
                 break;
@@ -259,7 +295,17 @@ impl Geometric {
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => break,
             }
+            self.journal_discard();
+            let logged: Vec<LoopEvent> = if self.journal.is_some() {
+                batch
+                    .iter()
+                    .map(|e| journal::loop_event(e, self.epoch))
+                    .collect()
+            } else {
+                Vec::new()
+            };
             self.step(batch, hooks)?;
+            self.journal_record(LoopStep::STEP, logged);
             if let Some(f) = hooks.on_tick.as_mut() {
                 f();
             }
@@ -269,6 +315,7 @@ impl Geometric {
 
     /// The exit: `runtime.exit_stop_repeats` explicit stops and a last telemetry message.
     pub(super) fn finish(&mut self, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+        self.frame = None;
         self.safety.shutdown();
         self.event("shutting down: stop sent".into());
         tracing::info!("shutting down: sending stop");
@@ -439,6 +486,7 @@ impl Geometric {
         received: Instant,
         hooks: &mut Hooks,
     ) -> Result<(), RuntimeError> {
+        self.frame_selected = -1;
         let health = semgeonav_core::geometry::health::assess(frame, &self.cfg.safety.depth);
         self.depth_health(health);
         let now = self.clock.now();
@@ -508,6 +556,7 @@ impl Geometric {
             Ok(out) => {
                 self.safety.planner_result(true);
                 self.summary.frames_planned += 1;
+                self.frame_selected = i32::try_from(out.selected).unwrap_or(-1);
                 let cmd = out.command;
                 self.last.output = Some(out);
                 cmd
@@ -630,6 +679,14 @@ impl Geometric {
             self.command = Command::STOP;
         }
         let cmd = if stop { Command::STOP } else { self.command };
+        if depth_utime != 0 {
+            self.frame = Some(FrameOutcome {
+                depth_utime,
+                selected: self.frame_selected,
+                command: cmd,
+                reasons: self.reasons,
+            });
+        }
         self.command_seq += 1;
         publish_velocity(
             &self.cfg,

@@ -266,7 +266,6 @@ pub(super) struct RgbSlot {
 
 /// State shared between the bus handlers, the semantic loop, the robot link and the
 /// geometric loop.
-#[derive(Debug)]
 pub(super) struct Shared {
     pub(super) streams: [StreamCounters; 6],
     /// Commands handed to the robot: LCM velocity commands, or Go2 requests written
@@ -292,6 +291,9 @@ pub(super) struct Shared {
     pub(super) record_request: Mutex<Option<Option<(String, f64)>>>,
     /// The route being recorded and its nodes so far, for telemetry.
     pub(super) recording: Mutex<Option<(String, usize)>>,
+    /// The field log, for inputs that do not come over LCM (whose handlers log the packets
+    /// themselves): a depth frame from ROS 2 is logged as the `depth_image_t` it stands for.
+    pub(super) log: Option<super::journal::InputLog>,
 }
 
 impl Shared {
@@ -310,6 +312,7 @@ impl Shared {
             stop: AtomicBool::new(false),
             record_request: Mutex::new(None),
             recording: Mutex::new(None),
+            log: None,
         }
     }
 

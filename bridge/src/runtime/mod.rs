@@ -26,7 +26,9 @@
 mod geometric;
 mod go2_video;
 mod inputs;
+mod journal;
 mod link;
+mod replay;
 mod ros2_inputs;
 mod semantic;
 mod telemetry;
@@ -47,13 +49,16 @@ use serde::Serialize;
 use thiserror::Error;
 
 pub use inputs::{LINK_STREAM, Stream};
+pub use journal::{EventError, INFO_CHANNEL, LOG_STREAM, LOOP_CHANNEL};
 pub use link::{Commanded, Go2Link, LcmCommandLink, RcCommandLink, RobotLink, Ros2TwistLink};
+pub use replay::{FrameDiff, ReplayError, ReplayOptions, ReplayReport, replay};
 pub use semantic::RGB_MAX_AGE_S;
 
 use crate::auth::{OperatorKey, Verifier};
-use crate::clock::{Clock, SystemClock};
+use crate::clock::{Clock, SystemClock, TapeClock};
 use crate::config::BridgeConfig;
-use crate::msgs;
+use crate::eventlog::{EventLog, LogSettings};
+use crate::msgs::{self, LcmMessage};
 use crate::transport::estop;
 use crate::transport::lcm::{Publisher, Subscription, TransportError};
 use geometric::Geometric;
@@ -64,6 +69,8 @@ use semantic::SemanticLoop;
 pub const QUEUE: usize = 64;
 /// Stops listed in the run summary (all are counted).
 pub const STOPS_KEPT: usize = 32;
+/// Records the field log's queue holds at most (its size in bytes is `log.queue_mb`).
+const LOG_QUEUE: usize = 8192;
 
 /// Runtime failures. When [`Runtime::run`] returns one, it has already tried to send the
 /// exit stops.
@@ -153,6 +160,36 @@ pub struct RunSummary {
     pub semantic_cycles: u64,
     /// Mean semantic cycle, milliseconds.
     pub semantic_mean_ms: f64,
+    /// The field log, when one was kept.
+    pub log: Option<LogSummary>,
+}
+
+/// What the field log wrote.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct LogSummary {
+    /// The first file (rotated files are `NAME.1.lcmlog`, ...).
+    pub path: std::path::PathBuf,
+    /// Files begun.
+    pub files: u64,
+    /// Records written.
+    pub written: u64,
+    /// Records dropped (a full queue, a disk that is full or not writable).
+    pub dropped: u64,
+    /// Bytes written.
+    pub bytes: u64,
+}
+
+impl LogSummary {
+    fn of(log: &EventLog) -> Self {
+        let s = log.stats();
+        Self {
+            path: log.path().to_owned(),
+            files: s.files.load(Ordering::Relaxed),
+            written: s.written.load(Ordering::Relaxed),
+            dropped: s.dropped.load(Ordering::Relaxed),
+            bytes: s.bytes.load(Ordering::Relaxed),
+        }
+    }
 }
 
 /// A telemetry observer.
@@ -178,6 +215,7 @@ pub struct Runtime {
     rx: Receiver<Event>,
     clock: Arc<dyn Clock>,
     epoch: Instant,
+    log: Option<Arc<EventLog>>,
 }
 
 /// The loops of a runtime, built but not running: what [`Runtime::run`] starts threads for,
@@ -213,23 +251,75 @@ impl Runtime {
         Planner::new(cfg.planner.clone())?;
         let (tx, rx) = mpsc::sync_channel(QUEUE);
         let epoch = clock.now();
+        let started = clock.utime();
         // Nothing signed before this runtime started is obeyed (a recording replayed after a
         // restart).
-        let verifier = Verifier::new(key, cfg.operator.max_skew_s).not_before(clock.utime());
+        let verifier = Verifier::new(key, cfg.operator.max_skew_s).not_before(started);
+        let log = if cfg.log.enabled {
+            let l = &cfg.log;
+            let log = EventLog::start(LogSettings {
+                path: l.path_at(started),
+                max_file_bytes: l.max_file_mb.saturating_mul(1 << 20),
+                max_files: l.max_files,
+                queue: LOG_QUEUE,
+                queue_bytes: l.queue_mb.saturating_mul(1 << 20),
+                flush_interval: std::time::Duration::from_secs_f64(l.flush_s),
+            })
+            .map_err(|e| RuntimeError::Thread(std::io::Error::other(e.to_string())))?;
+            let info = journal::info(started, &cfg, source.name(), source.needs_goal_image());
+            match info.encode() {
+                Ok(bytes) => log.record(INFO_CHANNEL, started, &bytes),
+                Err(source) => {
+                    return Err(RuntimeError::Encode {
+                        what: "field log header",
+                        source,
+                    });
+                }
+            }
+            tracing::info!("field log: {}", log.path().display());
+            Some(Arc::new(log))
+        } else {
+            None
+        };
+        let mut shared = Shared::new(verifier);
+        shared.log = log.as_ref().map(|log| journal::InputLog {
+            log: Arc::clone(log),
+            depth_channel: cfg.lcm.channels.depth.clone(),
+        });
         Ok(Self {
             cfg,
             source,
-            shared: Arc::new(Shared::new(verifier)),
+            shared: Arc::new(shared),
             tx,
             rx,
             clock,
             epoch,
+            log,
         })
+    }
+
+    /// The field log's first file, when `[log]` keeps one.
+    pub fn log_path(&self) -> Option<&std::path::Path> {
+        self.log.as_deref().map(EventLog::path)
     }
 
     /// The handlers for the bus: one per input channel.
     pub fn subscriptions(&self) -> Vec<Subscription> {
-        inputs::subscriptions(&self.cfg, &self.shared, &self.tx, &self.clock)
+        let subs = inputs::subscriptions(&self.cfg, &self.shared, &self.tx, &self.clock);
+        let Some(log) = &self.log else {
+            return subs;
+        };
+        // Every packet as received, before anything looks at it.
+        subs.into_iter()
+            .map(|mut s| {
+                let (log, clock) = (Arc::clone(log), Arc::clone(&self.clock));
+                let channel = s.channel.clone();
+                Subscription::new(s.channel, move |bytes: &[u8], at: Instant| {
+                    log.record(&channel, clock.utime(), bytes);
+                    (s.handler)(bytes, at);
+                })
+            })
+            .collect()
     }
 
     /// Builds the loops and the robot link (which may start the Go2 link's thread).
@@ -285,7 +375,18 @@ impl Runtime {
             rx,
             clock,
             epoch,
+            log,
         } = self;
+        // Every output as published.
+        let publisher = match &log {
+            Some(log) => {
+                let (log, clock) = (Arc::clone(log), Arc::clone(&clock));
+                publisher.tapped(Arc::new(move |channel: &str, bytes: &[u8]| {
+                    log.record(channel, clock.utime(), bytes);
+                }))
+            }
+            None => publisher,
+        };
         let estop = if cfg.estop.enabled {
             let (shared, tx) = (Arc::clone(&shared), tx.clone());
             let stop = Arc::new(AtomicBool::new(false));
@@ -327,6 +428,16 @@ impl Runtime {
             }
         };
         drop(tx);
+        if let Some(log) = &log {
+            // The loop reads a clock that writes its readings down, step by step.
+            let tape = Arc::new(TapeClock::recording(Arc::clone(&clock), epoch));
+            geometric.clock = Arc::clone(&tape) as Arc<dyn Clock>;
+            geometric.journal = Some(journal::Journal::new(
+                Arc::clone(log),
+                tape,
+                Arc::clone(&clock),
+            ));
+        }
         let semantic = std::thread::Builder::new()
             .name("semantic".into())
             .spawn(move || semantic.run())
@@ -360,6 +471,17 @@ impl Runtime {
         let mut summary = geometric.summary();
         summary.semantic_cycles = sem_stats.0;
         summary.semantic_mean_ms = sem_stats.1;
+        if let Some(log) = &log {
+            // Everything recorded so far reaches the disk; the bus may still hold handlers.
+            log.close();
+            summary.log = Some(LogSummary::of(log));
+            tracing::info!(
+                written = summary.log.as_ref().map_or(0, |l| l.written),
+                dropped = summary.log.as_ref().map_or(0, |l| l.dropped),
+                "field log closed: {}",
+                log.path().display()
+            );
+        }
         result.map(|()| summary)
     }
 }

@@ -366,9 +366,13 @@ impl DepthStream {
 
     fn depth(&mut self, s: &RawSample, at: Instant) {
         match self.convert(s, at) {
-            Ok(event) => self
-                .shared
-                .deliver(Stream::Depth, at, Some(event), &self.tx),
+            Ok(event) => {
+                if let (Some(log), Event::Depth(frame, utime, _)) = (&self.shared.log, &event) {
+                    log.depth(frame, *utime);
+                }
+                self.shared
+                    .deliver(Stream::Depth, at, Some(event), &self.tx);
+            }
             Err(why) => self.reject(&why, at),
         }
     }

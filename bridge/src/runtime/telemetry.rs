@@ -158,6 +158,7 @@ impl Geometric {
                     dropped: (kernel_dropped + bus.lost_messages.load(Ordering::Relaxed)) as i64,
                     ..msgs::StreamStat::default()
                 }))
+                .chain(self.journal.as_ref().map(|j| j.stream_stat()))
                 .collect(),
             latency_p50_ms: p50,
             latency_p99_ms: p99,

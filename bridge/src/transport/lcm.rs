@@ -174,7 +174,12 @@ pub struct Publisher {
     tx: mpsc::Sender<Outgoing>,
     direct: bool,
     stats: Arc<BusStats>,
+    tap: Option<Tap>,
 }
+
+/// Sees every publication of a [`Publisher`] (channel, payload) before it goes out: the
+/// field log. It must not block.
+pub type Tap = Arc<dyn Fn(&str, &[u8]) + Send + Sync>;
 
 impl Publisher {
     /// A publisher that hands every publication to the returned receiver instead of liblcm
@@ -185,6 +190,7 @@ impl Publisher {
             tx,
             direct: false,
             stats: Arc::default(),
+            tap: None,
         };
         (publisher, rx)
     }
@@ -194,8 +200,19 @@ impl Publisher {
         Arc::clone(&self.stats)
     }
 
+    /// The same publisher, with `tap` seeing every publication first.
+    pub fn tapped(&self, tap: Tap) -> Self {
+        Self {
+            tap: Some(tap),
+            ..self.clone()
+        }
+    }
+
     /// Publishes `bytes` (fingerprint + body) on `channel`.
     pub fn publish(&self, channel: &str, bytes: Vec<u8>) -> Result<(), TransportError> {
+        if let Some(tap) = &self.tap {
+            tap(channel, &bytes);
+        }
         if !self.direct {
             return self
                 .tx
@@ -343,6 +360,7 @@ impl LcmBus {
                 tx,
                 direct,
                 stats: Arc::clone(&stats),
+                tap: None,
             },
             stop,
             stats,

@@ -68,6 +68,10 @@ pub enum SourceError {
         /// The source.
         source_name: String,
     },
+    /// A failure as a field log recorded it (its cause chain as text), handed to the loop
+    /// again by a replay.
+    #[error("{0}")]
+    Logged(String),
 }
 
 /// A route to follow: its node images (node 0 first) and the destination node (`None`: the

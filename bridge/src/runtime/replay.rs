@@ -1,0 +1,521 @@
+//! Replay of a field log ([`super::journal`]): the recorded inputs fed through the same
+//! geometric loop, step by step, on a clock that gives back the recorded readings, as fast
+//! as the CPU allows; the commands it sends are compared with those the log recorded.
+//!
+//! With the recorded configuration (the log's `log_info_t`) and model the replay sends the
+//! same commands (same inputs, same times, same code); with another configuration or mode
+//! it answers "what would this have done on the same inputs" (open loop: the robot's motion
+//! in the log stays what it was). Semantic candidates come from the log, as the loop
+//! received them.
+
+use std::collections::VecDeque;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use semgeonav_core::config::Mode;
+use semgeonav_core::geometry::DepthFrame;
+use serde::Serialize;
+use thiserror::Error;
+
+use super::geometric::Geometric;
+use super::inputs::Shared;
+use super::journal::{self, EventError, INFO_CHANNEL, LOOP_CHANNEL};
+use super::link::{Commanded, RobotLink};
+use super::{Hooks, RuntimeError};
+use crate::auth::{KeyError, OperatorKey, Verifier};
+use crate::clock::{Clock, TapeClock};
+use crate::config::{BridgeConfig, ConfigError};
+use crate::eventlog::{self, EventLogError, EventLogReader, rotated_path};
+use crate::msgs::{self, CodecError, LcmMessage, LogInfo, LoopStep, VelocityCommand};
+use crate::transport::lcm::Publisher;
+
+/// Depth frames kept for the steps that refer to them.
+const DEPTH_KEPT: usize = 32;
+
+/// What to replay, and how.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayOptions {
+    /// The configuration to replay with (`None`: the one the log recorded).
+    pub config: Option<BridgeConfig>,
+    /// The planner mode instead of the configuration's.
+    pub mode: Option<Mode>,
+    /// Compare from this many seconds after the log's start (the loop still runs from the
+    /// start, so its state is the run's).
+    pub from_s: Option<f64>,
+    /// End this many seconds after the log's start.
+    pub to_s: Option<f64>,
+    /// Write the replayed run here: a field log of the same layout (the recorded inputs,
+    /// the replayed steps and outputs).
+    pub out: Option<PathBuf>,
+}
+
+/// Failures of a replay.
+#[derive(Debug, Error)]
+pub enum ReplayError {
+    /// The log files.
+    #[error(transparent)]
+    Log(#[from] EventLogError),
+    /// Not a bridge's field log.
+    #[error("{0} is not a bridge field log: it has no {INFO_CHANNEL} message")]
+    NotABridgeLog(PathBuf),
+    /// The configuration the log recorded does not load.
+    #[error("the configuration recorded in the log")]
+    Config(#[source] ConfigError),
+    /// A record of ours that does not decode.
+    #[error("a {what} record of the log")]
+    Codec {
+        /// Which record.
+        what: &'static str,
+        /// Why.
+        #[source]
+        source: CodecError,
+    },
+    /// A logged input that cannot be handed to the loop.
+    #[error("step {step}")]
+    Event {
+        /// The step's number.
+        step: i64,
+        /// Why.
+        #[source]
+        source: EventError,
+    },
+    /// The loop failed.
+    #[error(transparent)]
+    Runtime(#[from] RuntimeError),
+    /// The throwaway key of the replay's verifier.
+    #[error("cannot make the replay's key")]
+    Key(#[source] KeyError),
+    /// The output log.
+    #[error("cannot write {path}")]
+    Out {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// One planned frame, recorded and replayed.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrameDiff {
+    /// Seconds since the log's start.
+    pub t_s: f64,
+    /// The frame's capture time, µs.
+    pub depth_utime: i64,
+    /// The command the run sent for it.
+    pub recorded_v: f64,
+    /// (rad/s)
+    pub recorded_w: f64,
+    /// The candidate the run selected (-1: none).
+    pub recorded_selected: i32,
+    /// The run's stop reasons.
+    pub recorded_reasons: u32,
+    /// The command the replay sent for it.
+    pub replayed_v: f64,
+    /// (rad/s)
+    pub replayed_w: f64,
+    /// The candidate the replay selected (-1: none, or the replay did not plan on the
+    /// frame).
+    pub replayed_selected: i32,
+    /// The replay's stop reasons.
+    pub replayed_reasons: u32,
+    /// The replay's time to collision (-1: none).
+    pub ttc_s: f64,
+    /// The odometry pose at the frame: x, y (m), yaw (rad).
+    pub pose: [f64; 3],
+}
+
+impl FrameDiff {
+    /// |dv|, m/s.
+    pub fn dv(&self) -> f64 {
+        (self.replayed_v - self.recorded_v).abs()
+    }
+
+    /// |dw|, rad/s.
+    pub fn dw(&self) -> f64 {
+        (self.replayed_w - self.recorded_w).abs()
+    }
+
+    /// Anything differs: the command, the selection or the stop reasons.
+    pub fn differs(&self) -> bool {
+        self.dv() != 0.0
+            || self.dw() != 0.0
+            || self.recorded_selected != self.replayed_selected
+            || self.recorded_reasons != self.replayed_reasons
+    }
+}
+
+/// What a replay found.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ReplayReport {
+    /// The log's first file.
+    pub log: PathBuf,
+    /// Its files read (rotated ones included).
+    pub files: usize,
+    /// Bytes of a last event cut off (a crash before the last flush), in the last file.
+    pub truncated_bytes: usize,
+    /// `recorded` or `given`.
+    pub config: String,
+    /// The planner mode the run had.
+    pub recorded_mode: String,
+    /// The planner mode replayed.
+    pub mode: String,
+    /// Seconds of the log replayed.
+    pub duration_s: f64,
+    /// Steps replayed.
+    pub steps: u64,
+    /// Steps whose depth frame is not in the log (dropped by a full disk): replayed without
+    /// it, so the comparison after them may differ.
+    pub missing_depth: u64,
+    /// Frames compared (planned on by the run within `--from` .. `--to`).
+    pub frames: u64,
+    /// Frames whose command, selection or stop reasons differ.
+    pub frames_differing: u64,
+    /// Frames whose selected candidate changed.
+    pub selection_changed: u64,
+    /// Frames whose stop reasons changed.
+    pub reasons_changed: u64,
+    /// Largest |dv| over the frames, m/s.
+    pub max_dv: f64,
+    /// 99th percentile of |dv|.
+    pub p99_dv: f64,
+    /// Largest |dw|, rad/s.
+    pub max_dw: f64,
+    /// 99th percentile of |dw|.
+    pub p99_dw: f64,
+    /// Velocity commands the run sent (within the replayed time).
+    pub commands_recorded: u64,
+    /// Velocity commands the replay sent.
+    pub commands_replayed: u64,
+    /// Commands that differ, compared in order (v, w, stop reasons).
+    pub commands_differing: u64,
+    /// Seconds the replay took.
+    pub wall_s: f64,
+    /// Every compared frame.
+    pub frame_list: Vec<FrameDiff>,
+}
+
+impl ReplayReport {
+    /// Nothing differs (the check of a replay with the recorded configuration).
+    pub fn identical(&self) -> bool {
+        self.frames_differing == 0
+            && self.commands_differing == 0
+            && self.commands_recorded == self.commands_replayed
+    }
+}
+
+/// The replay's robot link: the commands go nowhere (the publisher keeps them).
+struct NoLink;
+
+impl RobotLink for NoLink {
+    fn send(&mut self, _cmd: Commanded) -> Result<(), RuntimeError> {
+        Ok(())
+    }
+}
+
+/// The events of a log and the files they came from, in order.
+struct LogFiles {
+    first: PathBuf,
+    next: u32,
+    reader: Option<EventLogReader>,
+    truncated: usize,
+}
+
+impl LogFiles {
+    fn open(first: &Path) -> Result<Self, EventLogError> {
+        Ok(Self {
+            first: first.to_owned(),
+            next: 1,
+            reader: Some(EventLogReader::open(first)?),
+            truncated: 0,
+        })
+    }
+
+    fn next_event(&mut self) -> Result<Option<eventlog::Event>, EventLogError> {
+        loop {
+            let Some(r) = self.reader.as_mut() else {
+                return Ok(None);
+            };
+            if let Some(e) = r.next_event()? {
+                return Ok(Some(e));
+            }
+            self.truncated = r.truncated_bytes();
+            let path = rotated_path(&self.first, self.next);
+            self.reader = if path.exists() {
+                self.next += 1;
+                Some(EventLogReader::open(&path)?)
+            } else {
+                None
+            };
+        }
+    }
+}
+
+/// A log being written by the replay (`--out`), synchronously: nothing is dropped.
+struct OutLog {
+    path: PathBuf,
+    file: BufWriter<std::fs::File>,
+    number: i64,
+    buf: Vec<u8>,
+}
+
+impl OutLog {
+    fn create(path: &Path) -> Result<Self, ReplayError> {
+        let file = std::fs::File::create(path).map_err(|source| ReplayError::Out {
+            path: path.to_owned(),
+            source,
+        })?;
+        Ok(Self {
+            path: path.to_owned(),
+            file: BufWriter::new(file),
+            number: 0,
+            buf: Vec::new(),
+        })
+    }
+
+    fn write(&mut self, utime: i64, channel: &str, data: &[u8]) -> Result<(), ReplayError> {
+        self.buf.clear();
+        let event = eventlog::Event {
+            number: self.number,
+            utime,
+            channel: channel.to_owned(),
+            data: data.to_vec(),
+        };
+        eventlog::encode(&event, &mut self.buf)?;
+        self.number += 1;
+        self.file
+            .write_all(&self.buf)
+            .map_err(|source| ReplayError::Out {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
+    fn finish(mut self) -> Result<(), ReplayError> {
+        self.file.flush().map_err(|source| ReplayError::Out {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
+fn codec(what: &'static str) -> impl FnOnce(CodecError) -> ReplayError {
+    move |source| ReplayError::Codec { what, source }
+}
+
+/// The log's first message (it is written before anything else).
+fn read_info(path: &Path) -> Result<LogInfo, ReplayError> {
+    let mut files = LogFiles::open(path)?;
+    while let Some(e) = files.next_event()? {
+        if e.channel == INFO_CHANNEL {
+            return LogInfo::decode(&e.data).map_err(codec("log_info_t"));
+        }
+    }
+    Err(ReplayError::NotABridgeLog(path.to_owned()))
+}
+
+/// The nearest-rank `q` quantile of `v` (0 for none).
+fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    super::geometric::percentile(&v, q)
+}
+
+/// Replays the field log `path` (its first file; rotated files follow on their own).
+pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, ReplayError> {
+    let wall = Instant::now();
+    let info = read_info(path)?;
+    let recorded = BridgeConfig::from_toml_str(&info.config).map_err(ReplayError::Config)?;
+    let mut cfg = options.config.clone().unwrap_or_else(|| recorded.clone());
+    if let Some(mode) = options.mode {
+        cfg.planner.mode = mode;
+    }
+    let mut report = ReplayReport {
+        log: path.to_owned(),
+        config: if options.config.is_some() {
+            "given"
+        } else {
+            "recorded"
+        }
+        .into(),
+        recorded_mode: recorded.planner.mode.name().into(),
+        mode: cfg.planner.mode.name().into(),
+        ..ReplayReport::default()
+    };
+    // What the run's channels were called.
+    let ch = &recorded.lcm.channels;
+    let outputs = [
+        ch.command.as_str(),
+        ch.telemetry.as_str(),
+        recorded.robot.rc_command.channel.as_str(),
+        LOOP_CHANNEL,
+        INFO_CHANNEL,
+    ];
+
+    let key = OperatorKey::generate().map_err(ReplayError::Key)?;
+    let shared = Arc::new(Shared::new(Verifier::new(key, cfg.operator.max_skew_s)));
+    let tape = Arc::new(TapeClock::playing(Instant::now()));
+    let clock: Arc<dyn Clock> = Arc::clone(&tape) as Arc<dyn Clock>;
+    let (publisher, published) = Publisher::in_memory();
+    let mut g = Geometric::new(
+        &cfg,
+        publisher,
+        Box::new(NoLink),
+        Arc::clone(&shared),
+        clock,
+        tape.epoch(),
+        info.needs_goal,
+    )?;
+    let mut hooks = Hooks::default();
+    let mut out = match &options.out {
+        Some(p) => Some(OutLog::create(p)?),
+        None => None,
+    };
+    if let Some(o) = out.as_mut() {
+        let mine = journal::info(info.utime, &cfg, &info.source, info.needs_goal);
+        let bytes = mine.encode().map_err(codec("log_info_t"))?;
+        o.write(info.utime, INFO_CHANNEL, &bytes)?;
+    }
+
+    let mut depth: VecDeque<(i64, Box<DepthFrame>)> = VecDeque::with_capacity(DEPTH_KEPT);
+    let mut recorded_cmds: Vec<VelocityCommand> = Vec::new();
+    let mut replayed_cmds: Vec<VelocityCommand> = Vec::new();
+    let (mut dvs, mut dws) = (Vec::new(), Vec::new());
+    let since = |utime: i64| (utime - info.utime) as f64 * 1e-6;
+    let mut files = LogFiles::open(path)?;
+    let mut last_s = 0.0f64;
+    while let Some(e) = files.next_event()? {
+        let t_s = since(e.utime);
+        if options.to_s.is_some_and(|to| t_s > to) {
+            break;
+        }
+        if e.channel == ch.depth {
+            // As the handler decoded it; a packet it could not decode never became an event.
+            if let Ok(frame) = msgs::DepthImage::decode(&e.data)
+                .map_err(|_| ())
+                .and_then(|m| Ok((m.utime, crate::convert::depth_frame(&m).map_err(|_| ())?)))
+            {
+                if depth.len() == DEPTH_KEPT {
+                    depth.pop_front();
+                }
+                depth.push_back((frame.0, Box::new(frame.1)));
+            }
+        } else if e.channel == ch.command {
+            recorded_cmds.push(VelocityCommand::decode(&e.data).map_err(codec("command"))?);
+        }
+        if e.channel != LOOP_CHANNEL {
+            if let Some(o) = out.as_mut()
+                && !outputs.contains(&e.channel.as_str())
+            {
+                o.write(e.utime, &e.channel, &e.data)?;
+            }
+            continue;
+        }
+        let step = LoopStep::decode(&e.data).map_err(codec("loop_step_t"))?;
+        last_s = t_s;
+        let mut events = Vec::with_capacity(step.events.len());
+        let mut lookup = |utime: i64| {
+            let i = depth.iter().rposition(|(u, _)| *u == utime)?;
+            depth.remove(i).map(|(_, f)| f)
+        };
+        let mut missing = false;
+        for le in &step.events {
+            match journal::event_of(le, tape.epoch(), &mut lookup) {
+                Ok(ev) => events.push(ev),
+                Err(EventError::MissingDepth(_)) => missing = true,
+                Err(source) => {
+                    return Err(ReplayError::Event {
+                        step: step.number,
+                        source,
+                    });
+                }
+            }
+        }
+        report.missing_depth += u64::from(missing);
+        let _ = tape.take();
+        tape.load(&step.readings_ns, &step.utimes);
+        shared
+            .estops
+            .store(step.estops.max(0) as u64, Ordering::SeqCst);
+        shared
+            .serial_trips
+            .store(step.serial_trips.max(0) as u64, Ordering::SeqCst);
+        match step.kind {
+            LoopStep::BEGIN => g.begin(&mut hooks)?,
+            LoopStep::FINISH => g.finish(&mut hooks)?,
+            _ => g.step(events, &mut hooks)?,
+        }
+        report.steps += 1;
+        for o in published.try_iter() {
+            if o.channel == cfg.lcm.channels.command
+                && let Ok(c) = VelocityCommand::decode(&o.bytes)
+            {
+                replayed_cmds.push(c);
+            }
+            if let Some(w) = out.as_mut() {
+                w.write(e.utime, &o.channel, &o.bytes)?;
+            }
+        }
+        if let Some(w) = out.as_mut() {
+            let mine = journal::step_record(
+                step.utime,
+                step.number,
+                step.kind,
+                (step.readings_ns.clone(), step.utimes.clone()),
+                step.events.clone(),
+                (step.estops.max(0) as u64, step.serial_trips.max(0) as u64),
+                g.frame,
+            );
+            let bytes = mine.encode().map_err(codec("loop_step_t"))?;
+            w.write(e.utime, LOOP_CHANNEL, &bytes)?;
+        }
+        if step.depth_utime == 0 || options.from_s.is_some_and(|from| t_s < from) {
+            continue;
+        }
+        let mine = g.frame.filter(|f| f.depth_utime == step.depth_utime);
+        let pose = g.pose.unwrap_or_default();
+        let d = FrameDiff {
+            t_s,
+            depth_utime: step.depth_utime,
+            recorded_v: step.v,
+            recorded_w: step.w,
+            recorded_selected: step.selected,
+            recorded_reasons: step.stop_reasons as u32,
+            replayed_v: mine.map_or(0.0, |f| f.command.v),
+            replayed_w: mine.map_or(0.0, |f| f.command.w),
+            replayed_selected: mine.map_or(-1, |f| f.selected),
+            replayed_reasons: mine.map_or(u32::MAX, |f| f.reasons),
+            ttc_s: g.last.risk.ttc_s.unwrap_or(-1.0),
+            pose: [pose.x, pose.y, pose.yaw],
+        };
+        report.frames += 1;
+        report.frames_differing += u64::from(d.differs());
+        report.selection_changed += u64::from(d.recorded_selected != d.replayed_selected);
+        report.reasons_changed += u64::from(d.recorded_reasons != d.replayed_reasons);
+        dvs.push(d.dv());
+        dws.push(d.dw());
+        report.frame_list.push(d);
+    }
+    report.truncated_bytes = files.truncated;
+    report.files = files.next as usize;
+    report.duration_s = last_s;
+    report.max_dv = dvs.iter().copied().fold(0.0, f64::max);
+    report.max_dw = dws.iter().copied().fold(0.0, f64::max);
+    report.p99_dv = quantile(dvs, 0.99);
+    report.p99_dw = quantile(dws, 0.99);
+    report.commands_recorded = recorded_cmds.len() as u64;
+    report.commands_replayed = replayed_cmds.len() as u64;
+    report.commands_differing = recorded_cmds
+        .iter()
+        .zip(&replayed_cmds)
+        .filter(|(a, b)| a.v != b.v || a.w != b.w || a.stop_reasons != b.stop_reasons)
+        .count() as u64;
+    if let Some(o) = out {
+        o.finish()?;
+    }
+    report.wall_s = wall.elapsed().as_secs_f64();
+    Ok(report)
+}
