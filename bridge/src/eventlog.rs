@@ -40,8 +40,8 @@ pub const MAX_CHANNEL: usize = 255;
 /// Failures of the log files.
 #[derive(Debug, thiserror::Error)]
 pub enum EventLogError {
-    /// A file could not be opened, read or written.
-    #[error("{path}: {source}")]
+    /// A file could not be opened, read or written (the cause is the source).
+    #[error("{}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
@@ -384,6 +384,12 @@ struct Writer {
     buf: Vec<u8>,
     /// When a file was last begun or tried.
     last_try: Instant,
+    /// Records written into the buffer since the last successful flush (lost with it if
+    /// the flush fails).
+    pending: u64,
+    /// The index the next try begins (after an I/O failure, the next file: one that holds
+    /// data is never truncated).
+    retry_index: u32,
 }
 
 impl Writer {
@@ -398,6 +404,8 @@ impl Writer {
             failed: false,
             buf: Vec::new(),
             last_try: Instant::now(),
+            pending: 0,
+            retry_index: 0,
         };
         if let Err(e) = w.begin(0) {
             w.fail(&e);
@@ -459,7 +467,7 @@ impl Writer {
     fn write(&mut self, utime: i64, channel: &str, data: &[u8]) {
         if self.file.is_none() && self.last_try.elapsed() >= RETRY {
             // The file could not be begun: try again now and then.
-            if self.begin(self.index).is_ok() {
+            if self.begin(self.retry_index).is_ok() {
                 tracing::warn!(
                     "field log: writing to {} again",
                     self.path_of(self.index).display()
@@ -469,8 +477,25 @@ impl Writer {
         }
         if let Err(e) = self.try_write(utime, channel, data) {
             self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+            if matches!(e, EventLogError::Io { .. }) && self.file.is_some() {
+                self.abandon();
+            }
             self.fail(&e);
         }
+    }
+
+    /// After an I/O failure: what the buffer held is lost (counted as dropped, no longer as
+    /// written), the file is given up, and the next try begins the next file.
+    fn abandon(&mut self) {
+        let lost = std::mem::take(&mut self.pending);
+        self.stats.written.fetch_sub(lost, Ordering::Relaxed);
+        self.stats.dropped.fetch_add(lost, Ordering::Relaxed);
+        if let Some(f) = self.file.take() {
+            // Its buffer is dropped unwritten (the device refused it).
+            let _ = f.into_parts();
+        }
+        self.retry_index = self.index + 1;
+        self.last_try = Instant::now();
     }
 
     fn try_write(&mut self, utime: i64, channel: &str, data: &[u8]) -> Result<(), EventLogError> {
@@ -498,17 +523,23 @@ impl Writer {
         }
         self.number += 1;
         self.size += n;
+        self.pending += 1;
         self.stats.written.fetch_add(1, Ordering::Relaxed);
         self.stats.bytes.fetch_add(n, Ordering::Relaxed);
         Ok(())
     }
 
     fn flush(&mut self) {
-        if let Some(f) = self.file.as_mut()
-            && let Err(source) = f.flush()
-        {
-            let path = self.path_of(self.index);
-            self.fail(&EventLogError::Io { path, source });
+        let Some(f) = self.file.as_mut() else {
+            return;
+        };
+        match f.flush() {
+            Ok(()) => self.pending = 0,
+            Err(source) => {
+                let path = self.path_of(self.index);
+                self.abandon();
+                self.fail(&EventLogError::Io { path, source });
+            }
         }
     }
 
@@ -730,11 +761,9 @@ mod tests {
             stats.written.load(Ordering::Relaxed),
             stats.dropped.load(Ordering::Relaxed),
         );
-        assert!(dropped > 0, "{written} written, {dropped} dropped");
-        assert!(
-            written + dropped == 64,
-            "{written} written, {dropped} dropped"
-        );
+        // Nothing reached the device: every record is dropped, none counted as written
+        // (those that sat in the buffer when it failed included).
+        assert_eq!((written, dropped), (0, 64));
     }
 
     #[test]

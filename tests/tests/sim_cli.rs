@@ -300,3 +300,157 @@ fn sim_follows_a_route_through_the_runtime() {
         "{stderr}"
     );
 }
+
+/// `semgeonav-bridge replay` with `args`, its JSON report.
+fn replay(log: &std::path::Path, args: &[&str]) -> serde_json::Value {
+    let out = Command::new(common::bridge_binary())
+        .arg("replay")
+        .arg(log)
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "replay {args:?}: {stderr}");
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {stderr}"))
+}
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("semgeonav-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn the_main_jobs_log_replays_with_no_difference_and_raw_mode_differs() {
+    let dir = scratch("main-job-log");
+    let log = dir.join("main.lcmlog");
+    // The main job as scripts/demo.sh runs it, with its field log.
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
+        .args([
+            "sim",
+            "--scenario",
+            "multi",
+            "--route",
+            "--route-clear",
+            "--quiet",
+            "--json",
+            "--log",
+        ])
+        .arg(&log)
+        .env_remove("LCM_DEFAULT_URL")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let summary = &v["bridge"]["log"];
+    assert_eq!(summary["path"], log.display().to_string(), "{v:#}");
+    assert_eq!(summary["dropped"], 0, "{v:#}");
+    let planned = v["bridge"]["frames_planned"].as_u64().unwrap();
+    assert!(planned > 300, "{v:#}");
+
+    // Its own configuration and model: the same commands on every frame.
+    let same = replay(&log, &[]);
+    eprintln!(
+        "replay: {} frames, {} differ, {} commands, {:.2} s of log in {:.2} s",
+        same["frames"],
+        same["frames_differing"],
+        same["commands_replayed"],
+        same["duration_s"],
+        same["wall_s"]
+    );
+    assert_eq!(same["config"], "recorded");
+    assert!(same["frames"].as_u64().unwrap() >= planned, "{same:#}");
+    assert_eq!(same["frames_differing"], 0, "{same:#}");
+    assert_eq!(same["max_dv"], 0.0);
+    assert_eq!(same["max_dw"], 0.0);
+    assert_eq!(same["commands_differing"], 0);
+    assert_eq!(same["commands_recorded"], same["commands_replayed"]);
+    assert_eq!(same["missing_depth"], 0);
+    assert_eq!(
+        same["commands_recorded"].as_u64(),
+        v["bridge"]["commands"].as_u64(),
+        "every command the run sent is in the log"
+    );
+
+    // Raw mode on the same inputs: the comparison sees the difference.
+    let raw_log = dir.join("raw.lcmlog");
+    let raw = replay(&log, &["--mode", "raw", "--out", raw_log.to_str().unwrap()]);
+    eprintln!(
+        "raw: {} of {} frames differ, {} selections changed, max |dv| {} |dw| {}",
+        raw["frames_differing"],
+        raw["frames"],
+        raw["selection_changed"],
+        raw["max_dv"],
+        raw["max_dw"]
+    );
+    assert_eq!(raw["mode"], "raw");
+    assert_eq!(raw["recorded_mode"], "full");
+    assert!(
+        raw["frames_differing"].as_u64().unwrap() > raw["frames"].as_u64().unwrap() / 2,
+        "{raw:#}"
+    );
+    assert!(raw["selection_changed"].as_u64().unwrap() > 0);
+    assert!(raw["max_dw"].as_f64().unwrap() > 0.1);
+    // What --out wrote is a field log of its own: raw mode, replaying to itself.
+    let again = replay(&raw_log, &[]);
+    assert_eq!(again["recorded_mode"], "raw");
+    assert_eq!(again["frames_differing"], 0, "{again:#}");
+    assert_eq!(again["commands_differing"], 0);
+    assert_eq!(again["frames"], raw["frames"]);
+
+    // A window of the run: the loop still runs from the start, only the window is compared.
+    let window = replay(&log, &["--from", "5", "--to", "10"]);
+    let frames = window["frames"].as_u64().unwrap();
+    assert!((120..=180).contains(&frames), "{frames} frames in 5 s");
+    assert_eq!(window["frames_differing"], 0);
+    let list = window["frame_list"].as_array().unwrap();
+    assert!(list.iter().all(|f| {
+        let t = f["t_s"].as_f64().unwrap();
+        (5.0..=10.0).contains(&t)
+    }));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_log_location_that_cannot_be_written_leaves_the_bridge_commanding() {
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
+        .args([
+            "sim",
+            "--scenario",
+            "single",
+            "--time-limit",
+            "4",
+            "--quiet",
+            "--json",
+            "--log",
+            "/proc/semgeonav-no-such-folder/run.lcmlog",
+        ])
+        .env_remove("LCM_DEFAULT_URL")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let bridge = &v["bridge"];
+    // It planned and commanded as ever ...
+    assert!(bridge["frames_planned"].as_u64().unwrap() > 30, "{v:#}");
+    assert!(v["sim"]["path_length_m"].as_f64().unwrap() > 0.5, "{v:#}");
+    // ... counted every record it could not keep ...
+    let log = &bridge["log"];
+    assert_eq!(log["written"], 0, "{v:#}");
+    assert!(
+        log["dropped"].as_u64().unwrap() > bridge["commands"].as_u64().unwrap(),
+        "{v:#}"
+    );
+    assert_eq!(log["files"], 0);
+    // ... and said so once.
+    let said = stderr.matches("records are dropped and counted").count();
+    assert_eq!(said, 1, "{stderr}");
+    assert!(
+        stderr.contains("/proc/semgeonav-no-such-folder/run.lcmlog"),
+        "{stderr}"
+    );
+}
