@@ -24,6 +24,7 @@
 //! - [`notify`]: systemd readiness and watchdog notifications.
 //! - [`route`]: routes for topological navigation (numbered node images, `route.toml`).
 //! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
+//! - [`export`]: a field log as an MCAP file in Foxglove's schemas (`semgeonav-bridge export`).
 //!
 //! Data flow: depth / RGB / odometry / goal / operator packets -> bus thread (size check,
 //! decode, count malformed) -> geometric queue or latest-value slots -> semantic loop
@@ -38,6 +39,7 @@ pub mod config;
 pub mod convert;
 pub mod dataset;
 pub mod eventlog;
+pub mod export;
 pub mod go2link;
 pub mod health;
 pub mod image_codec;

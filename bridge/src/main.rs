@@ -11,6 +11,7 @@
 //! semgeonav-bridge plan ...                   the offline planner on a depth PNG
 //! semgeonav-bridge replay LOG [--config FILE] [--mode MODE] [--from S --to S] [--out LOG2] [--json]
 //!                                             a field log through the same loop again
+//! semgeonav-bridge export --mcap OUT.mcap LOG a field log as MCAP for Foxglove
 //! ```
 //!
 //! The simulator, the mocked Go2 and the main job are `semgeonav-hil`'s: this binary contains
@@ -61,6 +62,8 @@ enum Command {
     /// Replay a field log through the same geometric loop, on the recorded times, and
     /// compare the commands with the recorded ones.
     Replay(ReplayArgs),
+    /// Convert a field log to an MCAP file that Foxglove opens (its well-known schemas).
+    Export(ExportArgs),
     /// Record live RGB and odometry as a visualnav-transformer dataset.
     Record(RecordArgs),
     /// Record a route (numbered node images and route.toml) while the robot is driven.
@@ -107,6 +110,15 @@ struct ReplayArgs {
     /// Exit with status 3 when any command differs (a regression check).
     #[arg(long)]
     expect_identical: bool,
+}
+
+#[derive(Debug, Args)]
+struct ExportArgs {
+    /// The MCAP file to write (replaced if it exists).
+    #[arg(long, value_name = "OUT.mcap")]
+    mcap: PathBuf,
+    /// The log's first file (`NAME.lcmlog`; `NAME.1.lcmlog`, ... follow).
+    log: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -169,6 +181,7 @@ fn main() -> ExitCode {
 fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Replay(args) => replay(&args),
+        Command::Export(args) => export(&args),
         Command::Run { config, log } => {
             let mut cfg = match BridgeConfig::load(&config) {
                 Ok(cfg) => cfg,
@@ -435,6 +448,51 @@ fn replay(args: &ReplayArgs) -> Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+fn export(args: &ExportArgs) -> Result<ExitCode> {
+    use semgeonav_bridge::export::{ChannelNames, export_mcap};
+    let started = Instant::now();
+    let s = export_mcap(&args.log, &args.mcap)?;
+    println!(
+        "{}: {} messages on {} topics, {} bytes, from {} events in {} log file{} ({:.1} s)",
+        s.out.display(),
+        s.messages(),
+        s.topics.len(),
+        s.bytes,
+        s.events,
+        s.files,
+        if s.files == 1 { "" } else { "s" },
+        started.elapsed().as_secs_f64()
+    );
+    match &s.channel_names {
+        ChannelNames::Recorded => {}
+        ChannelNames::RecordedChannelsOnly { why } => {
+            println!("channel names: the log's [lcm.channels] only ({why})");
+        }
+        ChannelNames::Defaults { why } => println!("channel names: the defaults ({why})"),
+    }
+    for (topic, t) in &s.topics {
+        println!("  {topic:<24} {:>8}  {}", t.messages, t.schema);
+    }
+    for (channel, k) in &s.skipped {
+        println!(
+            "skipped: {channel}: {} message{} (first: {})",
+            k.count,
+            if k.count == 1 { "" } else { "s" },
+            k.first
+        );
+    }
+    for (channel, n) in &s.ignored {
+        println!("not exported: {channel}: {n}");
+    }
+    if s.truncated_bytes > 0 {
+        println!(
+            "the log ends in a cut-off event ({} bytes not read)",
+            s.truncated_bytes
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Tells the robot to stop when the bridge cannot start (best effort: the error that made it
