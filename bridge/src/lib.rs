@@ -24,7 +24,9 @@
 //! - [`notify`]: systemd readiness and watchdog notifications.
 //! - [`route`]: routes for topological navigation (numbered node images, `route.toml`).
 //! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
+//! - [`eventlog`]: field logs in the LCM log file format (writer thread, reader).
 //! - [`export`]: a field log as an MCAP file in Foxglove's schemas (`semgeonav-bridge export`).
+//! - [`replay_plot`]: the PNG plots of a replayed field log (`semgeonav-bridge replay --plot`).
 //!
 //! Data flow: depth / RGB / odometry / goal / operator packets -> bus thread (size check,
 //! decode, count malformed) -> geometric queue or latest-value slots -> semantic loop
@@ -51,6 +53,7 @@ pub mod plan;
 pub mod png_io;
 pub mod realtime;
 pub mod record;
+pub mod replay_plot;
 pub mod ros2;
 pub mod route;
 pub mod route_record;

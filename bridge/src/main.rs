@@ -9,7 +9,8 @@
 //! semgeonav-bridge check-config FILE [--print] validate a configuration
 //! semgeonav-bridge keygen FILE                a new operator key (mode 0600)
 //! semgeonav-bridge plan ...                   the offline planner on a depth PNG
-//! semgeonav-bridge replay LOG [--config FILE] [--mode MODE] [--from S --to S] [--out LOG2] [--json]
+//! semgeonav-bridge replay LOG [--config FILE] [--mode MODE] [--from S --to S] [--out LOG2]
+//!                             [--json] [--plot DIR]
 //!                                             a field log through the same loop again
 //! semgeonav-bridge export --mcap OUT.mcap LOG a field log as MCAP for Foxglove
 //! ```
@@ -104,6 +105,10 @@ struct ReplayArgs {
     /// Write the replayed run as a field log.
     #[arg(long, value_name = "LOG2")]
     out: Option<PathBuf>,
+    /// Draw the run into DIR: a top-down map and time plots of v, w, TTC and the stop state
+    /// (PNG).
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
     /// The report as JSON on stdout, every frame included.
     #[arg(long)]
     json: bool,
@@ -389,6 +394,7 @@ fn replay(args: &ReplayArgs) -> Result<ExitCode> {
         from_s: args.from,
         to_s: args.to,
         out: args.out.clone(),
+        plot: args.plot.clone(),
     };
     let r = replay(&args.log, &options).with_context(|| args.log.display().to_string())?;
     if args.json {
@@ -441,6 +447,9 @@ fn replay(args: &ReplayArgs) -> Result<ExitCode> {
         }
         if let Some(out) = &args.out {
             println!("written:         {}", out.display());
+        }
+        for p in &r.plots {
+            println!("plot:            {}", p.display());
         }
     }
     Ok(if args.expect_identical && !r.identical() {

@@ -2,7 +2,16 @@
 //! semantic loop busy on the shipped model; then the same with the sensors over ROS 2
 //! (depth with its camera info, colour and odometry as ROS 2 topics, `[inputs]` = `ros2`).
 //! Both run the bridge as `bridge/config/robot.toml` does, with the frame path at real-time
-//! priority 40 (`runtime.realtime_priority`); a third run repeats ROS 2 at normal priority.
+//! priority 40 (`runtime.realtime_priority`); a last run repeats ROS 2 at normal priority.
+//!
+//! The field log's cost: each source at priority 40 runs twice back to back, first with the
+//! field log off, then with `[log] enabled = true` writing every input, output and loop step
+//! to a file in the bench's temp folder, otherwise the same. After each pair a line compares
+//! the inside-bridge p99 (median over the 256-frame windows, and the worst window) and p50,
+//! log on vs off, against the target (the p99 changes by less than 0.5 ms), with the log's size,
+//! its disk write rate and the records written and dropped (the bridge's exit line, read from
+//! its stderr); the log file is removed after its run. The ROS 2 pair (whose depth path also
+//! encodes every frame as an LCM message for the log) runs only with `--bench`.
 //!
 //! The bench is the camera and the robot: it starts `semgeonav-bridge run` as its own process,
 //! publishes odometry and depth frames at 30 Hz, RGB at 10 Hz and the goal image at 1 Hz
@@ -15,14 +24,15 @@
 //! bash scripts/bench.sh                      # builds, then runs this in a private netns
 //! cargo bench -p semgeonav-hil --bench latency   (needs multicast on lo)
 //! ```
-//! Without `--bench` (as `cargo test --all-targets` runs it) it measures for 2 s only;
+//! Without `--bench` (as `cargo test --all-targets` runs it) it measures for 2 s per run only
+//! (no 256-frame window: the pair is compared on the bridge's last telemetry figures);
 //! `SEMGEONAV_BENCH_SECONDS` sets the measurement time (a soak for the memory figures). It also
 //! times the bridge's per-frame work in-process (packet decode, planner) to split the total.
 
 #![allow(missing_docs)]
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -56,10 +66,135 @@ fn main() -> Result<()> {
     let (warmup, measure) = (Duration::from_secs(warmup), Duration::from_secs(measure));
     // As robot.toml runs it: the frame path at real-time priority 40 (SCHED_FIFO, which
     // needs root or an RLIMIT_RTPRIO of 40; without, the bridge runs at normal priority and
-    // the bench says so). Then ROS 2 once more at normal priority, for comparison.
-    run(warmup, measure, false, ROBOT_PRIORITY)?;
-    run(warmup, measure, true, ROBOT_PRIORITY)?;
-    run(warmup, measure, true, 0)
+    // the bench says so). Each source with the field log off, then at once on, otherwise the
+    // same, and the pair compared. Then ROS 2 once more at normal priority, for comparison.
+    let off = run(warmup, measure, false, ROBOT_PRIORITY, false)?;
+    let on = run(warmup, measure, false, ROBOT_PRIORITY, true)?;
+    compare(&off, &on);
+    let off = run(warmup, measure, true, ROBOT_PRIORITY, false)?;
+    if full {
+        let on = run(warmup, measure, true, ROBOT_PRIORITY, true)?;
+        compare(&off, &on);
+    }
+    run(warmup, measure, true, 0, false)?;
+    Ok(())
+}
+
+/// What one run measured, for comparing log on with log off.
+struct Pass {
+    /// Sensors over which transport, at which priority.
+    label: String,
+    /// The bridge's (p50, p99) per 256-frame window after warm-up, ms; in a run too short for
+    /// one window, its last telemetry message's.
+    inside: Vec<(f64, f64)>,
+    /// Depth published -> command received in the bench: (p50, p99), ms.
+    end_to_end: (f64, f64),
+    /// The field log, when the run kept one.
+    log: Option<LogStats>,
+}
+
+/// The field log of a run, measured on disk before it is removed.
+struct LogStats {
+    /// The first file.
+    path: PathBuf,
+    /// Files on disk (the first and any rotated ones).
+    files: u32,
+    /// Their total size.
+    bytes: u64,
+    /// How long the bench fed the bridge (what the log records), seconds.
+    secs: f64,
+    /// The bridge's own count at exit (`written=`, `dropped=`, `bytes=` of its `field log:`
+    /// line on stderr), when it printed one.
+    reported: Option<(u64, u64, u64)>,
+}
+
+impl std::fmt::Display for LogStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:.1} MB in {} file(s) ({}), {:.1} MB/s to disk over the {:.0} s fed; ",
+            self.bytes as f64 / 1e6,
+            self.files,
+            self.path.display(),
+            self.bytes as f64 / 1e6 / self.secs,
+            self.secs
+        )?;
+        match self.reported {
+            Some((written, dropped, bytes)) => write!(
+                f,
+                "the bridge wrote {written} records ({:.1} MB), dropped {dropped}",
+                bytes as f64 / 1e6
+            ),
+            None => write!(
+                f,
+                "the bridge printed no field log line (RUST_LOG below info?)"
+            ),
+        }
+    }
+}
+
+/// The bridge's field log line at exit (`INFO ... field log: PATH files=.. written=..
+/// dropped=.. bytes=..`): (written, dropped, bytes).
+fn reported_log(stderr: &str) -> Option<(u64, u64, u64)> {
+    let line = stderr
+        .lines()
+        .rev()
+        .find(|l| l.contains("field log:") && l.contains("written="))?;
+    let field = |key: &str| {
+        line.split_whitespace()
+            .find_map(|t| t.strip_prefix(key))
+            .and_then(|v| v.parse().ok())
+    };
+    Some((field("written=")?, field("dropped=")?, field("bytes=")?))
+}
+
+/// One line on the field log's cost: the inside-bridge p99 (median over windows, worst
+/// window) and p50 of the run with the log `on` against the same run with it `off`.
+fn compare(off: &Pass, on: &Pass) {
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        match v.len() {
+            0 => f64::NAN,
+            n if n % 2 == 1 => v[n / 2],
+            n => (v[n / 2 - 1] + v[n / 2]) / 2.0,
+        }
+    };
+    let p99 = |p: &Pass| median(p.inside.iter().map(|w| w.1).collect());
+    let p50 = |p: &Pass| median(p.inside.iter().map(|w| w.0).collect());
+    let worst = |p: &Pass| p.inside.iter().map(|w| w.1).fold(f64::NAN, f64::max);
+    let d99 = p99(on) - p99(off);
+    println!(
+        "field log on vs off ({}), inside the bridge: p99 {:.3} vs {:.3} ms ({d99:+.3} ms, \
+         median of {} / {} windows), worst window {:.3} vs {:.3} ms ({:+.3} ms); \
+         p50 {:.3} vs {:.3} ms ({:+.3} ms)",
+        on.label,
+        p99(on),
+        p99(off),
+        on.inside.len(),
+        off.inside.len(),
+        worst(on),
+        worst(off),
+        worst(on) - worst(off),
+        p50(on),
+        p50(off),
+        p50(on) - p50(off)
+    );
+    println!(
+        "  end to end: p99 {:.3} vs {:.3} ms ({:+.3} ms), p50 {:.3} vs {:.3} ms ({:+.3} ms)",
+        on.end_to_end.1,
+        off.end_to_end.1,
+        on.end_to_end.1 - off.end_to_end.1,
+        on.end_to_end.0,
+        off.end_to_end.0,
+        on.end_to_end.0 - off.end_to_end.0
+    );
+    println!(
+        "  target (logging changes the depth-to-command p99 by less than 0.5 ms): {}",
+        if d99.abs() < 0.5 { "met" } else { "NOT met" }
+    );
+    if let Some(log) = &on.log {
+        println!("  field log: {log}");
+    }
 }
 
 /// `runtime.realtime_priority` in bridge/config/robot.toml.
@@ -67,8 +202,9 @@ const ROBOT_PRIORITY: u8 = 40;
 
 /// One run; with `ros2`, the sensors go out as ROS 2 topics (the goal stays on LCM and the
 /// commands are read from LCM, matched by their `depth_utime` as before); `priority` is the
-/// bridge's `runtime.realtime_priority`.
-fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<()> {
+/// bridge's `runtime.realtime_priority`; with `log`, the bridge keeps its field log (`[log]`)
+/// in this bench's temp folder, measured and removed after the run.
+fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8, log: bool) -> Result<Pass> {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let model = manifest.join("../models/sim-nomad");
     if !model.join("model.toml").is_file() {
@@ -87,11 +223,17 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
     } else {
         ""
     };
+    let log_file = dir.join("field.lcmlog");
+    let log_text = if log {
+        format!("[log]\nenabled = true\nfile = {log_file:?}\n")
+    } else {
+        String::new()
+    };
     std::fs::write(
         &config,
         format!(
             "[lcm]\nurl = \"{URL}\"\n[runtime]\nrequire_start = false\nrealtime_priority = {priority}\n\
-             [operator]\nkey_file = {key_file:?}\n[semantic]\nmodel_dir = {model:?}\n{ros2_text}"
+             [operator]\nkey_file = {key_file:?}\n[semantic]\nmodel_dir = {model:?}\n{ros2_text}{log_text}"
         ),
     )?;
     let feed = if ros2 {
@@ -160,6 +302,8 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
     };
     let bus = LcmBus::start(Some(URL), subs)?;
     let publisher = bus.publisher();
+    // The bridge's log lines (its field log's count at exit among them).
+    let stderr_file = dir.join("bridge.stderr");
     let mut bridge = Command::new(
         semgeonav_hil::bins::sibling_binary("semgeonav-bridge", "SEMGEONAV_BRIDGE")
             .map_err(anyhow::Error::msg)?,
@@ -167,7 +311,7 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
     .args(["run", "--config"])
     .arg(&config)
     .stdout(Stdio::null())
-    .stderr(Stdio::null())
+    .stderr(std::fs::File::create(&stderr_file)?)
     .spawn()
     .context("starting the bridge")?;
 
@@ -235,6 +379,7 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
             std::thread::sleep(wait);
         }
     }
+    let fed = start.elapsed();
     std::thread::sleep(Duration::from_millis(200));
     let rss_end = rss_kib(bridge.id());
     let _ = Command::new("kill")
@@ -242,6 +387,36 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
         .status();
     let _ = bridge.wait();
     bus.shutdown();
+    let stderr = std::fs::read_to_string(&stderr_file).unwrap_or_default();
+    let log_stats = if log {
+        // The first file and any rotated ones, removed once measured (tens of MB a second).
+        let (mut files, mut bytes) = (0u32, 0u64);
+        while let Ok(m) =
+            std::fs::metadata(semgeonav_bridge::eventlog::rotated_path(&log_file, files))
+        {
+            let _ =
+                std::fs::remove_file(semgeonav_bridge::eventlog::rotated_path(&log_file, files));
+            files += 1;
+            bytes += m.len();
+        }
+        if files == 0 {
+            let _ = std::fs::remove_dir_all(&dir);
+            bail!(
+                "the bridge wrote no field log at {}; its last lines:\n{}",
+                log_file.display(),
+                tail(&stderr)
+            );
+        }
+        Some(LogStats {
+            path: log_file.clone(),
+            files,
+            bytes,
+            secs: fed.as_secs_f64(),
+            reported: reported_log(&stderr),
+        })
+    } else {
+        None
+    };
     let _ = std::fs::remove_dir_all(&dir);
 
     let received = lock(&received).clone();
@@ -257,16 +432,19 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
     let pick = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
     if ms.is_empty() {
         bail!(
-            "no command matched a depth frame ({} frames)",
-            published.len()
+            "no command matched a depth frame ({} frames); the bridge's last lines:\n{}",
+            published.len(),
+            tail(&stderr)
         );
     }
     let sem = lock(&semantic).clone();
     let sem_mean = sem.iter().sum::<f64>() / sem.len().max(1) as f64;
     let (run, tele) = *lock(&running);
     println!(
-        "depth published -> command received, sensors over {} on loopback ({} of {} frames matched)",
+        "depth published -> command received, sensors over {} on loopback, field log {} \
+         ({} of {} frames matched)",
         if ros2 { "ROS 2 (DDS)" } else { "LCM" },
+        if log { "on" } else { "off" },
         ms.len(),
         published.len()
     );
@@ -289,7 +467,7 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
         sem.len()
     );
     let inside = lock(&inside).clone();
-    let windows = windows(&inside, start + warmup, start + warmup + measure);
+    let mut windows = windows(&inside, start + warmup, start + warmup + measure);
     if windows.is_empty() {
         let (_, in50, in99) = inside
             .last()
@@ -298,6 +476,9 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
         println!(
             "  inside the bridge (packet received -> command sent, last 256 frames): p50 {in50:.3} ms   p99 {in99:.3} ms"
         );
+        if inside.last().is_some() {
+            windows.push((in50, in99));
+        }
     } else {
         let p99s: Vec<String> = windows.iter().map(|(_, p99)| format!("{p99:.3}")).collect();
         let p50s: Vec<String> = windows.iter().map(|(p50, _)| format!("{p50:.3}")).collect();
@@ -325,14 +506,31 @@ fn run(warmup: Duration, measure: Duration, ros2: bool, priority: u8) -> Result<
             .collect();
         println!("  resident memory over time (MiB): {}", series.join(", "));
     }
-    if !ros2 {
+    if let Some(stats) = &log_stats {
+        println!("  field log: {stats}");
+    }
+    if !ros2 && !log {
         stages(&depth_frames)?;
     }
     drop(feed);
     if ms.len() * 10 < published.len() * 9 {
         bail!("fewer than 90 % of the depth frames got a command");
     }
-    Ok(())
+    Ok(Pass {
+        label: format!(
+            "{}, priority {priority}",
+            if ros2 { "ROS 2" } else { "LCM" }
+        ),
+        inside: windows,
+        end_to_end: (pick(0.5), pick(0.99)),
+        log: log_stats,
+    })
+}
+
+/// The last lines of the bridge's stderr, for an error.
+fn tail(stderr: &str) -> String {
+    let lines: Vec<&str> = stderr.lines().collect();
+    lines[lines.len().saturating_sub(8)..].join("\n")
 }
 
 /// The bridge's per-frame work without transport, in this process: decoding the packet into

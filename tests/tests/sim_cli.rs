@@ -377,7 +377,24 @@ fn the_main_jobs_log_replays_with_no_difference_and_raw_mode_differs() {
 
     // Raw mode on the same inputs: the comparison sees the difference.
     let raw_log = dir.join("raw.lcmlog");
-    let raw = replay(&log, &["--mode", "raw", "--out", raw_log.to_str().unwrap()]);
+    let plots = dir.join("plots");
+    let raw = replay(
+        &log,
+        &[
+            "--mode",
+            "raw",
+            "--out",
+            raw_log.to_str().unwrap(),
+            "--plot",
+            plots.to_str().unwrap(),
+        ],
+    );
+    for name in ["map.png", "timeline.png"] {
+        let png = std::fs::read(plots.join(name)).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+        assert!(png.len() > 10_000, "{name}: {} bytes", png.len());
+    }
+    assert_eq!(raw["plots"].as_array().unwrap().len(), 3);
     eprintln!(
         "raw: {} of {} frames differ, {} selections changed, max |dv| {} |dw| {}",
         raw["frames_differing"],

@@ -50,6 +50,8 @@ pub struct ReplayOptions {
     /// Write the replayed run here: a field log of the same layout (the recorded inputs,
     /// the replayed steps and outputs).
     pub out: Option<PathBuf>,
+    /// Draw the run into this folder ([`crate::replay_plot`]).
+    pub plot: Option<PathBuf>,
 }
 
 /// Failures of a replay.
@@ -88,6 +90,9 @@ pub enum ReplayError {
     /// The throwaway key of the replay's verifier.
     #[error("cannot make the replay's key")]
     Key(#[source] KeyError),
+    /// A plot.
+    #[error(transparent)]
+    Plot(#[from] crate::replay_plot::PlotError),
     /// The output log.
     #[error("cannot write {path}")]
     Out {
@@ -197,6 +202,8 @@ pub struct ReplayReport {
     pub wall_s: f64,
     /// Every compared frame.
     pub frame_list: Vec<FrameDiff>,
+    /// The plots written (`--plot`).
+    pub plots: Vec<PathBuf>,
 }
 
 impl ReplayReport {
@@ -387,6 +394,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
     let since = |utime: i64| (utime - info.utime) as f64 * 1e-6;
     let mut files = LogFiles::open(path)?;
     let mut last_s = 0.0f64;
+    let mut plot = options.plot.as_ref().map(|_| Plotter::default());
     while let Some(e) = files.next_event()? {
         let t_s = since(e.utime);
         if options.to_s.is_some_and(|to| t_s > to) {
@@ -491,6 +499,9 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
             ttc_s: g.last.risk.ttc_s.unwrap_or(-1.0),
             pose: [pose.x, pose.y, pose.yaw],
         };
+        if let Some(p) = plot.as_mut() {
+            p.add(&g, &d, step.stop_reasons != 0);
+        }
         report.frames += 1;
         report.frames_differing += u64::from(d.differs());
         report.selection_changed += u64::from(d.recorded_selected != d.replayed_selected);
@@ -516,6 +527,66 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
     if let Some(o) = out {
         o.finish()?;
     }
+    if let (Some(p), Some(dir)) = (plot, &options.plot) {
+        report.plots = crate::replay_plot::write(dir, &p.data)?;
+    }
     report.wall_s = wall.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// Seconds between the moments drawn in full on the map.
+const MOMENT_EVERY_S: f64 = 4.0;
+/// Every this many frames' obstacle points go on the map.
+const POINTS_EVERY: usize = 5;
+
+/// Collects what the plots show, frame by frame.
+#[derive(Default)]
+struct Plotter {
+    data: crate::replay_plot::PlotData,
+    frames: usize,
+    last_moment: Option<f64>,
+    was_stopped: bool,
+}
+
+impl Plotter {
+    fn add(&mut self, g: &Geometric, d: &FrameDiff, recorded_stop: bool) {
+        use crate::replay_plot::{Moment, Sample};
+        let [x, y, yaw] = d.pose;
+        let (s, c) = yaw.sin_cos();
+        let world = |px: f64, py: f64| (x + c * px - s * py, y + s * px + c * py);
+        if self.data.path.last() != Some(&(x, y)) {
+            self.data.path.push((x, y));
+        }
+        if self.frames % POINTS_EVERY == 0 {
+            self.data
+                .obstacles
+                .extend(g.last.points.iter().map(|p| world(p[0], p[1])));
+        }
+        self.frames += 1;
+        let stopped = d.replayed_reasons != 0;
+        let due = self.last_moment.is_none_or(|t| d.t_s - t >= MOMENT_EVERY_S)
+            || (stopped && !self.was_stopped);
+        self.was_stopped = stopped;
+        if due && let Some(out) = g.last.output.as_ref().filter(|_| d.replayed_selected >= 0) {
+            let line = |t: &semgeonav_core::planner::Trajectory| {
+                std::iter::once((x, y))
+                    .chain(t.iter().map(|p| world(p.x, p.y)))
+                    .collect::<Vec<_>>()
+            };
+            self.data.moments.push(Moment {
+                t_s: d.t_s,
+                candidates: out.candidates.iter().map(|k| line(&k.refined)).collect(),
+                chosen: line(&out.trajectory),
+            });
+            self.last_moment = Some(d.t_s);
+        }
+        self.data.samples.push(Sample {
+            t_s: d.t_s,
+            recorded: (d.recorded_v, d.recorded_w),
+            replayed: (d.replayed_v, d.replayed_w),
+            ttc_s: (d.ttc_s >= 0.0).then_some(d.ttc_s),
+            recorded_stop,
+            replayed_stop: stopped,
+        });
+    }
 }
