@@ -557,7 +557,7 @@ impl Plotter {
         if self.data.path.last() != Some(&(x, y)) {
             self.data.path.push((x, y));
         }
-        if self.frames % POINTS_EVERY == 0 {
+        if self.frames.is_multiple_of(POINTS_EVERY) {
             self.data
                 .obstacles
                 .extend(g.last.points.iter().map(|p| world(p[0], p[1])));
