@@ -421,3 +421,138 @@ fn candidate_set(e: &LoopEvent) -> Result<CandidateSet, EventError> {
         cycle_ms: e.cycle_ms,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::panic)]
+
+    use std::time::Duration;
+
+    use super::*;
+    use crate::msgs::LcmMessage;
+
+    /// Every kind of input, logged and handed back, is the input it was (checked through
+    /// its log form again, which holds every field).
+    #[test]
+    fn every_loop_input_survives_the_log_exactly() {
+        let epoch = Instant::now();
+        let at = epoch + Duration::from_nanos(1_234_567_891);
+        let route = RouteStatus {
+            nodes: 12,
+            destination: 11,
+            step: Some(TopoStep {
+                closest: 3,
+                subgoal: 4,
+                distance: 1.0 / 3.0,
+                in_reach: false,
+            }),
+            window_first: 1,
+            window_distances: vec![4.0, 3.25, 2.5],
+        };
+        let set = CandidateSet {
+            trajectories: vec![
+                vec![
+                    semgeonav_core::Vec2::new(0.1, 0.2),
+                    semgeonav_core::Vec2::new(0.3, -1.0 / 7.0),
+                ],
+                vec![semgeonav_core::Vec2::new(f64::MIN_POSITIVE, 5.0)],
+            ],
+            pose: Pose2 {
+                x: 1.5,
+                y: -2.0,
+                yaw: 0.7,
+            },
+            goal_id: 9,
+            distance: Some(6.5),
+            reached: true,
+            route: Some(("hall".into(), route)),
+            cycle_ms: 81.25,
+        };
+        let events: Vec<Event> = vec![
+            Event::Depth(
+                Box::new({
+                    let k = semgeonav_core::geometry::Intrinsics::default();
+                    let n = (k.width * k.height) as usize;
+                    let mount = semgeonav_core::geometry::CameraMount::default();
+                    DepthFrame::new(vec![1000; n], k, mount, 0.5).unwrap()
+                }),
+                1_700_000_000_000_042,
+                at,
+            ),
+            Input::State(
+                Pose2 {
+                    x: 0.25,
+                    y: 0.5,
+                    yaw: -3.0,
+                },
+                at,
+            )
+            .into(),
+            Input::Operator(OperatorInput::Estop, "console@host".into(), 3).into(),
+            Input::Operator(OperatorInput::Start, "console@host".into(), 0).into(),
+            Input::Goal(9, "kitchen.png".into()).into(),
+            Input::Candidates(Box::new(set), at).into(),
+            Input::SemanticError(SourceError::Logged("model: bad input".into())).into(),
+            Input::Estop(EstopEvent::Tripped(Trip::PortLost("unplugged".into())), 2).into(),
+            Input::Estop(EstopEvent::Tripped(Trip::HeartbeatLost), 3).into(),
+            Input::Estop(EstopEvent::Healthy(true), 0).into(),
+            Input::Note("route recorded".into()).into(),
+            Input::Health(
+                Health {
+                    soc_pct: 42.5,
+                    voltage_v: 28.1,
+                    current_a: -2.5,
+                    motor_max_c: 71.0,
+                    motor_max_index: 7,
+                    foot_force: [1, -2, 3, 4],
+                },
+                at,
+            )
+            .into(),
+        ];
+        let logged: Vec<LoopEvent> = events.iter().map(|e| loop_event(e, epoch)).collect();
+        // Through the wire format and back.
+        let step = step_record(
+            1,
+            0,
+            LoopStep::STEP,
+            (vec![], vec![]),
+            logged.clone(),
+            (0, 0),
+            None,
+        );
+        let decoded = LoopStep::decode(&step.encode().unwrap()).unwrap();
+        assert_eq!(decoded.events, logged);
+        // A replay on another epoch: the same times after it.
+        let epoch2 = Instant::now() + Duration::from_secs(5);
+        let mut depth_asked = Vec::new();
+        let mut frames = |utime: i64| {
+            depth_asked.push(utime);
+            match &events[0] {
+                Event::Depth(f, ..) => Some(f.clone()),
+                Event::Input(_) => None,
+            }
+        };
+        for (original, logged) in events.iter().zip(&decoded.events) {
+            let back = event_of(logged, epoch2, &mut frames).unwrap();
+            assert_eq!(&loop_event(&back, epoch2), logged);
+            if let (Event::Depth(a, ua, ta), Event::Depth(b, ub, tb)) = (original, &back) {
+                assert_eq!(a, b);
+                assert_eq!((ua, *ta - epoch), (ub, *tb - epoch2));
+            }
+        }
+        assert_eq!(depth_asked, vec![1_700_000_000_000_042]);
+        // A frame the log does not hold is said so, not made up.
+        let mut none = |_: i64| None;
+        assert!(matches!(
+            event_of(&decoded.events[0], epoch2, &mut none),
+            Err(EventError::MissingDepth(1_700_000_000_000_042))
+        ));
+        let mut bad = decoded.events[5].clone();
+        bad.candidate_len[0] = 5;
+        assert!(matches!(
+            event_of(&bad, epoch2, &mut none),
+            Err(EventError::Candidates(3))
+        ));
+    }
+}
