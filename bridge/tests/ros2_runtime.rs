@@ -183,6 +183,10 @@ impl Peer {
 fn the_runtime_plans_on_ros2_sensors_and_drives_a_ros2_robot() {
     let mut cfg = ros2_config(DOMAIN);
     cfg.ros2.cmd_vel_stamped = true;
+    // With a field log: ROS 2 depth frames go in as the depth_image_t they stand for.
+    let log_dir = common::scratch("ros2-field-log");
+    cfg.log.enabled = true;
+    cfg.log.file = log_dir.join("run.lcmlog");
     cfg.validate().unwrap();
 
     let mut peer = Peer::new(&cfg);
@@ -308,4 +312,34 @@ fn the_runtime_plans_on_ros2_sensors_and_drives_a_ros2_robot() {
         .filter_map(|o| msgs::VelocityCommand::decode(&o.bytes).ok())
         .count();
     assert!(cmds >= 40, "{cmds} velocity_command_t");
+
+    // The field log holds every frame the loop saw, and replays to the same commands.
+    let log = summary.log.as_ref().unwrap();
+    assert_eq!(log.dropped, 0, "{log:?}");
+    let depth_logged = semgeonav_bridge::eventlog::EventLogReader::open(&log.path)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|e| e.channel == cfg.lcm.channels.depth)
+        .inspect(|e| {
+            let m = msgs::DepthImage::decode(&e.data).unwrap();
+            assert_eq!(
+                (m.width, m.height),
+                (CAMERA.width as i32, CAMERA.height as i32)
+            );
+        })
+        .count() as u64;
+    assert!(
+        depth_logged >= summary.depth_frames,
+        "{depth_logged} {summary:?}"
+    );
+    let r = semgeonav_bridge::runtime::replay(&log.path, &Default::default()).unwrap();
+    assert!(r.frames >= summary.depth_frames.min(40), "{r:?}");
+    assert_eq!(r.missing_depth, 0);
+    assert!(
+        r.identical(),
+        "{} frames differ, {} commands differ",
+        r.frames_differing,
+        r.commands_differing
+    );
+    let _ = std::fs::remove_dir_all(&log_dir);
 }
