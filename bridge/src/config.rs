@@ -270,6 +270,9 @@ pub struct LogConfig {
     pub max_file_mb: u64,
     /// Files of a run kept, the oldest removed beyond (0: all).
     pub max_files: u32,
+    /// Runs whose logs are kept in `dir`: when a run begins, the logs of the oldest runs
+    /// beyond are removed (0: all kept). Not applied to a fixed `file`.
+    pub max_runs: u32,
     /// Bytes waiting for the disk before new records are dropped (and counted), MiB.
     pub queue_mb: u64,
     /// Written records reach the file at least this often, seconds (what survives a crash).
@@ -284,6 +287,7 @@ impl Default for LogConfig {
             file: PathBuf::new(),
             max_file_mb: 1024,
             max_files: 0,
+            max_runs: 20,
             queue_mb: 64,
             flush_s: 0.5,
         }
@@ -300,6 +304,57 @@ impl LogConfig {
             "bridge-{}.lcmlog",
             utc_stamp(utime.div_euclid(1_000_000))
         ))
+    }
+}
+
+impl LogConfig {
+    /// Removes the logs of the oldest runs in `dir` so that, with the run about to begin,
+    /// at most `max_runs` are there; returns the files removed. Only files this bridge
+    /// names (`bridge-YYYYMMDD-HHMMSS.lcmlog` and their rotated `....K.lcmlog`) are touched.
+    pub fn prune_runs(&self) -> Vec<PathBuf> {
+        if self.max_runs == 0 || !self.file.as_os_str().is_empty() {
+            return Vec::new();
+        }
+        let Ok(entries) = std::fs::read_dir(&self.dir) else {
+            return Vec::new();
+        };
+        // Run stamp -> its files.
+        let mut runs: std::collections::BTreeMap<String, Vec<PathBuf>> = Default::default();
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let Some(rest) = name.strip_prefix("bridge-") else {
+                continue;
+            };
+            let stamp = rest.get(..15).unwrap_or_default();
+            let tail = rest.get(15..).unwrap_or_default();
+            let ours = stamp.len() == 15
+                && stamp.bytes().enumerate().all(|(i, b)| {
+                    if i == 8 {
+                        b == b'-'
+                    } else {
+                        b.is_ascii_digit()
+                    }
+                })
+                && (tail == ".lcmlog"
+                    || tail
+                        .strip_prefix('.')
+                        .and_then(|t| t.strip_suffix(".lcmlog"))
+                        .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit())));
+            if ours {
+                runs.entry(stamp.to_owned()).or_default().push(e.path());
+            }
+        }
+        let keep = self.max_runs as usize - 1;
+        let old = runs.len().saturating_sub(keep);
+        let mut removed = Vec::new();
+        for (_, files) in runs.into_iter().take(old) {
+            for f in files {
+                if std::fs::remove_file(&f).is_ok() {
+                    removed.push(f);
+                }
+            }
+        }
+        removed
     }
 }
 
@@ -1059,6 +1114,53 @@ mod tests {
             ..log
         };
         assert_eq!(fixed.path_at(0), PathBuf::from("/tmp/run.lcmlog"));
+        // The oldest runs go, whole (rotated files too); nothing else in the folder.
+        let dir = std::env::temp_dir().join(format!("semgeonav-prune-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for name in [
+            "bridge-20261220-090000.lcmlog",
+            "bridge-20261220-090000.1.lcmlog",
+            "bridge-20261221-090000.lcmlog",
+            "bridge-20261222-090000.lcmlog",
+            "bridge-notes.lcmlog",
+            "other.lcmlog",
+        ] {
+            std::fs::write(dir.join(name), b"x").unwrap();
+        }
+        let runs = LogConfig {
+            dir: dir.clone(),
+            max_runs: 2,
+            ..LogConfig::default()
+        };
+        let mut removed: Vec<String> = runs
+            .prune_runs()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        removed.sort();
+        assert_eq!(
+            removed,
+            [
+                "bridge-20261220-090000.1.lcmlog",
+                "bridge-20261220-090000.lcmlog",
+                "bridge-20261221-090000.lcmlog"
+            ]
+        );
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(
+            left,
+            [
+                "bridge-20261222-090000.lcmlog",
+                "bridge-notes.lcmlog",
+                "other.lcmlog"
+            ]
+        );
+        let _ = std::fs::remove_dir_all(&dir);
         for (text, key) in [
             ("[log]\nflush_s = 0.0\n", "log.flush_s"),
             ("[log]\nqueue_mb = 0\n", "log.queue_mb"),

@@ -257,6 +257,9 @@ impl Runtime {
         let verifier = Verifier::new(key, cfg.operator.max_skew_s).not_before(started);
         let log = if cfg.log.enabled {
             let l = &cfg.log;
+            for f in l.prune_runs() {
+                tracing::info!("field log: removed {} (log.max_runs)", f.display());
+            }
             let log = EventLog::start(LogSettings {
                 path: l.path_at(started),
                 max_file_bytes: l.max_file_mb.saturating_mul(1 << 20),
