@@ -1,6 +1,7 @@
 //! The field log's own records: `log_info_t` (what ran, with which configuration),
 //! `loop_step_t` and `loop_event_t` (one step of the geometric loop and the inputs it
-//! handled, what a replay feeds the same loop again).
+//! handled, what a replay feeds the same loop again), `link_request_t` (a request written to
+//! the robot over DDS or ROS 2).
 
 use serde::{Deserialize, Serialize};
 
@@ -481,6 +482,65 @@ impl LcmMessage for LoopStep {
             v: r.read_f64()?,
             w: r.read_f64()?,
             stop_reasons: r.read_i32()?,
+        })
+    }
+}
+
+const LINK_REQUEST_SCHEMA: Schema = Schema {
+    type_name: "semgeonav.link_request_t",
+    members: &[
+        Member::scalar("utime", P::Int64),
+        Member::scalar("link", P::String),
+        Member::scalar("id", P::Int64),
+        Member::scalar("api_id", P::Int64),
+        Member::scalar("parameter", P::String),
+        Member::scalar("v", P::Double),
+        Member::scalar("w", P::Double),
+    ],
+};
+
+/// `semgeonav.link_request_t`: a request written to the robot over a link that is not LCM.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct LinkRequest {
+    /// When it was written, µs.
+    pub utime: i64,
+    /// `"go2"` or `"ros2"`.
+    pub link: String,
+    /// go2: the request's identity id.
+    pub id: i64,
+    /// go2: its API id.
+    pub api_id: i64,
+    /// go2: the JSON parameter; ros2: the topic.
+    pub parameter: String,
+    /// ros2: forward speed, m/s.
+    pub v: f64,
+    /// ros2: yaw rate, rad/s.
+    pub w: f64,
+}
+
+impl LcmMessage for LinkRequest {
+    const SCHEMA: &'static Schema = &LINK_REQUEST_SCHEMA;
+
+    fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
+        put_i64(out, self.utime);
+        put_string(out, "link", &self.link)?;
+        put_i64(out, self.id);
+        put_i64(out, self.api_id);
+        put_string(out, "parameter", &self.parameter)?;
+        put_f64(out, self.v);
+        put_f64(out, self.w);
+        Ok(())
+    }
+
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        Ok(Self {
+            utime: r.read_i64()?,
+            link: r.read_string("link")?,
+            id: r.read_i64()?,
+            api_id: r.read_i64()?,
+            parameter: r.read_string("parameter")?,
+            v: r.read_f64()?,
+            w: r.read_f64()?,
         })
     }
 }

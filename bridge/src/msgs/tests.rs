@@ -16,7 +16,7 @@ use super::*;
 /// What `lcm-gen` 1.4 generates for `bridge/lcm/*.lcm`: the base hash (the constant in the
 /// C `__semgeonav_X_hash_recursive` and the Python `_get_hash_recursive`) and the packed
 /// fingerprint (the Python `_get_packed_fingerprint()`, big-endian).
-const LCM_GEN: [(&str, u64, u64); 12] = [
+const LCM_GEN: [(&str, u64, u64); 13] = [
     (
         "semgeonav.depth_image_t",
         0xdbc9_fd7a_3770_0fed,
@@ -77,10 +77,15 @@ const LCM_GEN: [(&str, u64, u64); 12] = [
         0x601f_12c8_62fa_8e6d,
         0x4e1c_fef4_9727_fa9e,
     ),
+    (
+        "semgeonav.link_request_t",
+        0x0b5f_7e77_80b3_34ba,
+        0x16be_fcef_0166_6974,
+    ),
 ];
 
 /// (schema, packed fingerprint through the trait) of every type.
-fn all_types() -> [(&'static Schema, u64); 12] {
+fn all_types() -> [(&'static Schema, u64); 13] {
     [
         (DepthImage::SCHEMA, DepthImage::fingerprint()),
         (RgbImage::SCHEMA, RgbImage::fingerprint()),
@@ -94,6 +99,7 @@ fn all_types() -> [(&'static Schema, u64); 12] {
         (LogInfo::SCHEMA, LogInfo::fingerprint()),
         (LoopEvent::SCHEMA, LoopEvent::fingerprint()),
         (LoopStep::SCHEMA, LoopStep::fingerprint()),
+        (LinkRequest::SCHEMA, LinkRequest::fingerprint()),
     ]
 }
 
@@ -1297,6 +1303,19 @@ fn field_log_records_round_trip_bit_for_bit() {
         needs_goal: true,
     };
     assert_eq!(LogInfo::decode(&info.encode().unwrap()).unwrap(), info);
+    let request = LinkRequest {
+        utime: 7,
+        link: "go2".into(),
+        id: 1_700_000_000_000_000_123,
+        api_id: 1008,
+        parameter: "{\"x\":0.3,\"y\":0.0,\"z\":-0.1}".into(),
+        v: 0.0,
+        w: 0.0,
+    };
+    assert_eq!(
+        LinkRequest::decode(&request.encode().unwrap()).unwrap(),
+        request
+    );
     // Every truncation is an error, never a panic.
     for n in 0..bytes.len() {
         assert!(LoopStep::decode(&bytes[..n]).is_err(), "{n}");

@@ -26,6 +26,8 @@ use crate::transport::estop::{EstopEvent, Trip};
 pub const INFO_CHANNEL: &str = "SEMGEONAV_LOG_INFO";
 /// Channel of the geometric loop's steps (`loop_step_t`).
 pub const LOOP_CHANNEL: &str = "SEMGEONAV_LOOP";
+/// Channel of the requests written to the robot over DDS or ROS 2 (`link_request_t`).
+pub const LINK_CHANNEL: &str = "SEMGEONAV_LINK";
 /// The telemetry stream of the field log: records written (`received`) and dropped.
 pub const LOG_STREAM: &str = "field_log";
 
@@ -37,6 +39,19 @@ pub(super) struct InputLog {
 }
 
 impl InputLog {
+    /// Logs a request written to the robot over DDS or ROS 2.
+    pub(super) fn link_request(&self, request: crate::msgs::LinkRequest) {
+        match request.encode() {
+            Ok(bytes) => self.log.record(LINK_CHANNEL, request.utime, &bytes),
+            Err(_) => {
+                let stats = self.log.stats();
+                stats
+                    .dropped
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+    }
+
     /// Logs a depth frame that came from elsewhere (ROS 2) as the `depth_image_t` it stands
     /// for, on the depth channel, before the loop sees it.
     pub(super) fn depth(&self, frame: &DepthFrame, utime: i64) {

@@ -225,7 +225,19 @@ impl RobotLink for Ros2TwistLink {
     fn send(&mut self, cmd: Commanded) -> Result<(), RuntimeError> {
         let result = crate::ros2::node::write(&self.writer, &self.topic, self.message(&cmd));
         match (&result, &self.shared) {
-            (Ok(()), Some(s)) => s.link.good(cmd.at),
+            (Ok(()), Some(s)) => {
+                s.link.good(cmd.at);
+                if let Some(log) = &s.log {
+                    log.link_request(crate::msgs::LinkRequest {
+                        utime: crate::clock::utime_now(),
+                        link: "ros2".into(),
+                        parameter: self.topic.clone(),
+                        v: cmd.command.v,
+                        w: cmd.command.w,
+                        ..Default::default()
+                    });
+                }
+            }
             (Err(e), Some(s)) => {
                 s.link.malformed.fetch_add(1, Ordering::Relaxed);
                 tracing::warn!("{}", semgeonav_core::error::chain(e));
@@ -387,6 +399,41 @@ impl SportTransport for Go2Dds {
     }
 }
 
+/// A transport whose every request written is also logged (`link_request_t`).
+struct LoggedRequests<'a> {
+    inner: &'a mut dyn SportTransport,
+    log: &'a super::journal::InputLog,
+}
+
+impl SportTransport for LoggedRequests<'_> {
+    fn request_readers(&mut self) -> i32 {
+        self.inner.request_readers()
+    }
+
+    fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
+        let sent = self.inner.send(request);
+        if sent.is_ok() {
+            self.log.link_request(crate::msgs::LinkRequest {
+                utime: crate::clock::utime_now(),
+                link: "go2".into(),
+                id: request.header.identity.id,
+                api_id: request.header.identity.api_id,
+                parameter: request.parameter.clone(),
+                ..Default::default()
+            });
+        }
+        sent
+    }
+
+    fn poll_state(&mut self) -> Option<SportModeState> {
+        self.inner.poll_state()
+    }
+
+    fn poll_low_state(&mut self) -> Option<LowState> {
+        self.inner.poll_low_state()
+    }
+}
+
 /// One period of the Go2 link: the sequencer's calls for the latest command, and the robot's
 /// states back as odometry. Pure but for the transport, on the injected clock.
 pub(super) struct Go2Cycle {
@@ -521,7 +568,19 @@ fn go2_loop(
         }
         if let Some(d) = dds.as_mut() {
             let latest = *lock(&slot.latest);
-            cycle.run(d, clock.now(), latest, stopping, shared, tx);
+            let now = clock.now();
+            match &shared.log {
+                // Every request written goes into the field log too.
+                Some(log) => cycle.run(
+                    &mut LoggedRequests { inner: d, log },
+                    now,
+                    latest,
+                    stopping,
+                    shared,
+                    tx,
+                ),
+                None => cycle.run(d, now, latest, stopping, shared, tx),
+            }
         }
         if stopping {
             break;
@@ -550,5 +609,81 @@ fn go2_loop(
                 Err(e) => e.into_inner().0,
             };
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use std::sync::Arc;
+    use std::time::Duration;
+
+    use super::*;
+    use crate::eventlog::{EventLog, EventLogReader, LogSettings};
+    use crate::msgs::{LcmMessage, LinkRequest};
+
+    /// A sport service that takes every request.
+    #[derive(Default)]
+    struct Taker(Vec<i64>);
+
+    impl SportTransport for Taker {
+        fn request_readers(&mut self) -> i32 {
+            1
+        }
+        fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
+            self.0.push(request.header.identity.api_id);
+            Ok(())
+        }
+        fn poll_state(&mut self) -> Option<SportModeState> {
+            None
+        }
+        fn poll_low_state(&mut self) -> Option<LowState> {
+            None
+        }
+    }
+
+    #[test]
+    fn every_go2_request_written_is_in_the_field_log() {
+        let dir = std::env::temp_dir().join(format!("semgeonav-link-log-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("run.lcmlog");
+        let log = Arc::new(
+            EventLog::start(LogSettings {
+                path: path.clone(),
+                max_file_bytes: 1 << 20,
+                max_files: 0,
+                queue: 16,
+                queue_bytes: 0,
+                flush_interval: Duration::from_millis(10),
+            })
+            .unwrap(),
+        );
+        let input_log = super::super::journal::InputLog {
+            log: Arc::clone(&log),
+            depth_channel: "SEMGEONAV_DEPTH".into(),
+        };
+        let mut robot = Taker::default();
+        let request = Request::move_cmd(77, 0.25, 0.0, -0.5).unwrap();
+        let mut logged = LoggedRequests {
+            inner: &mut robot,
+            log: &input_log,
+        };
+        logged.send(&request).unwrap();
+        log.close();
+        assert_eq!(robot.0, vec![request.header.identity.api_id]);
+        let events: Vec<_> = EventLogReader::open(&path)
+            .unwrap()
+            .map(Result::unwrap)
+            .collect();
+        assert_eq!(events.len(), 1);
+        assert_eq!(events[0].channel, super::super::journal::LINK_CHANNEL);
+        let r = LinkRequest::decode(&events[0].data).unwrap();
+        assert_eq!(
+            (r.link.as_str(), r.id, r.api_id),
+            ("go2", 77, request.header.identity.api_id)
+        );
+        assert_eq!(r.parameter, request.parameter);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

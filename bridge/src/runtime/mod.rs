@@ -49,7 +49,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 pub use inputs::{LINK_STREAM, Stream};
-pub use journal::{EventError, INFO_CHANNEL, LOG_STREAM, LOOP_CHANNEL};
+pub use journal::{EventError, INFO_CHANNEL, LINK_CHANNEL, LOG_STREAM, LOOP_CHANNEL};
 pub use link::{Commanded, Go2Link, LcmCommandLink, RcCommandLink, RobotLink, Ros2TwistLink};
 pub use replay::{FrameDiff, ReplayError, ReplayOptions, ReplayReport, replay};
 pub use semantic::RGB_MAX_AGE_S;

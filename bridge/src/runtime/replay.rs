@@ -360,6 +360,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
         recorded.robot.rc_command.channel.as_str(),
         LOOP_CHANNEL,
         INFO_CHANNEL,
+        super::journal::LINK_CHANNEL,
     ];
 
     let key = OperatorKey::generate().map_err(ReplayError::Key)?;
