@@ -269,6 +269,14 @@ enum Record {
         channel: String,
         data: Vec<u8>,
     },
+    /// A message whose bytes the writer thread makes (an encoding too slow for the
+    /// caller's thread); `None`: it could not be made (counted as dropped).
+    Deferred {
+        utime: i64,
+        channel: String,
+        size: u64,
+        make: Box<dyn FnOnce() -> Option<Vec<u8>> + Send>,
+    },
     /// Write what came before, flush and end.
     Close,
 }
@@ -340,6 +348,38 @@ impl EventLog {
         if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = self.tx.try_send(record)
         {
             self.stats.queued_bytes.fetch_sub(n, Ordering::Relaxed);
+            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Queues a message whose bytes `make` produces on the writer thread, in order with the
+    /// other records (an encoding that must not run on the caller's real-time thread);
+    /// `size` is about how many bytes it will be, for the queue's byte limit.
+    pub fn record_with(
+        &self,
+        channel: &str,
+        utime: i64,
+        size: u64,
+        make: impl FnOnce() -> Option<Vec<u8>> + Send + 'static,
+    ) {
+        if self.closed.load(Ordering::Relaxed) {
+            return;
+        }
+        let queued = self.stats.queued_bytes.fetch_add(size, Ordering::Relaxed) + size;
+        if self.queue_bytes > 0 && queued > self.queue_bytes {
+            self.stats.queued_bytes.fetch_sub(size, Ordering::Relaxed);
+            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
+        let record = Record::Deferred {
+            utime,
+            channel: channel.to_owned(),
+            size,
+            make: Box::new(make),
+        };
+        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = self.tx.try_send(record)
+        {
+            self.stats.queued_bytes.fetch_sub(size, Ordering::Relaxed);
             self.stats.dropped.fetch_add(1, Ordering::Relaxed);
         }
     }
@@ -451,6 +491,20 @@ impl Writer {
                     self.stats
                         .queued_bytes
                         .fetch_sub(data.len() as u64, Ordering::Relaxed);
+                }
+                Ok(Record::Deferred {
+                    utime,
+                    channel,
+                    size,
+                    make,
+                }) => {
+                    match make() {
+                        Some(data) => self.write(utime, &channel, &data),
+                        None => {
+                            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                    self.stats.queued_bytes.fetch_sub(size, Ordering::Relaxed);
                 }
                 Ok(Record::Close) | Err(RecvTimeoutError::Disconnected) => break,
                 Err(RecvTimeoutError::Timeout) => {}
@@ -764,6 +818,34 @@ mod tests {
         // Nothing reached the device: every record is dropped, none counted as written
         // (those that sat in the buffer when it failed included).
         assert_eq!((written, dropped), (0, 64));
+    }
+
+    #[test]
+    fn deferred_records_are_made_on_the_writer_thread_in_order() {
+        let dir = Scratch::new();
+        let log = EventLog::start(settings(dir.path(), 1 << 20)).unwrap();
+        let caller = std::thread::current().id();
+        log.record("A", 1, b"first");
+        log.record_with("B", 2, 6, move || {
+            assert_ne!(std::thread::current().id(), caller);
+            Some(b"second".to_vec())
+        });
+        log.record_with("C", 3, 5, || None);
+        log.record("D", 4, b"fourth");
+        let stats = log.stats();
+        log.close();
+        let (events, _) = read_all(&dir.path().join("run.lcmlog"));
+        let got: Vec<(&str, &[u8])> = events
+            .iter()
+            .map(|e| (e.channel.as_str(), e.data.as_slice()))
+            .collect();
+        assert_eq!(
+            got,
+            [("A", &b"first"[..]), ("B", b"second"), ("D", b"fourth")]
+        );
+        // The one that could not be made is counted, and nothing stays queued.
+        assert_eq!(stats.dropped.load(Ordering::Relaxed), 1);
+        assert_eq!(stats.queued_bytes.load(Ordering::Relaxed), 0);
     }
 
     #[test]

@@ -53,19 +53,22 @@ impl InputLog {
     }
 
     /// Logs a depth frame that came from elsewhere (ROS 2) as the `depth_image_t` it stands
-    /// for, on the depth channel, before the loop sees it.
+    /// for, on the depth channel, queued before the loop sees it (so before the step that
+    /// plans on it): the caller pays one copy of the frame; the message is built and encoded
+    /// on the log's writer thread.
     pub(super) fn depth(&self, frame: &DepthFrame, utime: i64) {
-        match crate::convert::depth_message(frame, utime, 0).encode() {
-            Ok(bytes) => self
-                .log
-                .record(&self.depth_channel, crate::clock::utime_now(), &bytes),
-            Err(_) => {
-                let stats = self.log.stats();
-                stats
-                    .dropped
-                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            }
-        }
+        let frame = frame.clone();
+        let size = (frame.width() as u64) * u64::from(frame.height()) * 2 + 128;
+        self.log.record_with(
+            &self.depth_channel,
+            crate::clock::utime_now(),
+            size,
+            move || {
+                crate::convert::depth_message(&frame, utime, 0)
+                    .encode()
+                    .ok()
+            },
+        );
     }
 }
 
