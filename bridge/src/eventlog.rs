@@ -228,6 +228,60 @@ impl Iterator for EventLogReader {
     }
 }
 
+/// The events of a log with its rotated files (`NAME.lcmlog`, then `NAME.1.lcmlog`, ...
+/// while they exist), in order, one file in memory at a time.
+pub struct LogFiles {
+    first: PathBuf,
+    next: u32,
+    reader: Option<EventLogReader>,
+    files: u32,
+    truncated: u64,
+}
+
+impl LogFiles {
+    /// Opens the first file (an error if it cannot be read).
+    pub fn open(first: &Path) -> Result<Self, EventLogError> {
+        Ok(Self {
+            first: first.to_owned(),
+            next: 1,
+            reader: Some(EventLogReader::open(first)?),
+            files: 1,
+            truncated: 0,
+        })
+    }
+
+    /// The next event, from the next file when one ends (`None`: no more).
+    pub fn next_event(&mut self) -> Result<Option<Event>, EventLogError> {
+        loop {
+            let Some(r) = self.reader.as_mut() else {
+                return Ok(None);
+            };
+            if let Some(e) = r.next_event()? {
+                return Ok(Some(e));
+            }
+            self.truncated += r.truncated_bytes() as u64;
+            // The finished file's bytes are freed before the next is read.
+            self.reader = None;
+            let path = rotated_path(&self.first, self.next);
+            if path.exists() {
+                self.next += 1;
+                self.files += 1;
+                self.reader = Some(EventLogReader::open(&path)?);
+            }
+        }
+    }
+
+    /// Files opened so far.
+    pub fn files(&self) -> u32 {
+        self.files
+    }
+
+    /// Bytes of cut-off last events so far (a crash before the last flush).
+    pub fn truncated_bytes(&self) -> u64 {
+        self.truncated
+    }
+}
+
 /// Where and how the log is written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogSettings {

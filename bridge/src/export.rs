@@ -56,7 +56,7 @@ use serde::Serialize;
 use serde_json::{Value, json};
 
 use crate::config::{BridgeConfig, Channels};
-use crate::eventlog::{Event, EventLogError, EventLogReader, rotated_path};
+use crate::eventlog::{Event, EventLogError, LogFiles, rotated_path};
 use crate::msgs::{
     Candidate, DepthImage, LcmMessage, LogInfo, RgbImage, RobotState, Telemetry, VelocityCommand,
 };
@@ -257,8 +257,8 @@ pub fn export_mcap(log: &Path, out: &Path) -> Result<ExportSummary, ExportError>
         }
     })?;
     summary.out = out.to_owned();
-    summary.files = files.files;
-    summary.truncated_bytes = files.truncated;
+    summary.files = files.files();
+    summary.truncated_bytes = files.truncated_bytes();
     summary.bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
     Ok(summary)
 }
@@ -271,47 +271,6 @@ fn part_path(out: &Path) -> PathBuf {
     );
     name.push(".part");
     out.with_file_name(name)
-}
-
-/// The events of a log, file after file.
-struct LogFiles {
-    first: PathBuf,
-    next: u32,
-    reader: Option<EventLogReader>,
-    files: u32,
-    truncated: u64,
-}
-
-impl LogFiles {
-    fn open(first: &Path) -> Result<Self, EventLogError> {
-        Ok(Self {
-            first: first.to_owned(),
-            next: 1,
-            reader: Some(EventLogReader::open(first)?),
-            files: 1,
-            truncated: 0,
-        })
-    }
-
-    fn next_event(&mut self) -> Result<Option<Event>, EventLogError> {
-        loop {
-            let Some(r) = self.reader.as_mut() else {
-                return Ok(None);
-            };
-            if let Some(e) = r.next_event()? {
-                return Ok(Some(e));
-            }
-            self.truncated += r.truncated_bytes() as u64;
-            // The finished file's bytes are freed before the next is read.
-            self.reader = None;
-            let path = rotated_path(&self.first, self.next);
-            if path.exists() {
-                self.next += 1;
-                self.files += 1;
-                self.reader = Some(EventLogReader::open(&path)?);
-            }
-        }
-    }
 }
 
 /// Which message type an LCM channel carries.

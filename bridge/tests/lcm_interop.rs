@@ -24,8 +24,9 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use semgeonav_bridge::msgs::{
-    Candidate, CodecError, DepthImage, GoalSelection, LcmMessage, OperatorCommand, RcCommand,
-    RgbImage, RobotState, StreamStat, Telemetry, VelocityCommand,
+    Candidate, CodecError, DepthImage, GoalSelection, LcmMessage, LinkRequest, LogInfo, LoopEvent,
+    LoopStep, OperatorCommand, RcCommand, RgbImage, RobotState, StreamStat, Telemetry,
+    VelocityCommand,
 };
 use semgeonav_bridge::transport::lcm::RawBytes;
 use serde::Serialize;
@@ -242,7 +243,74 @@ fn samples() -> Vec<Sample> {
                 "e-stop ⛔ by 操作员".into(),
             ],
         }),
+        sample(LogInfo {
+            utime: 1_700_000_000_000_000,
+            version: "0.1.0".into(),
+            config: "[planner]\nmode = \"full\"\n# ünïcode\n".into(),
+            source: "route".into(),
+            needs_goal: false,
+        }),
+        sample(loop_event()),
+        sample(LoopStep {
+            utime: 1_700_000_000_000_002,
+            number: 41,
+            kind: LoopStep::STEP,
+            readings_ns: vec![0, 1, i64::MAX, -5],
+            utimes: vec![1_700_000_000_000_001],
+            estops: 2,
+            serial_trips: 0,
+            events: vec![loop_event(), LoopEvent::default()],
+            depth_utime: 1_700_000_000_000_001,
+            selected: -1,
+            v: 0.4,
+            w: -0.8,
+            stop_reasons: 1024,
+        }),
+        sample(LinkRequest {
+            utime: 3,
+            link: "go2".into(),
+            id: i64::MIN,
+            api_id: 1008,
+            parameter: "{\"x\":0.3,\"y\":0,\"z\":-0.25}".into(),
+            v: 0.0,
+            w: f64::MIN_POSITIVE,
+        }),
     ]
+}
+
+/// A loop event with every member set (candidates of two lengths, a route, health).
+fn loop_event() -> LoopEvent {
+    LoopEvent {
+        kind: LoopEvent::CANDIDATES,
+        at_ns: -7,
+        utime: 1_700_000_000_000_001,
+        number: 12,
+        code: LoopEvent::ESTOP,
+        text: "console@host".into(),
+        pose: [1.0 / 3.0, -2.5, std::f64::consts::PI],
+        candidate_len: vec![2, 1],
+        x: vec![0.1, 0.2, 1.0e-300],
+        y: vec![-0.1, 0.0, 7.25],
+        has_distance: true,
+        distance: 3.5,
+        reached: false,
+        route: "hall".into(),
+        route_nodes: 20,
+        route_destination: 19,
+        route_closest: -1,
+        route_subgoal: 4,
+        route_distance: 0.75,
+        route_in_reach: true,
+        window_first: 2,
+        window_distances: vec![1.0, 2.0],
+        cycle_ms: 79.4,
+        soc_pct: 55.5,
+        voltage_v: 28.8,
+        current_a: -3.25,
+        motor_max_c: 61.0,
+        motor_max_index: 11,
+        foot_force: [-1, 2, 300, i16::MIN],
+    }
 }
 
 /// Runs `lcm-gen -p` on `bridge/lcm/*.lcm` into `out`.
@@ -254,7 +322,7 @@ fn generate_python(lcm_dir: &Path, out: &Path) {
         .map(|p| PathBuf::from(p.file_name().unwrap()))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 9, "{files:?}");
+    assert_eq!(files.len(), 13, "{files:?}");
     let output = Command::new("lcm-gen")
         .arg("-p")
         .arg("--ppath")
@@ -296,7 +364,7 @@ fn python_lcm_gen_classes_agree_with_our_codec() {
     let samples = samples();
     let json: BTreeMap<&str, &serde_json::Value> =
         samples.iter().map(|s| (s.short, &s.json)).collect();
-    assert_eq!(json.len(), 9);
+    assert_eq!(json.len(), 13);
     let json_path = tmp.0.join("samples.json");
     std::fs::write(&json_path, serde_json::to_vec_pretty(&json).unwrap()).unwrap();
 

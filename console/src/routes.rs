@@ -19,23 +19,9 @@ use crate::goals::{GoalImage, fit};
 /// The name of a route recorded at `utime` (µs since the Unix epoch):
 /// `route-YYYYMMDD-HHMMSS`, UTC.
 pub fn name_at(utime: i64) -> String {
-    let secs = utime.div_euclid(1_000_000);
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (proleptic Gregorian).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
     format!(
-        "route-{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
+        "route-{}",
+        semgeonav_bridge::config::utc_stamp(utime.div_euclid(1_000_000))
     )
 }
 

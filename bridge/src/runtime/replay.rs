@@ -28,7 +28,7 @@ use super::{Hooks, RuntimeError};
 use crate::auth::{KeyError, OperatorKey, Verifier};
 use crate::clock::{Clock, TapeClock};
 use crate::config::{BridgeConfig, ConfigError};
-use crate::eventlog::{self, EventLogError, EventLogReader, rotated_path};
+use crate::eventlog::{self, EventLogError, LogFiles};
 use crate::msgs::{self, CodecError, LcmMessage, LogInfo, LoopStep, VelocityCommand};
 use crate::transport::lcm::Publisher;
 
@@ -221,44 +221,6 @@ struct NoLink;
 impl RobotLink for NoLink {
     fn send(&mut self, _cmd: Commanded) -> Result<(), RuntimeError> {
         Ok(())
-    }
-}
-
-/// The events of a log and the files they came from, in order.
-struct LogFiles {
-    first: PathBuf,
-    next: u32,
-    reader: Option<EventLogReader>,
-    truncated: usize,
-}
-
-impl LogFiles {
-    fn open(first: &Path) -> Result<Self, EventLogError> {
-        Ok(Self {
-            first: first.to_owned(),
-            next: 1,
-            reader: Some(EventLogReader::open(first)?),
-            truncated: 0,
-        })
-    }
-
-    fn next_event(&mut self) -> Result<Option<eventlog::Event>, EventLogError> {
-        loop {
-            let Some(r) = self.reader.as_mut() else {
-                return Ok(None);
-            };
-            if let Some(e) = r.next_event()? {
-                return Ok(Some(e));
-            }
-            self.truncated = r.truncated_bytes();
-            let path = rotated_path(&self.first, self.next);
-            self.reader = if path.exists() {
-                self.next += 1;
-                Some(EventLogReader::open(&path)?)
-            } else {
-                None
-            };
-        }
     }
 }
 
@@ -511,8 +473,8 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
         dws.push(d.dw());
         report.frame_list.push(d);
     }
-    report.truncated_bytes = files.truncated;
-    report.files = files.next as usize;
+    report.truncated_bytes = files.truncated_bytes() as usize;
+    report.files = files.files() as usize;
     report.duration_s = last_s;
     report.max_dv = dvs.iter().copied().fold(0.0, f64::max);
     report.max_dw = dws.iter().copied().fold(0.0, f64::max);
