@@ -25,7 +25,7 @@ use std::fs::File;
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -383,27 +383,12 @@ impl EventLog {
     /// Queues one message for the log; dropped and counted when the writer is behind.
     /// Nothing is recorded (nor counted) once the log is closed.
     pub fn record(&self, channel: &str, utime: i64, data: &[u8]) {
-        if self.closed.load(Ordering::Relaxed) {
-            return;
-        }
-        let n = data.len() as u64;
-        let queued = self.stats.queued_bytes.fetch_add(n, Ordering::Relaxed) + n;
-        if self.queue_bytes > 0 && queued > self.queue_bytes {
-            // The disk is behind by more than the limit: this one is not even copied.
-            self.stats.queued_bytes.fetch_sub(n, Ordering::Relaxed);
-            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
-            return;
-        }
-        let record = Record::Message {
+        // Not even copied when the disk is behind by more than the limit.
+        self.enqueue(data.len() as u64, || Record::Message {
             utime,
             channel: channel.to_owned(),
             data: data.to_vec(),
-        };
-        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = self.tx.try_send(record)
-        {
-            self.stats.queued_bytes.fetch_sub(n, Ordering::Relaxed);
-            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
-        }
+        });
     }
 
     /// Queues a message whose bytes `make` produces on the writer thread, in order with the
@@ -416,23 +401,23 @@ impl EventLog {
         size: u64,
         make: impl FnOnce() -> Option<Vec<u8>> + Send + 'static,
     ) {
-        if self.closed.load(Ordering::Relaxed) {
-            return;
-        }
-        let queued = self.stats.queued_bytes.fetch_add(size, Ordering::Relaxed) + size;
-        if self.queue_bytes > 0 && queued > self.queue_bytes {
-            self.stats.queued_bytes.fetch_sub(size, Ordering::Relaxed);
-            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
-            return;
-        }
-        let record = Record::Deferred {
+        self.enqueue(size, || Record::Deferred {
             utime,
             channel: channel.to_owned(),
             size,
             make: Box::new(make),
-        };
-        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = self.tx.try_send(record)
-        {
+        });
+    }
+
+    /// Queues the record `make` builds, of about `size` bytes, unless the log is closed;
+    /// drops and counts it when the queue is full in records or in bytes.
+    fn enqueue(&self, size: u64, make: impl FnOnce() -> Record) {
+        if self.closed.load(Ordering::Relaxed) {
+            return;
+        }
+        let queued = self.stats.queued_bytes.fetch_add(size, Ordering::Relaxed) + size;
+        let fits = self.queue_bytes == 0 || queued <= self.queue_bytes;
+        if !fits || self.tx.try_send(make()).is_err() {
             self.stats.queued_bytes.fetch_sub(size, Ordering::Relaxed);
             self.stats.dropped.fetch_add(1, Ordering::Relaxed);
         }

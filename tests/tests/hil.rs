@@ -418,14 +418,7 @@ for i in range({per_kind}):
         lc.publish("SEMGEONAV_OPERATOR", p)
 "#
     );
-    let python = std::env::var_os("SEMGEONAV_PYTHON").map_or_else(
-        || {
-            PathBuf::from(std::env::var_os("HOME").unwrap())
-                .join(".cache/semgeonav/venv/bin/python")
-        },
-        PathBuf::from,
-    );
-    let out = Command::new(&python)
+    let out = Command::new(common::python_interpreter())
         .arg("-c")
         .arg(&script)
         .output()
@@ -1007,14 +1000,11 @@ fn record_route_writes_a_node_every_half_metre_of_a_live_drive() {
     }
 }
 
-#[test]
-fn a_route_goal_is_followed_from_the_route_root_to_its_last_node() {
-    // The route the operator picks: recorded in simulation in the same world.
-    let routes = std::env::temp_dir().join(format!("semgeonav-hil-routes-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&routes);
+/// Records the expert's route through `free`, seed 1000, into `out` (`semgeonav-hil route`).
+fn record_route(out: &Path) {
     let rec = Command::new(HIL)
         .args(["route", "--scenario", "free", "--seed", "1000", "--out"])
-        .arg(routes.join("free-1000"))
+        .arg(out)
         .output()
         .unwrap();
     assert!(
@@ -1022,6 +1012,14 @@ fn a_route_goal_is_followed_from_the_route_root_to_its_last_node() {
         "{}",
         String::from_utf8_lossy(&rec.stderr)
     );
+}
+
+#[test]
+fn a_route_goal_is_followed_from_the_route_root_to_its_last_node() {
+    // The route the operator picks: recorded in simulation in the same world.
+    let routes = std::env::temp_dir().join(format!("semgeonav-hil-routes-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&routes);
+    record_route(&routes.join("free-1000"));
     let nodes = semgeonav_bridge::route::Route::load(
         &routes.join("free-1000"),
         semgeonav_bridge::image_codec::SizeLimit::new(4096, 4096),
@@ -1841,22 +1839,13 @@ fn ros2_the_bridge_drives_the_robot_over_ros2_topics_and_drops_malformed_images(
 
 /// Every event of the LCM log `path` (rotated files too), read with the bridge's reader:
 /// (channel, utime, data), and the bytes of a cut-off last event.
-fn read_log(path: &Path) -> (Vec<(String, i64, Vec<u8>)>, usize) {
-    use semgeonav_bridge::eventlog::{EventLogReader, rotated_path};
+fn read_log(path: &Path) -> (Vec<(String, i64, Vec<u8>)>, u64) {
+    let mut files = semgeonav_bridge::eventlog::LogFiles::open(path).unwrap();
     let mut events = Vec::new();
-    let mut truncated = 0;
-    for k in 0.. {
-        let file = rotated_path(path, k);
-        if !file.exists() {
-            break;
-        }
-        let mut r = EventLogReader::open(&file).unwrap();
-        while let Some(e) = r.next_event().unwrap() {
-            events.push((e.channel, e.utime, e.data));
-        }
-        truncated = r.truncated_bytes();
+    while let Some(e) = files.next_event().unwrap() {
+        events.push((e.channel, e.utime, e.data));
     }
-    (events, truncated)
+    (events, files.truncated_bytes())
 }
 
 fn count(events: &[(String, i64, Vec<u8>)], channel: &str) -> usize {
@@ -1895,9 +1884,7 @@ fn wait_running(rig: &Rig, timeout: Duration) {
 
 #[test]
 fn a_logged_run_killed_with_sigkill_reads_back_to_its_last_flush() {
-    let dir = std::env::temp_dir().join(format!("semgeonav-hil-kill9-log-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch("hil-kill9-log");
     let log = dir.join("run.lcmlog");
     let rig = Rig::new(
         "kill9",
@@ -1961,14 +1948,11 @@ fn a_logged_run_killed_with_sigkill_reads_back_to_its_last_flush() {
 
 /// `python -c script` (the test set-up's interpreter), its stdout.
 fn python_run(script: &str) -> String {
-    let python = std::env::var_os("SEMGEONAV_PYTHON").map_or_else(
-        || {
-            PathBuf::from(std::env::var_os("HOME").unwrap())
-                .join(".cache/semgeonav/venv/bin/python")
-        },
-        PathBuf::from,
-    );
-    let out = Command::new(python).arg("-c").arg(script).output().unwrap();
+    let out = Command::new(common::python_interpreter())
+        .arg("-c")
+        .arg(script)
+        .output()
+        .unwrap();
     assert!(
         out.status.success(),
         "{}{}",
@@ -1993,16 +1977,7 @@ fn lcm_logger_records_a_run_and_lcm_logplayer_feeds_it_to_a_fresh_bridge() {
     let route =
         std::env::temp_dir().join(format!("semgeonav-hil-played-route-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&route);
-    let rec = Command::new(HIL)
-        .args(["route", "--scenario", "free", "--seed", "1000", "--out"])
-        .arg(&route)
-        .output()
-        .unwrap();
-    assert!(
-        rec.status.success(),
-        "{}",
-        String::from_utf8_lossy(&rec.stderr)
-    );
+    record_route(&route);
     let recorded = route.with_extension("lcmlog");
 
     // 1. A simulated run, recorded by lcm-logger on the namespace's bus.

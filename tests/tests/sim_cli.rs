@@ -315,16 +315,9 @@ fn replay(log: &std::path::Path, args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {stderr}"))
 }
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("semgeonav-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 #[test]
 fn the_main_jobs_log_replays_with_no_difference_and_raw_mode_differs() {
-    let dir = scratch("main-job-log");
+    let dir = common::scratch("main-job-log");
     let log = dir.join("main.lcmlog");
     // The main job as scripts/demo.sh runs it, with its field log.
     let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))

@@ -276,9 +276,9 @@ fn codec(what: &'static str) -> impl FnOnce(CodecError) -> ReplayError {
     move |source| ReplayError::Codec { what, source }
 }
 
-/// The log's first message (it is written before anything else).
-fn read_info(path: &Path) -> Result<LogInfo, ReplayError> {
-    let mut files = LogFiles::open(path)?;
+/// The log's `log_info_t` (written before anything else), read from `files`, which go on
+/// after it.
+fn read_info(path: &Path, files: &mut LogFiles) -> Result<LogInfo, ReplayError> {
     while let Some(e) = files.next_event()? {
         if e.channel == INFO_CHANNEL {
             return LogInfo::decode(&e.data).map_err(codec("log_info_t"));
@@ -296,7 +296,9 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
 /// Replays the field log `path` (its first file; rotated files follow on their own).
 pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, ReplayError> {
     let wall = Instant::now();
-    let info = read_info(path)?;
+    // One pass over the log: the header first, then everything after it.
+    let mut files = LogFiles::open(path)?;
+    let info = read_info(path, &mut files)?;
     let recorded = BridgeConfig::from_toml_str(&info.config).map_err(ReplayError::Config)?;
     let mut cfg = options.config.clone().unwrap_or_else(|| recorded.clone());
     if let Some(mode) = options.mode {
@@ -316,11 +318,12 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
     };
     // What the run's channels were called.
     let ch = &recorded.lcm.channels;
+    // The run's outputs, which `--out` replaces with the replay's (its steps are written
+    // where the loop runs them, its header first).
     let outputs = [
         ch.command.as_str(),
         ch.telemetry.as_str(),
         recorded.robot.rc_command.channel.as_str(),
-        LOOP_CHANNEL,
         INFO_CHANNEL,
         super::journal::LINK_CHANNEL,
     ];
@@ -355,7 +358,6 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
     let mut replayed_cmds: Vec<VelocityCommand> = Vec::new();
     let (mut dvs, mut dws) = (Vec::new(), Vec::new());
     let since = |utime: i64| (utime - info.utime) as f64 * 1e-6;
-    let mut files = LogFiles::open(path)?;
     let mut last_s = 0.0f64;
     let mut plot = options.plot.as_ref().map(|_| Plotter::default());
     while let Some(e) = files.next_event()? {
@@ -365,14 +367,15 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
         }
         if e.channel == ch.depth {
             // As the handler decoded it; a packet it could not decode never became an event.
-            if let Ok(frame) = msgs::DepthImage::decode(&e.data)
-                .map_err(|_| ())
-                .and_then(|m| Ok((m.utime, crate::convert::depth_frame(&m).map_err(|_| ())?)))
-            {
+            let decoded = msgs::DepthImage::decode(&e.data).ok().and_then(|m| {
+                let frame = crate::convert::depth_frame(&m).ok()?;
+                Some((m.utime, Box::new(frame)))
+            });
+            if let Some(frame) = decoded {
                 if depth.len() == DEPTH_KEPT {
                     depth.pop_front();
                 }
-                depth.push_back((frame.0, Box::new(frame.1)));
+                depth.push_back(frame);
             }
         } else if e.channel == ch.command {
             recorded_cmds.push(VelocityCommand::decode(&e.data).map_err(codec("command"))?);
