@@ -116,3 +116,99 @@ def test_goal_mask_and_clear_views_in_batches():
 
     _, _, dist_loss = train.losses(Probe(), batch, train.alphas_cumprod(), 1e-3)
     assert dist_loss.item() == 0.0, "no distance label when the goal is masked"
+
+
+@pytest.mark.skipif(not HIL, reason="SEMGEONAV_HIL not set")
+def test_two_ranks_under_torchrun_agree_and_resume(tmp_path):
+    """DistributedDataParallel on two CPU processes (gloo): the ranks hold the same weights
+    at every checkpoint (train.py compares their digests and stops if they differ), and a
+    second torchrun continues the run from its checkpoint."""
+    data = tmp_path / "ds"
+    subprocess.run([HIL, "datagen", "--out", str(data), "--trajectories", "4", "--seed", "9", "--expert", "route"],
+                   check=True, timeout=300)
+    assert (data / sorted(p.name for p in data.iterdir() if p.is_dir())[0] / "route" / "0.jpg").is_file()
+    run = tmp_path / "run"
+    torchrun = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2"]
+    base = [str(HERE / "train.py"), "--data", f"{data}:1", "--out", str(run), "--config", "tiny", "--image-size", "32",
+            "--batch", "8", "--val-every", "2", "--save-every", "2", "--warmup", "1", "--threads", "1",
+            "--near-goal-prob", "0.5", "--freeze-obs-encoder"]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    subprocess.run(torchrun + base + ["--steps", "2"], check=True, timeout=600, env=env)
+    ck = torch.load(run / "last.pt", map_location="cpu", weights_only=False)
+    assert ck["step"] == 2 and ck["world_size"] == 2
+    assert len(ck["rank_digests"]) == 2 and len(set(ck["rank_digests"])) == 1
+    assert ck["rank_digests"][0] == train.weights_digest(_model_from(ck))
+    first = ck["model"]
+    subprocess.run(torchrun + base + ["--steps", "4", "--resume"], check=True, timeout=600, env=env)
+    ck = torch.load(run / "last.pt", map_location="cpu", weights_only=False)
+    assert ck["step"] == 4 and len(ck["history"]) == 2
+    assert len(set(ck["rank_digests"])) == 1
+    # It went on from the checkpoint: the trained weights moved, the frozen encoder did not.
+    moved = [k for k in first if not torch.equal(first[k], ck["model"][k])]
+    assert any(k.startswith("noise_pred_net.") for k in moved)
+    assert not any(k.startswith("vision_encoder.obs_encoder.") for k in moved)
+
+
+def _model_from(ck):
+    from export import config_named
+    from nomad import NoMaD
+
+    m = NoMaD(config_named(ck["args"]["config"]))
+    m.load_state_dict(ck["model"])
+    return m
+
+
+def test_mixed_datasets_route_views_sample_ranges_and_near_goals(tmp_path):
+    """Two dataset folders mixed 3:1; a route drive's goals come from its route views; a
+    trajectory with labels.json is sampled only in its range; near goals include the place
+    itself as a positive at distance 0."""
+    import json
+    from PIL import Image
+
+    def traj(root, name, n, colour, route=None, labels=None):
+        d = root / name
+        d.mkdir(parents=True)
+        for i in range(n):
+            Image.new("RGB", (16, 12), colour).save(d / f"{i}.jpg")
+        with open(d / "traj_data.pkl", "wb") as f:
+            pickle.dump({"position": np.stack([np.arange(n) * 0.1, np.zeros(n)], 1), "yaw": np.zeros(n)}, f)
+        if route is not None:
+            (d / "route").mkdir()
+            for i in range(n):
+                Image.new("RGB", (16, 12), route).save(d / "route" / f"{i}.jpg")
+            with open(d / "route" / "traj_data.pkl", "wb") as f:
+                pickle.dump({"position": np.zeros((n, 2)), "yaw": np.zeros(n)}, f)
+        if labels is not None:
+            (d / "labels.json").write_text(json.dumps(labels))
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    traj(a, "t0", 40, (0, 0, 0), route=(255, 255, 255))
+    traj(a, "t1", 40, (0, 0, 0), route=(255, 255, 255))
+    traj(b, "t0", 40, (128, 128, 128), labels={"sample_from": 3, "sample_to": 10})
+
+    class A:
+        waypoint_spacing, len_traj_pred, metric_spacing = 2, 8, 0.1
+        context_size, context_spacing, max_dist, min_action_dist = 3, 1, 10, 2
+        goal_mask_prob, clear_goal_prob, route_goal_prob = 0.0, 0.0, 1.0
+        near_goal_prob, near_goal_max = 1.0, 4
+        image_size, resize = 4, "bilinear"
+
+    ds = train.Dataset([(a, ["t0", "t1"], 3.0), (b, ["t0"], 1.0)], A(), np.random.default_rng(0), quiet=True)
+    # Only [3, 10) of b's trajectory is labelled.
+    assert len(ds) == 40 + 40 + 7
+    rows = ds.draw(4000, np.random.default_rng(1))
+    from_b = rows >= 80
+    assert abs(from_b.mean() - 0.25) < 0.03, from_b.mean()
+    assert set(ds.index[rows[from_b]][:, 1]) == set(range(3, 10))
+    ctx_idx, gi, source, _, dist, amask, _ = ds.sample(rows[:400])
+    on_a = torch.from_numpy(rows[:400] < 80)
+    # Route drives show their route views, the other dataset its frames.
+    assert (source[on_a] == 2).all() and (source[~on_a] == 0).all()
+    goals = ds.goals(gi, source)
+    white = train.normalize(torch.full((1, 3, 4, 4), 255, dtype=torch.uint8))
+    assert torch.allclose(goals[on_a], white.expand_as(goals[on_a]), atol=1e-3)
+    # Near goals: 0..4 steps, 0 included as a positive; no action label within 2 steps.
+    assert set(dist.tolist()) <= {0.0, 1.0, 2.0, 3.0, 4.0} and 0.0 in dist.tolist()
+    assert (amask[dist <= 2] == 0).all() and (amask[dist > 2] == 1).all()
+    # The goal is that many waypoint steps ahead of the current frame.
+    assert torch.equal(gi, ctx_idx[:, -1] + 2 * dist.long())

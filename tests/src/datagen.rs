@@ -24,10 +24,35 @@
 //! | `lookahead_m` | 0.8 | smooth pursuit of the planned path |
 //! | `heading_noise_radps` | 0.12 | Ornstein-Uhlenbeck noise on the turn rate |
 //! | `perturbation_per_s` | 0.06 | rate of off-course perturbations |
+//! | `perturb_min_goal_m` | 1.5 | no perturbation starts closer to the goal (0.4 puts them in the last 1.5 m too) |
 //! | `goal_radius_m` | 0.25 | the expert stops here |
 //! | `dwell_frames` | 3 | frames recorded standing at the goal |
 //! | `time_limit_s` | 90 | an expert run that takes longer is discarded |
 //! | `jpeg_quality` | 92 | frames stay close to the raw render the policy sees live |
+//! | `clear_views` | true | goal images of routes recorded before the obstacles were placed |
+//! | `expert` | `goal` | `goal` steers to the goal point; `route` follows a route (below) |
+//! | `route_expert.weight` | 1.5 | cost per metre driven per metre off the route: the pull back onto the line |
+//! | `route_expert.cap_m` | 2 | the charge stops growing this far off the route |
+//! | `route_expert.offset_start_prob` | 0.5 | share of route drives that begin beside the route |
+//! | `route_expert.offset_min_m`, `offset_max_m` | 0.25, 1.5 | lateral offset of those starts, either side |
+//! | `route_expert.heading_max_rad` | 20 degrees | their heading off the route's, either way |
+//! | `route_expert.offset_goal_min_m` | 1.5 | they start at least this far (along the route) before the goal |
+//!
+//! # The route expert (`expert = "route"`)
+//! Routes are recorded once on a clear run and followed later with obstacles in the way; the
+//! goal expert never shows that. The route expert first drives the world's reference route:
+//! the steady goal expert (no noise, no perturbations) from start to goal with the obstacles
+//! removed ([`reference_route`]). It then drives the world with its obstacles on a plan that
+//! charges every step for its distance from that route ([`route_field`]), so it tracks the
+//! route's line and heading, detours around the obstacles placed on it and merges back onto
+//! the line after each. Half of these drives begin beside the route ([`offset_pose`]: a
+//! lateral offset and a heading off the route's, anywhere up to 1.5 m before the goal) and
+//! merge onto it. Every frame also gets the route's view of the place the robot has
+//! progressed to (its projection on the route, with the route's heading there), rendered
+//! without the obstacles, in `route/`: what a route's node shows of that place. Training
+//! takes a route drive's goals from these views, so a goal 1 m beside the robot's line of
+//! sight, labelled with the expert's merging actions and the time it takes to get there,
+//! is common in the data instead of absent.
 
 use std::collections::BinaryHeap;
 use std::path::{Path, PathBuf};
@@ -70,6 +95,8 @@ pub struct DatagenConfig {
     pub heading_noise_radps: f64,
     /// Perturbations per second of driving.
     pub perturbation_per_s: f64,
+    /// No perturbation starts closer to the goal than this, metres.
+    pub perturb_min_goal_m: f64,
     /// Stop radius around the goal, metres.
     pub goal_radius_m: f64,
     /// Frames recorded standing at the goal.
@@ -82,10 +109,66 @@ pub struct DatagenConfig {
     /// (`clear/` in each trajectory): goal images for training routes recorded before the
     /// obstacles were there.
     pub clear_views: bool,
+    /// The expert: `goal` steers to the goal point; `route` follows a route recorded on a
+    /// clear run ([`RouteExpertConfig`]).
+    pub expert: Expert,
+    /// The route expert's settings.
+    pub route_expert: RouteExpertConfig,
     /// Renderer (lighting is randomized per world on top of this).
     pub render: RenderConfig,
     /// Robot model.
     pub robot: RobotConfig,
+}
+
+/// Which expert drives (`DatagenConfig::expert`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Expert {
+    /// Descends the cost-to-goal field to the goal point from wherever it is.
+    #[default]
+    Goal,
+    /// Follows the world's reference route: the steady drive from start to goal with the
+    /// obstacles removed ([`reference_route`]), as a route is recorded before obstacles are
+    /// placed on it. Its plan charges every step for its distance from the route, so the
+    /// expert tracks the route's line and heading, detours around the obstacles on it and
+    /// returns onto the line after them. Each frame also gets the route's view at the
+    /// robot's progress along it (`route/`): the goals of route following.
+    Route,
+}
+
+/// Settings of the route expert (`[route_expert]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RouteExpertConfig {
+    /// Extra cost per metre driven, per metre off the route (up to `cap_m`): how hard the
+    /// expert pulls back onto the line.
+    pub weight: f64,
+    /// Distance off the route beyond which the charge grows no more, metres.
+    pub cap_m: f64,
+    /// Share of drives that begin beside the route instead of at its start.
+    pub offset_start_prob: f64,
+    /// Smallest lateral offset of such a start, metres (either side).
+    pub offset_min_m: f64,
+    /// Largest lateral offset, metres.
+    pub offset_max_m: f64,
+    /// Largest heading offset from the route's heading, radians (either way).
+    pub heading_max_rad: f64,
+    /// An offset start is at least this far (along the route) before the goal, metres.
+    pub offset_goal_min_m: f64,
+}
+
+impl Default for RouteExpertConfig {
+    fn default() -> Self {
+        Self {
+            weight: 1.5,
+            cap_m: 2.0,
+            offset_start_prob: 0.5,
+            offset_min_m: 0.25,
+            offset_max_m: 1.5,
+            heading_max_rad: 20f64.to_radians(),
+            offset_goal_min_m: 1.5,
+        }
+    }
 }
 
 impl Default for DatagenConfig {
@@ -98,11 +181,14 @@ impl Default for DatagenConfig {
             lookahead_m: 0.8,
             heading_noise_radps: 0.12,
             perturbation_per_s: 0.06,
+            perturb_min_goal_m: 1.5,
             goal_radius_m: 0.25,
             dwell_frames: 3,
             time_limit_s: 90.0,
             jpeg_quality: 92,
             clear_views: true,
+            expert: Expert::Goal,
+            route_expert: RouteExpertConfig::default(),
             render: RenderConfig::default(),
             robot: RobotConfig::default(),
         }
@@ -250,6 +336,12 @@ impl Ord for Node {
 impl CostField {
     /// Dijkstra from the goal over an 8-connected 0.1 m grid; steps near obstacles cost more.
     pub fn new(world: &World) -> Self {
+        Self::with_extra(world, &|_| 0.0)
+    }
+
+    /// As [`Self::new`], with each step's cost per metre raised by `extra` at the cell it
+    /// enters.
+    pub fn with_extra(world: &World, extra: &dyn Fn(Vec2) -> f64) -> Self {
         let res = 0.1;
         let min = world.bounds_min;
         let size = world.bounds_max - world.bounds_min;
@@ -267,6 +359,12 @@ impl CostField {
                     .iter()
                     .map(|o| o.shape.distance_to_point(p))
                     .fold(wall, f64::min)
+            })
+            .collect();
+        let surcharge: Vec<f64> = (0..nx * ny)
+            .map(|k| {
+                let p = min + Vec2::new((k % nx) as f64 + 0.5, (k / nx) as f64 + 0.5) * res;
+                extra(p).max(0.0)
             })
             .collect();
         let mut field = Self {
@@ -305,7 +403,7 @@ impl CostField {
                     continue;
                 }
                 let len = res * if di != 0 && dj != 0 { 2f64.sqrt() } else { 1.0 };
-                let penalty = 1.0 + 6.0 * (SOFT_CLEARANCE_M - clearance[n]).max(0.0);
+                let penalty = 1.0 + 6.0 * (SOFT_CLEARANCE_M - clearance[n]).max(0.0) + surcharge[n];
                 let nc = c + len * penalty;
                 if nc < field.cost[n] {
                     field.cost[n] = nc;
@@ -387,6 +485,10 @@ pub struct TrajectoryStats {
     pub duration_s: f64,
     /// Perturbations injected.
     pub perturbations: usize,
+    /// The drive began beside its route (route expert, [`RouteExpertConfig`]): lateral
+    /// offset (metres, left positive) and heading (radians) from the route's pose there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_start: Option<(f64, f64)>,
 }
 
 /// Why an expert run was discarded.
@@ -400,39 +502,160 @@ pub enum Discard {
 
 /// One recorded expert run: every frame with its pose, in order.
 pub struct ExpertRun {
-    /// Frames with the odometry pose each was taken at.
-    pub frames: Vec<(crate::render::RgbImage, Pose2)>,
+    /// Odometry poses, one per frame.
+    pub poses: Vec<Pose2>,
+    /// The frames at `poses` (empty for a drive that renders nothing).
+    pub frames: Vec<crate::render::RgbImage>,
     /// The same poses seen in the world without obstacles (`DatagenConfig::clear_views`;
     /// empty otherwise).
     pub clear_frames: Vec<crate::render::RgbImage>,
+    /// Route drives: per frame, the pose on the reference route the robot has progressed to
+    /// (its projection on the route, with the route's heading there)...
+    pub route_poses: Vec<Pose2>,
+    /// ... and the view from that pose without the obstacles: what a route recorded on a
+    /// clear run shows of the place the robot is at (empty for other drives).
+    pub route_frames: Vec<crate::render::RgbImage>,
     /// Summary.
     pub stats: TrajectoryStats,
 }
 
-/// Drives the expert through `world` and records frames at `cfg.rate_hz`.
-pub fn expert_run(
-    world: &World,
-    seed: u64,
+/// A reference route: the poses of a drive, by arc length.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefRoute {
+    poses: Vec<Pose2>,
+    s: Vec<f64>,
+}
+
+impl RefRoute {
+    /// The route through `poses` in order (repeated positions are dropped). `None` for fewer
+    /// than two distinct positions.
+    pub fn new(poses: &[Pose2]) -> Option<Self> {
+        let mut kept: Vec<Pose2> = Vec::new();
+        let mut s = Vec::new();
+        for p in poses {
+            match kept.last() {
+                None => {
+                    kept.push(*p);
+                    s.push(0.0);
+                }
+                Some(last) => {
+                    let d = (p.position() - last.position()).norm();
+                    if d > 1e-6 {
+                        s.push(s[s.len() - 1] + d);
+                        kept.push(*p);
+                    }
+                }
+            }
+        }
+        (kept.len() >= 2).then_some(Self { poses: kept, s })
+    }
+
+    /// Length, metres.
+    pub fn length(&self) -> f64 {
+        self.s[self.s.len() - 1]
+    }
+
+    /// The pose `s` metres along the route (clamped to its ends): position interpolated
+    /// along the segment, heading interpolated between the recorded headings.
+    pub fn at(&self, s: f64) -> Pose2 {
+        let s = s.clamp(0.0, self.length());
+        let i = self
+            .s
+            .partition_point(|&x| x <= s)
+            .clamp(1, self.s.len() - 1);
+        let (a, b) = (self.poses[i - 1], self.poses[i]);
+        let f = ((s - self.s[i - 1]) / (self.s[i] - self.s[i - 1])).clamp(0.0, 1.0);
+        let p = a.position() + (b.position() - a.position()) * f;
+        Pose2::new(p.x, p.y, wrap_angle(a.yaw + f * wrap_angle(b.yaw - a.yaw)))
+    }
+
+    /// The nearest point of the route to `p` at or after `from` metres: (arc length,
+    /// distance).
+    pub fn project(&self, p: Vec2, from: f64) -> (f64, f64) {
+        let mut best = (from.clamp(0.0, self.length()), f64::INFINITY);
+        for i in 1..self.poses.len() {
+            if self.s[i] < from {
+                continue;
+            }
+            let (a, b) = (self.poses[i - 1].position(), self.poses[i].position());
+            let ab = b - a;
+            let len2 = ab.norm_squared();
+            let f = ((p - a).dot(&ab) / len2).clamp(0.0, 1.0);
+            let s = (self.s[i - 1] + f * (self.s[i] - self.s[i - 1])).max(from);
+            let d = (p - self.at(s).position()).norm();
+            if d < best.1 {
+                best = (s, d);
+            }
+        }
+        best
+    }
+
+    /// Distance from `p` to the route, metres.
+    pub fn distance(&self, p: Vec2) -> f64 {
+        self.project(p, 0.0).1
+    }
+}
+
+/// How the expert is set off on one drive.
+pub struct DriveSpec<'a> {
+    /// The world driven (obstacles included).
+    pub world: &'a World,
+    /// The expert's global plan.
+    pub field: &'a CostField,
+    /// The robot as the drive begins (pose, velocity, clock).
+    pub robot: Robot,
+    /// Lighting and cameras.
+    pub render: &'a RenderConfig,
+    /// Renderer seed.
+    pub render_seed: u64,
+    /// Render the frames (else poses only).
+    pub record: bool,
+    /// Also render the view of the reference route at the robot's progress along it.
+    pub route: Option<&'a RefRoute>,
+    /// Stop after this many frames, short of the goal (no time-limit discard then).
+    pub max_frames: Option<usize>,
+    /// The heading noise and perturbations.
+    pub noise: Pcg64Mcg,
+}
+
+/// Drives the expert: pursues `field`'s descent path with the configured noise and
+/// perturbations, recording a frame every `1 / cfg.rate_hz` s, until it has stood at the
+/// goal for `cfg.dwell_frames` frames (or `max_frames` are recorded).
+pub fn drive(
+    spec: DriveSpec<'_>,
     cfg: &DatagenConfig,
 ) -> Result<std::result::Result<ExpertRun, Discard>> {
-    let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x0e8e_4700);
-    let mut render = cfg.render.clone();
-    render.brightness = rng.random_range(0.7..1.25);
-    render.light_azimuth_rad = rng.random_range(0.0..std::f64::consts::TAU);
-    let mut clear = cfg
-        .clear_views
+    let world = spec.world;
+    let field = spec.field;
+    let mut rng = spec.noise;
+    let clear_world = || {
+        let mut w = world.clone();
+        w.obstacles.clear();
+        w
+    };
+    let mut clear = (spec.record && cfg.clear_views)
         .then(|| -> Result<(Renderer, World)> {
-            let mut w = world.clone();
-            w.obstacles.clear();
-            Ok((Renderer::new(render.clone(), seed)?, w))
+            Ok((
+                Renderer::new(spec.render.clone(), spec.render_seed)?,
+                clear_world(),
+            ))
         })
         .transpose()?;
-    let mut renderer = Renderer::new(render, seed)?;
-    let field = CostField::new(world);
-    if !field.cost_at(world.start.position()).is_finite() {
-        bail!("training world {seed}: the start has no path to the goal");
+    let mut route_view = match spec.route {
+        Some(route) if spec.record => Some((
+            Renderer::new(spec.render.clone(), spec.render_seed)?,
+            clear_world(),
+            route,
+        )),
+        _ => None,
+    };
+    let mut renderer = Renderer::new(spec.render.clone(), spec.render_seed)?;
+    let mut robot = spec.robot;
+    let t0 = robot.time();
+    let odo0 = robot.odometer_m();
+    if !field.cost_at(robot.pose().position()).is_finite() {
+        bail!("{}: the start has no path to the goal", world.name);
     }
-    let mut robot = Robot::new(cfg.robot.clone(), world.start);
     let ratio = cfg.control_hz / cfg.rate_hz;
     if !(ratio.is_finite() && ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9) {
         bail!(
@@ -452,18 +675,34 @@ pub fn expert_run(
     let mut perturb_until = -1.0;
     let mut perturb_w = 0.0;
     let mut perturbations = 0;
+    let mut poses = Vec::new();
     let mut frames = Vec::new();
     let mut clear_frames = Vec::new();
+    let mut route_poses = Vec::new();
+    let mut route_frames = Vec::new();
+    let mut progress = 0.0;
     let mut dwell = 0usize;
     for tick in 0usize.. {
-        let t = robot.time();
+        let t = robot.time() - t0;
         let pose = robot.pose();
         let to_goal = (world.goal.position() - pose.position()).norm();
         let arrived = to_goal <= cfg.goal_radius_m;
         if tick % ticks_per_frame == 0 {
-            frames.push((renderer.rgb(world, &pose), pose));
+            if spec.max_frames.is_some_and(|m| poses.len() >= m) {
+                break;
+            }
+            poses.push(pose);
+            if spec.record {
+                frames.push(renderer.rgb(world, &pose));
+            }
             if let Some((r, w)) = clear.as_mut() {
                 clear_frames.push(r.rgb(w, &pose));
+            }
+            if let Some((r, w, route)) = route_view.as_mut() {
+                progress = route.project(pose.position(), progress).0;
+                let at = route.at(progress);
+                route_poses.push(at);
+                route_frames.push(r.rgb(w, &at));
             }
             if arrived {
                 dwell += 1;
@@ -473,6 +712,9 @@ pub fn expert_run(
             }
         }
         if t > cfg.time_limit_s {
+            if spec.max_frames.is_some() {
+                break;
+            }
             return Ok(Err(Discard::Timeout));
         }
         noise += -theta * noise * dt + kick.sample(&mut rng);
@@ -484,7 +726,10 @@ pub fn expert_run(
                 w: perturb_w,
             }
         } else {
-            if t > 2.0 && to_goal > 1.5 && rng.random_bool((cfg.perturbation_per_s * dt).min(1.0)) {
+            if t > 2.0
+                && to_goal > cfg.perturb_min_goal_m
+                && rng.random_bool((cfg.perturbation_per_s * dt).min(1.0))
+            {
                 perturb_until = t + rng.random_range(0.6..1.4);
                 perturb_w =
                     rng.random_range(0.35..0.7) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
@@ -522,30 +767,196 @@ pub fn expert_run(
     Ok(Ok(ExpertRun {
         stats: TrajectoryStats {
             name: String::new(),
-            seed,
-            frames: frames.len(),
-            path_length_m: robot.odometer_m(),
-            duration_s: robot.time(),
+            seed: 0,
+            frames: poses.len(),
+            path_length_m: robot.odometer_m() - odo0,
+            duration_s: robot.time() - t0,
             perturbations,
+            offset_start: None,
         },
+        poses,
         frames,
         clear_frames,
+        route_poses,
+        route_frames,
     }))
+}
+
+/// The lighting of training world `seed`'s drives (exposure and light direction drawn per
+/// world on top of `cfg.render`) and the generator of the expert's noise that follows it.
+pub fn world_render(seed: u64, cfg: &DatagenConfig) -> (RenderConfig, Pcg64Mcg) {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x0e8e_4700);
+    let mut render = cfg.render.clone();
+    render.brightness = rng.random_range(0.7..1.25);
+    render.light_azimuth_rad = rng.random_range(0.0..std::f64::consts::TAU);
+    (render, rng)
+}
+
+/// Drives the expert through `world` from its start to its goal with
+/// [`DatagenConfig::expert`]'s expert and records frames at `cfg.rate_hz`.
+pub fn expert_run(
+    world: &World,
+    seed: u64,
+    cfg: &DatagenConfig,
+) -> Result<std::result::Result<ExpertRun, Discard>> {
+    match cfg.expert {
+        Expert::Goal => goal_drive(world, seed, cfg, true),
+        Expert::Route => route_run(world, seed, cfg),
+    }
+}
+
+/// The goal expert's drive from `world`'s start ([`Expert::Goal`]); `record` renders its
+/// frames (poses only otherwise, with the same drive).
+pub fn goal_drive(
+    world: &World,
+    seed: u64,
+    cfg: &DatagenConfig,
+    record: bool,
+) -> Result<std::result::Result<ExpertRun, Discard>> {
+    let field = CostField::new(world);
+    let (render, noise) = world_render(seed, cfg);
+    let mut run = drive(
+        DriveSpec {
+            world,
+            field: &field,
+            robot: Robot::new(cfg.robot.clone(), world.start),
+            render: &render,
+            render_seed: seed,
+            record,
+            route: None,
+            max_frames: None,
+            noise,
+        },
+        cfg,
+    )
+    .with_context(|| format!("training world {seed}"))?;
+    if let Ok(r) = run.as_mut() {
+        r.stats.seed = seed;
+    }
+    Ok(run)
+}
+
+/// The reference route of `world`: the expert's steady drive (no noise, no perturbations)
+/// from the start to the goal with the obstacles removed, as a route is recorded once on a
+/// clear run. `None` when that drive fails.
+pub fn reference_route(world: &World, seed: u64, cfg: &DatagenConfig) -> Result<Option<RefRoute>> {
+    let mut clear = world.clone();
+    clear.obstacles.clear();
+    let steady = DatagenConfig {
+        heading_noise_radps: 0.0,
+        perturbation_per_s: 0.0,
+        dwell_frames: 0,
+        clear_views: false,
+        expert: Expert::Goal,
+        ..cfg.clone()
+    };
+    Ok(match goal_drive(&clear, seed, &steady, false)? {
+        Ok(run) => RefRoute::new(&run.poses),
+        Err(_) => None,
+    })
+}
+
+/// The route expert's plan in `world`: descend to the goal, each step charged for its
+/// distance from `route` (see [`RouteExpertConfig`]).
+pub fn route_field(world: &World, route: &RefRoute, cfg: &RouteExpertConfig) -> CostField {
+    let (weight, cap) = (cfg.weight, cfg.cap_m);
+    CostField::with_extra(world, &|p| weight * route.distance(p).min(cap))
+}
+
+/// Where a drive that begins beside the route starts: a pose `offset` metres to the left of
+/// the route's pose `s` metres along it, turned by `heading` radians.
+pub fn offset_pose(route: &RefRoute, s: f64, offset: f64, heading: f64) -> Pose2 {
+    let at = route.at(s);
+    let left = Vec2::new(-at.yaw.sin(), at.yaw.cos());
+    let p = at.position() + left * offset;
+    Pose2::new(p.x, p.y, wrap_angle(at.yaw + heading))
+}
+
+fn route_run(
+    world: &World,
+    seed: u64,
+    cfg: &DatagenConfig,
+) -> Result<std::result::Result<ExpertRun, Discard>> {
+    let Some(route) = reference_route(world, seed, cfg)? else {
+        return Ok(Err(Discard::Timeout));
+    };
+    let rc = &cfg.route_expert;
+    let field = route_field(world, &route, rc);
+    let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x5e7_0ff5);
+    let mut start = world.start;
+    let mut offset_start = None;
+    if rng.random_bool(rc.offset_start_prob.clamp(0.0, 1.0)) {
+        let robot_cfg = &cfg.robot;
+        let last = (route.length() - rc.offset_goal_min_m).max(0.0);
+        for _ in 0..20 {
+            let s = rng.random_range(0.0..=last);
+            let offset = rng.random_range(rc.offset_min_m..=rc.offset_max_m.max(rc.offset_min_m))
+                * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            let heading = rng.random_range(-rc.heading_max_rad..=rc.heading_max_rad);
+            let pose = offset_pose(&route, s, offset, heading);
+            let footprint = Robot::new(robot_cfg.clone(), pose).footprint();
+            if world.clearance(&footprint) > 0.25 && field.cost_at(pose.position()).is_finite() {
+                start = pose;
+                offset_start = Some((offset, heading));
+                break;
+            }
+        }
+    }
+    let (render, noise) = world_render(seed, cfg);
+    let mut run = drive(
+        DriveSpec {
+            world,
+            field: &field,
+            robot: Robot::new(cfg.robot.clone(), start),
+            render: &render,
+            render_seed: seed,
+            record: true,
+            route: Some(&route),
+            max_frames: None,
+            noise,
+        },
+        cfg,
+    )
+    .with_context(|| format!("training world {seed}"))?;
+    if let Ok(r) = run.as_mut() {
+        r.stats.seed = seed;
+        r.stats.offset_start = offset_start;
+    }
+    Ok(run)
 }
 
 /// Subfolder of a trajectory with its obstacle-free views (a trajectory itself: same poses).
 pub const CLEAR_VIEWS: &str = "clear";
 
-/// Writes `run` as trajectory folder `dir` (and its clear views as `dir/clear`).
+/// Subfolder of a route drive with the route's views at the robot's progress along it (a
+/// trajectory itself: the poses are the route's).
+pub const ROUTE_VIEWS: &str = "route";
+
+/// Writes `run` as trajectory folder `dir` (its clear views as `dir/clear`, its route views
+/// as `dir/route`).
 pub fn write_run(run: &ExpertRun, dir: &Path, quality: u8) -> Result<PathBuf, DatasetError> {
+    if run.frames.len() != run.poses.len() {
+        return Err(DatasetError::Invalid(format!(
+            "{} frames for {} poses",
+            run.frames.len(),
+            run.poses.len()
+        )));
+    }
     let mut w = TrajectoryWriter::create(dir, quality)?;
-    for (img, pose) in &run.frames {
+    for (img, pose) in run.frames.iter().zip(&run.poses) {
         w.push(img, pose)?;
     }
     let dir = w.finish()?;
     if !run.clear_frames.is_empty() {
         let mut c = TrajectoryWriter::create(&dir.join(CLEAR_VIEWS), quality)?;
-        for (img, (_, pose)) in run.clear_frames.iter().zip(&run.frames) {
+        for (img, pose) in run.clear_frames.iter().zip(&run.poses) {
+            c.push(img, pose)?;
+        }
+        c.finish()?;
+    }
+    if !run.route_frames.is_empty() {
+        let mut c = TrajectoryWriter::create(&dir.join(ROUTE_VIEWS), quality)?;
+        for (img, pose) in run.route_frames.iter().zip(&run.route_poses) {
             c.push(img, pose)?;
         }
         c.finish()?;
@@ -761,7 +1172,7 @@ mod tests {
                 continue;
             };
             done += 1;
-            let last = run.frames.last().unwrap().1;
+            let last = *run.poses.last().unwrap();
             assert!((last.position() - w.goal.position()).norm() <= cfg.goal_radius_m);
             // 4 Hz: frames = duration * 4 (+1 for t = 0).
             let expect = (run.stats.duration_s * cfg.rate_hz).floor() as usize + 1;
@@ -770,10 +1181,10 @@ mod tests {
                 "{} vs {expect}",
                 run.frames.len()
             );
-            assert_eq!(run.frames[0].1, w.start);
+            assert_eq!(run.poses[0], w.start);
             // Poses advance no faster than max speed.
-            for pair in run.frames.windows(2) {
-                let step = (pair[1].1.position() - pair[0].1.position()).norm();
+            for pair in run.poses.windows(2) {
+                let step = (pair[1].position() - pair[0].position()).norm();
                 assert!(step <= cfg.max_speed_mps / cfg.rate_hz + 1e-6, "{step}");
             }
         }
@@ -800,7 +1211,7 @@ mod tests {
         // Lighting is drawn per world in expert_run; compare against a frame by image
         // difference instead: some frame sees an obstacle, so views differ somewhere, and
         // the clear view of the first frame equals a fresh clear render's size.
-        let first = r.rgb(&clear_world, &run.frames[0].1);
+        let first = r.rgb(&clear_world, &run.poses[0]);
         assert_eq!(
             (first.width, first.height),
             (run.clear_frames[0].width, run.clear_frames[0].height)
@@ -809,7 +1220,7 @@ mod tests {
             .frames
             .iter()
             .zip(&run.clear_frames)
-            .filter(|((a, _), b)| a.data != b.data)
+            .filter(|(a, b)| a.data != b.data)
             .count();
         assert!(differs > 0, "no frame of seed {seed} sees an obstacle");
         // Written as a trajectory of its own beside the frames.
@@ -826,6 +1237,165 @@ mod tests {
             std::fs::read(dir.join("traj_data.pkl")).unwrap(),
             std::fs::read(dir.join(CLEAR_VIEWS).join("traj_data.pkl")).unwrap()
         );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    fn straight_room() -> World {
+        let mut w = crate::scenario::Scenario::Free.world(0).unwrap();
+        w.start = Pose2::new(0.0, 0.0, 0.0);
+        w.goal = Pose2::new(11.0, 0.0, 0.0);
+        w
+    }
+
+    #[test]
+    fn the_reference_route_is_the_clear_steady_drive_and_projects_monotonically() {
+        let w = straight_room();
+        let route = reference_route(&w, 3, &DatagenConfig::default())
+            .unwrap()
+            .unwrap();
+        // Start to within the goal radius of the goal, on the line y = 0.
+        assert!(
+            route.length() > 10.5 && route.length() < 11.0,
+            "{}",
+            route.length()
+        );
+        for k in 0..=20 {
+            let p = route.at(f64::from(k) * 0.5);
+            assert!(p.y.abs() < 0.08 && p.yaw.abs() < 0.08, "{p:?}");
+        }
+        // By hand on an L: 5 m along +x, then 5 m along +y.
+        let l = RefRoute::new(&[
+            Pose2::new(0.0, 0.0, 0.0),
+            Pose2::new(0.0, 0.0, 0.0),
+            Pose2::new(5.0, 0.0, 0.0),
+            Pose2::new(5.0, 5.0, std::f64::consts::FRAC_PI_2),
+        ])
+        .unwrap();
+        assert_eq!(l.length(), 10.0);
+        // s = 7: 2 m up the second leg, heading 2/5 of the way from 0 to pi/2.
+        let p = l.at(7.0);
+        assert!((p.x - 5.0).abs() < 1e-12 && (p.y - 2.0).abs() < 1e-12);
+        assert!((p.yaw - 0.4 * std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(l.at(-1.0), Pose2::new(0.0, 0.0, 0.0));
+        assert_eq!(l.at(11.0).position(), Vec2::new(5.0, 5.0));
+        // (3, 0.8) projects onto the first leg at s = 3, 0.8 m away; (5.5, 3) onto the
+        // second at s = 8, 0.5 m away.
+        let (s3, d3) = l.project(Vec2::new(3.0, 0.8), 0.0);
+        assert!(
+            (s3 - 3.0).abs() < 1e-12 && (d3 - 0.8).abs() < 1e-12,
+            "{s3} {d3}"
+        );
+        let (s8, d8) = l.project(Vec2::new(5.5, 3.0), 0.0);
+        assert!(
+            (s8 - 8.0).abs() < 1e-12 && (d8 - 0.5).abs() < 1e-12,
+            "{s8} {d8}"
+        );
+        // Never behind `from`: from s = 6, (3, 0.8)'s nearest point is (5, 1).
+        let (s6, d6) = l.project(Vec2::new(3.0, 0.8), 6.0);
+        assert!((s6 - 6.0).abs() < 1e-12 && (d6 - 2.0f64.hypot(0.2)).abs() < 1e-12);
+        assert!(RefRoute::new(&[Pose2::new(1.0, 1.0, 0.0); 3]).is_none());
+        // The pose beside it: 1 m to the left, turned 20 degrees right.
+        let o = offset_pose(&l, 2.0, 1.0, -20f64.to_radians());
+        assert!((o.x - 2.0).abs() < 1e-12 && (o.y - 1.0).abs() < 1e-12);
+        assert!((o.yaw + 20f64.to_radians()).abs() < 1e-12);
+        // On the second leg, left is -x.
+        let o = offset_pose(&l, 10.0, 0.5, 0.0);
+        assert!((o.x - 4.5).abs() < 1e-12 && (o.y - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_route_expert_merges_back_onto_the_line_from_beside_it() {
+        let w = straight_room();
+        let cfg = DatagenConfig {
+            heading_noise_radps: 0.0,
+            perturbation_per_s: 0.0,
+            ..DatagenConfig::default()
+        };
+        let route = reference_route(&w, 3, &cfg).unwrap().unwrap();
+        let field = route_field(&w, &route, &cfg.route_expert);
+        for (offset, heading) in [(1.0, 0.0), (-1.5, 0.0), (0.5, 0.35), (-1.0, -0.35)] {
+            let start = offset_pose(&route, 2.0, offset, heading);
+            let (render, noise) = world_render(3, &cfg);
+            let run = drive(
+                DriveSpec {
+                    world: &w,
+                    field: &field,
+                    robot: Robot::new(cfg.robot.clone(), start),
+                    render: &render,
+                    render_seed: 3,
+                    record: false,
+                    route: None,
+                    max_frames: None,
+                    noise,
+                },
+                &cfg,
+            )
+            .unwrap()
+            .unwrap();
+            // On the line (within 0.1 m) within 3 m of travel along it, and on it after.
+            let merged = run
+                .poses
+                .iter()
+                .position(|p| p.y.abs() < 0.1)
+                .map(|i| run.poses[i].x - start.x)
+                .unwrap();
+            assert!(merged < 3.0, "offset {offset}: merged after {merged:.2} m");
+            let i = run.poses.iter().position(|p| p.y.abs() < 0.1).unwrap();
+            let worst = run.poses[i..].iter().map(|p| p.y.abs()).fold(0.0, f64::max);
+            assert!(
+                worst < 0.15,
+                "offset {offset}: {worst:.2} m off after merging"
+            );
+            let end = *run.poses.last().unwrap();
+            assert!((end.position() - w.goal.position()).norm() <= cfg.goal_radius_m);
+        }
+    }
+
+    #[test]
+    fn route_drives_write_the_routes_view_of_each_frame() {
+        let cfg = DatagenConfig {
+            expert: Expert::Route,
+            clear_views: false,
+            ..DatagenConfig::default()
+        };
+        let (seed, w, run) = (0..30)
+            .find_map(|s| {
+                let w = training_world(s).unwrap();
+                if w.obstacles.is_empty() {
+                    return None;
+                }
+                expert_run(&w, s, &cfg).unwrap().ok().map(|r| (s, w, r))
+            })
+            .unwrap();
+        let n = run.poses.len();
+        assert_eq!(
+            (
+                run.frames.len(),
+                run.route_frames.len(),
+                run.route_poses.len()
+            ),
+            (n, n, n)
+        );
+        assert!(run.clear_frames.is_empty());
+        let route = reference_route(&w, seed, &cfg).unwrap().unwrap();
+        let mut last = 0.0;
+        for (p, r) in run.poses.iter().zip(&run.route_poses) {
+            // The route's pose, at or after the last one, nearest to the robot from there.
+            let (s, _) = route.project(r.position(), 0.0);
+            assert!(s + 1e-6 >= last, "route views go back: {s} < {last}");
+            last = s;
+            assert!(route.distance(r.position()) < 1e-6);
+            let _ = p;
+        }
+        let dir = std::env::temp_dir().join(format!("semgeonav-route-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        write_run(&run, &dir, 90).unwrap();
+        assert!(
+            dir.join(ROUTE_VIEWS)
+                .join(format!("{}.jpg", n - 1))
+                .is_file()
+        );
+        assert!(!dir.join(CLEAR_VIEWS).exists());
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -137,6 +137,20 @@ pub fn run_episode(
     seed: u64,
     cfg: &EvalConfig,
 ) -> Result<TrialResult> {
+    run_episode_observed(world, planner_config, source, seed, cfg, &mut |_, _| ())
+}
+
+/// [`run_episode`], calling `observe` at each semantic cycle, before the source proposes,
+/// with the robot as it is then and the RGB frame the source is given (for a source that
+/// takes one).
+pub fn run_episode_observed(
+    world: &World,
+    planner_config: &Config,
+    source: &mut dyn CandidateSource,
+    seed: u64,
+    cfg: &EvalConfig,
+    observe: &mut dyn FnMut(&crate::robot::Robot, Option<&crate::render::RgbImage>),
+) -> Result<TrialResult> {
     let mut renderer = Renderer::new(cfg.render.clone(), seed ^ 0xde97_4000)?;
     let mut planner = Planner::new(planner_config.clone())?;
     let mut episode = Episode::new(world, cfg);
@@ -157,6 +171,7 @@ pub fn run_episode(
         let pose = episode.robot().pose();
         if t + 1e-9 >= next_semantic && !declared {
             let rgb = source.needs_rgb().then(|| renderer.rgb(world, &pose));
+            observe(episode.robot(), rgb.as_ref());
             let obs = Observation {
                 time_s: t,
                 pose,
@@ -351,7 +366,7 @@ pub fn run_trial(
     seed: u64,
     cfg: &EvalConfig,
 ) -> Result<TrialResult> {
-    let world = scenario
+    let mut world = scenario
         .world(seed)
         .with_context(|| format!("scenario {scenario}, seed {seed}"))?;
     let load = |dir: &std::path::Path| {
@@ -365,7 +380,20 @@ pub fn run_trial(
         }
         CandidateKind::Explore(dir) => Box::new(ModelSource::explore(load(dir)?)),
         CandidateKind::Route(dir, options, topo) => {
-            let (route, _) = crate::route_rec::record_route(&world, seed, options, cfg)?;
+            let (route, _) = match &options.return_start {
+                Some(r) => {
+                    let route_world = r.route_world(&world);
+                    let recorded =
+                        crate::route_rec::record_route(&route_world, seed, options, cfg)?;
+                    world = route_world;
+                    world.start = r.robot_start(&world);
+                    world
+                        .check_free("<route-return start>")
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    recorded
+                }
+                None => crate::route_rec::record_route(&world, seed, options, cfg)?,
+            };
             nodes = Some(route.len());
             Box::new(semgeonav_core::semantic::source::RouteSource::new(
                 load(dir)?,
@@ -405,32 +433,12 @@ pub fn evaluate(
         .enumerate()
         .flat_map(|(mi, &m)| (0..trials).map(move |i| (mi, m, seed + i as u64)))
         .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<Result<TrialResult>>>> =
-        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|s| {
-        for _ in 0..workers.max(1) {
-            s.spawn(|| {
-                loop {
-                    let j = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                    let Some(&(_, method, trial_seed)) = jobs.get(j) else {
-                        break;
-                    };
-                    let r = run_trial(scenario, method, kind, planner_config, trial_seed, cfg);
-                    if let Ok(mut slot) = results[j].lock() {
-                        *slot = Some(r);
-                    }
-                    progress();
-                }
-            });
-        }
-    });
+    let results = parallel(jobs.len(), workers, progress, |j| {
+        let (_, method, trial_seed) = jobs[j];
+        run_trial(scenario, method, kind, planner_config, trial_seed, cfg)
+    })?;
     let mut per_method: Vec<Vec<TrialResult>> = methods.iter().map(|_| Vec::new()).collect();
-    for ((mi, _, _), slot) in jobs.iter().zip(results) {
-        let r = slot
-            .into_inner()
-            .map_err(|_| anyhow::anyhow!("a trial worker panicked"))?
-            .ok_or_else(|| anyhow::anyhow!("a trial did not run"))??;
+    for ((mi, _, _), r) in jobs.iter().zip(results) {
         per_method[*mi].push(r);
     }
     let name = scenario.to_string();
@@ -439,6 +447,233 @@ pub fn evaluate(
         .zip(per_method)
         .map(|(m, t)| MethodSummary::new(&name, *m, t))
         .collect())
+}
+
+/// Route return, one lateral offset: trials started beside a clear route
+/// ([`crate::route_rec::ReturnStart`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReturnSummary {
+    /// Lateral offset from the route, metres (trials alternate left and right).
+    pub offset_m: f64,
+    /// Planner mode.
+    pub method: String,
+    /// Every trial with where it started.
+    pub trials: Vec<(crate::route_rec::ReturnStart, TrialResult)>,
+}
+
+impl ReturnSummary {
+    /// Share of trials that declared the destination reached and came to rest within the
+    /// tolerance.
+    pub fn success_rate(&self) -> f64 {
+        let n = self.trials.len().max(1) as f64;
+        self.trials.iter().filter(|(_, t)| t.success).count() as f64 / n
+    }
+
+    /// Lateral errors at rest, metres, in the destination's frame (left positive), trial by
+    /// trial.
+    pub fn lateral_errors(&self) -> Vec<f64> {
+        self.trials
+            .iter()
+            .map(|(_, t)| t.final_goal_offset_m.1)
+            .collect()
+    }
+
+    /// Trials whose outcome `f` says.
+    pub fn count(&self, f: fn(&TrialResult) -> bool) -> usize {
+        self.trials.iter().filter(|(_, t)| f(t)).count()
+    }
+
+    /// The `--json` object.
+    pub fn to_json(&self) -> serde_json::Value {
+        let lat = self.lateral_errors();
+        let abs: Vec<f64> = lat.iter().map(|x| x.abs()).collect();
+        serde_json::json!({
+            "offset_m": self.offset_m,
+            "method": self.method,
+            "trial_count": self.trials.len(),
+            "success_rate": self.success_rate(),
+            "mean_abs_lateral_error_m": abs.iter().sum::<f64>() / abs.len().max(1) as f64,
+            "max_abs_lateral_error_m": abs.iter().cloned().fold(0.0, f64::max),
+            "stopped_short": self.count(|t| t.stopped_short),
+            "passed": self.count(|t| t.passed),
+            "timeouts": self.count(|t| t.timed_out),
+            "collisions": self.count(|t| t.collided),
+            "trials": self.trials.iter().map(|(r, t)| serde_json::json!({
+                "seed": t.seed,
+                "start_offset_m": r.offset_m,
+                "start_heading_deg": r.heading_rad.to_degrees(),
+                "success": t.success,
+                "stopped_short": t.stopped_short,
+                "passed": t.passed,
+                "timed_out": t.timed_out,
+                "collided": t.collided,
+                "final_goal_offset_m": [t.final_goal_offset_m.0, t.final_goal_offset_m.1],
+                "time_s": t.time_s,
+                "simulated_s": t.simulated_s,
+            })).collect::<Vec<_>>(),
+        })
+    }
+}
+
+/// The starts of `trials` route-return trials at lateral offset `offset_m`: trial i starts
+/// to the left for even i and to the right for odd i, with heading
+/// `headings_rad[(i / 2) % len]`, so every side and heading is tried in turn.
+pub fn return_starts(
+    offset_m: f64,
+    headings_rad: &[f64],
+    length_m: f64,
+    trials: usize,
+) -> Vec<crate::route_rec::ReturnStart> {
+    let headings = if headings_rad.is_empty() {
+        &[0.0][..]
+    } else {
+        headings_rad
+    };
+    (0..trials)
+        .map(|i| crate::route_rec::ReturnStart {
+            length_m,
+            offset_m: if i % 2 == 0 { offset_m } else { -offset_m },
+            heading_rad: headings[(i / 2) % headings.len()],
+        })
+        .collect()
+}
+
+/// Route return (`eval --goal route --route-return`): for each offset, `trials` trials of
+/// `method` (seeds `seed, seed + 1, ...`) on a clear route of `length_m` ending at the free
+/// room's goal, started beside its first node ([`return_starts`]), with the model of `kind`
+/// (a [`CandidateKind::Route`]).
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_return(
+    offsets_m: &[f64],
+    headings_rad: &[f64],
+    length_m: f64,
+    method: Mode,
+    kind: &CandidateKind,
+    planner_config: &Config,
+    trials: usize,
+    seed: u64,
+    workers: usize,
+    cfg: &EvalConfig,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<ReturnSummary>> {
+    let CandidateKind::Route(dir, options, topo) = kind else {
+        anyhow::bail!("route return needs the model following a route");
+    };
+    let jobs: Vec<(usize, u64, crate::route_rec::ReturnStart)> = offsets_m
+        .iter()
+        .enumerate()
+        .flat_map(|(oi, &o)| {
+            return_starts(o, headings_rad, length_m, trials)
+                .into_iter()
+                .enumerate()
+                .map(move |(i, r)| (oi, seed + i as u64, r))
+        })
+        .collect();
+    let results = parallel(jobs.len(), workers, progress, |j| {
+        let (_, trial_seed, start) = jobs[j];
+        let kind = CandidateKind::Route(
+            dir.clone(),
+            crate::route_rec::RouteOptions {
+                return_start: Some(start),
+                ..options.clone()
+            },
+            topo.clone(),
+        );
+        run_trial(
+            &Scenario::Free,
+            method,
+            &kind,
+            planner_config,
+            trial_seed,
+            cfg,
+        )
+    })?;
+    let mut out: Vec<ReturnSummary> = offsets_m
+        .iter()
+        .map(|&o| ReturnSummary {
+            offset_m: o,
+            method: method.name().to_string(),
+            trials: Vec::new(),
+        })
+        .collect();
+    for ((oi, _, start), r) in jobs.into_iter().zip(results) {
+        out[oi].trials.push((start, r));
+    }
+    Ok(out)
+}
+
+/// Runs `job(0..count)` on `workers` threads; results in job order.
+fn parallel<T: Send>(
+    count: usize,
+    workers: usize,
+    progress: &(dyn Fn() + Sync),
+    job: impl Fn(usize) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<std::sync::Mutex<Option<Result<T>>>> =
+        (0..count).map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|s| {
+        for _ in 0..workers.max(1) {
+            s.spawn(|| {
+                loop {
+                    let j = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    if j >= count {
+                        break;
+                    }
+                    let r = job(j);
+                    if let Ok(mut slot) = results[j].lock() {
+                        *slot = Some(r);
+                    }
+                    progress();
+                }
+            });
+        }
+    });
+    results
+        .into_iter()
+        .map(|slot| {
+            slot.into_inner()
+                .map_err(|_| anyhow::anyhow!("a trial worker panicked"))?
+                .ok_or_else(|| anyhow::anyhow!("a trial did not run"))?
+        })
+        .collect()
+}
+
+/// Route return's table: per offset, the success rate and the lateral error at rest.
+pub fn return_table(summaries: &[ReturnSummary]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:>8} | {:>6} | {:>5} | {:>24} | {:>13} | {:>6} | {:>8} | {:>10}",
+        "offset",
+        "trials",
+        "SR",
+        "|lateral| mean / max (m)",
+        "stopped short",
+        "passed",
+        "timeouts",
+        "collisions"
+    );
+    for m in summaries {
+        let abs: Vec<f64> = m.lateral_errors().iter().map(|x| x.abs()).collect();
+        let mean = abs.iter().sum::<f64>() / abs.len().max(1) as f64;
+        let max = abs.iter().cloned().fold(0.0, f64::max);
+        let _ = writeln!(
+            s,
+            "{:>6.2} m | {:>6} | {:>4.0}% | {:>11.2} / {:<10.2} | {:>13} | {:>6} | {:>8} | {:>10}",
+            m.offset_m,
+            m.trials.len(),
+            100.0 * m.success_rate(),
+            mean,
+            max,
+            m.count(|t| t.stopped_short),
+            m.count(|t| t.passed),
+            m.count(|t| t.timed_out),
+            m.count(|t| t.collided),
+        );
+    }
+    s
 }
 
 fn paper_name(m: &str) -> &str {

@@ -5,6 +5,8 @@
 //! semgeonav-hil eval (--scenario free|single|multi | --world FILE.toml)
 //!     --method full|gradient|ttc|apf|raw|all --trials N --seed S
 //!     [--candidates oracle|model [--model DIR] [--goal image|route|explore]]
+//!     [--route-return [--return-offsets 0.25,0.5,1.0,1.5] [--return-headings 0,20,-20]
+//!      [--return-length 5]]
 //!     [--config FILE.toml]
 //!     [--goal-tolerance M]
 //!     [--time-limit S] [--workers K] [--json] [--plot DIR]
@@ -19,7 +21,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use semgeonav_bridge::config::SourceKind;
 use semgeonav_core::Config;
 
-use semgeonav_hil::eval::{CandidateKind, EvalConfig, evaluate, explore_table, table};
+use semgeonav_hil::eval::{
+    CandidateKind, EvalConfig, evaluate, evaluate_return, explore_table, return_table, table,
+};
 use semgeonav_hil::plot;
 use semgeonav_hil::scenario::Scenario;
 
@@ -50,7 +54,7 @@ impl GoalMode {
 #[derive(Debug, Args)]
 pub struct EvalArgs {
     /// Generated scenario.
-    #[arg(long, value_enum, required_unless_present = "world")]
+    #[arg(long, value_enum, required_unless_present_any = ["world", "route_return"])]
     scenario: Option<ScenarioName>,
     /// A world file instead of a generated scenario (the same world for every seed).
     #[arg(long, value_name = "FILE.toml", conflicts_with = "scenario")]
@@ -81,6 +85,27 @@ pub struct EvalArgs {
     /// `--goal route`: record the route with the obstacles in place.
     #[arg(long)]
     route_with_obstacles: bool,
+    /// `--goal route`: route return. A clear route of --return-length metres ends at the
+    /// free room's goal; each trial starts beside its first node (alternately left and
+    /// right, at each of --return-headings in turn) and must end within the goal tolerance
+    /// of its destination. --trials is per offset; the table gives per offset the success
+    /// rate and the lateral error at rest.
+    #[arg(long, conflicts_with_all = ["world", "route_with_obstacles"])]
+    route_return: bool,
+    /// `--route-return`: lateral offsets from the route, metres.
+    #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,1.0,1.5")]
+    return_offsets: Vec<f64>,
+    /// `--route-return`: headings from the route's, degrees (positive: turned left).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0,20,-20",
+        allow_negative_numbers = true
+    )]
+    return_headings: Vec<f64>,
+    /// `--route-return`: route length, metres.
+    #[arg(long, default_value_t = 5.0)]
+    return_length: f64,
     /// `--goal route`: nodes scored on each side of the closest.
     #[arg(long, default_value_t = 4)]
     route_radius: usize,
@@ -144,6 +169,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                         semgeonav_hil::route_rec::RouteOptions {
                             spacing_m: args.route_spacing,
                             with_obstacles: args.route_with_obstacles,
+                            return_start: None,
                         },
                         topo,
                     )
@@ -165,9 +191,18 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         }
         None => Config::default(),
     };
+    if args.route_return {
+        if args.goal != GoalMode::Route || args.candidates != SourceKind::Model {
+            bail!("--route-return needs --candidates model --goal route");
+        }
+        if args.scenario.is_some_and(|s| s != ScenarioName::Free) {
+            bail!("--route-return runs in the free room; leave out --scenario or give free");
+        }
+    }
     let scenario = match (&args.world, args.scenario) {
         (Some(path), _) => Scenario::File(path.clone()),
         (None, Some(name)) => name.into(),
+        (None, None) if args.route_return => Scenario::Free,
         (None, None) => bail!("give --scenario NAME or --world FILE"),
     };
     // Fail early on a bad world file, with its own message.
@@ -183,6 +218,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         time_limit_s: args.time_limit,
         ..EvalConfig::default()
     };
+    if args.route_return {
+        return run_return(args, &methods, &kind, &planner, &cfg);
+    }
     let total = (methods.len() * args.trials) as u64;
     let bar = ProgressBar::new(total);
     bar.set_style(
@@ -246,6 +284,85 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         } else {
             print!("{}", table(&summaries));
         }
+    }
+    Ok(())
+}
+
+/// `eval --route-return`: one table per method.
+fn run_return(
+    args: &EvalArgs,
+    methods: &[semgeonav_core::Mode],
+    kind: &CandidateKind,
+    planner: &Config,
+    cfg: &EvalConfig,
+) -> Result<()> {
+    if args.return_offsets.is_empty()
+        || args
+            .return_offsets
+            .iter()
+            .any(|o| !(o.is_finite() && *o >= 0.0 && *o <= 3.0))
+    {
+        bail!("--return-offsets must be distances within 0 and 3 m");
+    }
+    if args
+        .return_headings
+        .iter()
+        .any(|h| !(h.is_finite() && h.abs() <= 90.0))
+    {
+        bail!("--return-headings must be within -90 and 90 degrees");
+    }
+    if !(args.return_length.is_finite() && (1.0..=11.0).contains(&args.return_length)) {
+        bail!("--return-length must be within 1 and 11 m (the free room's route)");
+    }
+    let headings: Vec<f64> = args
+        .return_headings
+        .iter()
+        .map(|h| h.to_radians())
+        .collect();
+    let total = (methods.len() * args.trials * args.return_offsets.len()) as u64;
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} trials  {elapsed_precise} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let started = Instant::now();
+    let mut all = Vec::new();
+    for &method in methods {
+        all.push(evaluate_return(
+            &args.return_offsets,
+            &headings,
+            args.return_length,
+            method,
+            kind,
+            planner,
+            args.trials,
+            args.seed,
+            args.workers,
+            cfg,
+            &|| bar.inc(1),
+        )?);
+    }
+    bar.finish_and_clear();
+    eprintln!(
+        "{total} trials in {:.1} s on {} worker(s)",
+        started.elapsed().as_secs_f64(),
+        args.workers.max(1)
+    );
+    if args.json {
+        let v: Vec<serde_json::Value> = all.iter().flatten().map(|s| s.to_json()).collect();
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    for (method, summaries) in methods.iter().zip(&all) {
+        println!(
+            "route return, method {}, a {:.1} m clear route, {} trials per offset (left and right, headings {:?} deg), seeds {}..",
+            method.name(),
+            args.return_length,
+            args.trials,
+            args.return_headings,
+            args.seed
+        );
+        print!("{}", return_table(summaries));
     }
     Ok(())
 }

@@ -17,7 +17,9 @@
 //! - [`network`]: the guard that keeps these doubles off any network that could reach a robot.
 //! - [`scenario`]: `free`, `single`, `multi` (seeded, always feasible) or a world file.
 //! - [`candidates`]: the goal-knowing oracle candidate source.
-//! - [`datagen`]: expert trajectories in randomized worlds for training.
+//! - [`datagen`]: expert trajectories in randomized worlds for training (the goal expert and
+//!   the route expert).
+//! - [`dagger`]: on-policy relabelling: the learned system drives, the route expert labels.
 //! - [`route_rec`]: routes (node images for topological navigation) recorded by the expert.
 //! - [`episode`]: one episode's stepping and end conditions (goal, time limit, collision).
 //! - [`eval`]: closed-loop episodes, batch evaluation, the paper's tables.
@@ -26,6 +28,7 @@
 
 pub mod bins;
 pub mod candidates;
+pub mod dagger;
 pub mod datagen;
 pub mod episode;
 pub mod eval;

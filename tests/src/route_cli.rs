@@ -50,6 +50,7 @@ pub fn run(args: &RouteArgs) -> Result<()> {
     let options = RouteOptions {
         spacing_m: args.spacing_m,
         with_obstacles: args.with_obstacles,
+        return_start: None,
     };
     let (nodes, meta) = record_route(&world, args.seed, &options, &EvalConfig::default())?;
     Route::write(&args.out, &nodes, &meta)?;

@@ -9,7 +9,7 @@ use semgeonav_bridge::route::RouteMeta;
 use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
 
-use crate::datagen::{DatagenConfig, Discard, expert_run};
+use crate::datagen::{DatagenConfig, Discard, goal_drive};
 use crate::eval::EvalConfig;
 use crate::render::Renderer;
 use crate::world::World;
@@ -21,6 +21,9 @@ pub struct RouteOptions {
     pub spacing_m: f64,
     /// Keep the world's obstacles (default: removed).
     pub with_obstacles: bool,
+    /// Route return: the route is recorded over the last `length_m` before the world's
+    /// goal, and the robot starts beside the route's first node instead of on it.
+    pub return_start: Option<ReturnStart>,
 }
 
 impl Default for RouteOptions {
@@ -28,7 +31,44 @@ impl Default for RouteOptions {
         Self {
             spacing_m: 0.5,
             with_obstacles: false,
+            return_start: None,
         }
+    }
+}
+
+/// Where a route-return trial starts, from the route's first node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReturnStart {
+    /// Route length: the route begins this far before the goal, straight towards it, metres.
+    pub length_m: f64,
+    /// The robot starts this far to the left of the first node (negative: right), metres.
+    pub offset_m: f64,
+    /// ... turned this much from the route's heading (positive: left), radians.
+    pub heading_rad: f64,
+}
+
+impl ReturnStart {
+    /// `world` with its start where the route begins: `length_m` before the goal on the
+    /// line from the world's start, facing the goal.
+    pub fn route_world(&self, world: &World) -> World {
+        let mut w = world.clone();
+        let (s, g) = (world.start.position(), world.goal.position());
+        let dir = (g - s) / (g - s).norm().max(1e-9);
+        let p = g - dir * self.length_m.min((g - s).norm());
+        w.start = Pose2::new(p.x, p.y, dir.y.atan2(dir.x));
+        w
+    }
+
+    /// Where the robot starts in `route_world`: beside its start.
+    pub fn robot_start(&self, route_world: &World) -> Pose2 {
+        let s = route_world.start;
+        let left = semgeonav_core::Vec2::new(-s.yaw.sin(), s.yaw.cos());
+        let p = s.position() + left * self.offset_m;
+        Pose2::new(
+            p.x,
+            p.y,
+            semgeonav_core::geometry::wrap_angle(s.yaw + self.heading_rad),
+        )
     }
 }
 
@@ -78,7 +118,7 @@ pub fn record_route(
         clear_views: false,
         ..DatagenConfig::default()
     };
-    let run = match expert_run(&world, seed, &cfg)? {
+    let run = match goal_drive(&world, seed, &cfg, false)? {
         Ok(run) => run,
         Err(Discard::Collision) => bail!("the expert collided while recording the route"),
         Err(Discard::Timeout) => bail!(
@@ -86,7 +126,7 @@ pub fn record_route(
             cfg.time_limit_s
         ),
     };
-    let path: Vec<Pose2> = run.frames.iter().map(|(_, p)| *p).collect();
+    let path = run.poses;
     let poses = select_nodes(&path, options.spacing_m);
     let mut renderer = Renderer::new(eval.render.clone(), seed ^ 0x7a0e_0000)?;
     let nodes = poses.iter().map(|p| renderer.rgb(&world, p)).collect();
@@ -147,5 +187,38 @@ mod tests {
                 .iter()
                 .all(|n| (n.width, n.height) == (first.width, first.height))
         );
+    }
+
+    #[test]
+    fn a_return_start_is_beside_the_first_node_of_the_last_metres_before_the_goal() {
+        let world = crate::scenario::Scenario::Free.world(0).unwrap();
+        // The free room: start (0, 0), goal (11, 0). A 5 m route begins at (6, 0) facing +x.
+        let r = ReturnStart {
+            length_m: 5.0,
+            offset_m: -1.0,
+            heading_rad: 20f64.to_radians(),
+        };
+        let rw = r.route_world(&world);
+        assert_eq!(rw.start, Pose2::new(6.0, 0.0, 0.0));
+        assert_eq!(rw.goal, world.goal);
+        assert_eq!(rw.obstacles, world.obstacles);
+        // 1 m to the right of (6, 0) facing +x is (6, -1), turned 20 degrees left.
+        let s = r.robot_start(&rw);
+        assert!((s.x - 6.0).abs() < 1e-12 && (s.y + 1.0).abs() < 1e-12);
+        assert!((s.yaw - 20f64.to_radians()).abs() < 1e-12);
+        // A route longer than start-to-goal begins at the start.
+        let long = ReturnStart {
+            length_m: 30.0,
+            ..r
+        };
+        assert_eq!(
+            long.route_world(&world).start.position(),
+            world.start.position()
+        );
+        // The route is recorded from there: 5 m at 0.5 m a node, ending at the goal.
+        let (nodes, meta) =
+            record_route(&rw, 7, &RouteOptions::default(), &EvalConfig::default()).unwrap();
+        assert!((10..=12).contains(&nodes.len()), "{} nodes", nodes.len());
+        assert!((meta.poses[0][0] - 6.0).abs() < 1e-9);
     }
 }
