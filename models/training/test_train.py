@@ -177,7 +177,10 @@ def test_mixed_datasets_route_views_sample_ranges_and_near_goals(tmp_path):
             for i in range(n):
                 Image.new("RGB", (16, 12), route).save(d / "route" / f"{i}.jpg")
             with open(d / "route" / "traj_data.pkl", "wb") as f:
-                pickle.dump({"position": np.zeros((n, 2)), "yaw": np.zeros(n)}, f)
+                # The route runs 0.4 m to the left of the drive for its first 20 frames,
+                # then under it.
+                rpos = np.stack([np.arange(n) * 0.1, np.where(np.arange(n) < 20, 0.4, 0.0)], 1)
+                pickle.dump({"position": rpos, "yaw": np.zeros(n)}, f)
         if labels is not None:
             (d / "labels.json").write_text(json.dumps(labels))
 
@@ -207,8 +210,48 @@ def test_mixed_datasets_route_views_sample_ranges_and_near_goals(tmp_path):
     goals = ds.goals(gi, source)
     white = train.normalize(torch.full((1, 3, 4, 4), 255, dtype=torch.uint8))
     assert torch.allclose(goals[on_a], white.expand_as(goals[on_a]), atol=1e-3)
-    # Near goals: 0..4 steps, 0 included as a positive; no action label within 2 steps.
-    assert set(dist.tolist()) <= {0.0, 1.0, 2.0, 3.0, 4.0} and 0.0 in dist.tolist()
-    assert (amask[dist <= 2] == 0).all() and (amask[dist > 2] == 1).all()
-    # The goal is that many waypoint steps ahead of the current frame.
-    assert torch.equal(gi, ctx_idx[:, -1] + 2 * dist.long())
+    # Near goals: 0..4 steps ahead of the current frame, 0 included as a positive; no
+    # action label within 2 steps.
+    steps = (gi - ctx_idx[:, -1]) // 2
+    assert torch.equal(gi, ctx_idx[:, -1] + 2 * steps)
+    assert set(steps.tolist()) == {0, 1, 2, 3, 4}
+    assert (amask[steps <= 2] == 0).all() and (amask[steps > 2] == 1).all()
+    # The distance label: the steps, plus, for a route view whose place the robot is then
+    # 0.4 m beside (frames before 20 of a), 0.4 m / 0.2 m a unit = 2 units.
+    frame = gi - torch.tensor([ds.offsets[k] for k in ds.index[rows[:400]][:, 0]])
+    extra = torch.where(on_a & (frame < 20), 2.0, 0.0)
+    assert torch.allclose(dist, steps.float() + extra), (dist, steps, extra)
+    assert (extra > 0).any() and (extra == 0).any()
+
+
+def test_goals_behind_the_robot_read_as_not_reached():
+    """--behind-goal-prob: a place 1..near_goal_max steps back, labelled BEHIND_UNITS plus two
+    per step, without an action label."""
+
+    class A:
+        waypoint_spacing, len_traj_pred, metric_spacing = 2, 8, 0.1
+        context_size, context_spacing, max_dist, min_action_dist = 3, 1, 60, 2
+        goal_mask_prob, clear_goal_prob = 0.0, 0.0
+        near_goal_prob, near_goal_max, behind_goal_prob = 0.0, 4, 1.0
+
+    ds = train.Dataset.__new__(train.Dataset)
+    ds.args = A()
+    ds.rng = np.random.default_rng(0)
+    ds.lengths = np.array([40])
+    ds.offsets = [0]
+    ds.pos = [np.stack([np.arange(40) * 0.1, np.zeros(40)], 1)]
+    ds.yaw = [np.zeros(40)]
+    ds.index = np.stack([np.zeros(40, dtype=int), np.arange(40)], 1)
+    ds.images = torch.zeros(40, 3, 4, 4, dtype=torch.uint8)
+    ds.clear = ds.images
+    rows = np.arange(40)
+    ctx_idx, gi, _, _, dist, amask, _ = ds.sample(rows)
+    back = (ctx_idx[:, -1] - gi) // 2
+    # Frames 0 and 1 have nothing behind them: they fall back to goals ahead.
+    ahead = rows < 2
+    assert (gi[ahead] >= ctx_idx[ahead, -1]).all()
+    b = ~torch.from_numpy(ahead)
+    assert (back[b] >= 1).all() and (back[b] <= 4).all()
+    assert (back[b] <= torch.from_numpy(rows)[b] // 2).all()
+    assert torch.allclose(dist[b], train.BEHIND_UNITS + 2.0 * back[b].float())
+    assert (amask[b] == 0).all()

@@ -27,9 +27,16 @@ Data pipeline (NoMaD's ViNT dataset sampling):
   context, not labelled states;
 - the goal offset d is drawn uniformly from 0..min(max_dist, frames left / waypoint
   spacing); d = 0 draws a negative instead: a frame of another trajectory, distance label
-  max_dist, no action loss. With probability `--near-goal-prob` d is drawn from
+  max_dist, no action loss. A route view shows the place on the route the robot has
+  progressed to at the goal's time, which may still lie beside the robot: its distance
+  label is d plus how far beside that place the robot then is, in waypoint units (the
+  time to cover it at cruise speed), so "there" means there and arrival is not declared
+  from beside the destination. With probability `--near-goal-prob` d is drawn from
   0..`--near-goal-max` instead, d = 0 included as a positive (the place itself, distance 0):
-  a route's subgoal is a node or two ahead;
+  a route's subgoal is a node or two ahead. With probability `--behind-goal-prob` the goal
+  is a place the robot has already passed, 1..`--near-goal-max` steps back (no action
+  label), labelled `BEHIND_UNITS` plus twice the steps back: a route's localization scores
+  the nodes behind the robot too, and one it has just passed must not read as the closest;
 - action labels: the next 8 positions every `waypoint_spacing` frames (padded with the last
   pose at the end of a trajectory), in the current robot frame, divided by the metric
   spacing, turned into deltas and normalized with NoMaD's ACTION_STATS to [-1, 1];
@@ -81,6 +88,9 @@ ACTION_MAX = np.array([5.0, 4.0])
 MEAN = torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1)
 STD = torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1)
 DIFFUSION_STEPS = 10
+# The distance label of a goal just behind the robot (plus two per waypoint step back): above
+# the route's close and arrival thresholds (3).
+BEHIND_UNITS = 4.0
 
 
 def alphas_cumprod(steps: int = DIFFUSION_STEPS) -> torch.Tensor:
@@ -173,10 +183,15 @@ def load_trajectory(path: pathlib.Path, size: int, resize: str = "pillow-bicubic
 
 def load_route_views(path: pathlib.Path, count: int, size: int, resize: str):
     """A route drive's `route/` views (the route's view of the place the robot has reached
-    at each frame), or None."""
-    if not (path / "route" / "traj_data.pkl").is_file():
+    at each frame) and the route poses they were taken at [count, 2], or None."""
+    f = path / "route" / "traj_data.pkl"
+    if not f.is_file():
         return None
-    return cached_frames(path / "route", count, size, resize)
+    with open(f, "rb") as fh:
+        pos = np.asarray(pickle.load(fh)["position"], dtype=np.float64)
+    if pos.shape != (count, 2):
+        raise ValueError(f"{f}: position {pos.shape}, the trajectory has {count} frames")
+    return cached_frames(path / "route", count, size, resize), pos
 
 
 def sample_range(path: pathlib.Path, count: int) -> tuple[int, int]:
@@ -247,13 +262,18 @@ class Dataset:
         self.args = args
         self.rng = rng
         frames, clears, routes, self.pos, self.yaw, self.offsets = [], [], [], [], [], []
-        has_route, index, weights = [], [], []
+        has_route, index, weights, beside = [], [], [], []
         total = 0
         k = 0
         for root, names, weight in parts:
             rows_before = len(index)
             loaded = load_all([root / n for n in names], args.image_size, args.resize, getattr(args, "loaders", 1))
             for x, clear, route, p, y, (a, b) in tqdm(loaded, total=len(names), desc=f"loading {len(names)} trajectories of {root.name}", leave=False, disable=quiet):
+                if route is not None:
+                    route, route_pos = route
+                    beside.append(np.linalg.norm(p - route_pos, axis=1))
+                else:
+                    beside.append(np.zeros(len(p)))
                 frames.append(x)
                 clears.append(x if clear is None else clear)
                 routes.append(x if route is None else route)
@@ -270,6 +290,8 @@ class Dataset:
         self.clear = torch.cat(clears)  # the same frames without obstacles where recorded
         self.route = torch.cat(routes)  # the route's views where recorded
         self.has_route = np.array(has_route)
+        # Per frame: how far the robot is from the route's pose of its route view, metres.
+        self.beside = np.concatenate(beside)
         self.lengths = np.array([len(p) for p in self.pos])
         self.index = np.concatenate(index)
         w = np.concatenate(weights)
@@ -301,6 +323,7 @@ class Dataset:
         kept)."""
         a = self.args
         near_prob = getattr(a, "near_goal_prob", 0.0)
+        behind_prob = getattr(a, "behind_goal_prob", 0.0)
         near_max = getattr(a, "near_goal_max", 8)
         route_prob = getattr(a, "route_goal_prob", 0.0)
         has_route = getattr(self, "has_route", None)
@@ -312,6 +335,19 @@ class Dataset:
             ctx_idx.append([base + c for c in ctx])
             left = (self.lengths[k] - 1 - t) // a.waypoint_spacing
             near = near_prob > 0 and bool(self.rng.random() < near_prob)
+            back = min(near_max, t // a.waypoint_spacing)
+            if behind_prob > 0 and back >= 1 and bool(self.rng.random() < behind_prob):
+                kb = int(self.rng.integers(1, back + 1))
+                masked = bool(self.rng.random() < a.goal_mask_prob)
+                clear = bool(self.rng.random() < a.clear_goal_prob)
+                on_route = has_route is not None and bool(has_route[k]) and bool(self.rng.random() < route_prob)
+                goal_idx.append(base + t - kb * a.waypoint_spacing)
+                dist.append(min(float(a.max_dist), BEHIND_UNITS + 2.0 * kb))
+                amask.append(1.0 if masked else 0.0)
+                source.append(2 if on_route else (1 if clear else 0))
+                gmask.append(int(masked))
+                acts.append(self.actions(k, t))
+                continue
             if near:
                 d = int(self.rng.integers(0, min(near_max, left) + 1))
             else:
@@ -333,6 +369,8 @@ class Dataset:
                 amask.append(1.0 if masked else float(a.min_action_dist < d <= a.max_dist))
                 on_route = has_route is not None and bool(has_route[k]) and bool(self.rng.random() < route_prob)
                 source.append(2 if on_route else (1 if clear else 0))
+                if on_route and not masked:
+                    dist[-1] += float(self.beside[goal_idx[-1]]) / (a.metric_spacing * a.waypoint_spacing)
             gmask.append(int(masked))
             acts.append(self.actions(k, t))
         return (
@@ -585,6 +623,7 @@ def main() -> None:
     ap.add_argument("--route-goal-prob", type=float, default=0.8, help="share of a route drive's goals shown as the route's view (datagen's route/ views)")
     ap.add_argument("--near-goal-prob", type=float, default=0.0, help="share of samples whose goal is 0..--near-goal-max steps ahead")
     ap.add_argument("--near-goal-max", type=int, default=8, help="the near goals' largest offset, in waypoint steps")
+    ap.add_argument("--behind-goal-prob", type=float, default=0.0, help="share of samples whose goal is a place 1..--near-goal-max steps behind")
     ap.add_argument("--freeze-obs-encoder", action="store_true", help="keep the per-frame encoder fixed and encode every frame once")
     ap.add_argument("--init", type=pathlib.Path, help="start from these weights (a model directory's weights.pt) instead of random ones")
     ap.add_argument("--val-fraction", type=float, default=0.05)

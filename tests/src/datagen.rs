@@ -196,6 +196,19 @@ impl Default for DatagenConfig {
 }
 
 impl DatagenConfig {
+    /// The steady goal expert a route is recorded with: no heading noise, no
+    /// perturbations, no dwell at the goal, no clear views.
+    pub fn steady(&self) -> Self {
+        Self {
+            heading_noise_radps: 0.0,
+            perturbation_per_s: 0.0,
+            dwell_frames: 0,
+            clear_views: false,
+            expert: Expert::Goal,
+            ..self.clone()
+        }
+    }
+
     /// Metres between consecutive frames at cruise speed (`metric_waypoint_spacing`).
     pub fn metric_waypoint_spacing(&self) -> f64 {
         self.max_speed_mps / self.rate_hz
@@ -814,16 +827,30 @@ pub fn goal_drive(
     record: bool,
 ) -> Result<std::result::Result<ExpertRun, Discard>> {
     let field = CostField::new(world);
+    world_drive(world, seed, cfg, &field, world.start, record, None)
+}
+
+/// A whole drive of training world `seed` from `start` under the world's lighting and noise
+/// (see [`drive`]).
+fn world_drive(
+    world: &World,
+    seed: u64,
+    cfg: &DatagenConfig,
+    field: &CostField,
+    start: Pose2,
+    record: bool,
+    route: Option<&RefRoute>,
+) -> Result<std::result::Result<ExpertRun, Discard>> {
     let (render, noise) = world_render(seed, cfg);
     let mut run = drive(
         DriveSpec {
             world,
-            field: &field,
-            robot: Robot::new(cfg.robot.clone(), world.start),
+            field,
+            robot: Robot::new(cfg.robot.clone(), start),
             render: &render,
             render_seed: seed,
             record,
-            route: None,
+            route,
             max_frames: None,
             noise,
         },
@@ -842,15 +869,7 @@ pub fn goal_drive(
 pub fn reference_route(world: &World, seed: u64, cfg: &DatagenConfig) -> Result<Option<RefRoute>> {
     let mut clear = world.clone();
     clear.obstacles.clear();
-    let steady = DatagenConfig {
-        heading_noise_radps: 0.0,
-        perturbation_per_s: 0.0,
-        dwell_frames: 0,
-        clear_views: false,
-        expert: Expert::Goal,
-        ..cfg.clone()
-    };
-    Ok(match goal_drive(&clear, seed, &steady, false)? {
+    Ok(match goal_drive(&clear, seed, &cfg.steady(), false)? {
         Ok(run) => RefRoute::new(&run.poses),
         Err(_) => None,
     })
@@ -902,24 +921,8 @@ fn route_run(
             }
         }
     }
-    let (render, noise) = world_render(seed, cfg);
-    let mut run = drive(
-        DriveSpec {
-            world,
-            field: &field,
-            robot: Robot::new(cfg.robot.clone(), start),
-            render: &render,
-            render_seed: seed,
-            record: true,
-            route: Some(&route),
-            max_frames: None,
-            noise,
-        },
-        cfg,
-    )
-    .with_context(|| format!("training world {seed}"))?;
+    let mut run = world_drive(world, seed, cfg, &field, start, true, Some(&route))?;
     if let Ok(r) = run.as_mut() {
-        r.stats.seed = seed;
         r.stats.offset_start = offset_start;
     }
     Ok(run)
@@ -1191,19 +1194,23 @@ mod tests {
         assert!(done >= 5, "expert succeeded in {done} of 6 worlds");
     }
 
-    #[test]
-    fn clear_views_show_the_same_pose_without_the_obstacles() {
-        let cfg = DatagenConfig::default();
-        // A world with obstacles whose expert run succeeds.
-        let (seed, w, run) = (0..20)
+    /// The first of the training worlds 0..tries with obstacles whose expert run succeeds.
+    fn run_with_obstacles(cfg: &DatagenConfig, tries: u64) -> (u64, World, ExpertRun) {
+        (0..tries)
             .find_map(|s| {
                 let w = training_world(s).unwrap();
                 if w.obstacles.is_empty() {
                     return None;
                 }
-                expert_run(&w, s, &cfg).unwrap().ok().map(|r| (s, w, r))
+                expert_run(&w, s, cfg).unwrap().ok().map(|r| (s, w, r))
             })
-            .unwrap();
+            .unwrap()
+    }
+
+    #[test]
+    fn clear_views_show_the_same_pose_without_the_obstacles() {
+        let cfg = DatagenConfig::default();
+        let (seed, w, run) = run_with_obstacles(&cfg, 20);
         assert_eq!(run.clear_frames.len(), run.frames.len());
         let mut clear_world = w.clone();
         clear_world.obstacles.clear();
@@ -1358,15 +1365,7 @@ mod tests {
             clear_views: false,
             ..DatagenConfig::default()
         };
-        let (seed, w, run) = (0..30)
-            .find_map(|s| {
-                let w = training_world(s).unwrap();
-                if w.obstacles.is_empty() {
-                    return None;
-                }
-                expert_run(&w, s, &cfg).unwrap().ok().map(|r| (s, w, r))
-            })
-            .unwrap();
+        let (seed, w, run) = run_with_obstacles(&cfg, 30);
         let n = run.poses.len();
         assert_eq!(
             (

@@ -510,6 +510,9 @@ impl ReturnSummary {
                 "final_goal_offset_m": [t.final_goal_offset_m.0, t.final_goal_offset_m.1],
                 "time_s": t.time_s,
                 "simulated_s": t.simulated_s,
+                "nodes": t.nodes,
+                "closest_trace": t.closest_trace,
+                "distance_trace": t.distance_trace,
             })).collect::<Vec<_>>(),
         })
     }

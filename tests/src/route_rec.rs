@@ -111,13 +111,7 @@ pub fn record_route(
         world.obstacles.clear();
     }
     // A steady drive: no heading noise, no perturbations.
-    let cfg = DatagenConfig {
-        heading_noise_radps: 0.0,
-        perturbation_per_s: 0.0,
-        dwell_frames: 0,
-        clear_views: false,
-        ..DatagenConfig::default()
-    };
+    let cfg = DatagenConfig::default().steady();
     let run = match goal_drive(&world, seed, &cfg, false)? {
         Ok(run) => run,
         Err(Discard::Collision) => bail!("the expert collided while recording the route"),
