@@ -222,6 +222,11 @@ def test_mixed_datasets_route_views_sample_ranges_and_near_goals(tmp_path):
     extra = torch.where(on_a & (frame < 20), 2.0, 0.0)
     assert torch.allclose(dist, steps.float() + extra), (dist, steps, extra)
     assert (extra > 0).any() and (extra == 0).any()
+    # --no-beside-label: the steps alone.
+    ds.args.no_beside_label = True
+    ctx_idx, gi, _, _, dist, _, _ = ds.sample(rows[:400])
+    steps = (gi - ctx_idx[:, -1]) // 2
+    assert torch.allclose(dist, steps.float())
 
 
 def test_goals_behind_the_robot_read_as_not_reached():

@@ -31,7 +31,7 @@ Data pipeline (NoMaD's ViNT dataset sampling):
   progressed to at the goal's time, which may still lie beside the robot: its distance
   label is d plus how far beside that place the robot then is, in waypoint units (the
   time to cover it at cruise speed), so "there" means there and arrival is not declared
-  from beside the destination. With probability `--near-goal-prob` d is drawn from
+  from beside the destination (`--no-beside-label`: d alone). With probability `--near-goal-prob` d is drawn from
   0..`--near-goal-max` instead, d = 0 included as a positive (the place itself, distance 0):
   a route's subgoal is a node or two ahead. With probability `--behind-goal-prob` the goal
   is a place the robot has already passed, 1..`--near-goal-max` steps back (no action
@@ -369,7 +369,7 @@ class Dataset:
                 amask.append(1.0 if masked else float(a.min_action_dist < d <= a.max_dist))
                 on_route = has_route is not None and bool(has_route[k]) and bool(self.rng.random() < route_prob)
                 source.append(2 if on_route else (1 if clear else 0))
-                if on_route and not masked:
+                if on_route and not masked and not getattr(a, "no_beside_label", False):
                     dist[-1] += float(self.beside[goal_idx[-1]]) / (a.metric_spacing * a.waypoint_spacing)
             gmask.append(int(masked))
             acts.append(self.actions(k, t))
@@ -624,6 +624,7 @@ def main() -> None:
     ap.add_argument("--near-goal-prob", type=float, default=0.0, help="share of samples whose goal is 0..--near-goal-max steps ahead")
     ap.add_argument("--near-goal-max", type=int, default=8, help="the near goals' largest offset, in waypoint steps")
     ap.add_argument("--behind-goal-prob", type=float, default=0.0, help="share of samples whose goal is a place 1..--near-goal-max steps behind")
+    ap.add_argument("--no-beside-label", action="store_true", help="a route view's distance label is the goal offset alone, without how far beside that place the robot is")
     ap.add_argument("--freeze-obs-encoder", action="store_true", help="keep the per-frame encoder fixed and encode every frame once")
     ap.add_argument("--init", type=pathlib.Path, help="start from these weights (a model directory's weights.pt) instead of random ones")
     ap.add_argument("--val-fraction", type=float, default=0.05)
