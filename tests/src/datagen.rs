@@ -1099,6 +1099,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_route_recipe_of_the_shipped_model_parses() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/training/route.toml");
+        let cfg: DatagenConfig = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        assert_eq!(cfg.expert, Expert::Route);
+        assert_eq!(cfg.perturb_min_goal_m, 0.4);
+        assert!(!cfg.clear_views);
+        assert_eq!(cfg.route_expert, RouteExpertConfig::default());
+    }
+
+    #[test]
     fn training_worlds_are_deterministic_feasible_and_varied() {
         let worlds: Vec<World> = (0..30).map(|s| training_world(s).unwrap()).collect();
         assert_eq!(worlds[3], training_world(3).unwrap());

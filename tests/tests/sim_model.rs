@@ -44,7 +44,7 @@ fn shipped_model_reaches_the_goal_in_free() {
 
 #[test]
 fn shipped_model_stays_under_30_mb_and_keeps_its_weights() {
-    // Issue 16: the shipped model (graphs, model card, the state dict training continues
+    // The shipped model (graphs, model card, the state dict training continues
     // from) stays under 30 MB.
     let dir = shipped_model();
     let mut total = 0u64;
