@@ -278,6 +278,15 @@ impl Signer {
     }
 }
 
+/// "stamped 60.1 s ago" / "stamped 2.0 s in the future": how far a stamp is from now.
+fn stamp_age(age_s: f64) -> String {
+    if age_s >= 0.0 {
+        format!("stamped {age_s:.1} s ago")
+    } else {
+        format!("stamped {:.1} s in the future", -age_s)
+    }
+}
+
 /// Why a signed-only message was refused.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum AuthError {
@@ -288,7 +297,7 @@ pub enum AuthError {
     #[error("bad signature")]
     BadMac,
     /// `utime` too far from the receiver's clock.
-    #[error("stamped {age_s:+.3} s from this computer's clock (at most {max_s} s allowed)")]
+    #[error("{} by this computer's clock (at most {max_s} s either way)", stamp_age(*.age_s))]
     Stale {
         /// Receiver's time minus the message's, seconds.
         age_s: f64,
@@ -510,6 +519,23 @@ mod tests {
             Err(AuthError::Stale { .. })
         ));
         assert_eq!(verifier.verify("OP", &bytes, &msg, NOW + 2_000_000), Ok(()));
+        // Said as an age or a lead, not as a signed offset.
+        let old = AuthError::Stale {
+            age_s: 60.099,
+            max_s: 2.0,
+        };
+        assert_eq!(
+            old.to_string(),
+            "stamped 60.1 s ago by this computer's clock (at most 2 s either way)"
+        );
+        let ahead = AuthError::Stale {
+            age_s: -3.04,
+            max_s: 2.0,
+        };
+        assert_eq!(
+            ahead.to_string(),
+            "stamped 3.0 s in the future by this computer's clock (at most 2 s either way)"
+        );
     }
 
     #[test]
