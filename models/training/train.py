@@ -31,9 +31,9 @@ Data pipeline (NoMaD's ViNT dataset sampling):
   progressed to at the goal's time, which may still lie beside the robot: its distance
   label is d plus how far beside that place the robot then is, in waypoint units (the
   time to cover it at cruise speed), so "there" means there and arrival is not declared
-  from beside the destination (`--no-beside-label`: d alone). With probability `--near-goal-prob` d is drawn from
-  0..`--near-goal-max` instead, d = 0 included as a positive (the place itself, distance 0):
-  a route's subgoal is a node or two ahead. With probability `--behind-goal-prob` the goal
+  from beside the destination (`--no-beside-label`: d alone). With probability
+  `--near-goal-prob` d is drawn from 0..`--near-goal-max` instead, d = 0 included as a
+  positive (the place itself, distance 0): a route's subgoal is a node or two ahead. With probability `--behind-goal-prob` the goal
   is a place the robot has already passed, 1..`--near-goal-max` steps back (no action
   label), labelled `BEHIND_UNITS` plus twice the steps back: a route's localization scores
   the nodes behind the robot too, and one it has just passed must not read as the closest;
@@ -326,6 +326,7 @@ class Dataset:
         behind_prob = getattr(a, "behind_goal_prob", 0.0)
         near_max = getattr(a, "near_goal_max", 8)
         route_prob = getattr(a, "route_goal_prob", 0.0)
+        no_beside = getattr(a, "no_beside_label", False)
         has_route = getattr(self, "has_route", None)
         ctx_idx, goal_idx, source, acts, dist, amask, gmask = [], [], [], [], [], [], []
         for r in rows:
@@ -336,25 +337,25 @@ class Dataset:
             left = (self.lengths[k] - 1 - t) // a.waypoint_spacing
             near = near_prob > 0 and bool(self.rng.random() < near_prob)
             back = min(near_max, t // a.waypoint_spacing)
-            if behind_prob > 0 and back >= 1 and bool(self.rng.random() < behind_prob):
-                kb = int(self.rng.integers(1, back + 1))
-                masked = bool(self.rng.random() < a.goal_mask_prob)
-                clear = bool(self.rng.random() < a.clear_goal_prob)
-                on_route = has_route is not None and bool(has_route[k]) and bool(self.rng.random() < route_prob)
-                goal_idx.append(base + t - kb * a.waypoint_spacing)
-                dist.append(min(float(a.max_dist), BEHIND_UNITS + 2.0 * kb))
-                amask.append(1.0 if masked else 0.0)
-                source.append(2 if on_route else (1 if clear else 0))
-                gmask.append(int(masked))
-                acts.append(self.actions(k, t))
-                continue
-            if near:
+            behind = behind_prob > 0 and back >= 1 and bool(self.rng.random() < behind_prob)
+            if behind:
+                d = -int(self.rng.integers(1, back + 1))  # steps back
+            elif near:
                 d = int(self.rng.integers(0, min(near_max, left) + 1))
             else:
                 d = int(self.rng.integers(0, min(a.max_dist, left) + 1))
             masked = bool(self.rng.random() < a.goal_mask_prob)
             clear = bool(self.rng.random() < a.clear_goal_prob)
-            if d == 0 and not near and len(self.lengths) > 1:
+
+            def route_view() -> bool:
+                return has_route is not None and bool(has_route[k]) and bool(self.rng.random() < route_prob)
+
+            if behind:
+                goal_idx.append(base + t + d * a.waypoint_spacing)
+                dist.append(min(float(a.max_dist), BEHIND_UNITS - 2.0 * d))
+                amask.append(1.0 if masked else 0.0)
+                source.append(2 if route_view() else (1 if clear else 0))
+            elif d == 0 and not near and len(self.lengths) > 1:
                 k2 = int(self.rng.integers(0, len(self.lengths) - 1))
                 k2 += k2 >= k
                 goal_idx.append(self.offsets[k2] + int(self.rng.integers(0, self.lengths[k2])))
@@ -367,9 +368,9 @@ class Dataset:
                 goal_idx.append(base + t + d * a.waypoint_spacing)
                 dist.append(d)
                 amask.append(1.0 if masked else float(a.min_action_dist < d <= a.max_dist))
-                on_route = has_route is not None and bool(has_route[k]) and bool(self.rng.random() < route_prob)
+                on_route = route_view()
                 source.append(2 if on_route else (1 if clear else 0))
-                if on_route and not masked and not getattr(a, "no_beside_label", False):
+                if on_route and not masked and not no_beside:
                     dist[-1] += float(self.beside[goal_idx[-1]]) / (a.metric_spacing * a.waypoint_spacing)
             gmask.append(int(masked))
             acts.append(self.actions(k, t))
