@@ -43,7 +43,8 @@ pub mod reason {
     pub const NO_GOAL: u32 = Telemetry::STOP_NO_GOAL as u32;
     /// Exiting.
     pub const SHUTDOWN: u32 = Telemetry::STOP_SHUTDOWN as u32;
-    /// Robot command link lost.
+    /// Nobody on the robot's side hears the commands (no matched reader of our type), or the
+    /// commands stopped reaching the robot's link.
     pub const ROBOT_LINK: u32 = Telemetry::STOP_ROBOT_LINK as u32;
     /// Serial e-stop (latched).
     pub const SERIAL_ESTOP: u32 = Telemetry::STOP_SERIAL_ESTOP as u32;
@@ -66,7 +67,7 @@ pub mod reason {
         (OPERATOR, "operator stop"),
         (NO_GOAL, "no goal"),
         (SHUTDOWN, "shutdown"),
-        (ROBOT_LINK, "robot link lost"),
+        (ROBOT_LINK, "robot link not delivering"),
         (SERIAL_ESTOP, "serial e-stop"),
         (GOAL_REACHED, "goal reached"),
         (DEPTH_BLIND, "depth blind"),

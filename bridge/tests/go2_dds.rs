@@ -129,8 +129,9 @@ fn a_reader_of_another_type_on_the_request_topic_is_not_a_match() {
     // A peer whose reader on our topic declares another type: rustdds matches it on the topic
     // name, and it would drop every request.
     let peer = dds::participant(DOMAIN_TYPE_NAME, &LOOPBACK).unwrap();
-    let wrong = dds::reader::<Request>(
-        &peer,
+    let other = dds::participant(DOMAIN_TYPE_NAME, &LOOPBACK).unwrap();
+    let mut wrong = dds::reader::<Request>(
+        &other,
         REQUEST_TOPIC,
         "unitree_go::msg::dds_::WirelessController_",
         dds::reliable_qos(8),
@@ -149,8 +150,10 @@ fn a_reader_of_another_type_on_the_request_topic_is_not_a_match() {
     assert_eq!(bridge.request_readers(), 0);
     assert!(!bridge.wait_matched(Duration::from_millis(200)).unwrap());
 
+    // Nothing is written while only it is there.
+    assert!(bridge.send(&command_sequence()[0]).is_err());
     // A reader with the request's type name next to it: exactly one match.
-    let right = dds::reader::<Request>(
+    let mut right = dds::reader::<Request>(
         &peer,
         REQUEST_TOPIC,
         REQUEST_TYPE_NAME,
@@ -160,6 +163,73 @@ fn a_reader_of_another_type_on_the_request_topic_is_not_a_match() {
     assert!(bridge.wait_matched(MATCH_TIMEOUT).unwrap());
     assert_eq!(bridge.request_readers(), 1);
     assert_eq!(bridge.raw_request_readers(), 2);
+
+    // Requests reach the right reader only: rustdds's own reader of another type, which
+    // matches on the topic name alone and would take every sample of a plain write, gets
+    // none (a GAP for each).
+    let sent = command_sequence();
+    for r in &sent {
+        bridge.send(r).unwrap();
+    }
+    let (mut got, mut misdelivered, mut skipped) = (Vec::new(), 0, 0);
+    poll(until, || {
+        got.extend(dds::drain(&mut right, REQUEST_TOPIC, &mut skipped));
+        misdelivered += dds::drain(&mut wrong, REQUEST_TOPIC, &mut skipped).len();
+        (got.len() >= sent.len()).then_some(())
+    })
+    .unwrap_or_else(|| panic!("the right reader got {} of {}", got.len(), sent.len()));
+    assert_eq!(got, sent);
+    // Long enough for a stray copy or a repair to arrive.
+    let quiet = Instant::now() + Duration::from_millis(500);
+    while Instant::now() < quiet {
+        misdelivered += dds::drain(&mut wrong, REQUEST_TOPIC, &mut skipped).len();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    eprintln!(
+        "{} requests: {} to the Request_ reader, {misdelivered} to the reader of another type",
+        sent.len(),
+        got.len()
+    );
+    assert_eq!(misdelivered, 0, "a reader of another type got our requests");
+    assert_eq!(skipped, 0);
+
+    // A reader of another type in the right reader's own participant: no write could leave
+    // it out, so nothing is written at all.
+    let mut beside = dds::reader::<Request>(
+        &peer,
+        REQUEST_TOPIC,
+        "unitree_api::msg::Request_",
+        dds::reliable_qos(8),
+    )
+    .unwrap();
+    poll(until, || {
+        matches!(
+            bridge.request_peers().destinations(),
+            dds::Destinations::Nobody(_)
+        )
+        .then_some(())
+    })
+    .expect("the reader beside ours never matched");
+    let late = Request::move_cmd(RequestIds::new().next_id() + 7, 0.1, 0.0, 0.0).unwrap();
+    let err = bridge.send(&late).unwrap_err();
+    assert!(err.to_string().contains("shares a participant"), "{err}");
+    std::thread::sleep(Duration::from_millis(300));
+    // (rustdds readers of one topic in one participant share its cache, so `beside` may show
+    // the samples `right` got before it existed: only this one is looked for.)
+    let id = late.header.identity.id;
+    for (name, reader) in [
+        ("ours", &mut right),
+        ("beside", &mut beside),
+        ("other", &mut wrong),
+    ] {
+        let got = dds::drain(reader, REQUEST_TOPIC, &mut skipped);
+        assert!(
+            got.iter().all(|r| r.header.identity.id != id),
+            "{name} got a request written while a reader of another type shared the \
+             participant"
+        );
+    }
+    drop(beside);
 
     // The same for a state writer of another type.
     let _state = dds::writer::<SportModeState>(

@@ -237,6 +237,9 @@ fn samples() -> Vec<Sample> {
             motor_temp_max_c: -4.0,
             motor_temp_max_index: -1,
             foot_force: [i16::MIN, -1, 0, i16::MAX],
+            link_state: Telemetry::LINK_DELIVERING,
+            link_detail: "1 sport service of unitree_api::msg::dds_::Request_ ✓".into(),
+            checks_off: -1,
             events: vec![
                 "started".into(),
                 String::new(),
@@ -265,6 +268,8 @@ fn samples() -> Vec<Sample> {
             v: 0.4,
             w: -0.8,
             stop_reasons: 1024,
+            link_state: Telemetry::LINK_NOT_DELIVERING,
+            link_detail: "no subscriber reads geometry_msgs::msg::dds_::Twist_ on /cmd_vel".into(),
         }),
         sample(LinkRequest {
             utime: 3,

@@ -92,7 +92,12 @@ struct Peer {
 
 impl Peer {
     fn new(cfg: &BridgeConfig) -> Self {
-        let node = Ros2Node::new(DOMAIN, &["lo".into()]).unwrap();
+        Self::reading(cfg, DOMAIN, TwistStamped::DDS_TYPE)
+    }
+
+    /// The sensors, and a command reader that announces `cmd_type`, on `domain`.
+    fn reading(cfg: &BridgeConfig, domain: u16, cmd_type: &'static str) -> Self {
+        let node = Ros2Node::new(domain, &["lo".into()]).unwrap();
         // Reliable writers (realsense2_camera's SYSTEM_DEFAULT), which the bridge's
         // best-effort readers match; nothing is lost on loopback.
         let q = || node::qos(Reliable::Reliable, 10);
@@ -108,12 +113,32 @@ impl Peer {
             cmd: node
                 .reader(
                     &r.cmd_vel_topic,
-                    TwistStamped::DDS_TYPE,
+                    cmd_type,
                     node::qos(Reliable::Reliable, 100),
                 )
                 .unwrap(),
             node,
         }
+    }
+
+    /// The four sensor writers matched with the bridge's readers.
+    fn sensors_matched(&mut self, cfg: &BridgeConfig) -> bool {
+        let r = &cfg.ros2;
+        let mut all = true;
+        for (i, (w, topic, ty)) in [
+            (&self.depth, &r.depth_topic, Image::DDS_TYPE),
+            (&self.info, &r.depth_info_topic, CameraInfo::DDS_TYPE),
+            (&self.colour, &r.color_topic, Image::DDS_TYPE),
+            (&self.odom, &r.odom_topic, Odometry::DDS_TYPE),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let m = &mut self.matches[i];
+            m.update_writer(w, topic);
+            all &= m.typed_readers(self.node.participant(), topic, ty) > 0;
+        }
+        all
     }
 
     fn matched(&mut self, cfg: &BridgeConfig) -> bool {
@@ -376,4 +401,131 @@ fn the_runtime_plans_on_ros2_sensors_and_drives_a_ros2_robot() {
         r.commands_differing
     );
     let _ = std::fs::remove_dir_all(&log_dir);
+}
+
+/// Healthy sensors for `n` periods: odometry and depth each period, camera info now and then.
+fn sensors_for(peer: &Peer, period: Duration, n: u32) {
+    let depth = depth_bytes();
+    let start = Instant::now();
+    for i in 0..n {
+        peer.send(&peer.odom, odometry(0.0, false).encode());
+        peer.depth_frame(&depth, CAMERA.width);
+        if i % 15 == 0 {
+            peer.send(&peer.info, camera_info().encode());
+        }
+        let next = start + period * (i + 1);
+        std::thread::sleep(next.saturating_duration_since(Instant::now()));
+    }
+}
+
+/// The bridge writes `Twist` (or `TwistStamped` with `stamped`); the only command reader
+/// announces the other type, then none at all, then a reader of the right type comes late.
+fn a_mistyped_or_missing_driver_is_never_running(domain: u16, stamped: bool) {
+    use semgeonav_bridge::ros2::msg::Twist;
+    let mut cfg = ros2_config(domain);
+    cfg.ros2.cmd_vel_stamped = stamped;
+    cfg.validate().unwrap();
+    let (ours, theirs) = if stamped {
+        (TwistStamped::DDS_TYPE, Twist::DDS_TYPE)
+    } else {
+        (Twist::DDS_TYPE, TwistStamped::DDS_TYPE)
+    };
+    let mut peer = Peer::reading(&cfg, domain, theirs);
+    let rt = Runtime::new(cfg.clone(), Box::new(Straight), KEY).unwrap();
+    let (publisher, _out) = Publisher::in_memory();
+    let shutdown = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&shutdown);
+    let seen: Arc<std::sync::Mutex<Vec<msgs::Telemetry>>> = Arc::default();
+    let sink = Arc::clone(&seen);
+    let hooks = Hooks {
+        on_telemetry: Some(Box::new(move |t: &msgs::Telemetry| {
+            sink.lock().unwrap().push(t.clone());
+        })),
+        ..Hooks::default()
+    };
+    let bridge = std::thread::spawn(move || rt.run(publisher, flag, hooks));
+    assert!(
+        poll_until(Duration::from_secs(10), || peer.sensors_matched(&cfg)),
+        "the bridge's ROS 2 readers never matched"
+    );
+    let period = Duration::from_micros(33_333);
+    let take =
+        |seen: &std::sync::Mutex<Vec<msgs::Telemetry>>| std::mem::take(&mut *seen.lock().unwrap());
+    // 1.5 s with healthy sensors and only the mistyped driver.
+    sensors_for(&peer, period, 45);
+    let mistyped = take(&seen);
+    assert!(mistyped.len() > 5, "{} telemetry messages", mistyped.len());
+    for t in &mistyped {
+        assert_ne!(t.state, msgs::Telemetry::STATE_RUNNING, "{t:?}");
+        assert!(t.stop_reasons & msgs::Telemetry::STOP_ROBOT_LINK != 0);
+        assert_eq!((t.v, t.w), (0.0, 0.0));
+        assert_eq!(t.link_state, msgs::Telemetry::LINK_NOT_DELIVERING);
+    }
+    let detail = &mistyped.last().unwrap().link_detail;
+    assert!(
+        detail.contains(ours) && detail.contains(theirs),
+        "both type names: {detail}"
+    );
+    let link = |t: &msgs::Telemetry| {
+        t.streams
+            .iter()
+            .find(|s| s.name == "robot_link")
+            .map_or(-1, |s| s.received)
+    };
+    assert_eq!(
+        link(mistyped.last().unwrap()),
+        0,
+        "writes counted as delivered"
+    );
+    // The mistyped reader is never written to.
+    assert!(peer.twists().is_empty(), "the mistyped driver got commands");
+
+    // No driver at all: the same.
+    let elsewhere = peer
+        .node
+        .reader("/elsewhere", theirs, node::qos(Reliable::Reliable, 1))
+        .unwrap();
+    drop(std::mem::replace(&mut peer.cmd, elsewhere));
+    sensors_for(&peer, period, 30);
+    let alone = take(&seen);
+    let last = alone.last().unwrap();
+    assert_eq!(last.link_state, msgs::Telemetry::LINK_NOT_DELIVERING);
+    assert_ne!(last.state, msgs::Telemetry::STATE_RUNNING);
+    assert!(last.link_detail.contains(ours), "{}", last.link_detail);
+
+    // A driver of the right type comes late: delivering, running, twists reach it.
+    let late = Ros2Node::new(domain, &["lo".into()]).unwrap();
+    let mut reader = late
+        .reader(
+            &cfg.ros2.cmd_vel_topic,
+            ours,
+            node::qos(Reliable::Reliable, 100),
+        )
+        .unwrap();
+    sensors_for(&peer, period, 45);
+    let matched = take(&seen);
+    let last = matched.last().unwrap();
+    assert_eq!(
+        last.link_state,
+        msgs::Telemetry::LINK_DELIVERING,
+        "{}",
+        last.link_detail
+    );
+    assert_eq!(last.state, msgs::Telemetry::STATE_RUNNING);
+    assert!(link(last) > 0);
+    let got = node::take(&mut reader, 1024);
+    assert!(got.len() > 10, "{} twists to the late driver", got.len());
+    shutdown.store(true, Ordering::SeqCst);
+    let summary = bridge.join().unwrap().unwrap();
+    assert!(summary.link_delivered, "{summary:?}");
+}
+
+#[test]
+fn a_twist_stamped_driver_gets_nothing_from_a_twist_bridge_and_it_is_never_running() {
+    a_mistyped_or_missing_driver_is_never_running(DOMAIN + 1, false);
+}
+
+#[test]
+fn a_twist_driver_gets_nothing_from_a_twist_stamped_bridge_and_it_is_never_running() {
+    a_mistyped_or_missing_driver_is_never_running(DOMAIN + 2, true);
 }

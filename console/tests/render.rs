@@ -346,3 +346,47 @@ fn routes_view_shows_the_nodes_the_window_and_goal_reached() {
     assert_eq!(s.matches("GOAL REACHED").count(), 2, "{s}");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn a_robot_that_hears_nothing_is_never_shown_running() {
+    let (mut app, base) = fed_app(0, 0.0);
+    let mut t = telemetry(1);
+    // Even a state byte that says running: the link says nobody listens.
+    t.link_state = Telemetry::LINK_NOT_DELIVERING;
+    t.link_detail = "no sport service reads unitree_api::msg::dds_::Request_ on \
+                     rt/api/sport/request (1 announces unitree_api::msg::Request_)"
+        .into();
+    let c = at(base, 0.1);
+    app.handle(c, Event::Telemetry(Box::new(t), c.now));
+    let screen = shown(&app, 120, 30);
+    assert!(!screen.contains("RUNNING"), "{screen}");
+    assert!(screen.contains("NOT DELIVERING"), "{screen}");
+    assert!(screen.contains("ROBOT NOT LISTENING"), "{screen}");
+    assert!(screen.contains("unitree_api::msg::Request_"), "{screen}");
+}
+
+#[test]
+fn a_depth_check_switched_off_is_in_the_banner() {
+    let (mut app, base) = fed_app(0, 0.0);
+    let mut t = telemetry(1);
+    let c = at(base, 0.1);
+    app.handle(c, Event::Telemetry(Box::new(t.clone()), c.now));
+    assert!(!shown(&app, 100, 24).contains("DEPTH CHECK OFF"));
+    t.seq += 1;
+    t.checks_off = Telemetry::CHECK_DEPTH;
+    let c = at(base, 0.2);
+    app.handle(c, Event::Telemetry(Box::new(t), c.now));
+    let screen = shown(&app, 100, 24);
+    assert!(screen.contains("DEPTH CHECK OFF"), "{screen}");
+}
+
+#[test]
+fn an_lcm_link_is_said_to_be_unconfirmed() {
+    let (mut app, base) = fed_app(0, 0.0);
+    let mut t = telemetry(1);
+    t.link_state = Telemetry::LINK_UNCONFIRMED;
+    let c = at(base, 0.1);
+    app.handle(c, Event::Telemetry(Box::new(t), c.now));
+    let screen = shown(&app, 80, 24);
+    assert!(screen.contains("unconfirmed (LCM)"), "{screen}");
+}

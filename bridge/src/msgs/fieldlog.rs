@@ -392,6 +392,8 @@ const LOOP_STEP_SCHEMA: Schema = Schema {
         Member::scalar("v", P::Double),
         Member::scalar("w", P::Double),
         Member::scalar("stop_reasons", P::Int32),
+        Member::scalar("link_state", P::Int8),
+        Member::scalar("link_detail", P::String),
     ],
 };
 
@@ -424,6 +426,10 @@ pub struct LoopStep {
     pub w: f64,
     /// Its stop reasons.
     pub stop_reasons: i32,
+    /// What the robot link said when the step looked (`Telemetry::LINK_*`).
+    pub link_state: i8,
+    /// The same in words.
+    pub link_detail: String,
 }
 
 impl LoopStep {
@@ -442,6 +448,7 @@ impl LcmMessage for LoopStep {
         Self::MIN_BODY_LEN
             .saturating_add((self.readings_ns.len() + self.utimes.len()).saturating_mul(8))
             .saturating_add(self.events.len().saturating_mul(LoopEvent::MIN_BODY_LEN))
+            .saturating_add(self.link_detail.len())
     }
 
     fn encode_body(&self, out: &mut Vec<u8>) -> Result<(), CodecError> {
@@ -461,7 +468,8 @@ impl LcmMessage for LoopStep {
         put_f64(out, self.v);
         put_f64(out, self.w);
         put_i32(out, self.stop_reasons);
-        Ok(())
+        put_i8(out, self.link_state);
+        put_string(out, "link_detail", &self.link_detail)
     }
 
     fn decode_body(r: &mut Reader<'_>) -> Result<Self, CodecError> {
@@ -490,6 +498,8 @@ impl LcmMessage for LoopStep {
             v: r.read_f64()?,
             w: r.read_f64()?,
             stop_reasons: r.read_i32()?,
+            link_state: r.read_i8()?,
+            link_detail: r.read_string("link_detail")?,
         })
     }
 }

@@ -248,6 +248,9 @@ const TELEMETRY_SCHEMA: Schema = Schema {
             MemberType::Primitive(P::Int16),
             &[Dim::Const("4")],
         ),
+        Member::scalar("link_state", P::Int8),
+        Member::scalar("link_detail", P::String),
+        Member::scalar("checks_off", P::Int32),
         Member::scalar("num_events", P::Int32),
         Member::array(
             "events",
@@ -361,6 +364,12 @@ pub struct Telemetry {
     pub motor_temp_max_index: i8,
     /// Foot contact forces (raw sensor counts; front right, front left, rear right, rear left).
     pub foot_force: [i16; 4],
+    /// The robot link's state (`LINK_*`).
+    pub link_state: i8,
+    /// What the robot link knows, in words.
+    pub link_detail: String,
+    /// Safety checks switched off by the configuration (`CHECK_*` bits).
+    pub checks_off: i32,
     /// Recent log events, oldest first (`num_events` on the wire).
     pub events: Vec<String>,
 }
@@ -413,6 +422,16 @@ impl Telemetry {
     pub const HEALTH_WARN: i8 = 2;
     /// `health_level`: a critical threshold crossed (the robot is stopped).
     pub const HEALTH_CRITICAL: i8 = 3;
+
+    /// `link_state`: the link cannot know whether the robot hears it (LCM).
+    pub const LINK_UNCONFIRMED: i8 = 0;
+    /// `link_state`: the robot's side is matched with our type.
+    pub const LINK_DELIVERING: i8 = 1;
+    /// `link_state`: nobody on the robot's side hears the commands (`STOP_ROBOT_LINK`).
+    pub const LINK_NOT_DELIVERING: i8 = 2;
+
+    /// `checks_off` bit: the depth health check (`[safety.depth] enabled = false`).
+    pub const CHECK_DEPTH: i32 = 1;
 }
 
 impl LcmMessage for Telemetry {
@@ -422,8 +441,8 @@ impl LcmMessage for Telemetry {
         let candidates: usize = self.candidates.iter().map(|c| c.body_len_hint()).sum();
         let streams: usize = self.streams.iter().map(|s| s.body_len_hint()).sum();
         let events: usize = self.events.iter().map(|e| e.len() + 5).sum();
-        // The health block: 1 + 8 + 4 * 4 + 1 + 4 * 2 bytes.
-        let events = events + 34;
+        // The health block: 1 + 8 + 4 * 4 + 1 + 4 * 2 bytes; the link detail.
+        let events = events + 34 + self.link_detail.len();
         Self::MIN_BODY_LEN
             .saturating_add(self.planner_mode.len())
             .saturating_add(self.goal_name.len())
@@ -492,6 +511,9 @@ impl LcmMessage for Telemetry {
         for f in self.foot_force {
             put_i16(out, f);
         }
+        put_i8(out, self.link_state);
+        put_string(out, "link_detail", &self.link_detail)?;
+        put_i32(out, self.checks_off);
         put_len(out, "num_events", self.events.len())?;
         put_strings(out, "events", &self.events)
     }
@@ -553,6 +575,9 @@ impl LcmMessage for Telemetry {
         for f in &mut foot_force {
             *f = r.read_i16()?;
         }
+        let link_state = r.read_i8()?;
+        let link_detail = r.read_string("link_detail")?;
+        let checks_off = r.read_i32()?;
         // An empty string takes 5 bytes.
         let n = r.read_len("num_events", 5)?;
         let events = r.read_strings("events", n)?;
@@ -605,6 +630,9 @@ impl LcmMessage for Telemetry {
             motor_temp_max_c,
             motor_temp_max_index,
             foot_force,
+            link_state,
+            link_detail,
+            checks_off,
             events,
         })
     }

@@ -59,8 +59,8 @@ const LCM_GEN: [(&str, u64, u64); 14] = [
     ),
     (
         "semgeonav.telemetry_t",
-        0x9775_6ed3_4aba_4749,
-        0xdd65_8c94_1082_7f30,
+        0xbc5e_4e71_eaf4_5166,
+        0x2737_4bd1_50f6_936b,
     ),
     (
         "semgeonav.log_info_t",
@@ -74,8 +74,8 @@ const LCM_GEN: [(&str, u64, u64); 14] = [
     ),
     (
         "semgeonav.loop_step_t",
-        0x601f_12c8_62fa_8e6d,
-        0x2480_f8b8_a4d7_7409,
+        0x15e7_9b78_6466_8f99,
+        0x9012_0a18_a7af_7660,
     ),
     (
         "semgeonav.link_request_t",
@@ -438,6 +438,30 @@ fn constants_match_the_lcm_files() {
         (
             "telemetry_t",
             "int32_t",
+            "CHECK_DEPTH",
+            Telemetry::CHECK_DEPTH.into(),
+        ),
+        (
+            "telemetry_t",
+            "int8_t",
+            "LINK_UNCONFIRMED",
+            Telemetry::LINK_UNCONFIRMED.into(),
+        ),
+        (
+            "telemetry_t",
+            "int8_t",
+            "LINK_DELIVERING",
+            Telemetry::LINK_DELIVERING.into(),
+        ),
+        (
+            "telemetry_t",
+            "int8_t",
+            "LINK_NOT_DELIVERING",
+            Telemetry::LINK_NOT_DELIVERING.into(),
+        ),
+        (
+            "telemetry_t",
+            "int32_t",
             "STOP_SERIAL_ESTOP",
             Telemetry::STOP_SERIAL_ESTOP.into(),
         ),
@@ -654,6 +678,9 @@ fn telemetry() -> Telemetry {
         motor_temp_max_c: 71.0,
         motor_temp_max_index: 9,
         foot_force: [1, -2, 300, -400],
+        link_state: Telemetry::LINK_NOT_DELIVERING,
+        link_detail: "no sport service reads unitree_api::msg::dds_::Request_".into(),
+        checks_off: Telemetry::CHECK_DEPTH,
         events: vec!["started".into(), String::new(), "e-stop ⛔".into()],
     }
 }
@@ -1297,6 +1324,8 @@ fn field_log_records_round_trip_bit_for_bit() {
         v: 0.25,
         w: -0.125,
         stop_reasons: 0,
+        link_state: 2,
+        link_detail: "no subscriber reads geometry_msgs::msg::dds_::Twist_ on /cmd_vel".into(),
     };
     let bytes = step.encode().unwrap();
     assert_eq!(&bytes[..8], &LoopStep::fingerprint().to_be_bytes());

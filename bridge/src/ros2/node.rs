@@ -325,6 +325,24 @@ pub fn write(writer: &RawWriter, topic: &str, message: Vec<u8>) -> Result<(), Ro
         })
 }
 
+/// Writes `message` to `to` (the matched readers of our type and no other), stamped now.
+///
+/// # Errors
+/// [`Ros2Error::Write`] if rustdds refuses a write.
+pub fn write_to(
+    writer: &RawWriter,
+    to: &crate::transport::go2::dds::Destinations,
+    topic: &str,
+    message: Vec<u8>,
+) -> Result<(), Ros2Error> {
+    crate::transport::go2::dds::write_to(writer, to, &RawSample(message), Timestamp::now())
+        .map(|_| ())
+        .map_err(|reason| Ros2Error::Write {
+            topic: topic.to_owned(),
+            reason,
+        })
+}
+
 /// Takes every available sample of `reader` in reception order (at most `max` at a time).
 pub fn take(reader: &mut RawReader, max: usize) -> Vec<RawSample> {
     match reader.take(max, rustdds::ReadCondition::not_read()) {

@@ -24,7 +24,7 @@ use semgeonav_core::planner::{PlanOutput, Planner, Trajectory};
 
 use super::inputs::{Event, Input, Shared, Stream};
 use super::journal::{self, FrameOutcome, Journal};
-use super::link::{Commanded, RobotLink};
+use super::link::{Commanded, Delivery, LinkState, RobotLink};
 use super::{CandidateSet, Hooks, RunSummary, RuntimeError, STOPS_KEPT};
 use crate::clock::Clock;
 use crate::config::BridgeConfig;
@@ -100,6 +100,10 @@ pub(super) struct Geometric {
     frame_selected: i32,
     /// The field log's side of the loop (`[log]`).
     pub(super) journal: Option<Journal>,
+    /// What the robot link last said about the robot's side.
+    pub(super) delivery: Delivery,
+    /// Whether the link ever delivered (or could not know).
+    link_delivered: bool,
 }
 
 impl Geometric {
@@ -160,6 +164,11 @@ impl Geometric {
             frame: None,
             frame_selected: -1,
             journal: None,
+            delivery: Delivery {
+                state: LinkState::NotDelivering,
+                detail: "not opened yet".into(),
+            },
+            link_delivered: false,
         })
     }
 
@@ -203,8 +212,34 @@ impl Geometric {
     /// The first look at the inputs: the initial stop reasons, command and telemetry.
     pub(super) fn begin(&mut self, hooks: &mut Hooks) -> Result<(), RuntimeError> {
         self.frame = None;
+        self.look_at_link();
         let now = self.clock.now();
         self.update_reasons(now, hooks)
+    }
+
+    /// Asks the robot link whether the robot hears it: while it does not, `robot link` is
+    /// held (every command a stop). A change is logged and shown as an event, naming what
+    /// the link sees.
+    fn look_at_link(&mut self) {
+        let d = self.link.delivery();
+        if d != self.delivery {
+            let text = format!("robot link {}: {}", d.state.name(), d.detail);
+            match d.state {
+                LinkState::NotDelivering => tracing::warn!("{text}; commanding stops only"),
+                LinkState::Delivering | LinkState::Unconfirmed => tracing::info!("{text}"),
+            }
+            if d.state != self.delivery.state {
+                self.event(text);
+            }
+            self.delivery = d;
+        }
+        if self.delivery.state != LinkState::NotDelivering {
+            self.link_delivered = true;
+        }
+        self.safety.hold(
+            reason::ROBOT_LINK,
+            self.delivery.state == LinkState::NotDelivering,
+        );
     }
 
     /// Handles `events` (in order; only the newest depth frame is planned on), then does what
@@ -216,6 +251,7 @@ impl Geometric {
     ) -> Result<(), RuntimeError> {
         self.frame = None;
         self.handle_all(events, hooks)?;
+        self.look_at_link();
         let now = self.clock.now();
         self.update_reasons(now, hooks)?;
         if self
@@ -267,7 +303,7 @@ impl Geometric {
         );
         let frame = self.frame;
         if let Some(j) = self.journal.as_mut() {
-            j.record(kind, events, counters, frame);
+            j.record(kind, events, counters, frame, &self.delivery);
         }
     }
 
@@ -732,6 +768,8 @@ impl Geometric {
     /// What the run did so far.
     pub(super) fn summary(&self) -> RunSummary {
         let mut s = self.summary.clone();
+        s.link_delivered = self.link_delivered;
+        s.link = format!("{}: {}", self.delivery.state.name(), self.delivery.detail);
         let (p50, p99) = self.latency();
         s.latency_p50_ms = p50;
         s.latency_p99_ms = p99;

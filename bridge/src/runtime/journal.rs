@@ -270,10 +270,11 @@ impl Journal {
         events: Vec<LoopEvent>,
         counters: (u64, u64),
         frame: Option<FrameOutcome>,
+        link: &super::link::Delivery,
     ) {
         let (readings_ns, utimes) = self.tape.take();
         let utime = self.inner.utime();
-        let step = step_record(
+        let mut step = step_record(
             utime,
             self.number,
             kind,
@@ -282,6 +283,8 @@ impl Journal {
             counters,
             frame,
         );
+        step.link_state = link.state.wire();
+        step.link_detail.clone_from(&link.detail);
         self.number += 1;
         match step.encode() {
             Ok(bytes) => self.log.record(LOOP_CHANNEL, utime, &bytes),
@@ -325,6 +328,7 @@ pub(super) fn step_record(
         v: f.command.v,
         w: f.command.w,
         stop_reasons: f.reasons as i32,
+        ..LoopStep::default()
     }
 }
 

@@ -28,8 +28,10 @@ use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
 use crate::msgs::{self, LcmMessage};
 use crate::safety::reason;
 use crate::sync::lock;
+use crate::transport::go2::dds::{Destinations, Peers};
 use crate::transport::go2::{
-    Go2Dds, Go2Error, LowState, Request, RequestIds, SportModeState, resolve_networks,
+    Go2Dds, Go2Error, LowState, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, RequestIds,
+    SportModeState, resolve_networks,
 };
 use crate::transport::lcm::Publisher;
 
@@ -44,10 +46,98 @@ pub struct Commanded {
     pub at: Instant,
 }
 
+/// Whether anyone on the robot's side hears the commands, as far as a link can know.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkState {
+    /// The link cannot know (LCM has no subscriptions to look at): said as such.
+    Unconfirmed,
+    /// The robot's side is matched and announced our type.
+    Delivering,
+    /// Nobody on the robot's side hears the commands: the runtime holds `robot link` and
+    /// sends only stops.
+    NotDelivering,
+}
+
+impl LinkState {
+    /// `telemetry_t.link_state`.
+    pub fn wire(self) -> i8 {
+        match self {
+            Self::Unconfirmed => msgs::Telemetry::LINK_UNCONFIRMED,
+            Self::Delivering => msgs::Telemetry::LINK_DELIVERING,
+            Self::NotDelivering => msgs::Telemetry::LINK_NOT_DELIVERING,
+        }
+    }
+
+    /// "delivering", "not delivering", "unconfirmed".
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Unconfirmed => "unconfirmed",
+            Self::Delivering => "delivering",
+            Self::NotDelivering => "not delivering",
+        }
+    }
+}
+
+/// What a link knows about the robot's side: its state and the reason, in words.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Delivery {
+    /// Delivering or not, or cannot know.
+    pub state: LinkState,
+    /// Who is matched, or who is missing and who is there instead.
+    pub detail: String,
+}
+
+impl Delivery {
+    fn new(state: LinkState, detail: String) -> Self {
+        Self { state, detail }
+    }
+
+    /// A DDS link's state from the readers on `topic` for `ours`: delivering while at least
+    /// one reader of our type is matched; `who` names the robot's side ("the Go2's sport
+    /// service", "a subscriber").
+    pub fn dds(peers: &Peers, who: &str, topic: &str, ours: &str) -> Self {
+        if let (false, Destinations::Nobody(why)) = (peers.ours.is_empty(), peers.destinations()) {
+            return Self::new(
+                LinkState::NotDelivering,
+                format!("{who} of {ours} on {topic} not written to: {why}"),
+            );
+        }
+        if peers.ours.is_empty() {
+            let others = peers.others_text();
+            let instead = if others.is_empty() {
+                String::new()
+            } else {
+                format!(" ({others}: it gets nothing)")
+            };
+            Self::new(
+                LinkState::NotDelivering,
+                format!("no {who} reads {ours} on {topic}{instead}"),
+            )
+        } else {
+            let others = peers.others_text();
+            let beside = if others.is_empty() {
+                String::new()
+            } else {
+                format!("; {others} and gets nothing")
+            };
+            Self::new(
+                LinkState::Delivering,
+                format!(
+                    "{} {who}{} of {ours} on {topic}{beside}",
+                    peers.ours.len(),
+                    if peers.ours.len() == 1 { "" } else { "s" }
+                ),
+            )
+        }
+    }
+}
+
 /// Where commands go on the robot.
 pub trait RobotLink: Send {
     /// Hands `cmd` (just published as `velocity_command_t`) to the robot.
     fn send(&mut self, cmd: Commanded) -> Result<(), RuntimeError>;
+    /// Whether the robot's side hears the commands now.
+    fn delivery(&mut self) -> Delivery;
     /// Ends the link after the exit stops (a link with a thread sends its last stop and
     /// joins it).
     fn close(&mut self) {}
@@ -63,6 +153,7 @@ pub(super) fn open(
 ) -> Result<Box<dyn RobotLink>, RuntimeError> {
     Ok(match cfg.robot.link {
         LinkKind::Lcm => Box::new(LcmCommandLink {
+            channel: cfg.lcm.channels.command.clone(),
             shared: Some(Arc::clone(shared)),
         }),
         LinkKind::RcCommand => Box::new(RcCommandLink {
@@ -115,11 +206,17 @@ pub(super) fn open_for_stops(cfg: &BridgeConfig, publisher: &Publisher) -> Box<d
                         "cannot send the stops over ROS 2: {}",
                         semgeonav_core::error::chain(&e)
                     );
-                    Box::new(LcmCommandLink { shared: None })
+                    Box::new(LcmCommandLink {
+                        channel: cfg.lcm.channels.command.clone(),
+                        shared: None,
+                    })
                 }
             }
         }
-        LinkKind::Lcm | LinkKind::Go2 => Box::new(LcmCommandLink { shared: None }),
+        LinkKind::Lcm | LinkKind::Go2 => Box::new(LcmCommandLink {
+            channel: cfg.lcm.channels.command.clone(),
+            shared: None,
+        }),
     }
 }
 
@@ -187,9 +284,14 @@ impl Ros2TwistLink {
 
     /// Subscribers of the command topic matched now that announced the twist's type name.
     pub fn subscribers(&mut self) -> i32 {
+        self.peers().ours.len() as i32
+    }
+
+    /// The matched subscribers of the command topic, split by their announced type name.
+    fn peers(&mut self) -> Peers {
         self.matched.update_writer(&self.writer, &self.dds_topic);
         self.matched
-            .typed_readers(self.node.participant(), &self.dds_topic, self.dds_type)
+            .reader_peers(self.node.participant(), &self.dds_topic, self.dds_type)
     }
 
     /// Waits until a subscriber is matched, at most `timeout`.
@@ -223,7 +325,14 @@ impl Ros2TwistLink {
 
 impl RobotLink for Ros2TwistLink {
     fn send(&mut self, cmd: Commanded) -> Result<(), RuntimeError> {
-        let result = crate::ros2::node::write(&self.writer, &self.topic, self.message(&cmd));
+        // Only to the subscribers of our type: a plain write would reach every reader on the
+        // topic. With nobody to write to, nothing is written and nothing counts as delivered.
+        let to = self.peers().destinations();
+        if matches!(to, Destinations::Nobody(_)) {
+            return Ok(());
+        }
+        let result =
+            crate::ros2::node::write_to(&self.writer, &to, &self.topic, self.message(&cmd));
         match (&result, &self.shared) {
             (Ok(()), Some(s)) => {
                 s.link.good(cmd.at);
@@ -248,6 +357,11 @@ impl RobotLink for Ros2TwistLink {
         Ok(())
     }
 
+    fn delivery(&mut self) -> Delivery {
+        let peers = self.peers();
+        Delivery::dds(&peers, "subscriber", &self.topic, self.dds_type)
+    }
+
     fn close(&mut self) {
         // The exit stops went out last; give a reliable subscriber the time to get them.
         let _ = self.writer.wait_for_acknowledgments(CLOSE_ACK_WAIT);
@@ -256,6 +370,7 @@ impl RobotLink for Ros2TwistLink {
 
 /// `[robot] link = "lcm"`: the robot's driver reads `velocity_command_t`.
 pub struct LcmCommandLink {
+    channel: String,
     shared: Option<Arc<Shared>>,
 }
 
@@ -265,6 +380,16 @@ impl RobotLink for LcmCommandLink {
             s.link.good(cmd.at);
         }
         Ok(())
+    }
+
+    fn delivery(&mut self) -> Delivery {
+        Delivery::new(
+            LinkState::Unconfirmed,
+            format!(
+                "velocity_command_t on LCM {}: LCM cannot tell whether a driver listens",
+                self.channel
+            ),
+        )
     }
 }
 
@@ -295,6 +420,16 @@ impl RobotLink for RcCommandLink {
         }
         Ok(())
     }
+
+    fn delivery(&mut self) -> Delivery {
+        Delivery::new(
+            LinkState::Unconfirmed,
+            format!(
+                "rc_command_lcmt on LCM {}: LCM cannot tell whether the robot listens",
+                self.cfg.channel
+            ),
+        )
+    }
 }
 
 /// The latest command for the Go2 thread, and a wake-up for every new one.
@@ -314,6 +449,8 @@ struct CommandSlot {
 /// exit stop) is sequenced once more, so StopMove is the final request.
 pub struct Go2Link {
     slot: Arc<CommandSlot>,
+    /// What the link's thread last saw of the sport service.
+    delivery: Arc<Mutex<Delivery>>,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -332,6 +469,11 @@ impl Go2Link {
         let period = Duration::from_secs_f64(1.0 / command_hz);
         let slot = Arc::new(CommandSlot::default());
         let thread_slot = Arc::clone(&slot);
+        let delivery = Arc::new(Mutex::new(Delivery::new(
+            LinkState::NotDelivering,
+            "joining the Go2's DDS domain".into(),
+        )));
+        let thread_delivery = Arc::clone(&delivery);
         let thread = std::thread::Builder::new()
             .name("go2-link".into())
             .spawn(move || {
@@ -342,13 +484,14 @@ impl Go2Link {
                     period,
                     &shared,
                     &tx,
-                    &thread_slot,
+                    (&thread_slot, &thread_delivery),
                     &*clock,
                 );
             })
             .map_err(RuntimeError::Thread)?;
         Ok(Self {
             slot,
+            delivery,
             thread: Some(thread),
         })
     }
@@ -361,6 +504,10 @@ impl RobotLink for Go2Link {
         Ok(())
     }
 
+    fn delivery(&mut self) -> Delivery {
+        lock(&self.delivery).clone()
+    }
+
     fn close(&mut self) {
         self.slot.changed.notify_all();
         if let Some(t) = self.thread.take() {
@@ -371,8 +518,8 @@ impl RobotLink for Go2Link {
 
 /// What the Go2 link needs of the sport service's transport ([`Go2Dds`] on the robot).
 pub(super) trait SportTransport {
-    /// Matched request readers (the robot's sport service).
-    fn request_readers(&mut self) -> i32;
+    /// Matched request readers, by announced type name (ours: the robot's sport service).
+    fn request_readers(&mut self) -> Peers;
     /// Writes one request.
     fn send(&mut self, request: &Request) -> Result<(), Go2Error>;
     /// The next SportModeState received, if any.
@@ -382,8 +529,8 @@ pub(super) trait SportTransport {
 }
 
 impl SportTransport for Go2Dds {
-    fn request_readers(&mut self) -> i32 {
-        Go2Dds::request_readers(self)
+    fn request_readers(&mut self) -> Peers {
+        Go2Dds::request_peers(self)
     }
 
     fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
@@ -406,7 +553,7 @@ struct LoggedRequests<'a> {
 }
 
 impl SportTransport for LoggedRequests<'_> {
-    fn request_readers(&mut self) -> i32 {
+    fn request_readers(&mut self) -> Peers {
         self.inner.request_readers()
     }
 
@@ -444,6 +591,8 @@ pub(super) struct Go2Cycle {
     seq: Go2Sequencer,
     /// The stop reasons of the command last acted on.
     last_reasons: u32,
+    /// What the last period saw of the sport service.
+    delivery: Delivery,
 }
 
 impl Go2Cycle {
@@ -455,7 +604,16 @@ impl Go2Cycle {
             ids: RequestIds::new(),
             seq: Go2Sequencer::new(SequencerConfig::default()),
             last_reasons: reason::SHUTDOWN,
+            delivery: Delivery::new(
+                LinkState::NotDelivering,
+                "waiting for the Go2's sport service".into(),
+            ),
         }
+    }
+
+    /// What the last period saw of the sport service.
+    pub(super) fn delivery(&self) -> &Delivery {
+        &self.delivery
     }
 
     /// Acts at `now` on `latest` (none yet: a stop); with `stopping`, the last request is an
@@ -469,9 +627,21 @@ impl Go2Cycle {
         shared: &Shared,
         tx: &SyncSender<Event>,
     ) {
-        if !self.matched && transport.request_readers() > 0 {
-            self.matched = true;
-            tracing::info!("Go2 sport service matched");
+        let peers = transport.request_readers();
+        self.delivery = Delivery::dds(&peers, "sport service", REQUEST_TOPIC, REQUEST_TYPE_NAME);
+        match (self.matched, self.delivery.state != LinkState::Delivering) {
+            (false, false) => {
+                self.matched = true;
+                tracing::info!("Go2 sport service matched");
+            }
+            (true, true) => {
+                // Gone (the robot rebooted, the cable came out): requests written now reach
+                // nobody, and a robot that comes back is stood up again before it moves.
+                self.matched = false;
+                self.seq = Go2Sequencer::new(SequencerConfig::default());
+                tracing::warn!("Go2 sport service lost: {}", self.delivery.detail);
+            }
+            _ => {}
         }
         let latest = latest.unwrap_or(Commanded {
             command: Command::STOP,
@@ -545,7 +715,7 @@ fn go2_loop(
     period: Duration,
     shared: &Shared,
     tx: &SyncSender<Event>,
-    slot: &CommandSlot,
+    (slot, delivery): (&CommandSlot, &Mutex<Delivery>),
     clock: &dyn Clock,
 ) {
     let start = clock.now();
@@ -563,6 +733,13 @@ fn go2_loop(
             match Go2Dds::new(domain, networks) {
                 Ok(d) => dds = Some(d),
                 Err(e) => {
+                    *lock(delivery) = Delivery::new(
+                        LinkState::NotDelivering,
+                        format!(
+                            "cannot join the Go2's DDS domain: {}",
+                            semgeonav_core::error::chain(&e)
+                        ),
+                    );
                     if last_error
                         .is_none_or(|t| now.saturating_duration_since(t) > Duration::from_secs(5))
                     {
@@ -586,6 +763,11 @@ fn go2_loop(
                     tx,
                 ),
                 None => cycle.run(d, now, latest, stopping, shared, tx),
+            }
+            let seen = cycle.delivery();
+            let mut guard = lock(delivery);
+            if *guard != *seen {
+                guard.clone_from(seen);
             }
         }
         if stopping {
@@ -633,8 +815,11 @@ mod tests {
     struct Taker(Vec<i64>);
 
     impl SportTransport for Taker {
-        fn request_readers(&mut self) -> i32 {
-            1
+        fn request_readers(&mut self) -> Peers {
+            Peers {
+                ours: vec![rustdds::GUID::GUID_UNKNOWN],
+                others: Vec::new(),
+            }
         }
         fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
             self.0.push(request.header.identity.api_id);

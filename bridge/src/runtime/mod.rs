@@ -172,6 +172,11 @@ pub struct RunSummary {
     pub stop_count: u64,
     /// The reasons of the first [`STOPS_KEPT`] of them.
     pub stops: Vec<String>,
+    /// Whether the robot link ever delivered a command (or could not know: LCM).
+    pub link_delivered: bool,
+    /// The robot link's last state and what it saw ("not delivering: no sport service reads
+    /// ...").
+    pub link: String,
     /// Depth frame received -> command queued, milliseconds: median.
     pub latency_p50_ms: f64,
     /// The same, 99th percentile.

@@ -12,8 +12,8 @@
 use std::collections::VecDeque;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use semgeonav_core::config::Mode;
@@ -24,13 +24,14 @@ use thiserror::Error;
 use super::geometric::Geometric;
 use super::inputs::Shared;
 use super::journal::{self, EventError, INFO_CHANNEL, LOOP_CHANNEL};
-use super::link::{Commanded, RobotLink};
+use super::link::{Commanded, Delivery, LinkState, RobotLink};
 use super::{Hooks, RuntimeError};
 use crate::auth::{KeyError, OperatorKey, Verifier};
 use crate::clock::{Clock, TapeClock};
 use crate::config::{BridgeConfig, ConfigError};
 use crate::eventlog::{self, EventLogError, LogFiles};
 use crate::msgs::{self, CodecError, LcmMessage, LogInfo, LoopStep, VelocityCommand};
+use crate::sync::lock;
 use crate::transport::lcm::Publisher;
 
 /// Depth frames kept for the steps that refer to them.
@@ -242,12 +243,30 @@ impl ReplayReport {
     }
 }
 
-/// The replay's robot link: the commands go nowhere (the publisher keeps them).
-struct NoLink;
+/// The replay's robot link: the commands go nowhere (the publisher keeps them), and the
+/// link says what the recorded step's link said.
+struct TapeLink(Arc<Mutex<Delivery>>);
 
-impl RobotLink for NoLink {
+impl RobotLink for TapeLink {
     fn send(&mut self, _cmd: Commanded) -> Result<(), RuntimeError> {
         Ok(())
+    }
+
+    fn delivery(&mut self) -> Delivery {
+        lock(&self.0).clone()
+    }
+}
+
+/// The link state a step recorded.
+fn recorded_delivery(step: &LoopStep) -> Delivery {
+    let state = match step.link_state {
+        msgs::Telemetry::LINK_DELIVERING => LinkState::Delivering,
+        msgs::Telemetry::LINK_NOT_DELIVERING => LinkState::NotDelivering,
+        _ => LinkState::Unconfirmed,
+    };
+    Delivery {
+        state,
+        detail: step.link_detail.clone(),
     }
 }
 
@@ -370,10 +389,14 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
     let tape = Arc::new(TapeClock::playing(Instant::now()));
     let clock: Arc<dyn Clock> = Arc::clone(&tape) as Arc<dyn Clock>;
     let (publisher, published) = Publisher::in_memory();
+    let link = Arc::new(Mutex::new(Delivery {
+        state: LinkState::Unconfirmed,
+        detail: String::new(),
+    }));
     let mut g = Geometric::new(
         &cfg,
         publisher,
-        Box::new(NoLink),
+        Box::new(TapeLink(Arc::clone(&link))),
         Arc::clone(&shared),
         clock,
         tape.epoch(),
@@ -481,6 +504,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
         shared
             .serial_trips
             .store(step.serial_trips.max(0) as u64, Ordering::SeqCst);
+        *lock(&link) = recorded_delivery(&step);
         match step.kind {
             LoopStep::BEGIN => g.begin(&mut hooks)?,
             LoopStep::FINISH => g.finish(&mut hooks)?,
@@ -498,7 +522,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
             }
         }
         if let Some(w) = out.as_mut() {
-            let mine = journal::step_record(
+            let mut mine = journal::step_record(
                 step.utime,
                 step.number,
                 step.kind,
@@ -507,6 +531,8 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
                 (step.estops.max(0) as u64, step.serial_trips.max(0) as u64),
                 g.frame,
             );
+            mine.link_state = g.delivery.state.wire();
+            mine.link_detail.clone_from(&g.delivery.detail);
             let bytes = mine.encode().map_err(codec("loop_step_t"))?;
             w.write(e.utime, LOOP_CHANNEL, &bytes)?;
         }

@@ -185,6 +185,13 @@ impl Geometric {
                 -1
             },
             foot_force: health.foot_force,
+            link_state: self.delivery.state.wire(),
+            link_detail: self.delivery.detail.clone(),
+            checks_off: if self.cfg.safety.depth.enabled {
+                0
+            } else {
+                msgs::Telemetry::CHECK_DEPTH
+            },
             events: self.events.iter().cloned().collect(),
         }
     }

@@ -2,6 +2,7 @@
 //! loops are woken exactly when their threads would wake, and the commands are read from an
 //! in-memory publisher with the time they went out. No test sleeps.
 
+use std::sync::Mutex;
 use std::sync::mpsc::Receiver;
 use std::time::Duration;
 
@@ -587,14 +588,23 @@ fn percentiles_pick_nearest_ranks() {
 #[derive(Default)]
 struct FakeSport {
     readers: i32,
+    /// Readers of another type on the request topic (the type names they announced).
+    others: Vec<String>,
     sent: Vec<crate::transport::go2::Request>,
     states: std::collections::VecDeque<crate::transport::go2::SportModeState>,
     low: std::collections::VecDeque<crate::transport::go2::LowState>,
 }
 
 impl link::SportTransport for FakeSport {
-    fn request_readers(&mut self) -> i32 {
-        self.readers
+    fn request_readers(&mut self) -> crate::transport::go2::dds::Peers {
+        crate::transport::go2::dds::Peers {
+            ours: vec![rustdds::GUID::GUID_UNKNOWN; self.readers as usize],
+            others: self
+                .others
+                .iter()
+                .map(|n| (rustdds::GUID::GUID_UNKNOWN, n.clone()))
+                .collect(),
+        }
     }
     fn send(
         &mut self,
@@ -1745,4 +1755,222 @@ fn a_critical_battery_or_a_hot_motor_stops_the_robot_with_its_own_reason() {
         "{:?}",
         summary.stops
     );
+}
+
+/// A robot link whose robot's side the test decides; it keeps what it was handed.
+struct ScriptedLink {
+    delivery: Arc<Mutex<link::Delivery>>,
+    handed: Arc<Mutex<Vec<link::Commanded>>>,
+}
+
+impl link::RobotLink for ScriptedLink {
+    fn send(&mut self, cmd: link::Commanded) -> Result<(), RuntimeError> {
+        lock(&self.handed).push(cmd);
+        Ok(())
+    }
+    fn delivery(&mut self) -> link::Delivery {
+        lock(&self.delivery).clone()
+    }
+}
+
+#[test]
+fn a_link_nobody_hears_holds_a_stop_of_its_own_until_the_robot_is_matched() {
+    use link::{Delivery, LinkState};
+    let mut h = Harness::new(false);
+    let not_delivering = Delivery {
+        state: LinkState::NotDelivering,
+        detail: "no sport service reads unitree_api::msg::dds_::Request_ on \
+                 rt/api/sport/request (1 announces unitree_api::msg::Request_: it gets nothing)"
+            .into(),
+    };
+    let delivery = Arc::new(Mutex::new(not_delivering.clone()));
+    let handed = Arc::new(Mutex::new(Vec::new()));
+    h.loops.geometric.link = Box::new(ScriptedLink {
+        delivery: Arc::clone(&delivery),
+        handed: Arc::clone(&handed),
+    });
+    let ch = h.cfg.lcm.channels.telemetry.clone();
+    let telemetry = |h: &mut Harness| -> Vec<msgs::Telemetry> {
+        std::mem::take(&mut h.sent)
+            .into_iter()
+            .filter(|(o, _)| o.channel == ch)
+            .map(|(o, _)| msgs::Telemetry::decode(&o.bytes).unwrap())
+            .collect()
+    };
+    telemetry(&mut h);
+    // Everything else healthy, but nobody hears the commands: stops only, never RUNNING.
+    h.run_frames(1.0);
+    let shown = telemetry(&mut h);
+    assert!(!shown.is_empty());
+    for t in &shown {
+        assert_ne!(t.state, msgs::Telemetry::STATE_RUNNING, "{t:?}");
+        assert!(t.stop_reasons as u32 & reason::ROBOT_LINK != 0);
+        assert_eq!((t.v, t.w), (0.0, 0.0));
+        assert_eq!(t.link_state, msgs::Telemetry::LINK_NOT_DELIVERING);
+        assert!(t.link_detail.contains("unitree_api::msg::Request_"));
+    }
+    assert!(
+        shown
+            .last()
+            .unwrap()
+            .events
+            .iter()
+            .any(|e| e.contains("robot link not delivering")),
+        "{:?}",
+        shown.last().unwrap().events
+    );
+    let stops_only = |handed: &Mutex<Vec<link::Commanded>>| {
+        std::mem::take(&mut *lock(handed))
+            .iter()
+            .all(|c| c.reasons & reason::ROBOT_LINK != 0 && c.command == Command::STOP)
+    };
+    assert!(!lock(&handed).is_empty());
+    assert!(stops_only(&handed));
+    // The robot's reader appears late: the loop moves on its own (a held reason, not a latch).
+    *lock(&delivery) = Delivery {
+        state: LinkState::Delivering,
+        detail: "1 sport service of unitree_api::msg::dds_::Request_".into(),
+    };
+    h.run_frames(1.0);
+    let shown = telemetry(&mut h);
+    let last = shown.last().unwrap();
+    assert_eq!(last.state, msgs::Telemetry::STATE_RUNNING);
+    assert_eq!(last.link_state, msgs::Telemetry::LINK_DELIVERING);
+    assert!(
+        lock(&handed)
+            .iter()
+            .any(|c| c.reasons == 0 && c.command.v > 0.05),
+        "moving once matched"
+    );
+    // It goes away: the next step stops.
+    *lock(&delivery) = not_delivering;
+    lock(&handed).clear();
+    let next = h.now() + FRAME;
+    h.run_until(next);
+    h.frame();
+    let cmds = h.commands();
+    assert!(
+        !cmds.is_empty() && cmds.iter().all(|(c, _)| c.stop),
+        "{cmds:?}"
+    );
+    assert!(stops_only(&handed));
+    let summary = h.finish();
+    assert_eq!(summary.stops, ["robot link not delivering"]);
+    assert!(summary.link_delivered);
+    assert!(
+        summary.link.starts_with("not delivering: "),
+        "{}",
+        summary.link
+    );
+}
+
+#[test]
+fn an_lcm_link_says_it_cannot_know_and_does_not_stop() {
+    let mut h = Harness::new(false);
+    h.run_frames(1.0);
+    let ch = h.cfg.lcm.channels.telemetry.clone();
+    let last = h
+        .sent
+        .iter()
+        .rev()
+        .find(|(o, _)| o.channel == ch)
+        .map(|(o, _)| msgs::Telemetry::decode(&o.bytes).unwrap())
+        .unwrap();
+    assert_eq!(last.state, msgs::Telemetry::STATE_RUNNING);
+    assert_eq!(last.link_state, msgs::Telemetry::LINK_UNCONFIRMED);
+    assert!(
+        last.link_detail.contains("cannot tell"),
+        "{}",
+        last.link_detail
+    );
+    assert_eq!(last.checks_off, 0);
+}
+
+#[test]
+fn the_go2_link_is_not_delivering_with_only_a_mistyped_reader_and_stands_again_after_a_loss() {
+    use crate::transport::go2::SportCall;
+    use link::LinkState;
+    let clock = ManualClock::new(0);
+    let period = Duration::from_millis(20);
+    let mut cycle = link::Go2Cycle::new(clock.now(), period);
+    let shared = Shared::new(Verifier::new(KEY, 5.0));
+    let (tx, _rx) = mpsc::sync_channel(QUEUE);
+    let mut robot = FakeSport {
+        others: vec!["unitree_api::msg::Request_".into()],
+        ..Default::default()
+    };
+    let go = |at| Commanded {
+        command: Command { v: 0.3, w: 0.0 },
+        reasons: 0,
+        at,
+    };
+    cycle.run(
+        &mut robot,
+        clock.now(),
+        Some(go(clock.now())),
+        false,
+        &shared,
+        &tx,
+    );
+    assert!(robot.sent.is_empty());
+    let d = cycle.delivery();
+    assert_eq!(d.state, LinkState::NotDelivering);
+    assert!(
+        d.detail.contains("unitree_api::msg::dds_::Request_")
+            && d.detail.contains("unitree_api::msg::Request_"),
+        "both type names: {}",
+        d.detail
+    );
+    // A reader of ours beside it in the same participant: no write could leave the other
+    // out, so nothing is written.
+    robot.readers = 1;
+    cycle.run(
+        &mut robot,
+        clock.now(),
+        Some(go(clock.now())),
+        false,
+        &shared,
+        &tx,
+    );
+    assert!(robot.sent.is_empty());
+    assert_eq!(cycle.delivery().state, LinkState::NotDelivering);
+    assert!(cycle.delivery().detail.contains("shares a participant"));
+    // The sport service alone: delivering; it goes: not delivering, and when it is back it
+    // is balance-stood before the next Move.
+    robot.others.clear();
+    for _ in 0..40 {
+        cycle.run(
+            &mut robot,
+            clock.now(),
+            Some(go(clock.now())),
+            false,
+            &shared,
+            &tx,
+        );
+        clock.advance(period);
+    }
+    assert_eq!(cycle.delivery().state, LinkState::Delivering);
+    assert!(robot.calls().contains(&SportCall::forward(0.3, 0.0)));
+    robot.readers = 0;
+    cycle.run(
+        &mut robot,
+        clock.now(),
+        Some(go(clock.now())),
+        false,
+        &shared,
+        &tx,
+    );
+    assert_eq!(cycle.delivery().state, LinkState::NotDelivering);
+    assert!(robot.calls().is_empty());
+    robot.readers = 1;
+    clock.advance(period);
+    cycle.run(
+        &mut robot,
+        clock.now(),
+        Some(go(clock.now())),
+        false,
+        &shared,
+        &tx,
+    );
+    assert_eq!(robot.calls(), [SportCall::BalanceStand]);
 }

@@ -99,6 +99,10 @@ fn block(title: &str) -> Block<'static> {
 pub fn state_label(t: &Telemetry) -> (&'static str, Style) {
     match t.state {
         Telemetry::STATE_IDLE => ("IDLE", theme::WARN),
+        // Never RUNNING for a robot that hears nothing, whatever the state byte says.
+        Telemetry::STATE_RUNNING if t.link_state == Telemetry::LINK_NOT_DELIVERING => {
+            ("NOT DELIVERING", theme::BAD)
+        }
         Telemetry::STATE_RUNNING => ("RUNNING", theme::OK),
         Telemetry::STATE_STOPPED => ("STOPPED", theme::WARN),
         Telemetry::STATE_ESTOP => ("E-STOP", theme::ALARM),
@@ -275,6 +279,14 @@ fn banner(app: &App) -> Option<Line<'static>> {
         if t.stop_reasons & Telemetry::STOP_SERIAL_ESTOP != 0 {
             gap(&mut spans);
             spans.push(Span::styled(" SERIAL E-STOP ", theme::ALARM));
+        }
+        if t.link_state == Telemetry::LINK_NOT_DELIVERING {
+            gap(&mut spans);
+            spans.push(Span::styled(" ROBOT NOT LISTENING ", theme::ALARM));
+        }
+        if t.checks_off & Telemetry::CHECK_DEPTH != 0 {
+            gap(&mut spans);
+            spans.push(Span::styled(" DEPTH CHECK OFF ", theme::ALARM));
         }
         if t.latched_reasons & Telemetry::STOP_GOAL_REACHED != 0 {
             gap(&mut spans);

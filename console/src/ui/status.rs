@@ -158,10 +158,15 @@ fn bridge(app: &App, area: Rect, buf: &mut Buffer) {
             format!("{:.0} ms a cycle", t.semantic_cycle_ms)
         };
         lines.push(row("semantic", Span::raw(sem)));
-        let link = if t.stop_reasons & Telemetry::STOP_ROBOT_LINK != 0 {
-            Span::styled("LOST", theme::BAD)
-        } else {
-            Span::styled("ok", theme::OK)
+        let link = match t.link_state {
+            Telemetry::LINK_DELIVERING if t.stop_reasons & Telemetry::STOP_ROBOT_LINK == 0 => {
+                Span::styled("delivering", theme::OK)
+            }
+            // LCM: nothing to look at, said as such.
+            Telemetry::LINK_UNCONFIRMED if t.stop_reasons & Telemetry::STOP_ROBOT_LINK == 0 => {
+                Span::styled("unconfirmed (LCM)", theme::WARN)
+            }
+            _ => Span::styled(format!("NOT DELIVERING: {}", t.link_detail), theme::BAD),
         };
         lines.push(row("robot", link));
         health(t, &mut lines);
@@ -266,7 +271,8 @@ fn streams(app: &App, area: Rect, buf: &mut Buffer) {
                 .style(style),
             );
         }
-        let link_lost = l.msg.stop_reasons & Telemetry::STOP_ROBOT_LINK != 0;
+        let link_lost = l.msg.stop_reasons & Telemetry::STOP_ROBOT_LINK != 0
+            || l.msg.link_state == Telemetry::LINK_NOT_DELIVERING;
         if let Some(row) = rows
             .iter_mut()
             .zip(&l.msg.streams)

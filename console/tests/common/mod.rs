@@ -141,6 +141,10 @@ pub fn telemetry(k: i64) -> Telemetry {
         motor_temp_max_c: 58.0,
         motor_temp_max_index: 4,
         foot_force: [120, 118, 0, 131],
+        link_state: Telemetry::LINK_DELIVERING,
+        link_detail: "1 sport service of unitree_api::msg::dds_::Request_ on rt/api/sport/request"
+            .into(),
+        checks_off: 0,
         events: vec![
             "   0.412 s goal 1000: goal.png".into(),
             "   2.101 s operator start (console@robot)".into(),

@@ -225,6 +225,104 @@ pub struct MatchState {
     mismatched: Vec<GUID>,
 }
 
+/// The remote endpoints matched with one of ours, split by the type name they announced.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Peers {
+    /// Those that announced our type name: the only destinations of a write.
+    pub ours: Vec<GUID>,
+    /// Those that announced another type name, with the name each announced: never
+    /// destinations.
+    pub others: Vec<(GUID, String)>,
+}
+
+/// Where a write goes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Destinations {
+    /// Every matched reader is of our type: a plain write.
+    All,
+    /// Readers of another type are matched too: a directed write to one reader of ours in
+    /// each of these participants (rustdds hands a directed sample to every reader of the
+    /// receiving participant that matches the writer, so one per participant reaches each
+    /// of ours there once).
+    Only(Vec<GUID>),
+    /// Nobody to write to: no reader of ours, or one of another type in the same participant
+    /// as ours, which no write could leave out (the reason).
+    Nobody(String),
+}
+
+impl Peers {
+    /// "1 announces unitree_api::msg::Request_" / "" when every peer is ours.
+    pub fn others_text(&self) -> String {
+        let mut names: Vec<&str> = self.others.iter().map(|(_, n)| n.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        match self.others.len() {
+            0 => String::new(),
+            1 => format!("1 announces {}", names.join(", ")),
+            n => format!("{n} announce {}", names.join(", ")),
+        }
+    }
+
+    /// Where a write must go so that it reaches the readers of our type and no other.
+    pub fn destinations(&self) -> Destinations {
+        if self.ours.is_empty() {
+            return Destinations::Nobody("no reader of our type".into());
+        }
+        if self.others.is_empty() {
+            return Destinations::All;
+        }
+        if let Some((_, name)) = self
+            .others
+            .iter()
+            .find(|(g, _)| self.ours.iter().any(|o| o.prefix == g.prefix))
+        {
+            return Destinations::Nobody(format!(
+                "a reader announcing {name} shares a participant with ours: no write could \
+                 leave it out"
+            ));
+        }
+        let mut one_each: Vec<GUID> = Vec::new();
+        for g in &self.ours {
+            if !one_each.iter().any(|o| o.prefix == g.prefix) {
+                one_each.push(*g);
+            }
+        }
+        Destinations::Only(one_each)
+    }
+}
+
+/// Writes `data` to `to` (see [`Destinations`]), stamped `at`. Returns how many writes went
+/// out (0 for [`Destinations::Nobody`]).
+///
+/// # Errors
+/// The first write rustdds refused, as text.
+pub fn write_to<D: Clone, SA: rustdds::no_key::SerializerAdapter<D>>(
+    writer: &DataWriter<D, SA>,
+    to: &Destinations,
+    data: &D,
+    at: Timestamp,
+) -> Result<usize, String> {
+    match to {
+        Destinations::Nobody(_) => Ok(0),
+        Destinations::All => writer
+            .write(data.clone(), Some(at))
+            .map(|()| 1)
+            .map_err(|e| e.to_string()),
+        Destinations::Only(targets) => {
+            for guid in targets {
+                let options = rustdds::WriteOptionsBuilder::new()
+                    .source_timestamp(at)
+                    .to_single_reader(*guid)
+                    .build();
+                writer
+                    .write_with_options(data.clone(), options)
+                    .map_err(|e| e.to_string())?;
+            }
+            Ok(targets.len())
+        }
+    }
+}
+
 /// Adds `guid` to `set` on a positive count change, removes it on a negative one.
 fn track(set: &mut Vec<GUID>, guid: GUID, change: i32) {
     if change > 0 {
@@ -299,6 +397,12 @@ impl MatchState {
     /// type name is `type_name`. One that announced another is left out and warned about
     /// once, naming both; one not yet in `dp`'s discovery data is left out until it is.
     pub fn typed_readers(&mut self, dp: &DomainParticipant, topic: &str, type_name: &str) -> i32 {
+        self.reader_peers(dp, topic, type_name).ours.len() as i32
+    }
+
+    /// The matched remote readers (as of the last [`Self::update_writer`]) split by their
+    /// announced type name, as [`Self::typed_readers`] counts them.
+    pub fn reader_peers(&mut self, dp: &DomainParticipant, topic: &str, type_name: &str) -> Peers {
         let found: Vec<(GUID, String)> = dp
             .discovered_readers()
             .into_iter()
@@ -308,7 +412,7 @@ impl MatchState {
             })
             .collect();
         let matched = self.matched_readers.clone();
-        self.count_typed(&matched, &found, topic, type_name, "reader")
+        self.split_typed(&matched, &found, topic, type_name, "reader")
     }
 
     /// The matched remote writers (as of the last [`Self::update_reader`]) whose announced
@@ -323,37 +427,44 @@ impl MatchState {
             })
             .collect();
         let matched = self.matched_writers.clone();
-        self.count_typed(&matched, &found, topic, type_name, "writer")
+        self.split_typed(&matched, &found, topic, type_name, "writer")
+            .ours
+            .len() as i32
     }
 
-    /// How many of `matched` have `type_name` in `found` (GUID, announced type name).
-    fn count_typed(
+    /// `matched` split by whether their type name in `found` (GUID, announced type name) is
+    /// `type_name`; one not yet in `found` is in neither. Each of another type is warned about
+    /// once, naming both type names.
+    fn split_typed(
         &mut self,
         matched: &[GUID],
         found: &[(GUID, String)],
         topic: &str,
         type_name: &str,
         kind: &str,
-    ) -> i32 {
-        let mut n = 0;
+    ) -> Peers {
+        let mut peers = Peers::default();
         for guid in matched {
             let Some((_, theirs)) = found.iter().find(|(g, _)| g == guid) else {
                 continue;
             };
             if theirs == type_name {
-                n += 1;
-            } else if !self.mismatched.contains(guid) {
+                peers.ours.push(*guid);
+                continue;
+            }
+            peers.others.push((*guid, theirs.clone()));
+            if !self.mismatched.contains(guid) {
                 self.mismatched.push(*guid);
                 tracing::warn!(
                     topic,
                     ours = type_name,
                     theirs = theirs.as_str(),
                     "a DDS {kind} on our topic announces another type name: not counted as \
-                     matched (it drops what we send)"
+                     matched, and nothing is written to it"
                 );
             }
         }
-        n
+        peers
     }
 }
 
@@ -463,9 +574,15 @@ impl Go2Dds {
     /// Remote request readers matched now that announced the request's type name
     /// (non-blocking; see [`MatchState::typed_readers`]).
     pub fn request_readers(&mut self) -> i32 {
+        self.request_peers().ours.len() as i32
+    }
+
+    /// The matched request readers, split by their announced type name (non-blocking); the
+    /// readers of our type are the destinations of [`Self::send`].
+    pub fn request_peers(&mut self) -> Peers {
         self.matched.update_writer(&self.requests, REQUEST_TOPIC);
         self.matched
-            .typed_readers(&self.participant, REQUEST_TOPIC, REQUEST_TYPE_NAME)
+            .reader_peers(&self.participant, REQUEST_TOPIC, REQUEST_TYPE_NAME)
     }
 
     /// Remote request readers matched now on the topic name and QoS alone, whatever type
@@ -502,17 +619,27 @@ impl Go2Dds {
         self.matched.incompatible
     }
 
-    /// Writes `request`, with this computer's wall-clock time as its source timestamp
-    /// (INFO_TS; without one Cyclone reports the sample's timestamp as 0).
+    /// Writes `request` to the matched request readers that announced the request's type
+    /// name and to no other ([`Peers::destinations`]: rustdds would send a plain write to
+    /// every reader on the topic, whatever its type), with this computer's wall-clock time
+    /// as its source timestamp (INFO_TS; without one Cyclone reports the sample's timestamp
+    /// as 0).
     ///
     /// # Errors
-    /// [`Go2Error::Write`] if rustdds refuses it.
+    /// [`Go2Error::Write`] if rustdds refuses it, or if there is nobody to write to.
     pub fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
-        self.requests
-            .write(request.clone(), Some(Timestamp::now()))
-            .map_err(|e| Go2Error::Write {
+        let to = self.request_peers().destinations();
+        if let Destinations::Nobody(why) = &to {
+            return Err(Go2Error::Write {
                 topic: REQUEST_TOPIC,
-                reason: e.to_string(),
+                reason: format!("not written ({why}, {REQUEST_TYPE_NAME})"),
+            });
+        }
+        write_to(&self.requests, &to, request, Timestamp::now())
+            .map(|_| ())
+            .map_err(|reason| Go2Error::Write {
+                topic: REQUEST_TOPIC,
+                reason,
             })
     }
 
