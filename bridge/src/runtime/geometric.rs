@@ -2,7 +2,10 @@
 //!
 //! On each depth frame the latest candidates are moved by odometry into the current frame,
 //! the planner refines and selects, and the command is published at once, then handed to the
-//! robot link. Between frames the command is re-sent at `runtime.command_hz`, and the loop
+//! robot link. A frame's command restarts the re-send period: re-sends go out only where
+//! frames are late (a period and a quarter after a frame's command, then every period of
+//! `runtime.command_hz`), so depth at the command rate gives the robot one command per frame
+//! with no bursts; a stop goes out at once whatever the period. The loop
 //! wakes at the safety monitor's next deadline, so a stale stream turns into a stop command
 //! right when it expires. Telemetry goes out at `runtime.telemetry_hz` and on every change of
 //! the stop reasons.
@@ -70,6 +73,8 @@ pub(super) struct Geometric {
     pub(super) reasons: u32,
     pub(super) was_running: bool,
     pub(super) last_command_at: Option<Instant>,
+    /// Whether the last command was a frame's (the next re-send waits a little longer).
+    last_command_was_frame: bool,
     pub(super) last_telemetry_at: Option<Instant>,
     pub(super) command_seq: i64,
     pub(super) telemetry_seq: i64,
@@ -139,6 +144,7 @@ impl Geometric {
             reasons: u32::MAX,
             was_running: false,
             last_command_at: None,
+            last_command_was_frame: false,
             last_telemetry_at: None,
             command_seq: 0,
             telemetry_seq: 0,
@@ -181,6 +187,21 @@ impl Geometric {
         Duration::from_secs_f64(1.0 / self.cfg.runtime.command_hz)
     }
 
+    /// When the next re-send is due: a period after the last command, and a quarter period
+    /// more after a frame's command, so that the next frame, due about a period later, is
+    /// not preceded by a re-send a moment before it (with depth at the command rate the
+    /// robot then hears the frames' commands alone, at the frame rate, with no bursts).
+    fn resend_due(&self) -> Option<Instant> {
+        self.last_command_at.map(|t| {
+            let p = self.command_period();
+            if self.last_command_was_frame {
+                t + p + p / 4
+            } else {
+                t + p
+            }
+        })
+    }
+
     fn telemetry_period(&self) -> Duration {
         Duration::from_secs_f64(1.0 / self.cfg.runtime.telemetry_hz)
     }
@@ -197,9 +218,7 @@ impl Geometric {
     /// telemetry message, or just past the safety monitor's next deadline, whichever comes
     /// first.
     pub(super) fn next_wake(&self, now: Instant) -> Instant {
-        let mut wake = self
-            .last_command_at
-            .map_or(now, |t| t + self.command_period());
+        let mut wake = self.resend_due().unwrap_or(now);
         if let Some(t) = self.last_telemetry_at {
             wake = wake.min(t + self.telemetry_period());
         }
@@ -254,10 +273,7 @@ impl Geometric {
         self.look_at_link();
         let now = self.clock.now();
         self.update_reasons(now, hooks)?;
-        if self
-            .last_command_at
-            .is_none_or(|t| now.saturating_duration_since(t) >= self.command_period())
-        {
+        if self.resend_due().is_none_or(|due| now >= due) {
             self.publish_command(now)?;
         }
         if self
@@ -740,6 +756,7 @@ impl Geometric {
         })?;
         self.summary.commands += 1;
         self.last_command_at = Some(now);
+        self.last_command_was_frame = depth_utime != 0;
         Ok(())
     }
 

@@ -1974,3 +1974,52 @@ fn the_go2_link_is_not_delivering_with_only_a_mistyped_reader_and_stands_again_a
     );
     assert_eq!(robot.calls(), [SportCall::BalanceStand]);
 }
+
+#[test]
+fn depth_at_the_command_rate_gives_one_command_per_frame_with_no_bursts() {
+    let mut h = Harness::new(false);
+    h.run_frames(1.0);
+    h.commands();
+    // Two seconds of frames at 30 Hz, each up to 4 ms early or late.
+    let start = h.now();
+    for k in 0..60u32 {
+        let jitter = Duration::from_millis(u64::from(k * 7 % 9));
+        let at = start + FRAME * (k + 1) + jitter - Duration::from_millis(4);
+        h.run_until(at);
+        h.frame();
+    }
+    let end = h.now();
+    let cmds = h.commands();
+    let times: Vec<Duration> = cmds.iter().map(|(_, t)| *t).collect();
+    let rate = (times.len() - 1) as f64 / (end - times[0]).as_secs_f64();
+    assert!((rate - 30.0).abs() < 1.0, "{rate} Hz: {times:?}");
+    let shortest = times
+        .windows(2)
+        .map(|w| (w[1] - w[0]).as_secs_f64())
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        shortest > 0.02,
+        "a burst: {shortest} s between two commands"
+    );
+    assert!(
+        cmds.iter().all(|(c, _)| c.depth_utime != 0),
+        "a re-send between frames"
+    );
+    // Frames stop: the re-sends fill the gap, a period and a quarter after the last frame's
+    // command, then every period.
+    h.run_until(end + Duration::from_millis(200));
+    let gaps: Vec<f64> = std::iter::once(end)
+        .chain(
+            h.commands()
+                .iter()
+                .filter(|(c, _)| !c.stop)
+                .map(|(_, t)| *t),
+        )
+        .collect::<Vec<_>>()
+        .windows(2)
+        .map(|w| (w[1] - w[0]).as_secs_f64())
+        .collect();
+    let p = 1.0 / h.cfg.runtime.command_hz;
+    assert!((gaps[0] - 1.25 * p).abs() < 1e-6, "{gaps:?}");
+    assert!(gaps[1..].iter().all(|g| (g - p).abs() < 1e-6), "{gaps:?}");
+}
