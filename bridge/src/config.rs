@@ -731,6 +731,20 @@ fn check_udpm(rest: &str) -> Result<(), String> {
 }
 
 impl BridgeConfig {
+    /// The safety checks this configuration switches off, each said as what it leaves the
+    /// robot open to (empty: every check on). `check-config` and `run` print them.
+    pub fn safety_warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if !self.safety.depth.enabled {
+            w.push(
+                "safety.depth.enabled = false: the depth check is off; a covered, dead or \
+                 stuck depth camera reads as open space and the robot drives blind"
+                    .to_owned(),
+            );
+        }
+        w
+    }
+
     /// Where stop commands go when the file at `path` does not load: its `[lcm]` and
     /// `[robot]` sections where each parses and validates on its own, the defaults
     /// otherwise. The bridge sends its start-up stops there before it exits.
@@ -1161,6 +1175,20 @@ mod tests {
         let text = include_str!("../config/default.toml");
         let cfg = BridgeConfig::from_toml_str(text).unwrap();
         assert_eq!(cfg, BridgeConfig::default());
+    }
+
+    #[test]
+    fn a_depth_check_switched_off_is_said_loudly() {
+        let text = include_str!("../config/default.toml");
+        let cfg = BridgeConfig::from_toml_str(text).unwrap();
+        assert!(cfg.safety_warnings().is_empty());
+        let off = BridgeConfig::from_toml_str("[safety.depth]\nenabled = false\n").unwrap();
+        let w = off.safety_warnings();
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].contains("safety.depth.enabled") && w[0].contains("blind"),
+            "{w:?}"
+        );
     }
 
     #[test]

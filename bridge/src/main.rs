@@ -222,6 +222,9 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             let cfg = BridgeConfig::load(&file)?;
             // Everything `run` checks before it moves the robot.
             preflight(&cfg).with_context(|| file.display().to_string())?;
+            for w in cfg.safety_warnings() {
+                eprintln!("{}: WARNING: {w}", file.display());
+            }
             if print {
                 print!(
                     "{}",
@@ -330,6 +333,9 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
             return Err(e);
         }
     };
+    for w in cfg.safety_warnings() {
+        tracing::warn!("{w}");
+    }
     tracing::info!(model = %cfg.semantic.model_dir.display(), "semantic module: learned model");
     let shutdown = shutdown_flag()?;
     let SemanticSource {

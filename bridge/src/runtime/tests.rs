@@ -2023,3 +2023,19 @@ fn depth_at_the_command_rate_gives_one_command_per_frame_with_no_bursts() {
     assert!((gaps[0] - 1.25 * p).abs() < 1e-6, "{gaps:?}");
     assert!(gaps[1..].iter().all(|g| (g - p).abs() < 1e-6), "{gaps:?}");
 }
+
+#[test]
+fn telemetry_flags_a_depth_check_switched_off() {
+    let mut h = Harness::new(false);
+    h.loops.geometric.cfg.safety.depth.enabled = false;
+    h.run_frames(0.5);
+    let ch = h.cfg.lcm.channels.telemetry.clone();
+    let last = h
+        .sent
+        .iter()
+        .rev()
+        .find(|(o, _)| o.channel == ch)
+        .map(|(o, _)| msgs::Telemetry::decode(&o.bytes).unwrap())
+        .unwrap();
+    assert_eq!(last.checks_off, msgs::Telemetry::CHECK_DEPTH);
+}

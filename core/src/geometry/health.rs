@@ -9,7 +9,12 @@
 //!
 //! - **blind**: fewer than `min_valid_fraction` of its pixels have a return;
 //! - **one depth**: it has returns, but all of them lie within `min_spread_m` of each other
-//!   (a floor, a wall and noise never do; a stuck or synthetic image does);
+//!   (a floor and noise never do; a stuck or synthetic image does), and they are not nearer
+//!   than the nearest floor the mount lets the region see: a wall, door or cabinet square in
+//!   front of the camera hides the whole floor region at that range and shows only its own
+//!   flat face and the sensor's noise. That is an obstacle for the planner, which stops and
+//!   turns away from it, not a fault (a fault there would hold the robot in front of every
+//!   wall it approaches head-on);
 //! - **beyond range**: more than `max_beyond_fraction` of its returns are farther than the
 //!   sensor can measure (`sensor_max_m`).
 //!
@@ -148,6 +153,7 @@ pub fn assess(frame: &DepthFrame, cfg: &DepthCheckConfig) -> Result<(), DepthFau
         first..last
     };
     let (rows, cols) = (span(cfg.rows, h), span(cfg.columns, w));
+    let rows_end = rows.end;
     let depth = frame.depth_mm();
     let max_mm = cfg.sensor_max_m * 1000.0;
     let (mut total, mut valid, mut beyond) = (0usize, 0usize, 0usize);
@@ -175,13 +181,31 @@ pub fn assess(frame: &DepthFrame, cfg: &DepthCheckConfig) -> Result<(), DepthFau
         return Err(DepthFault::BeyondRange { beyond_fraction });
     }
     let spread_m = f64::from(hi - lo) / 1000.0;
-    if spread_m < cfg.min_spread_m {
+    // A flat surface standing where the floor would begin: an obstacle, not a fault.
+    let in_front = f64::from(lo) / 1000.0 < nearest_floor_m(frame, rows_end) + cfg.min_spread_m;
+    if spread_m < cfg.min_spread_m && !in_front {
         return Err(DepthFault::OneDepth {
             depth_m: f64::from(lo) / 1000.0,
             spread_m,
         });
     }
     Ok(())
+}
+
+/// The depth (along the optical axis) at which the floor meets the centre of image row
+/// `rows_end - 1`, the lowest row of the region: the nearest floor the region can see from
+/// the frame's mount. For a level camera `h fy / (v - cy)`; with pitch `p` the ray at angle
+/// `a = atan((v - cy) / fy)` below the axis meets the floor at range `h / sin(p + a)`, at
+/// depth `h cos(a) / sin(p + a)`. Infinite when that row looks at or above the horizon.
+pub fn nearest_floor_m(frame: &DepthFrame, rows_end: usize) -> f64 {
+    let (intr, mount) = (frame.intrinsics(), frame.mount());
+    let v = rows_end as f64 - 0.5;
+    let a = ((v - intr.cy) / intr.fy).atan();
+    let below = mount.pitch_rad + a;
+    if below <= 0.0 {
+        return f64::INFINITY;
+    }
+    mount.height_m * a.cos() / below.sin()
 }
 
 #[cfg(test)]
@@ -279,6 +303,97 @@ mod tests {
             ..cfg
         };
         assert_eq!(assess(&flat, &off), Ok(()));
+    }
+
+    /// A D435 at 848 x 480 on the Go2's mount (0.38 m, level) facing a flat wall `wall_m`
+    /// ahead: each pixel sees the floor where it is nearer than the wall, else the wall, with
+    /// up to +-`noise_mm` of sensor noise.
+    fn facing_wall(wall_m: f64, noise_mm: i32) -> DepthFrame {
+        let intr = Intrinsics {
+            width: 848,
+            height: 480,
+            fx: 421.0,
+            fy: 421.0,
+            cx: 424.0,
+            cy: 240.0,
+        };
+        let mount = CameraMount {
+            height_m: 0.38,
+            pitch_rad: 0.0,
+            ..CameraMount::default()
+        };
+        let mut seed = 0x2545_f491_u32;
+        let data = (0..480u32)
+            .flat_map(|v| (0..848u32).map(move |u| (u, v)))
+            .map(|(_, v)| {
+                seed ^= seed << 13;
+                seed ^= seed >> 17;
+                seed ^= seed << 5;
+                let noise = (seed % (2 * noise_mm as u32 + 1)) as i32 - noise_mm;
+                let floor = if f64::from(v) + 0.5 > intr.cy {
+                    0.38 * intr.fy / (f64::from(v) + 0.5 - intr.cy)
+                } else {
+                    f64::INFINITY
+                };
+                let z = floor.min(wall_m) * 1000.0;
+                (z.round() as i32 + noise).clamp(1, 65_535) as u16
+            })
+            .collect();
+        DepthFrame::new(data, intr, mount, 0.0).unwrap()
+    }
+
+    #[test]
+    fn the_nearest_floor_is_where_the_lowest_row_meets_the_ground() {
+        let f = facing_wall(3.0, 0);
+        // Level: h fy / (v - cy) at the centre of the last row, 0.38 * 421 / 239.5.
+        assert!((nearest_floor_m(&f, 480) - 0.38 * 421.0 / 239.5).abs() < 1e-12);
+        // A row at the horizon sees no floor.
+        assert_eq!(nearest_floor_m(&f, 240), f64::INFINITY);
+        // Pitched down 0.1 rad: 0.38 cos(a) / sin(0.1 + a), a = atan(239.5 / 421).
+        let pitched = DepthFrame::new(
+            f.depth_mm().to_vec(),
+            *f.intrinsics(),
+            CameraMount {
+                pitch_rad: 0.1,
+                ..*f.mount()
+            },
+            0.0,
+        )
+        .unwrap();
+        let a = (239.5f64 / 421.0).atan();
+        let want = 0.38 * a.cos() / (0.1 + a).sin();
+        assert!((nearest_floor_m(&pitched, 480) - want).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_flat_wall_ahead_is_an_obstacle_and_a_flat_frame_where_the_floor_is_still_a_fault() {
+        let cfg = DepthCheckConfig::default();
+        // Walking square at a wall with D435-like noise: healthy at every range, including
+        // those where the wall hides the whole floor region (nearer than 0.668 m).
+        for mm in [2000, 1000, 700, 668, 650, 600, 480, 400, 300] {
+            let f = facing_wall(f64::from(mm) / 1000.0, 8);
+            assert_eq!(assess(&f, &cfg), Ok(()), "wall at {mm} mm");
+        }
+        // A frame at one depth where the region must see the floor is still implausible, a
+        // covered camera still blind.
+        let stuck = facing_wall(0.3, 0);
+        let flat = DepthFrame::new(
+            vec![1500; 848 * 480],
+            *stuck.intrinsics(),
+            *stuck.mount(),
+            0.0,
+        )
+        .unwrap();
+        assert!(matches!(
+            assess(&flat, &cfg),
+            Err(DepthFault::OneDepth { .. })
+        ));
+        let covered =
+            DepthFrame::new(vec![0; 848 * 480], *stuck.intrinsics(), *stuck.mount(), 0.0).unwrap();
+        assert!(matches!(
+            assess(&covered, &cfg),
+            Err(DepthFault::Blind { .. })
+        ));
     }
 
     #[test]
