@@ -756,16 +756,42 @@ impl BridgeConfig {
         else {
             return cfg;
         };
-        if let Some(lcm) = table
-            .get("lcm")
-            .and_then(|v| v.clone().try_into::<LcmConfig>().ok())
-        {
+        let valid_lcm = |lcm: LcmConfig| {
             let candidate = Self {
                 lcm,
                 ..Self::default()
             };
-            if candidate.validate().is_ok() {
-                cfg.lcm = candidate.lcm;
+            candidate.validate().is_ok().then_some(candidate.lcm)
+        };
+        let lcm_table = table.get("lcm");
+        if let Some(lcm) = lcm_table
+            .and_then(|v| v.clone().try_into::<LcmConfig>().ok())
+            .and_then(valid_lcm)
+        {
+            cfg.lcm = lcm;
+        } else if let Some(lcm_table) = lcm_table {
+            // Another key of the section is bad (the limits, say): the URL and the channels
+            // still count where each parses and validates.
+            if let Some(url) = lcm_table.get("url").and_then(|v| v.as_str()).and_then(|u| {
+                valid_lcm(LcmConfig {
+                    url: u.to_owned(),
+                    ..LcmConfig::default()
+                })
+            }) {
+                cfg.lcm.url = url.url;
+            }
+            if let Some(lcm) = lcm_table
+                .get("channels")
+                .and_then(|v| v.clone().try_into::<Channels>().ok())
+                .and_then(|channels| {
+                    valid_lcm(LcmConfig {
+                        url: cfg.lcm.url.clone(),
+                        channels,
+                        ..LcmConfig::default()
+                    })
+                })
+            {
+                cfg.lcm.channels = lcm.channels;
             }
         }
         if let Some(robot) = table
@@ -1178,6 +1204,27 @@ mod tests {
     }
 
     #[test]
+    fn a_fixed_length_array_of_another_length_is_refused_naming_its_key() {
+        for (text, key) in [
+            ("[safety.depth]\nrows = [0.1, 0.5, 0.9]\n", "rows"),
+            ("[safety.depth]\ncolumns = [0.3]\n", "columns"),
+            (
+                "[planner.ttc]\nrow_band = [0.2, 0.4, 0.6, 0.8]\n",
+                "row_band",
+            ),
+        ] {
+            let err = BridgeConfig::from_toml_str(text).unwrap_err();
+            let said = chain(&err);
+            assert!(
+                said.contains(key) && said.contains("invalid length") && said.contains("exactly 2"),
+                "{text}: {said}"
+            );
+        }
+        let ok = BridgeConfig::from_toml_str("[safety.depth]\nrows = [0.5, 0.9]\n").unwrap();
+        assert_eq!(ok.safety.depth.rows, [0.5, 0.9]);
+    }
+
+    #[test]
     fn a_depth_check_switched_off_is_said_loudly() {
         let text = include_str!("../config/default.toml");
         let cfg = BridgeConfig::from_toml_str(text).unwrap();
@@ -1370,6 +1417,18 @@ mod tests {
         assert_eq!(BridgeConfig::for_stops(&path), BridgeConfig::default());
         std::fs::write(&path, "[lcm]\nurl = \"tcp://x\"\n").unwrap();
         assert_eq!(BridgeConfig::for_stops(&path).lcm, LcmConfig::default());
+        // Only the limits are bad: the URL and the channels that parse still count.
+        std::fs::write(
+            &path,
+            "[lcm]\nurl = \"udpm://239.255.76.67:7999?ttl=0\"\n[lcm.channels]\ncommand = \"CMD\"\n\
+             [lcm.limits]\ndepth_bytes = \"many\"\n",
+        )
+        .unwrap();
+        assert!(BridgeConfig::load(&path).is_err());
+        let stops = BridgeConfig::for_stops(&path);
+        assert_eq!(stops.lcm.url, "udpm://239.255.76.67:7999?ttl=0");
+        assert_eq!(stops.lcm.channels.command, "CMD");
+        assert_eq!(stops.lcm.limits, Limits::default());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

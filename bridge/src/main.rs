@@ -21,7 +21,7 @@
 //! Logs go to stderr through `tracing` (`RUST_LOG` filters them, see
 //! [`semgeonav_bridge::logging`]); a fatal error is printed once, as one `error:` line.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -203,23 +203,19 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                     let stops = BridgeConfig::for_stops(&config);
                     set_lcm_url(&stops.lcm.url);
                     fail_safe(&stops);
-                    return Err(match e {
-                        // Already names the file.
-                        e @ semgeonav_bridge::config::ConfigError::Read { .. } => e.into(),
-                        e => anyhow::Error::new(e).context(config.display().to_string()),
-                    });
+                    return Err(config_error(&config, e));
                 }
             };
             if let Some(file) = log {
                 cfg.log.enabled = true;
                 cfg.log.file = file;
             }
-            run(cfg)
+            run(cfg, &config)
         }
         Command::Record(args) => record(args),
         Command::RecordRoute(args) => record_route(args),
         Command::CheckConfig { file, print } => {
-            let cfg = BridgeConfig::load(&file)?;
+            let cfg = load_config(&file)?;
             // Everything `run` checks before it moves the robot.
             preflight(&cfg).with_context(|| file.display().to_string())?;
             for w in cfg.safety_warnings() {
@@ -324,13 +320,27 @@ fn preflight(cfg: &BridgeConfig) -> Result<Ready> {
     Ok(Ready { source, key })
 }
 
-fn run(cfg: BridgeConfig) -> Result<ExitCode> {
+/// A configuration error as every command says it: the file, then the key and why (a file
+/// that cannot be read names itself already).
+fn config_error(path: &Path, e: semgeonav_bridge::config::ConfigError) -> anyhow::Error {
+    match e {
+        e @ semgeonav_bridge::config::ConfigError::Read { .. } => e.into(),
+        e => anyhow::Error::new(e).context(path.display().to_string()),
+    }
+}
+
+/// [`BridgeConfig::load`] with its errors said as [`config_error`] says them.
+fn load_config(path: &Path) -> Result<BridgeConfig> {
+    BridgeConfig::load(path).map_err(|e| config_error(path, e))
+}
+
+fn run(cfg: BridgeConfig, path: &Path) -> Result<ExitCode> {
     set_lcm_url(&cfg.lcm.url);
     let Ready { source, key } = match preflight(&cfg) {
         Ok(s) => s,
         Err(e) => {
             fail_safe(&cfg);
-            return Err(e);
+            return Err(e.context(path.display().to_string()));
         }
     };
     for w in cfg.safety_warnings() {
@@ -409,7 +419,7 @@ fn run(cfg: BridgeConfig) -> Result<ExitCode> {
 fn replay(args: &ReplayArgs) -> Result<ExitCode> {
     use semgeonav_bridge::runtime::{ReplayOptions, replay};
     let config = match &args.config {
-        Some(p) => Some(BridgeConfig::load(p).with_context(|| p.display().to_string())?),
+        Some(p) => Some(load_config(p)?),
         None => None,
     };
     let options = ReplayOptions {
@@ -577,7 +587,7 @@ fn record_route(args: RecordRouteArgs) -> Result<ExitCode> {
     use semgeonav_bridge::record::LiveFeed;
     use semgeonav_bridge::route::Route;
     use semgeonav_bridge::route_record::{RouteRecording, Spacing};
-    let cfg = BridgeConfig::load(&args.config)?;
+    let cfg = load_config(&args.config)?;
     if args.out.exists()
         && std::fs::read_dir(&args.out)
             .with_context(|| args.out.display().to_string())?
@@ -646,7 +656,7 @@ fn record_route(args: RecordRouteArgs) -> Result<ExitCode> {
 
 fn record(args: RecordArgs) -> Result<ExitCode> {
     use semgeonav_bridge::record::{RecordConfig, Recorder};
-    let cfg = BridgeConfig::load(&args.config)?;
+    let cfg = load_config(&args.config)?;
     let recorder = Recorder::new(RecordConfig {
         out: args.out.clone(),
         rate_hz: args.rate,

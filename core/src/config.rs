@@ -185,6 +185,25 @@ impl Config {
     }
 }
 
+/// Deserializes a fixed-length array of numbers, refusing any other length (serde's own
+/// array impl stops reading after `N` and leaves the rest unread, so `[0.1, 0.5, 0.9]` would
+/// become `[0.1, 0.5]` without a word). Use as `#[serde(deserialize_with =
+/// "crate::config::exact_array")]`.
+///
+/// # Errors
+/// The deserializer's invalid-length error ("invalid length 3, expected exactly 2 numbers"),
+/// which the TOML parser reports with the key and line.
+pub fn exact_array<'de, D, const N: usize>(d: D) -> Result<[f64; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    use serde::Deserialize;
+    use serde::de::Error;
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; N]>::try_from(v.as_slice())
+        .map_err(|_| D::Error::invalid_length(v.len(), &format!("exactly {N} numbers").as_str()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

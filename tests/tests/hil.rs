@@ -525,6 +525,17 @@ fn a_bad_configuration_exits_non_zero_naming_the_key() {
         assert!(!out.status.success(), "{cmd}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("safety.depth_timeout_s"), "{cmd}: {err}");
+        // One prefix in every command: the file, then the key.
+        let line = err
+            .lines()
+            .find(|l| l.contains("safety.depth_timeout_s"))
+            .unwrap();
+        let prefix = format!("error: {}: ", rig.config.display());
+        let (at, key) = (line.find(&prefix), line.find("safety.depth_timeout_s"));
+        assert!(
+            at.is_some_and(|a| key.is_some_and(|k| a < k)),
+            "{cmd}: {line:?} does not start with {prefix:?} before the key"
+        );
     }
     let unknown = rig.dir.join("unknown.toml");
     std::fs::write(&unknown, "[runtime]\ncommand_rate = 30\n").unwrap();

@@ -113,16 +113,22 @@ pub fn depth_frame(
             }
         }
         "32FC1" => {
+            // One loop per byte order over a row written in place, so the per-pixel work is
+            // a load and a branch-free conversion the compiler can vectorize.
             for row in rows(img, 4, w, h, "depth")? {
-                depth.extend(row.chunks_exact(4).map(|b| {
-                    let b = [b[0], b[1], b[2], b[3]];
-                    let m = if big {
-                        f32::from_be_bytes(b)
-                    } else {
-                        f32::from_le_bytes(b)
-                    };
-                    metres_to_mm(m)
-                }));
+                let start = depth.len();
+                depth.resize(start + w, 0);
+                let out = &mut depth[start..];
+                let px = row.chunks_exact(4).map(|b| [b[0], b[1], b[2], b[3]]);
+                if big {
+                    for (o, b) in out.iter_mut().zip(px) {
+                        *o = metres_to_mm(f32::from_be_bytes(b));
+                    }
+                } else {
+                    for (o, b) in out.iter_mut().zip(px) {
+                        *o = metres_to_mm(f32::from_le_bytes(b));
+                    }
+                }
             }
         }
         other => {
@@ -149,18 +155,13 @@ pub fn depth_frame(
     .map_err(|e| InputError::Invalid(e.to_string()))
 }
 
-/// Metres as millimetres; NaN, infinities and non-positive values (no return) are 0,
-/// anything beyond the `u16` range saturates.
+/// Metres as millimetres, rounded half up; NaN, infinities and non-positive values (no
+/// return) are 0, anything beyond the `u16` range saturates. Branch-light: Rust's float to
+/// integer cast saturates and takes NaN to 0, so only +inf needs a test of its own.
+#[inline]
 fn metres_to_mm(m: f32) -> u16 {
-    if !m.is_finite() || m <= 0.0 {
-        return 0;
-    }
-    let mm = (f64::from(m) * 1000.0).round();
-    if mm >= f64::from(u16::MAX) {
-        u16::MAX
-    } else {
-        mm as u16
-    }
+    let mm = (f64::from(m) * 1000.0 + 0.5) as u16;
+    if m == f32::INFINITY { 0 } else { mm }
 }
 
 /// A raw colour image as an RGB8 message (alpha dropped, BGR swapped, grey replicated,
@@ -382,6 +383,43 @@ mod tests {
         let data: Vec<u8> = m.iter().flat_map(|v| v.to_le_bytes()).collect();
         let f = depth_frame(&image("32FC1", 6, 1, 24, &data), &info(6, 1), &mount(), 64).unwrap();
         assert_eq!(f.depth_mm(), &[1235, 0, 0, 0, 0, 65535]);
+    }
+
+    #[test]
+    fn float_depth_rounds_to_the_nearest_millimetre_as_f64_rounding_does() {
+        let reference = |m: f32| -> u16 {
+            if !m.is_finite() || m <= 0.0 {
+                return 0;
+            }
+            let mm = (f64::from(m) * 1000.0).round();
+            if mm >= f64::from(u16::MAX) {
+                u16::MAX
+            } else {
+                mm as u16
+            }
+        };
+        let mut n = 0;
+        let mut m = 1.0e-5f32;
+        while m < 80.0 {
+            for x in [m, -m, m.next_up(), m.next_down()] {
+                assert_eq!(metres_to_mm(x), reference(x), "{x:e} m");
+                n += 1;
+            }
+            m *= 1.0007;
+        }
+        for x in [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            0.0,
+            -0.0,
+            f32::MAX,
+            65.5355,
+            65.5345,
+        ] {
+            assert_eq!(metres_to_mm(x), reference(x), "{x:e} m");
+        }
+        assert!(n > 10_000);
     }
 
     #[test]

@@ -197,7 +197,7 @@ impl Frames {
                 let msg = Arc::new(msg);
                 shared.note_rgb(&msg);
                 let pose = *lock(&shared.pose);
-                *lock(&shared.rgb) = Some(RgbSlot { msg, pose, at });
+                shared.put_rgb(RgbSlot::new(msg, pose, at));
                 shared.deliver(Stream::Rgb, at, None, tx);
             }
             Err(why) => shared.streams[Stream::Rgb as usize].rejected(

@@ -262,6 +262,20 @@ pub(super) struct RgbSlot {
     pub(super) msg: Arc<msgs::RgbImage>,
     pub(super) pose: Option<Pose2>,
     pub(super) at: Instant,
+    /// Whether the semantic loop took it (a frame replaced before that is dropped).
+    pub(super) used: bool,
+}
+
+impl RgbSlot {
+    /// A frame just arrived, not yet taken.
+    pub(super) fn new(msg: Arc<msgs::RgbImage>, pose: Option<Pose2>, at: Instant) -> Self {
+        Self {
+            msg,
+            pose,
+            at,
+            used: false,
+        }
+    }
 }
 
 /// State shared between the bus handlers, the semantic loop, the robot link and the
@@ -300,6 +314,17 @@ pub(super) struct Shared {
 }
 
 impl Shared {
+    /// Puts the newest RGB frame in the slot; one the semantic loop never took is dropped and
+    /// counted so (`rgb` stream, `dropped`).
+    pub(super) fn put_rgb(&self, slot: RgbSlot) {
+        let old = lock(&self.rgb).replace(slot);
+        if old.is_some_and(|o| !o.used) {
+            self.streams[Stream::Rgb as usize]
+                .dropped
+                .fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
     /// The state of a runtime whose STARTs and goals `auth` checks.
     pub(super) fn new(auth: Verifier) -> Self {
         Self {
@@ -502,11 +527,7 @@ pub(super) fn subscriptions(
                 // wait for a JPEG decoder.
                 convert::check_rgb_message(&msg, image_side)?;
                 let pose = *lock(&shared.pose);
-                *lock(&shared.rgb) = Some(RgbSlot {
-                    msg: Arc::new(msg),
-                    pose,
-                    at,
-                });
+                shared.put_rgb(RgbSlot::new(Arc::new(msg), pose, at));
                 Ok(None)
             }),
         ),

@@ -137,7 +137,7 @@ pub(super) fn start(
                         let msg = Arc::new(msg);
                         shared2.note_rgb(&msg);
                         let pose = *lock(&shared2.pose);
-                        *lock(&shared2.rgb) = Some(RgbSlot { msg, pose, at });
+                        shared2.put_rgb(RgbSlot::new(msg, pose, at));
                         shared2.deliver(Stream::Rgb, at, None, &tx2);
                     }
                     Err(why) => shared2.streams[Stream::Rgb as usize].rejected(

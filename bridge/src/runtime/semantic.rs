@@ -234,7 +234,12 @@ impl SemanticLoop {
     /// is now counted once as malformed and leaves the slot, unless a newer one took its
     /// place.
     fn take_rgb(&mut self, now: Instant) -> Option<(RgbImage, Pose2, Instant, (i64, i64))> {
-        let RgbSlot { msg, pose, at } = lock(&self.shared.rgb).clone()?;
+        let RgbSlot { msg, pose, at, .. } = {
+            let mut slot = lock(&self.shared.rgb);
+            let s = slot.as_mut()?;
+            s.used = true;
+            s.clone()
+        };
         let pose = pose?;
         if now.saturating_duration_since(at).as_secs_f64() > RGB_MAX_AGE_S {
             return None;

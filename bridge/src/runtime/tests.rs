@@ -1014,6 +1014,27 @@ fn rgb_frames_are_decoded_by_the_semantic_loop_and_a_bad_jpeg_is_counted_there()
             .load(Ordering::Relaxed),
         before + 1
     );
+    // Frames replaced in the slot before the semantic loop took them are dropped, each
+    // counted, the corrupt ones too (they were never decoded); the one taken is not.
+    let dropped = |h: &Harness| {
+        h.shared.streams[Stream::Rgb as usize]
+            .dropped
+            .load(Ordering::Relaxed)
+    };
+    let d0 = dropped(&h);
+    h.feed(&rgb_ch, &bad.encode().unwrap());
+    h.feed(&rgb_ch, &rgb8(16, 12).encode().unwrap());
+    h.feed(&rgb_ch, &bad.encode().unwrap());
+    h.feed(&rgb_ch, &rgb8(16, 12).encode().unwrap());
+    assert_eq!(dropped(&h), d0 + 3);
+    h.run_frames(0.6);
+    let d1 = dropped(&h);
+    h.feed(&rgb_ch, &rgb8(16, 12).encode().unwrap());
+    assert_eq!(
+        dropped(&h),
+        d1,
+        "the frame taken is not dropped when the next comes"
+    );
 }
 
 #[test]

@@ -45,8 +45,10 @@ pub struct DepthCheckConfig {
     /// Check frames at all.
     pub enabled: bool,
     /// First and last row of the region, fractions of the image height.
+    #[serde(deserialize_with = "crate::config::exact_array")]
     pub rows: [f64; 2],
     /// First and last column of the region, fractions of the image width.
+    #[serde(deserialize_with = "crate::config::exact_array")]
     pub columns: [f64; 2],
     /// Fewer returns than this fraction of the region: blind.
     pub min_valid_fraction: f64,

@@ -51,6 +51,7 @@ pub struct TtcConfig {
     /// Width of each side region, fraction of the image width.
     pub side_width: f64,
     /// First and last row used, fractions of the image height.
+    #[serde(deserialize_with = "crate::config::exact_array")]
     pub row_band: [f64; 2],
     /// Quantile used as the region's depth statistic (0.1 = first decile).
     pub quantile: f64,

@@ -98,8 +98,10 @@ pub fn sample(
 #[serde(deny_unknown_fields)]
 pub struct ActionStats {
     /// Per-axis minimum (x, y).
+    #[serde(deserialize_with = "crate::config::exact_array")]
     pub min: [f64; 2],
     /// Per-axis maximum (x, y).
+    #[serde(deserialize_with = "crate::config::exact_array")]
     pub max: [f64; 2],
 }
 
