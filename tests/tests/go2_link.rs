@@ -26,7 +26,7 @@ const TEST_CAMERA: Intrinsics = semgeonav_hil::render::SMALL_CAMERA;
 /// The runtime on its own thread, fed through its bus handlers.
 struct Harness {
     subs: Vec<Subscription>,
-    _out: Receiver<Outgoing>,
+    out: Receiver<Outgoing>,
     shutdown: Arc<AtomicBool>,
     thread: Option<JoinHandle<Result<RunSummary, RuntimeError>>>,
     cfg: BridgeConfig,
@@ -49,7 +49,7 @@ impl Harness {
         let thread = std::thread::spawn(move || rt.run(publisher, flag, Hooks::default()));
         Self {
             subs,
-            _out: out,
+            out,
             shutdown,
             thread: Some(thread),
             cfg,
@@ -87,6 +87,15 @@ impl Harness {
         let ch = self.cfg.lcm.channels.operator.clone();
         let bytes = self.signer.sign(&ch, &mut msg, utime_now()).unwrap();
         self.feed(&ch, &bytes);
+    }
+
+    /// The telemetry published since the last call.
+    fn telemetry(&self) -> Vec<msgs::Telemetry> {
+        self.out
+            .try_iter()
+            .filter(|o| o.channel == self.cfg.lcm.channels.telemetry)
+            .map(|o| msgs::Telemetry::decode(&o.bytes).unwrap())
+            .collect()
     }
 
     fn stop(mut self) -> RunSummary {
@@ -174,4 +183,99 @@ fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
     assert!(!after.contains(&api_id::MOVE), "{after:?}");
     let summary = h.stop();
     assert_eq!(summary.malformed, [0; 6]);
+}
+
+#[test]
+fn a_go2_whose_request_reader_announces_another_type_is_never_running_and_gets_nothing() {
+    use semgeonav_bridge::transport::go2::{
+        LOOPBACK, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, SPORT_MODE_STATE_TOPIC,
+        SPORT_MODE_STATE_TYPE_NAME, SportModeState, api_id, dds,
+    };
+    use semgeonav_hil::go2_endpoint::Go2Endpoint;
+    let domain = 72;
+    const MISTYPED: &str = "unitree_api::msg::Request_";
+    // A robot whose sport service announces another type name; its state is fine.
+    let peer = dds::participant(domain, &LOOPBACK).unwrap();
+    let mut wrong =
+        dds::reader::<Request>(&peer, REQUEST_TOPIC, MISTYPED, dds::reliable_qos(64)).unwrap();
+    let state_writer = dds::writer::<SportModeState>(
+        &peer,
+        SPORT_MODE_STATE_TOPIC,
+        SPORT_MODE_STATE_TYPE_NAME,
+        dds::reliable_qos(1),
+    )
+    .unwrap();
+    let mut cfg = BridgeConfig::default();
+    cfg.runtime.require_start = false;
+    cfg.robot.link = LinkKind::Go2;
+    cfg.robot.go2.domain_id = domain;
+    cfg.robot.go2.networks = vec!["127.0.0.1".into()];
+    cfg.planner.camera.intrinsics = TEST_CAMERA;
+    let mut h = Harness::with(cfg);
+    // Balance-standing: a robot that takes Moves.
+    let state = SportModeState {
+        position: [1.0, 2.0, 0.3],
+        mode: semgeonav_bridge::transport::go2::mode::BALANCE_STAND,
+        ..Default::default()
+    };
+    let (mut misdelivered, mut skipped) = (0, 0);
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(2) {
+        state_writer
+            .write(state.clone(), Some(rustdds::Timestamp::now()))
+            .unwrap();
+        h.frame_depth_only();
+        misdelivered += dds::drain(&mut wrong, REQUEST_TOPIC, &mut skipped).len();
+        std::thread::sleep(Duration::from_millis(33));
+    }
+    let shown = h.telemetry();
+    assert!(shown.len() > 10, "{} telemetry messages", shown.len());
+    for t in &shown {
+        assert_ne!(t.state, msgs::Telemetry::STATE_RUNNING, "{t:?}");
+        assert!(t.stop_reasons & msgs::Telemetry::STOP_ROBOT_LINK != 0);
+        assert_eq!((t.v, t.w), (0.0, 0.0));
+    }
+    let last = shown.last().unwrap();
+    assert_eq!(last.link_state, msgs::Telemetry::LINK_NOT_DELIVERING);
+    assert!(
+        last.link_detail.contains(REQUEST_TYPE_NAME) && last.link_detail.contains(MISTYPED),
+        "both type names: {}",
+        last.link_detail
+    );
+    assert_eq!(misdelivered, 0, "the mistyped reader got requests");
+
+    // The real sport service comes late, beside the mistyped one: it stands, moves, and
+    // the mistyped reader still gets nothing.
+    let mut endpoint = Go2Endpoint::new(domain, &LOOPBACK).unwrap();
+    let mut requests = Vec::new();
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(3) {
+        endpoint.publish_state(&state).unwrap();
+        h.frame_depth_only();
+        requests.extend(endpoint.take_requests());
+        misdelivered += dds::drain(&mut wrong, REQUEST_TOPIC, &mut skipped).len();
+        std::thread::sleep(Duration::from_millis(33));
+    }
+    let ids: Vec<i64> = requests.iter().map(|r| r.header.identity.api_id).collect();
+    assert!(ids.contains(&api_id::BALANCE_STAND), "{ids:?}");
+    let moves = ids.iter().filter(|&&a| a == api_id::MOVE).count();
+    assert!(moves > 20, "{ids:?}");
+    let last = h.telemetry().pop().unwrap();
+    assert_eq!(
+        last.link_state,
+        msgs::Telemetry::LINK_DELIVERING,
+        "{}",
+        last.link_detail
+    );
+    assert_eq!(last.state, msgs::Telemetry::STATE_RUNNING);
+    std::thread::sleep(Duration::from_millis(300));
+    misdelivered += dds::drain(&mut wrong, REQUEST_TOPIC, &mut skipped).len();
+    eprintln!(
+        "{} requests to the sport service ({moves} Moves), {misdelivered} to the reader of \
+         another type",
+        requests.len()
+    );
+    assert_eq!(misdelivered, 0, "the mistyped reader got requests");
+    let summary = h.stop();
+    assert!(summary.link_delivered);
 }
