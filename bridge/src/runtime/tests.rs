@@ -2060,3 +2060,67 @@ fn telemetry_flags_a_depth_check_switched_off() {
         .unwrap();
     assert_eq!(last.checks_off, msgs::Telemetry::CHECK_DEPTH);
 }
+
+#[test]
+fn a_square_approach_to_a_wall_is_stopped_by_the_planner_not_by_the_depth_check() {
+    let mut h = Harness::new(false);
+    h.run_frames(1.0);
+    assert!(Harness::moving(&h.commands()));
+    let mount = CameraMount::default();
+    let intr = TEST_CAMERA;
+    let mut seed = 0x9e37_79b9_u32;
+    let mut cmds = Vec::new();
+    // From 1.2 m to 0.4 m, 1 cm a frame: each pixel sees the floor where it is nearer than
+    // the wall, else the wall, with up to +-8 mm of noise. Below about 0.62 m the wall hides
+    // the whole floor region of this camera and only the noise spreads the depths.
+    for cm in (40..=120u16).rev() {
+        let next = h.now() + FRAME;
+        h.run_until(next);
+        let state = msgs::RobotState::default().encode().unwrap();
+        let ch = h.cfg.lcm.channels.state.clone();
+        h.feed(&ch, &state);
+        h.seq += 1;
+        let wall_m = f64::from(cm) / 100.0;
+        let depth = (0..intr.height)
+            .flat_map(|v| (0..intr.width).map(move |u| (u, v)))
+            .map(|(_, v)| {
+                seed ^= seed << 13;
+                seed ^= seed >> 17;
+                seed ^= seed << 5;
+                let noise = f64::from(seed % 17) - 8.0;
+                let row = f64::from(v) + 0.5 - intr.cy;
+                let floor = if row > 0.0 {
+                    mount.height_m * intr.fy / row
+                } else {
+                    f64::INFINITY
+                };
+                (floor.min(wall_m) * 1000.0 + noise).round() as u16
+            })
+            .collect();
+        let frame = DepthFrame::new(depth, intr, mount, 0.0).unwrap();
+        let utime = 1_000_000 + h.seq * 33_333;
+        let bytes = convert::depth_message(&frame, utime, h.seq)
+            .encode()
+            .unwrap();
+        let ch = h.cfg.lcm.channels.depth.clone();
+        h.feed(&ch, &bytes);
+        h.pump();
+        cmds.extend(h.commands().into_iter().map(|(c, _)| (cm, c)));
+    }
+    assert!(
+        cmds.iter()
+            .all(|(_, c)| c.stop_reasons as u32 & reason::DEPTH_BLIND == 0),
+        "a depth-blind stop at the wall: {:?}",
+        cmds.iter()
+            .find(|(_, c)| c.stop_reasons as u32 & reason::DEPTH_BLIND != 0)
+    );
+    // Near the wall the planner itself has stopped driving forward, and no stop reason holds
+    // the robot: it is free to turn away.
+    let near: Vec<_> = cmds.iter().filter(|(cm, _)| *cm <= 45).collect();
+    assert!(!near.is_empty());
+    assert!(
+        near.iter()
+            .all(|(_, c)| c.stop_reasons == 0 && c.v.abs() < 0.05),
+        "{near:?}"
+    );
+}
