@@ -143,20 +143,7 @@ impl Peer {
 
     fn matched(&mut self, cfg: &BridgeConfig) -> bool {
         let r = &cfg.ros2;
-        let mut all = true;
-        for (i, (w, topic, ty)) in [
-            (&self.depth, &r.depth_topic, Image::DDS_TYPE),
-            (&self.info, &r.depth_info_topic, CameraInfo::DDS_TYPE),
-            (&self.colour, &r.color_topic, Image::DDS_TYPE),
-            (&self.odom, &r.odom_topic, Odometry::DDS_TYPE),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let m = &mut self.matches[i];
-            m.update_writer(w, topic);
-            all &= m.typed_readers(self.node.participant(), topic, ty) > 0;
-        }
+        let all = self.sensors_matched(cfg);
         let m = &mut self.matches[4];
         m.update_reader(&self.cmd, &r.cmd_vel_topic);
         all && m.typed_writers(

@@ -102,8 +102,8 @@ impl Delivery {
                 format!("{who} of {ours} on {topic} not written to: {why}"),
             );
         }
+        let others = peers.others_text();
         if peers.ours.is_empty() {
-            let others = peers.others_text();
             let instead = if others.is_empty() {
                 String::new()
             } else {
@@ -114,7 +114,6 @@ impl Delivery {
                 format!("no {who} reads {ours} on {topic}{instead}"),
             )
         } else {
-            let others = peers.others_text();
             let beside = if others.is_empty() {
                 String::new()
             } else {
@@ -520,8 +519,8 @@ impl RobotLink for Go2Link {
 pub(super) trait SportTransport {
     /// Matched request readers, by announced type name (ours: the robot's sport service).
     fn request_readers(&mut self) -> Peers;
-    /// Writes one request.
-    fn send(&mut self, request: &Request) -> Result<(), Go2Error>;
+    /// Writes one request to `to` (the period's destinations, from [`Self::request_readers`]).
+    fn send(&mut self, request: &Request, to: &Destinations) -> Result<(), Go2Error>;
     /// The next SportModeState received, if any.
     fn poll_state(&mut self) -> Option<SportModeState>;
     /// The newest low-level state received since the last call, if any.
@@ -533,8 +532,8 @@ impl SportTransport for Go2Dds {
         Go2Dds::request_peers(self)
     }
 
-    fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
-        Go2Dds::send(self, request)
+    fn send(&mut self, request: &Request, to: &Destinations) -> Result<(), Go2Error> {
+        Go2Dds::send_to(self, request, to)
     }
 
     fn poll_state(&mut self) -> Option<SportModeState> {
@@ -557,8 +556,8 @@ impl SportTransport for LoggedRequests<'_> {
         self.inner.request_readers()
     }
 
-    fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
-        let sent = self.inner.send(request);
+    fn send(&mut self, request: &Request, to: &Destinations) -> Result<(), Go2Error> {
+        let sent = self.inner.send(request, to);
         if sent.is_ok() {
             self.log.link_request(crate::msgs::LinkRequest {
                 utime: crate::clock::utime_now(),
@@ -628,6 +627,8 @@ impl Go2Cycle {
         tx: &SyncSender<Event>,
     ) {
         let peers = transport.request_readers();
+        // Looked up once a period: every request of the period goes there.
+        let to = peers.destinations();
         self.delivery = Delivery::dds(&peers, "sport service", REQUEST_TOPIC, REQUEST_TYPE_NAME);
         match (self.matched, self.delivery.state != LinkState::Delivering) {
             (false, false) => {
@@ -664,7 +665,7 @@ impl Go2Cycle {
             for call in calls {
                 match call
                     .request(self.ids.next_id())
-                    .and_then(|r| transport.send(&r))
+                    .and_then(|r| transport.send(&r, &to))
                 {
                     Ok(()) => shared.link.good(now),
                     Err(e) => {
@@ -821,7 +822,7 @@ mod tests {
                 others: Vec::new(),
             }
         }
-        fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
+        fn send(&mut self, request: &Request, _to: &Destinations) -> Result<(), Go2Error> {
             self.0.push(request.header.identity.api_id);
             Ok(())
         }
@@ -847,7 +848,7 @@ mod tests {
             inner: &mut robot,
             log: &input_log,
         };
-        logged.send(&request).unwrap();
+        logged.send(&request, &Destinations::All).unwrap();
         log.close();
         assert_eq!(robot.0, vec![request.header.identity.api_id]);
         let events: Vec<_> = EventLogReader::open(&path)

@@ -609,6 +609,7 @@ impl link::SportTransport for FakeSport {
     fn send(
         &mut self,
         request: &crate::transport::go2::Request,
+        _to: &crate::transport::go2::dds::Destinations,
     ) -> Result<(), crate::transport::go2::Go2Error> {
         self.sent.push(request.clone());
         Ok(())

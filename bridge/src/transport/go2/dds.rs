@@ -629,13 +629,23 @@ impl Go2Dds {
     /// [`Go2Error::Write`] if rustdds refuses it, or if there is nobody to write to.
     pub fn send(&mut self, request: &Request) -> Result<(), Go2Error> {
         let to = self.request_peers().destinations();
-        if let Destinations::Nobody(why) = &to {
+        self.send_to(request, &to)
+    }
+
+    /// Writes `request` to `to`, destinations from a [`Self::request_peers`] just made (the
+    /// Go2 link looks once a period and sends that period's requests there), stamped as
+    /// [`Self::send`] stamps it.
+    ///
+    /// # Errors
+    /// [`Go2Error::Write`] if rustdds refuses it, or if `to` is nobody.
+    pub fn send_to(&mut self, request: &Request, to: &Destinations) -> Result<(), Go2Error> {
+        if let Destinations::Nobody(why) = to {
             return Err(Go2Error::Write {
                 topic: REQUEST_TOPIC,
                 reason: format!("not written ({why}, {REQUEST_TYPE_NAME})"),
             });
         }
-        write_to(&self.requests, &to, request, Timestamp::now())
+        write_to(&self.requests, to, request, Timestamp::now())
             .map(|_| ())
             .map_err(|reason| Go2Error::Write {
                 topic: REQUEST_TOPIC,
