@@ -98,27 +98,28 @@ pub fn depth_frame(
         )));
     }
     let big = img.is_bigendian != 0;
-    let mut depth = Vec::with_capacity(w * h);
+    // Zeroed at allocation (the pages come zeroed from the system: no pass of its own), then
+    // each row written in place.
+    let mut depth = vec![0u16; w * h];
     match img.encoding.as_str() {
         "16UC1" | "mono16" => {
-            for row in rows(img, 2, w, h, "depth")? {
-                depth.extend(row.chunks_exact(2).map(|b| {
-                    let b = [b[0], b[1]];
-                    if big {
-                        u16::from_be_bytes(b)
-                    } else {
-                        u16::from_le_bytes(b)
+            for (row, out) in rows(img, 2, w, h, "depth")?.zip(depth.chunks_exact_mut(w)) {
+                let px = row.chunks_exact(2).map(|b| [b[0], b[1]]);
+                if big {
+                    for (o, b) in out.iter_mut().zip(px) {
+                        *o = u16::from_be_bytes(b);
                     }
-                }));
+                } else {
+                    for (o, b) in out.iter_mut().zip(px) {
+                        *o = u16::from_le_bytes(b);
+                    }
+                }
             }
         }
         "32FC1" => {
-            // One loop per byte order over a row written in place, so the per-pixel work is
-            // a load and a branch-free conversion the compiler can vectorize.
-            for row in rows(img, 4, w, h, "depth")? {
-                let start = depth.len();
-                depth.resize(start + w, 0);
-                let out = &mut depth[start..];
+            // One loop per byte order, so the per-pixel work is a load and a branch-free
+            // conversion the compiler vectorizes.
+            for (row, out) in rows(img, 4, w, h, "depth")?.zip(depth.chunks_exact_mut(w)) {
                 let px = row.chunks_exact(4).map(|b| [b[0], b[1], b[2], b[3]]);
                 if big {
                     for (o, b) in out.iter_mut().zip(px) {
@@ -155,13 +156,25 @@ pub fn depth_frame(
     .map_err(|e| InputError::Invalid(e.to_string()))
 }
 
-/// Metres as millimetres, rounded half up; NaN, infinities and non-positive values (no
-/// return) are 0, anything beyond the `u16` range saturates. Branch-light: Rust's float to
-/// integer cast saturates and takes NaN to 0, so only +inf needs a test of its own.
+/// Metres as the nearest millimetre in single precision, ties to even: what OpenCV's
+/// `convertTo(CV_16U, 1000.0)` computes (`saturate_cast<ushort>(m * 1000.0f)`), the usual
+/// way ROS code turns a `32FC1` image into `16UC1`. NaN, infinities and non-positive values
+/// (no return, REP 117's too far and too near included) are 0; anything beyond the `u16`
+/// range saturates.
+///
+/// Written for the vectorizer: the comparisons are selects that become min / max, and the
+/// rounding adds 2^23, after which the integer part fills the low mantissa bits (the
+/// hardware rounds to nearest, ties to even), instead of a saturating float-to-integer cast,
+/// which stays scalar.
 #[inline]
 fn metres_to_mm(m: f32) -> u16 {
-    let mm = (f64::from(m) * 1000.0 + 0.5) as u16;
-    if m == f32::INFINITY { 0 } else { mm }
+    const SHIFT: f32 = 8_388_608.0; // 2^23
+    let mm = m * 1000.0;
+    let mm = if mm > 0.0 { mm } else { 0.0 }; // also NaN
+    let mm = if mm < 65_535.0 { mm } else { 65_535.0 };
+    let mm = if m == f32::INFINITY { 0.0 } else { mm };
+    // `mm + 2^23` lies in [2^23, 2^23 + 2^16): its mantissa bits are the rounded integer.
+    ((mm + SHIFT).to_bits() - SHIFT.to_bits()) as u16
 }
 
 /// A raw colour image as an RGB8 message (alpha dropped, BGR swapped, grey replicated,
@@ -382,30 +395,37 @@ mod tests {
         let m = [1.2345f32, f32::NAN, 0.0, -1.0, f32::INFINITY, 70.0];
         let data: Vec<u8> = m.iter().flat_map(|v| v.to_le_bytes()).collect();
         let f = depth_frame(&image("32FC1", 6, 1, 24, &data), &info(6, 1), &mount(), 64).unwrap();
-        assert_eq!(f.depth_mm(), &[1235, 0, 0, 0, 0, 65535]);
+        assert_eq!(f.depth_mm(), &[1234, 0, 0, 0, 0, 65535]);
     }
 
     #[test]
-    fn float_depth_rounds_to_the_nearest_millimetre_as_f64_rounding_does() {
+    fn float_depth_converts_to_the_nearest_millimetre_as_opencv_does() {
+        // OpenCV's convertTo(CV_16U, 1000.0): `saturate_cast<ushort>(m * 1000.0f)`, rounded
+        // to nearest with ties to even, with what this bridge decides itself (NaN, infinities
+        // and non-positive values are no depth) made explicit.
         let reference = |m: f32| -> u16 {
             if !m.is_finite() || m <= 0.0 {
                 return 0;
             }
-            let mm = (f64::from(m) * 1000.0).round();
-            if mm >= f64::from(u16::MAX) {
-                u16::MAX
-            } else {
-                mm as u16
-            }
+            let mm = (m * 1000.0f32).round_ties_even();
+            if mm >= 65_535.0 { u16::MAX } else { mm as u16 }
         };
         let mut n = 0;
-        let mut m = 1.0e-5f32;
-        while m < 80.0 {
-            for x in [m, -m, m.next_up(), m.next_down()] {
-                assert_eq!(metres_to_mm(x), reference(x), "{x:e} m");
+        // A spread over every positive float, negatives and NaNs included by the sign bit.
+        let mut bits = 0u32;
+        while let Some(next) = bits.checked_add(4_099) {
+            for x in [f32::from_bits(bits), -f32::from_bits(bits)] {
+                assert_eq!(metres_to_mm(x), reference(x), "{x:e} m ({bits:#x})");
                 n += 1;
             }
-            m *= 1.0007;
+            bits = next;
+        }
+        // Every half millimetre, where rounding decides, and its neighbours.
+        for k in 0..=65_536u32 {
+            let m = (k as f32 + 0.5) / 1000.0;
+            for x in [m, m.next_up(), m.next_down()] {
+                assert_eq!(metres_to_mm(x), reference(x), "{x:e} m");
+            }
         }
         for x in [
             f32::NAN,
@@ -413,13 +433,23 @@ mod tests {
             f32::NEG_INFINITY,
             0.0,
             -0.0,
+            f32::MIN_POSITIVE,
             f32::MAX,
-            65.5355,
             65.5345,
+            65.5355,
         ] {
             assert_eq!(metres_to_mm(x), reference(x), "{x:e} m");
         }
-        assert!(n > 10_000);
+        // By hand (numpy: np.rint(np.float32(m) * np.float32(1000))): 1.2345 m times 1000
+        // rounds to 1234.5 in single precision, a tie, to the even 1234; 0.0625 m is 62.5 mm
+        // exactly (62), 0.1875 m 187.5 mm (188); 0.0635 m gives 63.500004 (64); 0.0004 m is 0.
+        assert_eq!(metres_to_mm(1.2345), 1234);
+        assert_eq!(metres_to_mm(0.0625), 62);
+        assert_eq!(metres_to_mm(0.0635), 64);
+        assert_eq!(metres_to_mm(0.1875), 188);
+        assert_eq!(metres_to_mm(0.0004), 0);
+        assert_eq!(metres_to_mm(2.0), 2000);
+        assert!(n > 1_000_000);
     }
 
     #[test]
