@@ -35,9 +35,11 @@ use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
 use semgeonav_core::Mode;
 use semgeonav_core::semantic::source::CandidateSource;
 use semgeonav_hil::candidates::OracleSource;
+use semgeonav_hil::eval::EvalConfig;
 use semgeonav_hil::go2_sport::{SportConfig, SportMode};
 use semgeonav_hil::mock_go2::{Go2Faults, MockGo2, MockGo2Config};
 use semgeonav_hil::network;
+use semgeonav_hil::render::RenderConfig;
 use semgeonav_hil::scenario::Scenario;
 use semgeonav_hil::sim::{self, OperatorStep, SimConfig, SimOutcome};
 use semgeonav_hil::sim_ros2::SimRos2;
@@ -68,6 +70,31 @@ pub struct WorldArgs {
     /// Time limit, seconds.
     #[arg(long, default_value_t = 60.0)]
     time_limit: f64,
+    /// Depth noise: the standard deviation of a return at z metres is K z^2 metres. 0.004 is
+    /// a RealSense D435's at 848 x 480 by Intel's RMS formula, z^2 x 0.08 px subpixel /
+    /// (421 px focal x 0.05 m baseline): 1.4 mm at 0.6 m.
+    #[arg(long, value_name = "K", default_value_t = RenderConfig::default().noise_per_m2)]
+    depth_noise: f64,
+}
+
+impl WorldArgs {
+    /// The evaluation settings these arguments choose (time limit, depth noise).
+    fn eval(&self) -> Result<EvalConfig> {
+        if !(self.depth_noise.is_finite() && self.depth_noise >= 0.0) {
+            bail!(
+                "--depth-noise must be finite and >= 0, got {}",
+                self.depth_noise
+            );
+        }
+        Ok(EvalConfig {
+            time_limit_s: self.time_limit,
+            render: RenderConfig {
+                noise_per_m2: self.depth_noise,
+                ..RenderConfig::default()
+            },
+            ..EvalConfig::default()
+        })
+    }
 }
 
 #[derive(Debug, Args)]
@@ -337,10 +364,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
     let bus = LcmBus::start(Some(&cfg.lcm.url), subs).context("opening LCM")?;
 
     let sim_cfg = SimConfig {
-        eval: semgeonav_hil::eval::EvalConfig {
-            time_limit_s: args.world.time_limit,
-            ..Default::default()
-        },
+        eval: args.world.eval()?,
         seed: args.world.seed,
         publish_goal: !args.wait_operator && !args.route,
         signer: Some(signer),
@@ -770,10 +794,9 @@ fn sim_robot_with(
     let (subs, cmd_rx) = sim::subscriptions(&cfg.lcm.channels, true);
     let bus = LcmBus::start(Some(&cfg.lcm.url), subs).context("opening LCM")?;
     let sim_cfg = SimConfig {
-        eval: semgeonav_hil::eval::EvalConfig {
-            time_limit_s: args.world.time_limit,
+        eval: EvalConfig {
             camera_hz: args.camera_hz,
-            ..Default::default()
+            ..args.world.eval()?
         },
         seed: args.world.seed,
         publish_goal: !args.no_goal,

@@ -48,6 +48,48 @@ fn sim_runs_the_runtime_against_the_simulator_in_process() {
     assert_eq!(bridge["malformed"], serde_json::json!([0, 0, 0, 0, 0, 0]));
 }
 
+/// Square to a flat wall inside the zone where the camera sees no floor, with D435-like depth
+/// noise (the wall's depths spread over about 10 mm, under the depth check's 20 mm): the
+/// planner holds the robot off the wall, it turns away and drives to the goal behind it,
+/// and no depth-blind stop ever holds it.
+#[test]
+fn a_robot_square_to_a_wall_turns_away_and_goes_on() {
+    let world = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/worlds/wall-ahead.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
+        .args(["sim", "--world"])
+        .arg(&world)
+        .args([
+            "--oracle",
+            "--depth-noise",
+            "0.004",
+            "--time-limit",
+            "40",
+            "--quiet",
+            "--json",
+        ])
+        .env_remove("LCM_DEFAULT_URL")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let sim = &v["sim"];
+    let stops: Vec<String> = serde_json::from_value(v["bridge"]["stops"].clone()).unwrap();
+    assert!(
+        !stops.iter().any(|s| s.contains("depth blind")),
+        "a depth-blind stop at the wall: {stops:?}\n{stderr}"
+    );
+    assert_eq!(sim["collided"], false, "{v:#}");
+    // Never nearer the wall than where it started (0.55 m of clearance).
+    assert!(sim["min_clearance_m"].as_f64().unwrap() > 0.45, "{v:#}");
+    assert_eq!(sim["success"], true, "{v:#}\n{stderr}");
+    assert!(sim["path_length_m"].as_f64().unwrap() > 2.5, "{v:#}");
+    assert!(
+        sim["max_abs_v"].as_f64().unwrap() > 0.3,
+        "it drove on: {v:#}"
+    );
+}
+
 #[test]
 fn sim_names_a_bad_scenario_file() {
     let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))

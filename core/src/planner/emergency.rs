@@ -47,6 +47,7 @@
 //! | 4 | Forward clamp on the tracked waypoint: after refinement and selection, `w_t.x` is at most the reshaped (pre-refinement) candidate's x at the same index, so refinement never restores forward motion; y is left to refinement | this module, [`clamp_forward`], called from [`super::Planner::plan_on`] | `[control] waypoint_index` (2, clamped to M - 1) |
 //! | 5 | Emergency smoothing (eq. 15 with a second factor): the lateral component is smoothed with `emergency_beta` instead of `beta`; on emergency frames the forward component is `min(smoothed, w_t.x)`, so braking passes at once (the first sample after a reset passes unfiltered, as always) | `planner/smoothing.rs`, `Smoother::smooth_waypoint` | `[smoothing] emergency_beta` (0.85), `beta` (0.6) |
 //! | 6 | The PD rule turns in place: a smoothed waypoint with `x < eps` (every waypoint once forward motion is suppressed) gives `v = 0`, `w = sign(y) pi / (2 dt_s)`, bounded to `max_w_radps` | `control.rs`, [`crate::control::pd_control`] | `[control] eps` (1e-8), `dt_s` (0.25 s), `max_w_radps` (0.8 rad/s) |
+//! | 6a | One turning direction (beyond the paper, `full` only, emergency or not): while the PD rule turns in place, the direction of the first in-place frame holds until the smoothed waypoint is ahead again (`x >= eps`), so a turn is completed instead of reversed by the next frame's noise or a side suppression that comes and goes; a first frame with no lateral component (both sides suppressed in front of a flat wall) turns toward the side region with more depth (left on a tie) | this module, [`TurnDirection`], called from [`super::Planner::plan_on`] | `[control] eps` (1e-8), `dt_s`, `max_w_radps` |
 //! | 7 | Increment limits (always on in `full` and `ttc`, not emergency specific): v falls by at most `max_dv_down` per step, so with the defaults (smoothed `x <= 0`, hence `v = 0` from the PD rule) the first emergency frame commands `v = 0` from any speed up to 0.4 m/s; w changes by at most `max_dw` per step, also while turning in place | `planner/smoothing.rs`, `Smoother::limit_increments` | `[smoothing] max_dv_down` (0.4 m/s), `max_dv_up` (0.04 m/s), `max_dw` (0.1 rad/s) |
 //! | 8 | Hard bounds, as on every frame | `control.rs`, [`crate::control::bound`] | `[control] max_v_mps` (0.4), `max_w_radps` (0.8) |
 //!
@@ -66,10 +67,14 @@
 //!   up to then still use `emergency_beta` on y; x is smoothed with `beta` again at once.
 //! - Forward speed comes back through the smoothing (`beta` on x) and the increment limit
 //!   `max_dv_up` (0 to 0.4 m/s in 10 steps, 0.33 s at 30 Hz).
-//! - [`super::Planner::reset`] forgets the TTC history, the blind latch and the smoothing
-//!   hold.
+//! - The turning direction of 6a is released on the first frame whose smoothed waypoint is
+//!   ahead (`x >= eps`), or is not finite.
+//! - [`super::Planner::reset`] forgets the TTC history, the blind latch, the smoothing hold
+//!   and the turning direction.
 
 use crate::Vec2;
+use crate::control::{Command, ControlConfig, bound};
+use crate::geometry::RiskEstimate;
 
 /// Effect 4: the tracked waypoint `waypoint` of the selected (refined) trajectory with its
 /// forward component clamped to at most `reshaped`'s, the same waypoint of the candidate
@@ -80,9 +85,142 @@ pub fn clamp_forward(waypoint: Vec2, reshaped: Vec2) -> Vec2 {
     w
 }
 
+/// Effect 6a: the direction of a turn in place, held from its first frame until the robot
+/// tracks a waypoint ahead again.
+///
+/// Without it, a robot facing a flat wall turns whichever way the lateral component of the
+/// frame's waypoint points; in front of a wall that component is noise, or is zeroed by side
+/// suppression on one frame and not on the next, and the robot swings left and right in
+/// place without ever turning away.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TurnDirection {
+    /// +1 left, -1 right, while turning in place.
+    side: Option<f64>,
+}
+
+impl TurnDirection {
+    /// `command`, the PD rule's command for the smoothed waypoint `waypoint`, turning in
+    /// place the held way. Ahead (`x >= eps`) or not finite: `command` unchanged, and the
+    /// direction is released.
+    pub fn direct(
+        &mut self,
+        waypoint: Vec2,
+        command: Command,
+        risk: &RiskEstimate,
+        cfg: &ControlConfig,
+    ) -> Command {
+        if !(waypoint.x.is_finite() && waypoint.y.is_finite()) || waypoint.x >= cfg.eps {
+            self.side = None;
+            return command;
+        }
+        let side = *self
+            .side
+            .get_or_insert_with(|| first_side(waypoint.y, risk));
+        // The PD rule's turn in place (eq. 14 for dx < eps), the held way.
+        bound(
+            Command {
+                v: 0.0,
+                w: side * std::f64::consts::PI / (2.0 * cfg.dt_s),
+            },
+            cfg,
+        )
+    }
+
+    /// The held direction: +1 left, -1 right, none while not turning in place.
+    pub fn side(&self) -> Option<f64> {
+        self.side
+    }
+
+    /// Forgets the held direction.
+    pub fn reset(&mut self) {
+        self.side = None;
+    }
+}
+
+/// The way a turn in place starts: toward the waypoint's side, or with no lateral component
+/// toward the side region with more depth (a side with no depth reading counts as open),
+/// left on a tie.
+fn first_side(y: f64, risk: &RiskEstimate) -> f64 {
+    if y > 0.0 {
+        1.0
+    } else if y < 0.0 {
+        -1.0
+    } else {
+        let room = |d: Option<f64>| d.unwrap_or(f64::INFINITY);
+        if room(risk.depths.right) > room(risk.depths.left) {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::RegionDepths;
+
+    #[test]
+    fn a_turn_in_place_keeps_its_first_direction_until_the_waypoint_is_ahead() {
+        let cfg = ControlConfig::default();
+        let risk = RiskEstimate::default();
+        let mut turn = TurnDirection::default();
+        let pd = |w: Vec2| crate::control::pd_control(w, &cfg);
+        // First in-place frame: toward the waypoint's side, right; pi / (2 * 0.25) = 6.28
+        // rad/s bounded to 0.8.
+        let behind_right = Vec2::new(-0.3, -0.01);
+        let c = turn.direct(behind_right, pd(behind_right), &risk, &cfg);
+        assert_eq!(c, Command { v: 0.0, w: -0.8 });
+        assert_eq!(turn.side(), Some(-1.0));
+        // The waypoint swings left (noise, a side suppression released): still right.
+        for w in [
+            Vec2::new(-0.3, 0.2),
+            Vec2::new(0.0, 0.05),
+            Vec2::new(-0.5, 0.0),
+        ] {
+            assert_eq!(
+                turn.direct(w, pd(w), &risk, &cfg),
+                Command { v: 0.0, w: -0.8 }
+            );
+        }
+        // Ahead again: the PD rule's own command, and the direction is released.
+        let ahead = Vec2::new(0.1, 0.02);
+        assert_eq!(turn.direct(ahead, pd(ahead), &risk, &cfg), pd(ahead));
+        assert_eq!(turn.side(), None);
+        // The next turn starts afresh: left.
+        let left = Vec2::new(-0.2, 0.3);
+        assert_eq!(turn.direct(left, pd(left), &risk, &cfg).w, 0.8);
+        // Not finite: unchanged (the PD rule's stop) and released.
+        let bad = Vec2::new(f64::NAN, 0.0);
+        assert_eq!(turn.direct(bad, pd(bad), &risk, &cfg), Command::STOP);
+        assert_eq!(turn.side(), None);
+    }
+
+    #[test]
+    fn with_no_lateral_component_a_turn_starts_toward_the_side_with_more_depth() {
+        let cfg = ControlConfig::default();
+        let flat = Vec2::new(0.0, 0.0);
+        let depths = |left, right| RiskEstimate {
+            depths: RegionDepths {
+                left,
+                right,
+                ..RegionDepths::default()
+            },
+            ..RiskEstimate::default()
+        };
+        let first = |risk: &RiskEstimate| {
+            let mut turn = TurnDirection::default();
+            turn.direct(flat, crate::control::pd_control(flat, &cfg), risk, &cfg)
+                .w
+        };
+        // The PD rule alone would not turn at all (sign(0) = 0).
+        assert_eq!(crate::control::pd_control(flat, &cfg), Command::STOP);
+        assert_eq!(first(&depths(Some(0.55), Some(0.58))), -0.8);
+        assert_eq!(first(&depths(Some(0.58), Some(0.55))), 0.8);
+        assert_eq!(first(&depths(Some(0.55), Some(0.55))), 0.8);
+        assert_eq!(first(&depths(Some(0.55), None)), -0.8);
+        assert_eq!(first(&depths(None, None)), 0.8);
+    }
 
     #[test]
     fn forward_clamp_keeps_the_lateral_component() {

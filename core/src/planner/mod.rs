@@ -148,6 +148,7 @@ pub struct Planner {
     ttc: TtcEstimator,
     smoother: Smoother,
     memory: ObstacleMemory,
+    turn: emergency::TurnDirection,
 }
 
 impl Planner {
@@ -159,6 +160,7 @@ impl Planner {
             ttc: TtcEstimator::new(config.ttc.clone()),
             smoother: Smoother::default(),
             memory: ObstacleMemory::default(),
+            turn: emergency::TurnDirection::default(),
             config,
         })
     }
@@ -173,6 +175,7 @@ impl Planner {
         self.ttc.reset();
         self.smoother.reset();
         self.memory.clear();
+        self.turn.reset();
     }
 
     /// Back-projects `frame` into P_t and updates the TTC estimate. With the robot's
@@ -326,7 +329,10 @@ impl Planner {
             let s = self
                 .smoother
                 .smooth_waypoint(waypoint, emergency, stamp_s, &cfg.smoothing);
-            let cmd = pd_control(s, &cfg.control);
+            let mut cmd = pd_control(s, &cfg.control);
+            if mode == Mode::Full {
+                cmd = self.turn.direct(s, cmd, &risk, &cfg.control);
+            }
             (s, self.smoother.limit_increments(cmd, &cfg.smoothing))
         } else {
             let cmd = pd_control(waypoint, &cfg.control);
