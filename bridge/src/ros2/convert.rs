@@ -116,22 +116,7 @@ pub fn depth_frame(
                 }
             }
         }
-        "32FC1" => {
-            // One loop per byte order, so the per-pixel work is a load and a branch-free
-            // conversion the compiler vectorizes.
-            for (row, out) in rows(img, 4, w, h, "depth")?.zip(depth.chunks_exact_mut(w)) {
-                let px = row.chunks_exact(4).map(|b| [b[0], b[1], b[2], b[3]]);
-                if big {
-                    for (o, b) in out.iter_mut().zip(px) {
-                        *o = metres_to_mm(f32::from_be_bytes(b));
-                    }
-                } else {
-                    for (o, b) in out.iter_mut().zip(px) {
-                        *o = metres_to_mm(f32::from_le_bytes(b));
-                    }
-                }
-            }
-        }
+        "32FC1" => float_depth(rows(img, 4, w, h, "depth")?, &mut depth, w, big),
         other => {
             return Err(InputError::Encoding(format!(
                 "depth encoding {other:?} is not supported (16UC1 millimetres, 32FC1 metres)"
@@ -156,6 +141,57 @@ pub fn depth_frame(
     .map_err(|e| InputError::Invalid(e.to_string()))
 }
 
+/// `32FC1` rows into `depth`, `w` pixels a row: with AVX2 where the processor has it (eight
+/// pixels an instruction, checked at run time), else the baseline vectors (SSE2 on x86-64,
+/// NEON on aarch64). One code, compiled twice.
+fn float_depth<'a>(rows: impl Iterator<Item = &'a [u8]>, depth: &mut [u16], w: usize, big: bool) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[allow(unsafe_code)]
+        // SAFETY: the processor has AVX2 (checked just above), the one requirement of a
+        // `target_feature(enable = "avx2")` function.
+        unsafe {
+            float_depth_avx2(rows, depth, w, big);
+        }
+        return;
+    }
+    float_depth_rows(rows, depth, w, big);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn float_depth_avx2<'a>(
+    rows: impl Iterator<Item = &'a [u8]>,
+    depth: &mut [u16],
+    w: usize,
+    big: bool,
+) {
+    float_depth_rows(rows, depth, w, big);
+}
+
+/// One loop per byte order, so the per-pixel work is a load and a branch-free conversion
+/// the compiler vectorizes.
+#[inline(always)]
+fn float_depth_rows<'a>(
+    rows: impl Iterator<Item = &'a [u8]>,
+    depth: &mut [u16],
+    w: usize,
+    big: bool,
+) {
+    for (row, out) in rows.zip(depth.chunks_exact_mut(w)) {
+        let px = row.chunks_exact(4).map(|b| [b[0], b[1], b[2], b[3]]);
+        if big {
+            for (o, b) in out.iter_mut().zip(px) {
+                *o = metres_to_mm(f32::from_be_bytes(b));
+            }
+        } else {
+            for (o, b) in out.iter_mut().zip(px) {
+                *o = metres_to_mm(f32::from_le_bytes(b));
+            }
+        }
+    }
+}
+
 /// Metres as the nearest millimetre in single precision, ties to even: what OpenCV's
 /// `convertTo(CV_16U, 1000.0)` computes (`saturate_cast<ushort>(m * 1000.0f)`), the usual
 /// way ROS code turns a `32FC1` image into `16UC1`. NaN, infinities and non-positive values
@@ -166,7 +202,7 @@ pub fn depth_frame(
 /// rounding adds 2^23, after which the integer part fills the low mantissa bits (the
 /// hardware rounds to nearest, ties to even), instead of a saturating float-to-integer cast,
 /// which stays scalar.
-#[inline]
+#[inline(always)]
 fn metres_to_mm(m: f32) -> u16 {
     const SHIFT: f32 = 8_388_608.0; // 2^23
     let mm = m * 1000.0;
@@ -410,24 +446,19 @@ mod tests {
             let mm = (m * 1000.0f32).round_ties_even();
             if mm >= 65_535.0 { u16::MAX } else { mm as u16 }
         };
-        let mut n = 0;
+        let mut values = Vec::new();
         // A spread over every positive float, negatives and NaNs included by the sign bit.
         let mut bits = 0u32;
         while let Some(next) = bits.checked_add(4_099) {
-            for x in [f32::from_bits(bits), -f32::from_bits(bits)] {
-                assert_eq!(metres_to_mm(x), reference(x), "{x:e} m ({bits:#x})");
-                n += 1;
-            }
+            values.extend([f32::from_bits(bits), -f32::from_bits(bits)]);
             bits = next;
         }
         // Every half millimetre, where rounding decides, and its neighbours.
         for k in 0..=65_536u32 {
             let m = (k as f32 + 0.5) / 1000.0;
-            for x in [m, m.next_up(), m.next_down()] {
-                assert_eq!(metres_to_mm(x), reference(x), "{x:e} m");
-            }
+            values.extend([m, m.next_up(), m.next_down()]);
         }
-        for x in [
+        values.extend([
             f32::NAN,
             f32::INFINITY,
             f32::NEG_INFINITY,
@@ -437,8 +468,43 @@ mod tests {
             f32::MAX,
             65.5345,
             65.5355,
-        ] {
-            assert_eq!(metres_to_mm(x), reference(x), "{x:e} m");
+        ]);
+        assert!(values.len() > 1_000_000);
+        for &x in &values {
+            assert_eq!(
+                metres_to_mm(x),
+                reference(x),
+                "{x:e} m ({:#x})",
+                x.to_bits()
+            );
+        }
+        // The same through whole rows, as frames are converted (with AVX2 where this
+        // processor has it) and through the baseline loop, in both byte orders.
+        let w = 1000;
+        values.resize(values.len().div_ceil(w) * w, 1.0);
+        let want: Vec<u16> = values.iter().map(|&x| reference(x)).collect();
+        for big in [false, true] {
+            let bytes: Vec<u8> = values
+                .iter()
+                .flat_map(|v| {
+                    if big {
+                        v.to_be_bytes()
+                    } else {
+                        v.to_le_bytes()
+                    }
+                })
+                .collect();
+            for dispatch in [true, false] {
+                let mut got = vec![0u16; values.len()];
+                let rows = bytes.chunks_exact(4 * w);
+                if dispatch {
+                    float_depth(rows, &mut got, w, big);
+                } else {
+                    float_depth_rows(rows, &mut got, w, big);
+                }
+                let bad = got.iter().zip(&want).position(|(g, r)| g != r);
+                assert_eq!(bad, None, "big-endian {big}, dispatched {dispatch}");
+            }
         }
         // By hand (numpy: np.rint(np.float32(m) * np.float32(1000))): 1.2345 m times 1000
         // rounds to 1234.5 in single precision, a tie, to the even 1234; 0.0625 m is 62.5 mm
@@ -449,7 +515,6 @@ mod tests {
         assert_eq!(metres_to_mm(0.1875), 188);
         assert_eq!(metres_to_mm(0.0004), 0);
         assert_eq!(metres_to_mm(2.0), 2000);
-        assert!(n > 1_000_000);
     }
 
     #[test]
