@@ -5,33 +5,44 @@
 
 mod common;
 
+use std::ffi::OsStr;
 use std::path::Path;
 use std::process::Command;
 
-#[test]
-fn sim_runs_the_runtime_against_the_simulator_in_process() {
+/// `semgeonav-hil sim ARGS --quiet --json` in process: its summary and its stderr, after
+/// checking it exited 0.
+fn sim<I, S>(args: I) -> (serde_json::Value, String)
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
     let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
-        .args([
-            "sim",
-            "--scenario",
-            "single",
-            "--seed",
-            "1000",
-            "--time-limit",
-            "6",
-            "--quiet",
-            "--json",
-        ])
+        .arg("sim")
+        .args(args)
+        .args(["--quiet", "--json"])
         .env_remove("LCM_DEFAULT_URL")
         .output()
         .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(out.status.success(), "{stderr}");
+    let v = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}\n{stderr}"));
+    (v, stderr)
+}
+
+#[test]
+fn sim_runs_the_runtime_against_the_simulator_in_process() {
+    let (v, stderr) = sim([
+        "--scenario",
+        "single",
+        "--seed",
+        "1000",
+        "--time-limit",
+        "6",
+    ]);
     assert!(
         stderr.contains("candidates: learned model"),
         "the shipped model is used and said so: {stderr}"
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let sim = &v["sim"];
     let bridge = &v["bridge"];
     assert_eq!(sim["collided"], false, "{v:#}");
@@ -55,24 +66,15 @@ fn sim_runs_the_runtime_against_the_simulator_in_process() {
 #[test]
 fn a_robot_square_to_a_wall_turns_away_and_goes_on() {
     let world = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/worlds/wall-ahead.toml");
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
-        .args(["sim", "--world"])
-        .arg(&world)
-        .args([
-            "--oracle",
-            "--depth-noise",
-            "0.004",
-            "--time-limit",
-            "40",
-            "--quiet",
-            "--json",
-        ])
-        .env_remove("LCM_DEFAULT_URL")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (v, stderr) = sim([
+        OsStr::new("--world"),
+        world.as_os_str(),
+        OsStr::new("--oracle"),
+        OsStr::new("--depth-noise"),
+        OsStr::new("0.004"),
+        OsStr::new("--time-limit"),
+        OsStr::new("40"),
+    ]);
     let sim = &v["sim"];
     let stops: Vec<String> = serde_json::from_value(v["bridge"]["stops"].clone()).unwrap();
     assert!(
@@ -317,16 +319,16 @@ fn route_records_a_loadable_route_to_the_goal() {
 /// bridge's runtime (no goal image is sent), and the robot walks.
 #[test]
 fn sim_follows_a_route_through_the_runtime() {
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
-        .args(["sim", "--scenario", "free", "--seed", "1000", "--route"])
-        .args(["--time-limit", "6", "--quiet", "--json"])
-        .env_remove("LCM_DEFAULT_URL")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+    let (v, stderr) = sim([
+        "--scenario",
+        "free",
+        "--seed",
+        "1000",
+        "--route",
+        "--time-limit",
+        "6",
+    ]);
     assert!(stderr.contains("following a route of"), "{stderr}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let (sim, bridge) = (&v["sim"], &v["bridge"]);
     assert_eq!(sim["collided"], false, "{v:#}");
     assert!(sim["path_length_m"].as_f64().unwrap() > 1.5, "{v:#}");
@@ -363,24 +365,14 @@ fn the_main_jobs_log_replays_with_no_difference_and_raw_mode_differs() {
     let dir = common::scratch("main-job-log");
     let log = dir.join("main.lcmlog");
     // The main job as scripts/demo.sh runs it, with its field log.
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
-        .args([
-            "sim",
-            "--scenario",
-            "multi",
-            "--route",
-            "--route-clear",
-            "--quiet",
-            "--json",
-            "--log",
-        ])
-        .arg(&log)
-        .env_remove("LCM_DEFAULT_URL")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (v, _) = sim([
+        OsStr::new("--scenario"),
+        OsStr::new("multi"),
+        OsStr::new("--route"),
+        OsStr::new("--route-clear"),
+        OsStr::new("--log"),
+        log.as_os_str(),
+    ]);
     let summary = &v["bridge"]["log"];
     assert_eq!(summary["path"], log.display().to_string(), "{v:#}");
     assert_eq!(summary["dropped"], 0, "{v:#}");
@@ -530,24 +522,14 @@ fn recorded_config(log: &Path) -> semgeonav_bridge::config::BridgeConfig {
 
 #[test]
 fn a_log_location_that_cannot_be_written_leaves_the_bridge_commanding() {
-    let out = Command::new(env!("CARGO_BIN_EXE_semgeonav-hil"))
-        .args([
-            "sim",
-            "--scenario",
-            "single",
-            "--time-limit",
-            "4",
-            "--quiet",
-            "--json",
-            "--log",
-            "/proc/semgeonav-no-such-folder/run.lcmlog",
-        ])
-        .env_remove("LCM_DEFAULT_URL")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (v, stderr) = sim([
+        "--scenario",
+        "single",
+        "--time-limit",
+        "4",
+        "--log",
+        "/proc/semgeonav-no-such-folder/run.lcmlog",
+    ]);
     let bridge = &v["bridge"];
     // It planned and commanded as ever ...
     assert!(bridge["frames_planned"].as_u64().unwrap() > 30, "{v:#}");
