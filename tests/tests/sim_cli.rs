@@ -138,7 +138,11 @@ fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
     assert!(v["sim"]["path_length_m"].as_f64().unwrap() < 1e-6, "{v:#}");
     assert!(v["sim"]["commands"].as_u64().unwrap() > 10, "{v:#}");
     let reasons = v["sim"]["last_command"][1].as_i64().unwrap();
-    assert_ne!(reasons & 32, 0, "stopped for the operator: {v:#}");
+    assert_ne!(
+        reasons & i64::from(semgeonav_bridge::msgs::Telemetry::STOP_OPERATOR),
+        0,
+        "stopped for the operator: {v:#}"
+    );
     let goal = semgeonav_bridge::png_io::read_png_rgb(
         &dir.join("goal.png"),
         semgeonav_bridge::convert::SIZE_LIMIT,
