@@ -7,7 +7,7 @@
 # over liblcm's in-process provider) runs against the built-in simulator as robot and
 # cameras; candidates come from the shipped model (models/sim-nomad), or from the
 # simulator's oracle when the model is missing. The summary says how the episode ended,
-# whatever it was (see the README for the rate over seeds 1000-1019). Extra arguments go
+# whatever it was (docs/results/learned-candidates.md has the rate over seeds 1000-1019). Extra arguments go
 # to `semgeonav-hil sim` (for example --seed 1003, --scenario free, --oracle, --mode raw);
 # --image drives to the single goal image instead of the route.
 # The bridge keeps its field log (about 20 MB per second: every depth frame) in
