@@ -3,7 +3,8 @@
 //!
 //! - [`msgs`]: the LCM message types of `bridge/lcm/*.lcm`, encoded and decoded on bytes with
 //!   the fingerprints `lcm-gen` computes.
-//! - [`transport`]: the byte movers (LCM through liblcm).
+//! - [`transport`]: the byte movers: LCM (liblcm and its UDP multicast), the Go2's DDS,
+//!   the serial e-stop, the multicast route check.
 //! - [`ros2`]: ROS 2 messages, their CDR encoding and conversion, without a ROS installation.
 //! - [`convert`]: wire messages to planner and simulator types, with their checks.
 //! - [`image_codec`]: PNG and JPEG decoding to RGB (and 16-bit grey), size-limited.
@@ -23,6 +24,9 @@
 //! - [`signals`]: the SIGINT / SIGTERM shutdown flag.
 //! - [`notify`]: systemd readiness and watchdog notifications.
 //! - [`route`]: routes for topological navigation (numbered node images, `route.toml`).
+//! - [`route_record`]: recording a route on the robot while it is driven
+//!   (`semgeonav-bridge record-route`).
+//! - [`realtime`]: real-time scheduling of the frame path (`[runtime] realtime_priority`).
 //! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
 //! - [`eventlog`]: field logs in the LCM log file format (writer thread, reader).
 //! - [`export`]: a field log as an MCAP file in Foxglove's schemas (`semgeonav-bridge export`).

@@ -38,7 +38,7 @@ use semgeonav_bridge::safety::reason;
 use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::go2::resolve_networks;
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
-use semgeonav_bridge::transport::route::check_lcm_route;
+use semgeonav_bridge::transport::multicast_route::check_lcm_route;
 
 /// SemGeoNav navigation bridge.
 #[derive(Debug, Parser)]
