@@ -6,8 +6,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use semgeonav_bridge::ros2::convert::depth_frame;
-use semgeonav_bridge::ros2::msg::{CameraInfo, Header, Image};
+use semgeonav_bridge::transport::ros2::convert::depth_frame;
+use semgeonav_bridge::transport::ros2::msg::{CameraInfo, Header, Image};
 use semgeonav_core::geometry::CameraMount;
 
 const W: u32 = 848;

@@ -11,7 +11,7 @@
 //! | `[semantic]` | candidate source (model directory, samples, rate, threads, seed) |
 //! | `[estop]` | serial e-stop (`transport::estop`) |
 //! | `[inputs]` | where each sensor stream comes from: `lcm` or `ros2` |
-//! | `[ros2]` | ROS 2 domain, networks, topics and QoS (`crate::ros2`) |
+//! | `[ros2]` | ROS 2 domain, networks, topics and QoS (`crate::transport::ros2`) |
 //! | `[planner]` | the geometric module: `semgeonav_core::Config` (mode, TTC, cost terms, ...) |
 //!
 //! A missing key takes its default; an unknown key is an error.
@@ -585,18 +585,18 @@ pub struct Ros2Config {
     /// `header.frame_id` of stamped commands.
     pub cmd_frame_id: String,
     /// Reliability of the image readers (`best_effort` matches every publisher).
-    pub sensor_reliability: crate::ros2::node::Reliable,
+    pub sensor_reliability: crate::transport::ros2::node::Reliable,
     /// Reliability of the odometry reader.
-    pub odom_reliability: crate::ros2::node::Reliable,
+    pub odom_reliability: crate::transport::ros2::node::Reliable,
     /// Reliability of the command writer (`reliable` matches every subscriber).
-    pub command_reliability: crate::ros2::node::Reliable,
+    pub command_reliability: crate::transport::ros2::node::Reliable,
     /// Keep-last depth of every reader and writer.
     pub history_depth: i32,
 }
 
 impl Default for Ros2Config {
     fn default() -> Self {
-        use crate::ros2::node::Reliable;
+        use crate::transport::ros2::node::Reliable;
         Self {
             domain_id: 0,
             networks: Vec::new(),
@@ -1061,7 +1061,7 @@ impl BridgeConfig {
             ("ros2.odom_topic", &r.odom_topic),
             ("ros2.cmd_vel_topic", &r.cmd_vel_topic),
         ] {
-            crate::ros2::node::dds_topic(topic)
+            crate::transport::ros2::node::dds_topic(topic)
                 .map_err(|e| ConfigError::invalid(key, e.to_string()))?;
         }
         if r.depth_topic == r.depth_info_topic || r.depth_topic == r.color_topic {

@@ -4,8 +4,7 @@
 //! - [`msgs`]: the LCM message types of `bridge/lcm/*.lcm`, encoded and decoded on bytes with
 //!   the fingerprints `lcm-gen` computes.
 //! - [`transport`]: the byte movers: LCM (liblcm and its UDP multicast), the Go2's DDS,
-//!   the serial e-stop, the multicast route check.
-//! - [`ros2`]: ROS 2 messages, their CDR encoding and conversion, without a ROS installation.
+//!   ROS 2 without a ROS installation, the serial e-stop, the multicast route check.
 //! - [`convert`]: wire messages to planner and simulator types, with their checks.
 //! - [`image_codec`]: PNG and JPEG decoding to RGB (and 16-bit grey), size-limited.
 //! - [`go2link`]: the Go2 sport-request sequence around the velocity commands (pure).
@@ -60,7 +59,6 @@ pub mod png_io;
 pub mod realtime;
 pub mod record;
 pub mod replay_plot;
-pub mod ros2;
 pub mod route;
 pub mod route_record;
 pub mod runtime;

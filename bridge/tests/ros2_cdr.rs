@@ -1,4 +1,4 @@
-//! The ROS 2 messages' CDR bytes (`semgeonav_bridge::ros2::msg`) against an independent
+//! The ROS 2 messages' CDR bytes (`semgeonav_bridge::transport::ros2::msg`) against an independent
 //! implementation: the PyPI `rosbags` package with its own ROS 2 Humble type definitions
 //! (`tests/python/ros2_rosbags.py`). For every message the bridge reads or writes, our bytes
 //! must equal rosbags' little-endian serialization of the same values, rosbags must decode
@@ -13,7 +13,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::{Python, hex, unhex};
-use semgeonav_bridge::ros2::msg::{
+use semgeonav_bridge::transport::ros2::msg::{
     CameraInfo, CompressedImage, Header, Image, Odometry, Quaternion, RegionOfInterest,
     Ros2Message, Time, Twist, TwistStamped, Vector3,
 };

@@ -21,9 +21,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use common::{KEY, Python, Straight, hex, ros2_config};
-use semgeonav_bridge::ros2::msg::Twist;
 use semgeonav_bridge::runtime::{Hooks, Runtime, Stream};
 use semgeonav_bridge::transport::lcm::Publisher;
+use semgeonav_bridge::transport::ros2::msg::Twist;
 
 const DOMAIN: u16 = 72;
 

@@ -20,13 +20,13 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use semgeonav_bridge::config::BridgeConfig;
 use semgeonav_bridge::msgs::{self, LcmMessage};
-use semgeonav_bridge::ros2::msg::{
-    CameraInfo, Header, Image, Odometry, Ros2Message, Time, TwistStamped, yaw_quaternion,
-};
-use semgeonav_bridge::ros2::node::{self, RawWriter, Reliable, Ros2Node};
 use semgeonav_bridge::runtime::{Hooks, Runtime, Stream};
 use semgeonav_bridge::transport::go2::dds::{MatchState, poll_until};
 use semgeonav_bridge::transport::lcm::Publisher;
+use semgeonav_bridge::transport::ros2::msg::{
+    CameraInfo, Header, Image, Odometry, Ros2Message, Time, TwistStamped, yaw_quaternion,
+};
+use semgeonav_bridge::transport::ros2::node::{self, RawWriter, Reliable, Ros2Node};
 use semgeonav_core::geometry::Intrinsics;
 
 const DOMAIN: u16 = 71;
@@ -408,7 +408,7 @@ fn sensors_for(peer: &Peer, period: Duration, n: u32) {
 /// The bridge writes `Twist` (or `TwistStamped` with `stamped`); the only command reader
 /// announces the other type, then none at all, then a reader of the right type comes late.
 fn a_mistyped_or_missing_driver_is_never_running(domain: u16, stamped: bool) {
-    use semgeonav_bridge::ros2::msg::Twist;
+    use semgeonav_bridge::transport::ros2::msg::Twist;
     let mut cfg = ros2_config(domain);
     cfg.ros2.cmd_vel_stamped = stamped;
     cfg.validate().unwrap();

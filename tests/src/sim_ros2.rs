@@ -2,7 +2,7 @@
 //! themselves: depth (`16UC1` millimetres) with its `CameraInfo` on every frame, colour
 //! (`rgb8`), `nav_msgs/Odometry`, and `geometry_msgs/Twist` (or `TwistStamped`) commands in,
 //! on the topics of the bridge's `[ros2]` section. Built from the bridge's ROS 2 endpoints
-//! (`semgeonav_bridge::ros2`), so topic names, type names and QoS are the bridge's; the
+//! (`semgeonav_bridge::transport::ros2`), so topic names, type names and QoS are the bridge's; the
 //! bytes themselves are checked against rosbags and Cyclone DDS elsewhere.
 //!
 //! Writers are reliable (as `realsense2_camera`'s default SYSTEM_DEFAULT profile), which the
@@ -10,11 +10,11 @@
 
 use anyhow::{Context, Result};
 use semgeonav_bridge::config::Ros2Config;
-use semgeonav_bridge::ros2::msg::{
+use semgeonav_bridge::transport::ros2::msg::{
     CameraInfo, Header, Image, Odometry, Ros2Message, Time, Twist, TwistStamped, Vector3,
     yaw_quaternion,
 };
-use semgeonav_bridge::ros2::node::{self, RawReader, RawWriter, Reliable, Ros2Node};
+use semgeonav_bridge::transport::ros2::node::{self, RawReader, RawWriter, Reliable, Ros2Node};
 use semgeonav_core::control::Command;
 use semgeonav_core::geometry::{DepthFrame, Intrinsics, Pose2};
 use semgeonav_core::image::RgbImage;

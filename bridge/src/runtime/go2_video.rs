@@ -18,11 +18,11 @@ use crate::clock::Clock;
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert::{self, InputError};
 use crate::logging::LogLimit;
-use crate::ros2::convert::compressed_rgb_message;
-use crate::ros2::msg::{CompressedImage, Header, Time};
 use crate::sync::lock;
 use crate::transport::go2::video::VideoReply;
 use crate::transport::go2::{Go2Video, RequestIds, resolve_networks};
+use crate::transport::ros2::convert::compressed_rgb_message;
+use crate::transport::ros2::msg::{CompressedImage, Header, Time};
 
 /// How long a request may go unanswered before the next is sent.
 pub const REPLY_TIMEOUT: Duration = Duration::from_secs(1);

@@ -51,7 +51,7 @@ pub(super) enum Malformed {
     Codec(#[from] msgs::CodecError),
     /// Not a valid CDR encoding of the ROS 2 topic's type.
     #[error("ROS 2 message: {0}")]
-    Cdr(#[from] crate::ros2::cdr::CdrError),
+    Cdr(#[from] crate::transport::ros2::cdr::CdrError),
     /// Decoded, but unusable.
     #[error(transparent)]
     Input(#[from] convert::InputError),

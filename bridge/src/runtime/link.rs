@@ -230,7 +230,7 @@ const CLOSE_ACK_WAIT: Duration = Duration::from_millis(300);
 /// The geometric loop re-sends commands at `runtime.command_hz`, so the robot's driver sees
 /// the command rate, and its exit stops are the last twists written.
 pub struct Ros2TwistLink {
-    writer: crate::ros2::node::RawWriter,
+    writer: crate::transport::ros2::node::RawWriter,
     /// The ROS 2 topic, its DDS topic and the DDS type written.
     topic: String,
     dds_topic: String,
@@ -241,7 +241,7 @@ pub struct Ros2TwistLink {
     shared: Option<Arc<Shared>>,
     clock: Arc<dyn Clock>,
     // Dropped last: the writer belongs to it.
-    node: crate::ros2::node::Ros2Node,
+    node: crate::transport::ros2::node::Ros2Node,
 }
 
 impl Ros2TwistLink {
@@ -254,8 +254,8 @@ impl Ros2TwistLink {
         shared: Option<Arc<Shared>>,
         clock: Arc<dyn Clock>,
     ) -> Result<Self, RuntimeError> {
-        use crate::ros2::msg::{Ros2Message, Twist, TwistStamped};
-        use crate::ros2::node::{Ros2Node, qos};
+        use crate::transport::ros2::msg::{Ros2Message, Twist, TwistStamped};
+        use crate::transport::ros2::node::{Ros2Node, qos};
         let node = Ros2Node::new(cfg.domain_id, &cfg.networks)?;
         let dds_type = if cfg.cmd_vel_stamped {
             TwistStamped::DDS_TYPE
@@ -270,7 +270,7 @@ impl Ros2TwistLink {
         Ok(Self {
             writer,
             topic: cfg.cmd_vel_topic.clone(),
-            dds_topic: crate::ros2::node::dds_topic(&cfg.cmd_vel_topic)?,
+            dds_topic: crate::transport::ros2::node::dds_topic(&cfg.cmd_vel_topic)?,
             dds_type,
             stamped: cfg.cmd_vel_stamped,
             frame_id: cfg.cmd_frame_id.clone(),
@@ -300,7 +300,7 @@ impl Ros2TwistLink {
 
     /// The serialized command for `cmd`.
     fn message(&self, cmd: &Commanded) -> Vec<u8> {
-        use crate::ros2::msg::{Header, Time, Twist, TwistStamped};
+        use crate::transport::ros2::msg::{Header, Time, Twist, TwistStamped};
         let c = if cmd.reasons != 0 {
             Command::STOP
         } else {
@@ -330,8 +330,12 @@ impl RobotLink for Ros2TwistLink {
         if matches!(to, Destinations::Nobody(_)) {
             return Ok(());
         }
-        let result =
-            crate::ros2::node::write_to(&self.writer, &to, &self.topic, self.message(&cmd));
+        let result = crate::transport::ros2::node::write_to(
+            &self.writer,
+            &to,
+            &self.topic,
+            self.message(&cmd),
+        );
         match (&result, &self.shared) {
             (Ok(()), Some(s)) => {
                 s.link.good(cmd.at);

@@ -103,7 +103,7 @@ pub enum RuntimeError {
     Go2(#[from] crate::transport::go2::Go2Error),
     /// A ROS 2 input or link could not be set up.
     #[error(transparent)]
-    Ros2(#[from] crate::ros2::node::Ros2Error),
+    Ros2(#[from] crate::transport::ros2::node::Ros2Error),
     /// The live Foxglove view (`[foxglove]`) could not start.
     #[error("the live Foxglove view ([foxglove])")]
     Live(#[from] crate::live::LiveError),

@@ -3,8 +3,8 @@
 //! colour thread never delays a depth frame.
 //!
 //! Each sample goes through the same accounting as an LCM packet ([`super::inputs`]): the
-//! stream's `[lcm.limits]` size limit, decoding ([`crate::ros2::msg`]), conversion with its
-//! checks ([`crate::ros2::convert`]), the calibration check of depth frames against the
+//! stream's `[lcm.limits]` size limit, decoding ([`crate::transport::ros2::msg`]), conversion with its
+//! checks ([`crate::transport::ros2::convert`]), the calibration check of depth frames against the
 //! configured camera; what fails is counted as malformed (or refused) on its stream and is
 //! never planned on. A depth frame waits for its camera's info: the newest one is held
 //! until the first `CameraInfo` arrives (an older held frame counts as dropped); a
@@ -25,10 +25,10 @@ use crate::clock::Clock;
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert;
 use crate::logging::LogLimit;
-use crate::ros2::convert as ros2_convert;
-use crate::ros2::msg::{CameraInfo, CompressedImage, Image, Odometry, Ros2Message};
-use crate::ros2::node::{self, RawReader, RawSample, Ros2Error, Ros2Node};
 use crate::sync::lock;
+use crate::transport::ros2::convert as ros2_convert;
+use crate::transport::ros2::msg::{CameraInfo, CompressedImage, Image, Odometry, Ros2Message};
+use crate::transport::ros2::node::{self, RawReader, RawSample, Ros2Error, Ros2Node};
 
 /// How long a reader thread sleeps at most before it looks at the stop flag.
 const WAKE: Duration = Duration::from_millis(50);
@@ -297,8 +297,8 @@ fn odom_sample(
     Ok((pose, odom))
 }
 
-impl From<crate::ros2::cdr::CdrError> for Rejected {
-    fn from(e: crate::ros2::cdr::CdrError) -> Self {
+impl From<crate::transport::ros2::cdr::CdrError> for Rejected {
+    fn from(e: crate::transport::ros2::cdr::CdrError) -> Self {
         Self::Malformed(e.into())
     }
 }
@@ -410,7 +410,7 @@ mod tests {
 
     use super::*;
     use crate::auth::{OperatorKey, Verifier};
-    use crate::ros2::msg::Header;
+    use crate::transport::ros2::msg::Header;
     use semgeonav_core::geometry::Intrinsics;
 
     const CAMERA: Intrinsics = Intrinsics {

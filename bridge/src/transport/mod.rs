@@ -8,13 +8,17 @@
 //!   that keeps other computers out.
 //! - [`estop`]: the wireless e-stop on a USB serial adapter.
 //! - [`go2`]: the Go2's sport service, state and video over DDS.
+//! - [`ros2`]: ROS 2 messages, their CDR encoding and conversion, and the DDS node, without
+//!   a ROS installation.
 //!
-//! May import [`crate::msgs`], [`crate::config`], [`crate::clock`], [`crate::realtime`] and
-//! [`crate::sync`]; never the runtime.
+//! May import [`crate::msgs`], [`crate::config`], [`crate::clock`], [`crate::realtime`],
+//! [`crate::sync`], and for the ROS 2 conversions [`crate::convert`] and
+//! [`crate::image_codec`]; never the runtime.
 
 pub mod estop;
 pub mod go2;
 pub mod kernel_drops;
 pub mod lcm;
 pub mod multicast_route;
+pub mod ros2;
 pub mod udpm;
