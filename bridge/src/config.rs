@@ -111,7 +111,7 @@ impl Default for LcmConfig {
 }
 
 /// `[operator]`: STARTs and goals are obeyed only when signed with this key
-/// ([`crate::auth`]).
+/// ([`crate::safety::auth`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OperatorConfig {
@@ -126,7 +126,7 @@ pub struct OperatorConfig {
 impl Default for OperatorConfig {
     fn default() -> Self {
         Self {
-            key_file: PathBuf::from(crate::auth::DEFAULT_KEY_FILE),
+            key_file: PathBuf::from(crate::safety::auth::DEFAULT_KEY_FILE),
             max_skew_s: 5.0,
         }
     }
@@ -645,7 +645,7 @@ pub struct RobotConfig {
     /// The `rc_command_lcmt` output.
     pub rc_command: RcCommandConfig,
     /// Robot health thresholds (the Go2's `rt/lowstate`, with `link = "go2"`).
-    pub health: crate::health::HealthConfig,
+    pub health: crate::safety::robot_health::HealthConfig,
 }
 
 /// `[robot.go2]`.

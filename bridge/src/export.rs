@@ -686,10 +686,10 @@ pub fn stop_reason_text(bits: i32) -> String {
     if bits == 0 {
         return "none".to_owned();
     }
-    let known = crate::safety::reason::NAMES
+    let known = crate::safety::monitor::reason::NAMES
         .iter()
         .fold(0u32, |acc, (b, _)| acc | b);
-    let mut text = crate::safety::reason::describe(bits);
+    let mut text = crate::safety::monitor::reason::describe(bits);
     let unknown = bits & !known;
     if unknown != 0 {
         if !text.is_empty() {

@@ -20,7 +20,7 @@
 
 use semgeonav_core::control::Command;
 
-use crate::safety::reason;
+use crate::safety::monitor::reason;
 pub use crate::transport::go2::SportCall;
 
 /// Timing of the sequence.

@@ -8,13 +8,12 @@
 //! - [`convert`]: wire messages to planner and simulator types, with their checks.
 //! - [`image_codec`]: PNG and JPEG decoding to RGB (and 16-bit grey), size-limited.
 //! - [`go2link`]: the Go2 sport-request sequence around the velocity commands (pure).
-//! - [`health`]: robot health from the Go2's `rt/lowstate` and its thresholds (pure).
-//! - [`auth`]: the operator key and the signatures that START and goals need.
 //! - [`cli`]: command-line value parsers shared by the binaries.
 //! - [`clock`]: the injected clock (system time on the robot, a manual clock in tests).
 //! - [`sync`]: the one lock helper.
 //! - [`config`]: the TOML configuration (`bridge/config/default.toml`).
-//! - [`safety`]: the safety monitor (deadlines, operator stop and e-stop, latches).
+//! - [`safety`]: the safety monitor (deadlines, operator stop and e-stop, latches), the
+//!   operator key and signatures, robot health (battery, motors).
 //! - [`runtime`]: the semantic and geometric loops.
 //! - [`model_dir`]: model directories on disk (`model.toml` and its graphs).
 //! - [`plan`], [`png_io`]: the offline planner on a depth PNG (`semgeonav-bridge plan`).
@@ -38,7 +37,6 @@
 //! odometry-moved candidates, selection, smoothing, bounded (v, w)) -> safety monitor ->
 //! velocity command and telemetry out.
 
-pub mod auth;
 pub mod cli;
 pub mod clock;
 pub mod config;
@@ -47,7 +45,6 @@ pub mod dataset;
 pub mod eventlog;
 pub mod export;
 pub mod go2link;
-pub mod health;
 pub mod image_codec;
 pub mod live;
 pub mod logging;

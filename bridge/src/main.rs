@@ -29,12 +29,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use semgeonav_bridge::auth::OperatorKey;
 use semgeonav_bridge::config::{BridgeConfig, LinkKind, SourceKind};
 use semgeonav_bridge::model_dir::{SemanticSource, semantic_source};
 use semgeonav_bridge::notify::Notifier;
 use semgeonav_bridge::runtime::{Hooks, Runtime, send_stops};
-use semgeonav_bridge::safety::reason;
+use semgeonav_bridge::safety::auth::OperatorKey;
+use semgeonav_bridge::safety::monitor::reason;
 use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::go2::resolve_networks;
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};

@@ -604,13 +604,13 @@ print(d.mode, list(d.left_stick), list(d.right_stick), list(d.knobs), d.right_lo
     );
 }
 
-/// The signatures of `semgeonav_bridge::auth` against an independent implementation: Python's
+/// The signatures of `semgeonav_bridge::safety::auth` against an independent implementation: Python's
 /// `hmac` and `hashlib` over the bytes `lcm-gen`'s classes encode. Python checks the MACs of
 /// messages our signer made, and signs messages of its own that our verifier must accept (and
 /// refuse once a byte is changed).
 #[test]
 fn signatures_match_python_hmac_over_lcm_gen_encodings() {
-    use semgeonav_bridge::auth::{OperatorKey, Signer, Verifier};
+    use semgeonav_bridge::safety::auth::{OperatorKey, Signer, Verifier};
     let lcm_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm");
     let tmp = TempDir::new("auth-interop");
     let gen_dir = tmp.0.join("gen");

@@ -8,7 +8,7 @@
 //!   flag set by a signal handler is up).
 //!
 //! Going out, [`Outbox`] hands each [`Effect`] to a sender thread that signs it with the
-//! operator key ([`semgeonav_bridge::auth`]: the bridge obeys START and goals only when
+//! operator key ([`semgeonav_bridge::safety::auth`]: the bridge obeys START and goals only when
 //! signed), encodes and publishes it, so the UI thread never waits on a socket or a hash: a
 //! slow or failing send is reported back as [`Event::LinkError`].
 //!
@@ -20,10 +20,10 @@ use std::sync::mpsc::{self, Sender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use semgeonav_bridge::auth::{Signed, Signer};
 use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::Channels;
 use semgeonav_bridge::msgs::{CodecError, LcmMessage, Telemetry};
+use semgeonav_bridge::safety::auth::{Signed, Signer};
 use semgeonav_bridge::transport::lcm::{Publisher, Subscription};
 use thiserror::Error;
 
@@ -184,15 +184,15 @@ pub fn spawn_tick(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use semgeonav_bridge::auth::{OperatorKey, Verifier};
     use semgeonav_bridge::msgs::{GoalSelection, OperatorCommand};
+    use semgeonav_bridge::safety::auth::{OperatorKey, Verifier};
 
     #[test]
     fn effects_go_out_encoded_on_their_channels() {
         let (publisher, out) = Publisher::in_memory();
         let (tx, _rx) = mpsc::channel();
         let channels = Channels::default();
-        let key = OperatorKey::from_bytes([3; semgeonav_bridge::auth::KEY_LEN]);
+        let key = OperatorKey::from_bytes([3; semgeonav_bridge::safety::auth::KEY_LEN]);
         let signer = Signer::new(key.clone());
         let (outbox, thread) = Outbox::start(publisher, &channels, Some(signer), tx).unwrap();
         let cmd = OperatorCommand {

@@ -160,7 +160,7 @@ fn operator_picks_the_goal_starts_sees_the_robot_move_and_estops() {
     let goals = rig.dir.join("goals");
     // The operator key the console signs START and the goal with, and the bridge checks.
     let key = rig.dir.join("operator.key");
-    semgeonav_bridge::auth::OperatorKey::generate()
+    semgeonav_bridge::safety::auth::OperatorKey::generate()
         .unwrap()
         .write_new(&key)
         .unwrap();

@@ -562,7 +562,7 @@ mod tests {
             low_state(&cfg, 0.0, &body, SportMode::Damping).foot_force,
             [0; 4]
         );
-        let h = semgeonav_bridge::health::Health::from_low_state(&s);
+        let h = semgeonav_bridge::safety::robot_health::Health::from_low_state(&s);
         assert_eq!(
             (h.motor_max_index, h.motor_max_c, h.soc_pct),
             (7, 60.0, 10.0)

@@ -23,12 +23,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use semgeonav_bridge::auth::{OperatorKey, Signer};
 use semgeonav_bridge::config::{BridgeConfig, SourceKind};
 use semgeonav_bridge::model_dir::learned_source;
 use semgeonav_bridge::msgs::Telemetry;
 use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime};
-use semgeonav_bridge::safety::reason;
+use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
+use semgeonav_bridge::safety::monitor::reason;
 use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::go2::{host_interfaces, resolve_networks};
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};

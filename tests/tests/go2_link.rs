@@ -10,12 +10,12 @@ use std::sync::mpsc::Receiver;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use semgeonav_bridge::auth::{OperatorKey, Signer};
 use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::{BridgeConfig, LinkKind};
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
 use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime, RuntimeError};
+use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
 use semgeonav_bridge::transport::lcm::{Outgoing, Publisher, Subscription};
 use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
 use semgeonav_hil::candidates::OracleSource;
@@ -35,7 +35,7 @@ struct Harness {
 }
 
 /// The operator key of the test runtime.
-const KEY: OperatorKey = OperatorKey::from_bytes([0x42; semgeonav_bridge::auth::KEY_LEN]);
+const KEY: OperatorKey = OperatorKey::from_bytes([0x42; semgeonav_bridge::safety::auth::KEY_LEN]);
 
 impl Harness {
     fn with(cfg: BridgeConfig) -> Self {

@@ -109,7 +109,7 @@ fn sim_waits_for_the_operator_and_writes_the_goal_image_for_a_picker() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let key = dir.join("operator.key");
-    semgeonav_bridge::auth::OperatorKey::generate()
+    semgeonav_bridge::safety::auth::OperatorKey::generate()
         .unwrap()
         .write_new(&key)
         .unwrap();
@@ -232,7 +232,7 @@ fn the_bridge_refuses_an_lcm_group_routed_to_the_lan_unless_allowed() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let key = dir.join("operator.key");
-    semgeonav_bridge::auth::OperatorKey::generate()
+    semgeonav_bridge::safety::auth::OperatorKey::generate()
         .unwrap()
         .write_new(&key)
         .unwrap();

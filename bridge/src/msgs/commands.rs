@@ -109,7 +109,7 @@ pub struct GoalSelection {
     /// Who sent it (for the log), for example `"console@host"`.
     pub source: String,
     /// The sender's counter, strictly increasing per source (0: unsigned); see
-    /// [`crate::auth`].
+    /// [`crate::safety::auth`].
     pub counter: i64,
     /// HMAC-SHA256 over the encoded message up to this field (all zero: unsigned).
     pub mac: [u8; MAC_LEN],
@@ -184,7 +184,7 @@ pub struct OperatorCommand {
     /// Who sent it (for the log), for example `"console@host"`.
     pub source: String,
     /// The sender's counter, strictly increasing per source (0: unsigned); see
-    /// [`crate::auth`].
+    /// [`crate::safety::auth`].
     pub counter: i64,
     /// HMAC-SHA256 over the encoded message up to this field (all zero: unsigned).
     pub mac: [u8; MAC_LEN],

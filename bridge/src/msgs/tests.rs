@@ -1246,7 +1246,7 @@ fn rc_command_bytes_worked_by_hand() {
 
 #[test]
 fn every_stop_reason_is_a_telemetry_bit_of_the_lcm_file_and_back() {
-    use crate::safety::reason;
+    use crate::safety::monitor::reason;
     let text = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("lcm/telemetry_t.lcm"),
     )

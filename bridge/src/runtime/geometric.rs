@@ -33,7 +33,7 @@ use crate::clock::Clock;
 use crate::config::BridgeConfig;
 use crate::logging::LogLimit;
 use crate::msgs::{self, LcmMessage, LoopEvent, LoopStep};
-use crate::safety::{OperatorInput, SafetyMonitor, reason};
+use crate::safety::monitor::{OperatorInput, SafetyMonitor, reason};
 use crate::transport::estop::EstopEvent;
 use crate::transport::lcm::Publisher;
 
@@ -96,9 +96,13 @@ pub(super) struct Geometric {
     /// The kernel's drop count on this process's sockets, and when it was read.
     pub(super) kernel_drops: (u64, Option<Instant>),
     /// `[robot.health]` on the Go2's low-level state.
-    pub(super) health_monitor: crate::health::HealthMonitor,
+    pub(super) health_monitor: crate::safety::robot_health::HealthMonitor,
     /// The last robot health, when it came, and its level.
-    pub(super) health: Option<(crate::health::Health, Instant, crate::health::Level)>,
+    pub(super) health: Option<(
+        crate::safety::robot_health::Health,
+        Instant,
+        crate::safety::robot_health::Level,
+    )>,
     /// What the current step decided on its frame (`None`: it planned on none).
     pub(super) frame: Option<FrameOutcome>,
     /// The candidate selected on the current frame (-1: none).
@@ -165,7 +169,9 @@ impl Geometric {
             reasons_log: LogLimit::new(LOG_PERIOD),
             health_log: LogLimit::new(LOG_PERIOD),
             kernel_drops: (0, None),
-            health_monitor: crate::health::HealthMonitor::new(cfg.robot.health.clone()),
+            health_monitor: crate::safety::robot_health::HealthMonitor::new(
+                cfg.robot.health.clone(),
+            ),
             health: None,
             frame: None,
             frame_selected: -1,

@@ -16,7 +16,7 @@
 //! Every packet a handler sees is counted once as received (it passed the size and type
 //! checks), malformed (it did not) or refused (well-formed, but a depth frame whose
 //! calibration is not the configured camera's, or a START or goal without a valid signature,
-//! [`crate::auth`]); a received one can later be counted once more as dropped (a full queue,
+//! [`crate::safety::auth`]); a received one can later be counted once more as dropped (a full queue,
 //! a newer packet in its slot), or as malformed or refused by the semantic loop.
 
 use std::collections::VecDeque;
@@ -32,13 +32,13 @@ use semgeonav_core::semantic::source::SourceError;
 use thiserror::Error;
 
 use super::CandidateSet;
-use crate::auth::{AuthError, Signed, Verifier};
 use crate::clock::Clock;
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert;
 use crate::logging::LogLimit;
 use crate::msgs::{self, LcmMessage};
-use crate::safety::OperatorInput;
+use crate::safety::auth::{AuthError, Signed, Verifier};
+use crate::safety::monitor::OperatorInput;
 use crate::sync::lock;
 use crate::transport::estop::EstopEvent;
 use crate::transport::lcm::Subscription;
@@ -448,7 +448,7 @@ pub(super) enum Input {
     /// Something for the log and telemetry's events (a route recorded, a recording refused).
     Note(String),
     /// The robot's health (the Go2's low-level state) and its arrival.
-    Health(crate::health::Health, Instant),
+    Health(crate::safety::robot_health::Health, Instant),
 }
 
 /// `text`, cut to [`MAX_LABEL`] bytes on a character boundary.

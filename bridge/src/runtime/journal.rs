@@ -17,9 +17,9 @@ use super::CandidateSet;
 use super::inputs::{Event, Input};
 use crate::clock::{Clock, TapeClock, at_ns, ns_since};
 use crate::eventlog::EventLog;
-use crate::health::Health;
 use crate::msgs::{LcmMessage, LogInfo, LoopEvent, LoopStep, SemanticOp};
-use crate::safety::OperatorInput;
+use crate::safety::monitor::OperatorInput;
+use crate::safety::robot_health::Health;
 use crate::transport::estop::{EstopEvent, Trip};
 
 /// Channel of the log's first message (`log_info_t`).

@@ -26,7 +26,7 @@ use crate::config::{BridgeConfig, Go2LinkConfig, LinkKind, RcCommandConfig};
 use crate::convert;
 use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
 use crate::msgs::{self, LcmMessage};
-use crate::safety::reason;
+use crate::safety::monitor::reason;
 use crate::sync::lock;
 use crate::transport::go2::dds::{Destinations, Peers};
 use crate::transport::go2::{
@@ -702,7 +702,7 @@ impl Go2Cycle {
         if let Some(low) = transport.poll_low_state() {
             // Newest only: the Go2 publishes it at 500 Hz. A full queue drops it (the next
             // period brings another).
-            let health = crate::health::Health::from_low_state(&low);
+            let health = crate::safety::robot_health::Health::from_low_state(&low);
             let _ = tx.try_send(Input::Health(health, now).into());
         }
     }

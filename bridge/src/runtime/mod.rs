@@ -58,11 +58,11 @@ pub use recompute::{RecomputeError, RecomputeReport};
 pub use replay::{FrameDiff, ReplayError, ReplayOptions, ReplayReport, replay};
 pub use semantic::RGB_MAX_AGE_S;
 
-use crate::auth::{OperatorKey, Verifier};
 use crate::clock::{Clock, SystemClock, TapeClock};
 use crate::config::BridgeConfig;
 use crate::eventlog::{EventLog, LogSettings};
 use crate::msgs::{self, LcmMessage};
+use crate::safety::auth::{OperatorKey, Verifier};
 use crate::transport::estop;
 use crate::transport::lcm::{Publisher, Subscription, TransportError};
 use geometric::Geometric;
@@ -304,7 +304,7 @@ struct Loops {
 
 impl Runtime {
     /// A runtime for `cfg` with candidates from `source`, on the system clock, obeying STARTs
-    /// and goals signed with `key` ([`crate::auth`]). A source that needs RGB waits for a goal
+    /// and goals signed with `key` ([`crate::safety::auth`]). A source that needs RGB waits for a goal
     /// image.
     pub fn new(
         cfg: BridgeConfig,
@@ -521,8 +521,8 @@ impl Runtime {
             Err(e) => {
                 // The robot link could not start (a Go2 network not on this computer): the
                 // robot is still told to stop before the error goes up.
-                let reasons =
-                    crate::safety::reason::PLANNER_ERROR | crate::safety::reason::SHUTDOWN;
+                let reasons = crate::safety::monitor::reason::PLANNER_ERROR
+                    | crate::safety::monitor::reason::SHUTDOWN;
                 let _ = send_stops(&cfg, &stops, reasons, cfg.runtime.exit_stop_repeats);
                 shared.stop.store(true, Ordering::SeqCst);
                 if let Some((thread, stop)) = estop {

@@ -409,7 +409,7 @@ mod tests {
     use std::sync::mpsc;
 
     use super::*;
-    use crate::auth::{OperatorKey, Verifier};
+    use crate::safety::auth::{OperatorKey, Verifier};
     use crate::transport::ros2::msg::Header;
     use semgeonav_core::geometry::Intrinsics;
 

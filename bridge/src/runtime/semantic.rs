@@ -3,7 +3,7 @@
 //! Each cycle takes the newest RGB frame (no older than [`RGB_MAX_AGE_S`]) with the odometry
 //! pose it arrived at, and the goal image; a new goal resets the source. Goal packets are
 //! checked here too, off the bus thread, at every wake-up (at most [`NAP`] apart, or after a
-//! cycle): decoded, their signature checked ([`crate::auth`]), their image decoded; a good
+//! cycle): decoded, their signature checked ([`crate::safety::auth`]), their image decoded; a good
 //! one with a new id becomes the goal and is announced to the geometric loop. The candidates go
 //! to the geometric loop with that pose, so they are moved by odometry into whatever frame
 //! the robot is in when they are used. A slow model only makes candidates older: it never

@@ -10,7 +10,7 @@ use semgeonav_core::control::Command;
 use super::geometric::Geometric;
 use super::inputs::{LINK_STREAM, STREAM_NAMES};
 use crate::msgs;
-use crate::safety::reason;
+use crate::safety::monitor::reason;
 use crate::sync::lock;
 use crate::transport::kernel_drops::{KERNEL_STREAM, udp_drops};
 
@@ -167,9 +167,11 @@ impl Geometric {
                 .health
                 .as_ref()
                 .map_or(msgs::Telemetry::HEALTH_NONE, |h| match h.2 {
-                    crate::health::Level::Ok => msgs::Telemetry::HEALTH_OK,
-                    crate::health::Level::Warn => msgs::Telemetry::HEALTH_WARN,
-                    crate::health::Level::Critical => msgs::Telemetry::HEALTH_CRITICAL,
+                    crate::safety::robot_health::Level::Ok => msgs::Telemetry::HEALTH_OK,
+                    crate::safety::robot_health::Level::Warn => msgs::Telemetry::HEALTH_WARN,
+                    crate::safety::robot_health::Level::Critical => {
+                        msgs::Telemetry::HEALTH_CRITICAL
+                    }
                 }),
             health_age_s: self
                 .health

@@ -11,12 +11,12 @@ use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
 use semgeonav_core::semantic::source::{Observation, SourceError};
 
 use super::*;
-use crate::auth::{OperatorKey, Signer, Verifier};
 use crate::clock::ManualClock;
 use crate::config::LinkKind;
 use crate::convert;
 use crate::msgs::LcmMessage;
-use crate::safety::reason;
+use crate::safety::auth::{OperatorKey, Signer, Verifier};
+use crate::safety::monitor::reason;
 use crate::sync::lock;
 use crate::transport::estop::{EstopEvent, Trip};
 use crate::transport::lcm::Outgoing;
@@ -47,7 +47,7 @@ impl CandidateSource for Straight {
 const FRAME: Duration = Duration::from_micros(33_333);
 
 /// The operator key of the test runtimes.
-const KEY: OperatorKey = OperatorKey::from_bytes([0x5a; crate::auth::KEY_LEN]);
+const KEY: OperatorKey = OperatorKey::from_bytes([0x5a; crate::safety::auth::KEY_LEN]);
 
 /// The small depth camera of the test frames.
 const TEST_CAMERA: Intrinsics = semgeonav_hil::render::SMALL_CAMERA;
@@ -1095,7 +1095,7 @@ fn only_a_signed_start_starts_and_anyone_may_stop() {
     h.run_frames(0.5);
     // Unsigned, foreign-keyed, replayed, stale: none starts the robot; each is refused.
     h.unsigned_operator(msgs::OperatorCommand::START);
-    let mut foreign = Signer::new(OperatorKey::from_bytes([1; crate::auth::KEY_LEN]));
+    let mut foreign = Signer::new(OperatorKey::from_bytes([1; crate::safety::auth::KEY_LEN]));
     let mut msg = msgs::OperatorCommand {
         command: msgs::OperatorCommand::START,
         source: "test".into(),
@@ -1684,7 +1684,7 @@ fn the_go2_link_passes_the_newest_low_state_on_as_robot_health() {
 
 #[test]
 fn a_critical_battery_or_a_hot_motor_stops_the_robot_with_its_own_reason() {
-    use crate::health::Health;
+    use crate::safety::robot_health::Health;
     let mut h = Harness::new(false);
     h.run_frames(1.0);
     assert!(Harness::moving(&h.commands()));

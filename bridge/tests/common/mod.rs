@@ -272,8 +272,8 @@ pub const CYCLONE_CONFIG: &str = r#"<?xml version="1.0" encoding="UTF-8" ?>
 </CycloneDDS>"#;
 
 /// The operator key of the runtime tests.
-pub const KEY: semgeonav_bridge::auth::OperatorKey =
-    semgeonav_bridge::auth::OperatorKey::from_bytes([0x5a; 32]);
+pub const KEY: semgeonav_bridge::safety::auth::OperatorKey =
+    semgeonav_bridge::safety::auth::OperatorKey::from_bytes([0x5a; 32]);
 
 /// The small depth camera of the ROS 2 runtime tests and their peers (ros2_cyclone.py too).
 pub use semgeonav_hil::render::SMALL_CAMERA;

@@ -21,7 +21,7 @@ use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Clear, Paragraph, Tabs, Widget, Wrap};
 use semgeonav_bridge::msgs::{OperatorCommand, Telemetry};
-use semgeonav_bridge::safety::reason;
+use semgeonav_bridge::safety::monitor::reason;
 
 use crate::action::View;
 use crate::app::{App, Severity};

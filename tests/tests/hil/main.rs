@@ -31,8 +31,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use semgeonav_bridge::auth::OperatorKey;
 use semgeonav_bridge::msgs::Telemetry;
+use semgeonav_bridge::safety::auth::OperatorKey;
 use serde_json::Value;
 
 #[path = "../common/mod.rs"]

@@ -14,7 +14,7 @@
 //! | `SHUTDOWN` | the process is exiting | never |
 //! | `DEPTH_BLIND` | the depth frame fails `[safety.depth]` (no floor where a healthy camera sees one, every return at one depth, or beyond the sensor's range; `semgeonav_core::geometry::health`) | the next healthy frame |
 //! | `SERIAL_ESTOP` | the serial e-stop tripped (STOP, heartbeat lost, port lost) | latched: START, which cannot clear it while the e-stop is unhealthy (held) |
-//! | `BATTERY_CRITICAL` | the Go2's battery at or below `robot.health.battery_critical_pct` (`crate::health`) | latched: START, which cannot clear it while the charge is still critical (held, with hysteresis) |
+//! | `BATTERY_CRITICAL` | the Go2's battery at or below `robot.health.battery_critical_pct` (`crate::safety::robot_health`) | latched: START, which cannot clear it while the charge is still critical (held, with hysteresis) |
 //! | `MOTOR_OVERHEAT` | a leg motor at or above `robot.health.motor_critical_c` | latched: START, which cannot clear it while the motor is still hot (held, with hysteresis) |
 //!
 //! The bits are the `telemetry_t.STOP_*` constants of `bridge/lcm/telemetry_t.lcm`: each
