@@ -241,7 +241,7 @@ pub struct RuntimeConfig {
     /// Explicit stop commands sent on exit.
     pub exit_stop_repeats: u32,
     /// `SCHED_FIFO` priority of the frame path's threads (1-89; 0: normal priority), see
-    /// [`crate::realtime`].
+    /// [`crate::process::realtime`].
     pub realtime_priority: u8,
 }
 
@@ -1023,12 +1023,12 @@ impl BridgeConfig {
                 format!("must be within 1 and 65536 messages, got {}", fox.queue),
             ));
         }
-        if self.runtime.realtime_priority > crate::realtime::MAX_PRIORITY {
+        if self.runtime.realtime_priority > crate::process::realtime::MAX_PRIORITY {
             return Err(ConfigError::invalid(
                 "runtime.realtime_priority",
                 format!(
                     "must be within 0 (normal priority) and {}, got {}",
-                    crate::realtime::MAX_PRIORITY,
+                    crate::process::realtime::MAX_PRIORITY,
                     self.runtime.realtime_priority
                 ),
             ));

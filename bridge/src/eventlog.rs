@@ -452,7 +452,7 @@ impl EventLog {
         }
         // Waits for room: everything queued before is written first.
         let _ = self.tx.send(Record::Close);
-        let thread = crate::sync::lock(&self.thread).take();
+        let thread = crate::process::sync::lock(&self.thread).take();
         if let Some(t) = thread {
             let _ = t.join();
         }

@@ -9,22 +9,18 @@
 //! - [`image_codec`]: PNG and JPEG decoding to RGB (and 16-bit grey), size-limited.
 //! - [`go2link`]: the Go2 sport-request sequence around the velocity commands (pure).
 //! - [`cli`]: command-line value parsers shared by the binaries.
-//! - [`clock`]: the injected clock (system time on the robot, a manual clock in tests).
-//! - [`sync`]: the one lock helper.
 //! - [`config`]: the TOML configuration (`bridge/config/default.toml`).
+//! - [`process`]: the clock, the lock helper, real-time scheduling, signals, systemd
+//!   notifications, logging.
 //! - [`safety`]: the safety monitor (deadlines, operator stop and e-stop, latches), the
 //!   operator key and signatures, robot health (battery, motors).
 //! - [`runtime`]: the semantic and geometric loops.
 //! - [`model_dir`]: model directories on disk (`model.toml` and its graphs).
 //! - [`plan`], [`png_io`]: the offline planner on a depth PNG (`semgeonav-bridge plan`).
 //! - [`dataset`]: the visualnav-transformer trajectory writer (JPEG frames + pickle).
-//! - [`logging`]: the binaries' log set-up (no colour codes unless stderr is a terminal).
-//! - [`signals`]: the SIGINT / SIGTERM shutdown flag.
-//! - [`notify`]: systemd readiness and watchdog notifications.
 //! - [`route`]: routes for topological navigation (numbered node images, `route.toml`).
 //! - [`route_record`]: recording a route on the robot while it is driven
 //!   (`semgeonav-bridge record-route`).
-//! - [`realtime`]: real-time scheduling of the frame path (`[runtime] realtime_priority`).
 //! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
 //! - [`eventlog`]: field logs in the LCM log file format (writer thread, reader).
 //! - [`export`]: a field log as an MCAP file in Foxglove's schemas (`semgeonav-bridge export`).
@@ -38,7 +34,6 @@
 //! velocity command and telemetry out.
 
 pub mod cli;
-pub mod clock;
 pub mod config;
 pub mod convert;
 pub mod dataset;
@@ -47,19 +42,15 @@ pub mod export;
 pub mod go2link;
 pub mod image_codec;
 pub mod live;
-pub mod logging;
 pub mod model_dir;
 pub mod msgs;
-pub mod notify;
 pub mod plan;
 pub mod png_io;
-pub mod realtime;
+pub mod process;
 pub mod record;
 pub mod replay_plot;
 pub mod route;
 pub mod route_record;
 pub mod runtime;
 pub mod safety;
-pub mod signals;
-pub mod sync;
 pub mod transport;

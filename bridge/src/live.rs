@@ -224,14 +224,16 @@ impl LiveView {
 
     /// A depth frame that came from elsewhere (ROS 2), captured at `utime`.
     pub(crate) fn depth(&self, frame: &DepthFrame, utime: i64) {
-        if self.wanted(Kind::Depth) && self.image_due(Kind::Depth, crate::clock::utime_now()) {
+        if self.wanted(Kind::Depth)
+            && self.image_due(Kind::Depth, crate::process::clock::utime_now())
+        {
             self.send(Item::Depth(Box::new(frame.clone()), utime));
         }
     }
 
     /// A colour frame that came from elsewhere (ROS 2, the Go2's video service).
     pub(crate) fn rgb(&self, msg: &Arc<msgs::RgbImage>) {
-        let now = crate::clock::utime_now();
+        let now = crate::process::clock::utime_now();
         if self.wanted(Kind::Rgb) && self.image_due(Kind::Rgb, now) {
             self.send(Item::Rgb(Arc::clone(msg), now));
         }
@@ -242,19 +244,19 @@ impl LiveView {
         if !self.wanted(Kind::State) {
             return;
         }
-        self.send(Item::State(msg.clone(), crate::clock::utime_now()));
+        self.send(Item::State(msg.clone(), crate::process::clock::utime_now()));
     }
 
     /// Stops the server and its thread (also on drop).
     pub fn stop(&self) {
         let _ = self.tx.send(Item::Stop);
-        if let Some(t) = crate::sync::lock(&self.thread).take() {
+        if let Some(t) = crate::process::sync::lock(&self.thread).take() {
             let _ = t.join();
         }
-        if let Some(server) = crate::sync::lock(&self.server).take() {
+        if let Some(server) = crate::process::sync::lock(&self.server).take() {
             server.stop().wait_blocking();
         }
-        if let Some(rt) = crate::sync::lock(&self.runtime).take() {
+        if let Some(rt) = crate::process::sync::lock(&self.runtime).take() {
             rt.shutdown_background();
         }
     }

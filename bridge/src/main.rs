@@ -19,7 +19,7 @@
 //! nothing that simulates.
 //!
 //! Logs go to stderr through `tracing` (`RUST_LOG` filters them, see
-//! [`semgeonav_bridge::logging`]); a fatal error is printed once, as one `error:` line.
+//! [`semgeonav_bridge::process::logging`]); a fatal error is printed once, as one `error:` line.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -31,11 +31,11 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use semgeonav_bridge::config::{BridgeConfig, LinkKind, SourceKind};
 use semgeonav_bridge::model_dir::{SemanticSource, semantic_source};
-use semgeonav_bridge::notify::Notifier;
+use semgeonav_bridge::process::notify::Notifier;
+use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::runtime::{Hooks, Runtime, send_stops};
 use semgeonav_bridge::safety::auth::OperatorKey;
 use semgeonav_bridge::safety::monitor::reason;
-use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::go2::resolve_networks;
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
 use semgeonav_bridge::transport::multicast_route::check_lcm_route;
@@ -181,7 +181,7 @@ struct RecordRouteArgs {
 fn main() -> ExitCode {
     tune_allocator();
     let cli = Cli::parse();
-    semgeonav_bridge::logging::init("info");
+    semgeonav_bridge::process::logging::init("info");
     match dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
@@ -278,7 +278,7 @@ fn set_lcm_url(url: &str) {
 }
 
 fn shutdown_flag() -> Result<Arc<AtomicBool>> {
-    semgeonav_bridge::signals::shutdown_flag().context("cannot handle SIGINT / SIGTERM")
+    semgeonav_bridge::process::signals::shutdown_flag().context("cannot handle SIGINT / SIGTERM")
 }
 
 /// What `preflight` found ready.

@@ -18,7 +18,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::dataset::{DatasetError, TrajectoryWriter, write_data_config};
-use crate::sync::lock;
+use crate::process::sync::lock;
 use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
 use serde::Serialize;
@@ -205,7 +205,7 @@ impl Recorder {
             source,
         })?;
         write_data_config(&cfg.out, &cfg.name, cfg.max_speed_mps / cfg.rate_hz)?;
-        let session = crate::clock::utime_now() / 1_000_000;
+        let session = crate::process::clock::utime_now() / 1_000_000;
         let period = Duration::from_secs_f64(1.0 / cfg.rate_hz);
         let gap = Duration::from_secs_f64(cfg.max_gap_s);
         let mut summary = RecordSummary::default();

@@ -31,7 +31,7 @@ use std::process::Command;
 use std::str::FromStr;
 use std::time::{Duration, Instant};
 
-use semgeonav_bridge::clock::unix_nanos_now;
+use semgeonav_bridge::process::clock::unix_nanos_now;
 use semgeonav_bridge::transport::go2::types::encode_cdr_le;
 use semgeonav_bridge::transport::go2::{
     Go2Dds, ImuState, LOOPBACK, PathPoint, REQUEST_TYPE_NAME, Request, RequestIds, SportModeState,

@@ -20,9 +20,9 @@ use std::sync::mpsc::{self, Sender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::Channels;
 use semgeonav_bridge::msgs::{CodecError, LcmMessage, Telemetry};
+use semgeonav_bridge::process::clock::utime_now;
 use semgeonav_bridge::safety::auth::{Signed, Signer};
 use semgeonav_bridge::transport::lcm::{Publisher, Subscription};
 use thiserror::Error;

@@ -91,7 +91,7 @@ fn set_lcm_url(url: &str) {
 fn clock() -> Clock {
     Clock {
         now: Instant::now(),
-        utime: semgeonav_bridge::clock::utime_now(),
+        utime: semgeonav_bridge::process::clock::utime_now(),
     }
 }
 

@@ -27,12 +27,12 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::Channels;
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
+use semgeonav_bridge::process::clock::utime_now;
+use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
-use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::lcm::{LcmBus, Publisher, Subscription, URL_ENV};
 use semgeonav_core::geometry::{DepthFrame, Pose2};
 use semgeonav_hil::render::Renderer;

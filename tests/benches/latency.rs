@@ -43,11 +43,11 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
+use semgeonav_bridge::process::clock::utime_now;
+use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
-use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::lcm::{LcmBus, Subscription, URL_ENV};
 use semgeonav_core::geometry::Pose2;
 use semgeonav_hil::render::Renderer;
@@ -711,7 +711,8 @@ struct Probe {
 impl Probe {
     fn start(from: Instant, to: Instant) -> Self {
         let thread = std::thread::spawn(move || {
-            let fifo = semgeonav_bridge::realtime::promote("latency probe", ROBOT_PRIORITY + 1);
+            let fifo =
+                semgeonav_bridge::process::realtime::promote("latency probe", ROBOT_PRIORITY + 1);
             if let Some(wait) = from.checked_duration_since(Instant::now()) {
                 std::thread::sleep(wait);
             }

@@ -55,7 +55,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // The simulation's status line and summary say what the log would.
-    semgeonav_bridge::logging::init(if matches!(cli.command, Command::Sim(_)) {
+    semgeonav_bridge::process::logging::init(if matches!(cli.command, Command::Sim(_)) {
         "warn"
     } else {
         "info"

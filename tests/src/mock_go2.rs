@@ -34,7 +34,7 @@ use semgeonav_core::control::Command;
 use serde::Serialize;
 
 use crate::go2_endpoint::Go2Endpoint;
-use semgeonav_bridge::sync::lock;
+use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::transport::go2::{
     Go2Error, LowState, Request, Response, ResponseHeader, ResponseStatus, SportCall,
     SportModeState, TimeSpec, VIDEO_API_GET_IMAGE_SAMPLE, api_name,
@@ -368,7 +368,7 @@ fn serve(
             let mode = service.mode(t).name();
             let entry = LoggedRequest {
                 t_s: t,
-                utime: semgeonav_bridge::clock::utime_now(),
+                utime: semgeonav_bridge::process::clock::utime_now(),
                 acted_s: None,
                 id: r.header.identity.id,
                 api_id: r.header.identity.api_id,
@@ -462,8 +462,11 @@ fn serve(
             if withheld {
                 lock(shared).report.states_withheld += 1;
             } else {
-                let state =
-                    sport_state(&body, service.mode(t), semgeonav_bridge::clock::utime_now());
+                let state = sport_state(
+                    &body,
+                    service.mode(t),
+                    semgeonav_bridge::process::clock::utime_now(),
+                );
                 let copies = if faults.duplicate_state { 2 } else { 1 };
                 for _ in 0..copies {
                     states.push_back((t + faults.delay_state_s, state.clone()));

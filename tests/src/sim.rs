@@ -36,10 +36,10 @@ use serde::Serialize;
 
 use crate::mock_go2::{Body, MockGo2};
 use crate::sim_ros2::SimRos2;
-use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::Channels;
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
+use semgeonav_bridge::process::clock::utime_now;
 use semgeonav_bridge::safety::auth::{Signed, Signer};
 use semgeonav_bridge::transport::lcm::{Publisher, Subscription};
 

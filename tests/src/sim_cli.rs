@@ -26,10 +26,10 @@ use clap::{Args, ValueEnum};
 use semgeonav_bridge::config::{BridgeConfig, SourceKind};
 use semgeonav_bridge::model_dir::learned_source;
 use semgeonav_bridge::msgs::Telemetry;
+use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime};
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
 use semgeonav_bridge::safety::monitor::reason;
-use semgeonav_bridge::sync::lock;
 use semgeonav_bridge::transport::go2::{host_interfaces, resolve_networks};
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
 use semgeonav_core::Mode;
@@ -211,7 +211,7 @@ fn set_lcm_url(url: &str) {
 }
 
 fn shutdown_flag() -> Result<Arc<AtomicBool>> {
-    semgeonav_bridge::signals::shutdown_flag().context("cannot handle SIGINT / SIGTERM")
+    semgeonav_bridge::process::signals::shutdown_flag().context("cannot handle SIGINT / SIGTERM")
 }
 
 fn world_of(args: &WorldArgs) -> Result<World> {

@@ -10,10 +10,10 @@ use std::sync::mpsc::Receiver;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use semgeonav_bridge::clock::utime_now;
 use semgeonav_bridge::config::{BridgeConfig, LinkKind};
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};
+use semgeonav_bridge::process::clock::utime_now;
 use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime, RuntimeError};
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
 use semgeonav_bridge::transport::lcm::{Outgoing, Publisher, Subscription};

@@ -29,10 +29,10 @@ use super::inputs::{Event, Input, Shared, Stream};
 use super::journal::{self, FrameOutcome, Journal};
 use super::link::{Commanded, Delivery, LinkState, RobotLink};
 use super::{CandidateSet, Hooks, RunSummary, RuntimeError, STOPS_KEPT};
-use crate::clock::Clock;
 use crate::config::BridgeConfig;
-use crate::logging::LogLimit;
 use crate::msgs::{self, LcmMessage, LoopEvent, LoopStep};
+use crate::process::clock::Clock;
+use crate::process::logging::LogLimit;
 use crate::safety::monitor::{OperatorInput, SafetyMonitor, reason};
 use crate::transport::estop::EstopEvent;
 use crate::transport::lcm::Publisher;
@@ -299,7 +299,7 @@ impl Geometric {
         shutdown: &AtomicBool,
         hooks: &mut Hooks,
     ) -> Result<(), RuntimeError> {
-        crate::realtime::promote("geometric loop", self.cfg.runtime.realtime_priority);
+        crate::process::realtime::promote("geometric loop", self.cfg.runtime.realtime_priority);
         let result = self.run_loop(rx, shutdown, hooks);
         if let Err(e) = &result {
             tracing::error!("runtime error: {}", semgeonav_core::error::chain(e));

@@ -14,11 +14,11 @@ use std::time::{Duration, Instant};
 
 use super::RuntimeError;
 use super::inputs::{Event, Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream};
-use crate::clock::Clock;
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert::{self, InputError};
-use crate::logging::LogLimit;
-use crate::sync::lock;
+use crate::process::clock::Clock;
+use crate::process::logging::LogLimit;
+use crate::process::sync::lock;
 use crate::transport::go2::video::VideoReply;
 use crate::transport::go2::{Go2Video, RequestIds, resolve_networks};
 use crate::transport::ros2::convert::compressed_rgb_message;

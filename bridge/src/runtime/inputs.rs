@@ -32,14 +32,14 @@ use semgeonav_core::semantic::source::SourceError;
 use thiserror::Error;
 
 use super::CandidateSet;
-use crate::clock::Clock;
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert;
-use crate::logging::LogLimit;
 use crate::msgs::{self, LcmMessage};
+use crate::process::clock::Clock;
+use crate::process::logging::LogLimit;
+use crate::process::sync::lock;
 use crate::safety::auth::{AuthError, Signed, Verifier};
 use crate::safety::monitor::OperatorInput;
-use crate::sync::lock;
 use crate::transport::estop::EstopEvent;
 use crate::transport::lcm::Subscription;
 

@@ -15,9 +15,9 @@ use semgeonav_core::semantic::topomap::TopoStep;
 
 use super::CandidateSet;
 use super::inputs::{Event, Input};
-use crate::clock::{Clock, TapeClock, at_ns, ns_since};
 use crate::eventlog::EventLog;
 use crate::msgs::{LcmMessage, LogInfo, LoopEvent, LoopStep, SemanticOp};
+use crate::process::clock::{Clock, TapeClock, at_ns, ns_since};
 use crate::safety::monitor::OperatorInput;
 use crate::safety::robot_health::Health;
 use crate::transport::estop::{EstopEvent, Trip};
@@ -74,7 +74,7 @@ impl InputLog {
         let size = (frame.width() as u64) * u64::from(frame.height()) * 2 + 128;
         self.log.record_with(
             &self.depth_channel,
-            crate::clock::utime_now(),
+            crate::process::clock::utime_now(),
             size,
             move || {
                 crate::convert::depth_message(&frame, utime, 0)
@@ -104,7 +104,7 @@ impl InputLog {
         let size = msg.data.len() as u64 + 64;
         self.log.record_with(
             &self.rgb_channel,
-            crate::clock::utime_now(),
+            crate::process::clock::utime_now(),
             size,
             move || msg.encode().ok(),
         );
@@ -127,7 +127,7 @@ impl InputLog {
     /// Logs odometry that came from elsewhere (ROS 2, the Go2's SportModeState) as the
     /// `robot_state_t` it stands for, on the state channel.
     pub(super) fn state(&self, msg: &crate::msgs::RobotState) {
-        self.message(&self.state_channel, crate::clock::utime_now(), msg);
+        self.message(&self.state_channel, crate::process::clock::utime_now(), msg);
     }
 }
 

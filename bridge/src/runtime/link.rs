@@ -21,13 +21,13 @@ use semgeonav_core::control::Command;
 
 use super::RuntimeError;
 use super::inputs::{Event, Input, Shared, Stream};
-use crate::clock::Clock;
 use crate::config::{BridgeConfig, Go2LinkConfig, LinkKind, RcCommandConfig};
 use crate::convert;
 use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
 use crate::msgs::{self, LcmMessage};
+use crate::process::clock::Clock;
+use crate::process::sync::lock;
 use crate::safety::monitor::reason;
-use crate::sync::lock;
 use crate::transport::go2::dds::{Destinations, Peers};
 use crate::transport::go2::{
     Go2Dds, Go2Error, LowState, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, RequestIds,
@@ -187,7 +187,7 @@ pub(super) fn open_for_stops(cfg: &BridgeConfig, publisher: &Publisher) -> Box<d
             shared: None,
         }),
         LinkKind::Ros2 => {
-            let clock: Arc<dyn Clock> = Arc::new(crate::clock::SystemClock);
+            let clock: Arc<dyn Clock> = Arc::new(crate::process::clock::SystemClock);
             match Ros2TwistLink::open(&cfg.ros2, None, clock) {
                 Ok(mut link) => {
                     // Stops written before the robot's subscriber is matched are lost.
@@ -341,7 +341,7 @@ impl RobotLink for Ros2TwistLink {
                 s.link.good(cmd.at);
                 if let Some(log) = &s.log {
                     log.link_request(crate::msgs::LinkRequest {
-                        utime: crate::clock::utime_now(),
+                        utime: crate::process::clock::utime_now(),
                         link: "ros2".into(),
                         parameter: self.topic.clone(),
                         v: cmd.command.v,
@@ -480,7 +480,7 @@ impl Go2Link {
         let thread = std::thread::Builder::new()
             .name("go2-link".into())
             .spawn(move || {
-                crate::realtime::promote("Go2 link", realtime_priority);
+                crate::process::realtime::promote("Go2 link", realtime_priority);
                 go2_loop(
                     domain,
                     &networks,
@@ -564,7 +564,7 @@ impl SportTransport for LoggedRequests<'_> {
         let sent = self.inner.send(request, to);
         if sent.is_ok() {
             self.log.link_request(crate::msgs::LinkRequest {
-                utime: crate::clock::utime_now(),
+                utime: crate::process::clock::utime_now(),
                 link: "go2".into(),
                 id: request.header.identity.id,
                 api_id: request.header.identity.api_id,
@@ -693,7 +693,7 @@ impl Go2Cycle {
             if shared.noting() {
                 shared.note_state(&convert::sport_state_message(
                     &state,
-                    crate::clock::utime_now(),
+                    crate::process::clock::utime_now(),
                 ));
             }
             *lock(&shared.pose) = Some(pose);

@@ -18,7 +18,7 @@
 //!
 //! Time: every loop reads one [`Clock`] that the caller injects ([`Runtime::with_clock`];
 //! [`Runtime::new`] uses the system clock). The unit tests drive the loops step by step on a
-//! [`crate::clock::ManualClock`] and assert exact deadlines without sleeping.
+//! [`crate::process::clock::ManualClock`] and assert exact deadlines without sleeping.
 //!
 //! On shutdown (the flag given to [`Runtime::run`], set by SIGINT / SIGTERM) the loop sends
 //! `runtime.exit_stop_repeats` explicit stop commands and a last telemetry message.
@@ -58,10 +58,10 @@ pub use recompute::{RecomputeError, RecomputeReport};
 pub use replay::{FrameDiff, ReplayError, ReplayOptions, ReplayReport, replay};
 pub use semantic::RGB_MAX_AGE_S;
 
-use crate::clock::{Clock, SystemClock, TapeClock};
 use crate::config::BridgeConfig;
 use crate::eventlog::{EventLog, LogSettings};
 use crate::msgs::{self, LcmMessage};
+use crate::process::clock::{Clock, SystemClock, TapeClock};
 use crate::safety::auth::{OperatorKey, Verifier};
 use crate::transport::estop;
 use crate::transport::lcm::{Publisher, Subscription, TransportError};

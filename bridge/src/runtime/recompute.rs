@@ -28,9 +28,9 @@ use serde::Serialize;
 use super::CandidateSet;
 use super::inputs::{Event, Input};
 use super::journal::{SEMANTIC_CHANNEL, pose2};
-use crate::clock::at_ns;
 use crate::config::BridgeConfig;
 use crate::msgs::{self, LcmMessage, LoopEvent, SemanticOp};
+use crate::process::clock::at_ns;
 
 /// RGB messages are kept for the cycles that refer to them this long after they arrived,
 /// µs: the semantic loop takes frames no older than [`super::RGB_MAX_AGE_S`] and logs the

@@ -26,12 +26,12 @@ use super::inputs::Shared;
 use super::journal::{self, EventError, INFO_CHANNEL, LOOP_CHANNEL};
 use super::link::{Commanded, Delivery, LinkState, RobotLink};
 use super::{Hooks, RuntimeError};
-use crate::clock::{Clock, TapeClock};
 use crate::config::{BridgeConfig, ConfigError};
 use crate::eventlog::{self, EventLogError, LogFiles};
 use crate::msgs::{self, CodecError, LcmMessage, LogInfo, LoopStep, VelocityCommand};
+use crate::process::clock::{Clock, TapeClock};
+use crate::process::sync::lock;
 use crate::safety::auth::{KeyError, OperatorKey, Verifier};
-use crate::sync::lock;
 use crate::transport::lcm::Publisher;
 
 /// Depth frames kept for the steps that refer to them.

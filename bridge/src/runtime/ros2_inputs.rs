@@ -21,11 +21,11 @@ use semgeonav_core::geometry::health::check_calibration;
 
 use super::RuntimeError;
 use super::inputs::{Event, Input, Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream};
-use crate::clock::Clock;
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert;
-use crate::logging::LogLimit;
-use crate::sync::lock;
+use crate::process::clock::Clock;
+use crate::process::logging::LogLimit;
+use crate::process::sync::lock;
 use crate::transport::ros2::convert as ros2_convert;
 use crate::transport::ros2::msg::{CameraInfo, CompressedImage, Image, Odometry, Ros2Message};
 use crate::transport::ros2::node::{self, RawReader, RawSample, Ros2Error, Ros2Node};
@@ -73,14 +73,14 @@ pub(super) fn start(
     let node = Ros2Node::new(r.domain_id, &r.networks).map_err(create)?;
     let sensor_qos = node::qos(r.sensor_reliability, r.history_depth);
     let mut threads = Vec::new();
-    // `priority`: see crate::realtime (0: normal priority).
+    // `priority`: see crate::process::realtime (0: normal priority).
     let mut spawn = |name: &str, priority: u8, readers: Vec<RawReader>, handle: SampleHandler| {
         let (shared, clock) = (Arc::clone(shared), Arc::clone(clock));
         let what = name.to_owned();
         std::thread::Builder::new()
             .name(name.to_owned())
             .spawn(move || {
-                crate::realtime::promote(&what, priority);
+                crate::process::realtime::promote(&what, priority);
                 reader_loop(readers, handle, &shared, &*clock);
             })
             .map(|t| threads.push(t))

@@ -27,14 +27,14 @@ use super::inputs::{
     verify,
 };
 use super::journal::SemanticRecord;
-use crate::clock::Clock;
 use crate::config::BridgeConfig;
 use crate::convert;
-use crate::logging::LogLimit;
 use crate::msgs::{self, LcmMessage};
+use crate::process::clock::Clock;
+use crate::process::logging::LogLimit;
+use crate::process::sync::lock;
 use crate::route::Route;
 use crate::route_record::{RouteRecording, Spacing};
-use crate::sync::lock;
 
 /// RGB frames older than this are not used, seconds.
 pub const RGB_MAX_AGE_S: f64 = 1.0;

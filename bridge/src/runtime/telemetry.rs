@@ -10,8 +10,8 @@ use semgeonav_core::control::Command;
 use super::geometric::Geometric;
 use super::inputs::{LINK_STREAM, STREAM_NAMES};
 use crate::msgs;
+use crate::process::sync::lock;
 use crate::safety::monitor::reason;
-use crate::sync::lock;
 use crate::transport::kernel_drops::{KERNEL_STREAM, udp_drops};
 
 /// How often the kernel's drop count is read (it is a walk over `/proc`).

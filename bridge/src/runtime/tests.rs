@@ -11,13 +11,13 @@ use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
 use semgeonav_core::semantic::source::{Observation, SourceError};
 
 use super::*;
-use crate::clock::ManualClock;
 use crate::config::LinkKind;
 use crate::convert;
 use crate::msgs::LcmMessage;
+use crate::process::clock::ManualClock;
+use crate::process::sync::lock;
 use crate::safety::auth::{OperatorKey, Signer, Verifier};
 use crate::safety::monitor::reason;
-use crate::sync::lock;
 use crate::transport::estop::{EstopEvent, Trip};
 use crate::transport::lcm::Outgoing;
 use inputs::Input;
@@ -728,7 +728,7 @@ fn the_go2_link_damps_on_an_estop_and_turns_states_into_odometry() {
     cycle.run(&mut robot, clock.now(), Some(estop), true, &shared, &tx);
     // Damp, and no StopMove after it on exit: a damped robot stays down.
     assert_eq!(robot.calls(), [SportCall::Damp]);
-    let pose = (*crate::sync::lock(&shared.pose)).unwrap();
+    let pose = (*crate::process::sync::lock(&shared.pose)).unwrap();
     assert_eq!((pose.x, pose.y), (1.0, 2.0));
     assert!(matches!(
         rx.try_recv(),

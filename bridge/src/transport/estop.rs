@@ -229,7 +229,7 @@ pub enum EstopEvent {
 
 /// Starts the reader thread for `cfg.device`; `report` is called from it with every event.
 /// The thread ends when `stop` is set. It runs at `realtime_priority` (see
-/// [`crate::realtime`]; 0: normal priority).
+/// [`crate::process::realtime`]; 0: normal priority).
 pub fn spawn(
     cfg: EstopConfig,
     stop: Arc<AtomicBool>,
@@ -239,7 +239,7 @@ pub fn spawn(
     std::thread::Builder::new()
         .name("estop".into())
         .spawn(move || {
-            crate::realtime::promote("serial e-stop", realtime_priority);
+            crate::process::realtime::promote("serial e-stop", realtime_priority);
             let start = Instant::now();
             let now = || start.elapsed().as_secs_f64();
             let mut monitor = EstopMonitor::new(cfg.heartbeat_timeout_s);

@@ -277,7 +277,7 @@ impl LcmBus {
     }
 
     /// [`Self::start`] with the bus thread at `realtime_priority` (see
-    /// [`crate::realtime`]; 0: normal priority): `run`'s bus, which carries depth, state and
+    /// [`crate::process::realtime`]; 0: normal priority): `run`'s bus, which carries depth, state and
     /// the operator's stops.
     pub fn start_with_priority(
         url: Option<&str>,
@@ -310,7 +310,7 @@ impl LcmBus {
             std::thread::Builder::new()
                 .name("lcm-bus".into())
                 .spawn(move || {
-                    crate::realtime::promote("LCM bus", realtime_priority);
+                    crate::process::realtime::promote("LCM bus", realtime_priority);
                     if thread_url.starts_with("udpm://") {
                         let socket = match super::udpm::open(&thread_url, UDPM_POLL) {
                             Ok(s) => s,

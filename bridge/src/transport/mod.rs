@@ -11,8 +11,8 @@
 //! - [`ros2`]: ROS 2 messages, their CDR encoding and conversion, and the DDS node, without
 //!   a ROS installation.
 //!
-//! May import [`crate::msgs`], [`crate::config`], [`crate::clock`], [`crate::realtime`],
-//! [`crate::sync`], and for the ROS 2 conversions [`crate::convert`] and
+//! May import [`crate::msgs`], [`crate::config`], [`crate::process::clock`], [`crate::process::realtime`],
+//! [`crate::process::sync`], and for the ROS 2 conversions [`crate::convert`] and
 //! [`crate::image_codec`]; never the runtime.
 
 pub mod estop;

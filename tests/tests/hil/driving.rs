@@ -207,7 +207,7 @@ fn a_flood_lands_in_a_counter_every_packet() {
     .encode()
     .unwrap());
     let start = hex(OperatorCommand {
-        utime: semgeonav_bridge::clock::utime_now(),
+        utime: semgeonav_bridge::process::clock::utime_now(),
         command: OperatorCommand::START,
         source: "flood".into(),
         ..Default::default()

@@ -220,7 +220,7 @@ impl RequestIds {
 
     /// The next id: `max(now_ns, previous + 1)`.
     pub fn next_id(&mut self) -> i64 {
-        let now = crate::clock::unix_nanos_now();
+        let now = crate::process::clock::unix_nanos_now();
         self.last = now.max(self.last.saturating_add(1));
         self.last
     }

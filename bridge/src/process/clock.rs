@@ -9,7 +9,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use crate::sync::lock;
+use crate::process::sync::lock;
 
 /// A source of time.
 pub trait Clock: Send + Sync {
