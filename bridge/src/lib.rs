@@ -17,11 +17,10 @@
 //! - [`runtime`]: the semantic and geometric loops.
 //! - [`model_dir`]: model directories on disk (`model.toml` and its graphs).
 //! - [`plan`], [`png_io`]: the offline planner on a depth PNG (`semgeonav-bridge plan`).
-//! - [`dataset`]: the visualnav-transformer trajectory writer (JPEG frames + pickle).
-//! - [`route`]: routes for topological navigation (numbered node images, `route.toml`).
-//! - [`route_record`]: recording a route on the robot while it is driven
-//!   (`semgeonav-bridge record-route`).
-//! - [`record`]: the dataset recorder (visualnav-transformer format, the datagen writer).
+//! - [`dataset`]: visualnav-transformer datasets: the trajectory writer (JPEG frames +
+//!   pickle) and the live recorder (`semgeonav-bridge record`).
+//! - [`route`]: routes for topological navigation (numbered node images, `route.toml`), and
+//!   recording one while the robot is driven (`semgeonav-bridge record-route`).
 //! - [`eventlog`]: field logs in the LCM log file format (writer thread, reader).
 //! - [`export`]: a field log as an MCAP file in Foxglove's schemas (`semgeonav-bridge export`).
 //! - [`live`]: the same topics live, on a Foxglove WebSocket server (`[foxglove]`).
@@ -47,10 +46,8 @@ pub mod msgs;
 pub mod plan;
 pub mod png_io;
 pub mod process;
-pub mod record;
 pub mod replay_plot;
 pub mod route;
-pub mod route_record;
 pub mod runtime;
 pub mod safety;
 pub mod transport;

@@ -165,7 +165,7 @@ struct RecordRouteArgs {
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
     /// A node every this many metres of odometry.
-    #[arg(long, default_value_t = semgeonav_bridge::route_record::DEFAULT_SPACING_M, conflicts_with = "every_s")]
+    #[arg(long, default_value_t = semgeonav_bridge::route::record::DEFAULT_SPACING_M, conflicts_with = "every_s")]
     spacing_m: f64,
     /// A node every this many seconds instead (create_topomap.py's 1 s; odometry optional).
     #[arg(long, value_name = "SECONDS")]
@@ -584,9 +584,9 @@ fn fail_safe(cfg: &BridgeConfig) {
 }
 
 fn record_route(args: RecordRouteArgs) -> Result<ExitCode> {
-    use semgeonav_bridge::record::LiveFeed;
+    use semgeonav_bridge::dataset::record::LiveFeed;
     use semgeonav_bridge::route::Route;
-    use semgeonav_bridge::route_record::{RouteRecording, Spacing};
+    use semgeonav_bridge::route::record::{RouteRecording, Spacing};
     let cfg = load_config(&args.config)?;
     if args.out.exists()
         && std::fs::read_dir(&args.out)
@@ -655,7 +655,7 @@ fn record_route(args: RecordRouteArgs) -> Result<ExitCode> {
 }
 
 fn record(args: RecordArgs) -> Result<ExitCode> {
-    use semgeonav_bridge::record::{RecordConfig, Recorder};
+    use semgeonav_bridge::dataset::record::{RecordConfig, Recorder};
     let cfg = load_config(&args.config)?;
     let recorder = Recorder::new(RecordConfig {
         out: args.out.clone(),

@@ -749,7 +749,7 @@ impl App {
             spacing_m: if route.is_empty() {
                 0.0
             } else {
-                semgeonav_bridge::route_record::DEFAULT_SPACING_M
+                semgeonav_bridge::route::record::DEFAULT_SPACING_M
             },
             route,
             source: self.settings.source.clone(),

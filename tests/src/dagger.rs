@@ -48,7 +48,7 @@ use crate::eval::{EvalConfig, run_episode_observed};
 use crate::render::{Renderer, RgbImage};
 use crate::robot::Robot;
 use crate::route_rec::{RouteOptions, record_route};
-use semgeonav_bridge::dataset::write_data_config;
+use semgeonav_bridge::dataset::writer::write_data_config;
 
 /// Settings of the relabelling.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -5,7 +5,7 @@
 //! followed with a lookahead controller through the simulator's Go2 model, with heading
 //! noise and occasional perturbations it recovers from, so the data holds corrections and
 //! curves, not only straight lines. Frames (the simulated RGB camera) and odometry poses are
-//! recorded at 4 Hz with [`semgeonav_bridge::dataset::TrajectoryWriter`].
+//! recorded at 4 Hz with [`semgeonav_bridge::dataset::writer::TrajectoryWriter`].
 //!
 //! What varies between worlds: room size, wall height, wall colours, obstacle count, shapes,
 //! sizes, textures and layout, lighting (exposure and light direction), start, start heading
@@ -72,7 +72,7 @@ use crate::render::{RenderConfig, Renderer};
 use crate::robot::{Robot, RobotConfig};
 use crate::scenario::{FEASIBILITY_INFLATION_M, feasible, random_obstacle};
 use crate::world::{Obstacle, Shape, World};
-use semgeonav_bridge::dataset::{DatasetError, TrajectoryWriter, write_data_config};
+use semgeonav_bridge::dataset::writer::{DatasetError, TrajectoryWriter, write_data_config};
 
 /// Dataset name in `data_config.yaml`.
 pub const DATASET_NAME: &str = "semgeonav_sim";

@@ -34,7 +34,7 @@ use crate::process::clock::Clock;
 use crate::process::logging::LogLimit;
 use crate::process::sync::lock;
 use crate::route::Route;
-use crate::route_record::{RouteRecording, Spacing};
+use crate::route::record::{RouteRecording, Spacing};
 
 /// RGB frames older than this are not used, seconds.
 pub const RGB_MAX_AGE_S: f64 = 1.0;
@@ -394,7 +394,7 @@ impl SemanticLoop {
         let spacing = if spacing_m > 0.0 {
             spacing_m
         } else {
-            crate::route_record::DEFAULT_SPACING_M
+            crate::route::record::DEFAULT_SPACING_M
         };
         let started = (|| {
             if let Some(r) = &self.recording {

@@ -15,6 +15,11 @@
 //! when an image is unreadable or of another size than node 0, when `route.toml` is not
 //! valid, or when it gives poses for another number of nodes. Files that are not nodes
 //! (`route.toml`, thumbnails, notes) are left alone; `00.png` or `1.jpg` are not nodes.
+//!
+//! - [`record`]: recording a route on the robot while it is driven
+//!   (`semgeonav-bridge record-route`).
+
+pub mod record;
 
 use std::path::{Path, PathBuf};
 

@@ -1,6 +1,6 @@
 //! The dataset recorder: live RGB frames and odometry from the bridge's LCM channels,
 //! written in the visualnav-transformer format by the same writer as `semgeonav-hil
-//! datagen` ([`crate::dataset::TrajectoryWriter`]), for fine-tuning a platform model
+//! datagen` ([`crate::dataset::writer::TrajectoryWriter`]), for fine-tuning a platform model
 //! (the paper fine-tuned ViNT on Go2 data).
 //!
 //! Every `1 / rate_hz` seconds the newest RGB frame and the newest odometry pose are written
@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::dataset::{DatasetError, TrajectoryWriter, write_data_config};
+use crate::dataset::writer::{DatasetError, TrajectoryWriter, write_data_config};
 use crate::process::sync::lock;
 use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
