@@ -7,7 +7,6 @@
 //!   ROS 2 without a ROS installation, the serial e-stop, the multicast route check.
 //! - [`convert`]: wire messages to planner and simulator types, with their checks.
 //! - [`image_codec`]: PNG and JPEG decoding to RGB (and 16-bit grey), size-limited.
-//! - [`go2link`]: the Go2 sport-request sequence around the velocity commands (pure).
 //! - [`cli`]: command-line value parsers shared by the binaries.
 //! - [`config`]: the TOML configuration (`bridge/config/default.toml`).
 //! - [`process`]: the clock, the lock helper, real-time scheduling, signals, systemd
@@ -38,7 +37,6 @@ pub mod convert;
 pub mod dataset;
 pub mod eventlog;
 pub mod export;
-pub mod go2link;
 pub mod image_codec;
 pub mod live;
 pub mod model_dir;

@@ -8,7 +8,12 @@
 //! | [`semantic`] | the semantic loop: the candidate source at `semantic.rate_hz` on the latest RGB frame |
 //! | [`geometric`] | the geometric loop: safety monitor, planner, command re-sends, deadlines, exit stops |
 //! | [`telemetry`] | the loop's state as `telemetry_t` |
-//! | [`link`] | the [`RobotLink`] of `[robot] link`: `velocity_command_t` only, `rc_command_lcmt`, or the Go2 over DDS |
+//! | [`link`] | the [`RobotLink`] of `[robot] link`: `velocity_command_t` only, `rc_command_lcmt`, the Go2 over DDS (sequenced by `link::go2_sequencer`), or ROS 2 twists |
+//! | [`ros2_inputs`] | the streams `[inputs]` takes from ROS 2: a reader thread per stream |
+//! | [`go2_video`] | the Go2's front camera through its video service, as the RGB stream |
+//! | [`journal`] | the field log's record of every loop step, input and output |
+//! | [`replay`] | a field log through the same geometric loop on its recorded clock |
+//! | [`recompute`] | candidates recomputed by a model on a log's observations |
 //!
 //! Threads: the LCM bus thread ([`crate::transport::lcm::LcmBus`]) runs the handlers; the
 //! semantic loop and (with `link = "go2"`) the Go2 link have a thread each; the geometric

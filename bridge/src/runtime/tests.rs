@@ -680,7 +680,7 @@ fn the_go2_link_waits_for_the_robot_stands_then_moves_at_the_settle_time_and_sto
     }
     assert_eq!(calls[0], SportCall::BalanceStand, "{calls:?}");
     // BalanceStand went out at 0 s; the first Move exactly one settle time later.
-    let settle = crate::go2link::SequencerConfig::default().settle_s;
+    let settle = crate::runtime::link::go2_sequencer::SequencerConfig::default().settle_s;
     assert_eq!(
         first_move,
         Some(Duration::from_secs_f64(settle)),

@@ -8,8 +8,10 @@
 //! |---|---|---|
 //! | `lcm` | [`LcmCommandLink`] | the `velocity_command_t` itself (a driver on the robot reads it) |
 //! | `rc_command` | [`RcCommandLink`] | `rc_command_lcmt` sticks on `[robot.rc_command] channel` as well |
-//! | `go2` | [`Go2Link`] | the Go2's sport requests over DDS, sequenced by [`crate::go2link`] on a thread of its own, with SportModeState back as odometry |
+//! | `go2` | [`Go2Link`] | the Go2's sport requests over DDS, sequenced by [`go2_sequencer`] on a thread of its own, with SportModeState back as odometry |
 //! | `ros2` | [`Ros2TwistLink`] | `geometry_msgs/Twist` (or `TwistStamped`) on `ros2.cmd_vel_topic`, a zero twist on every stop |
+
+pub(crate) mod go2_sequencer;
 
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::SyncSender;
@@ -23,7 +25,6 @@ use super::RuntimeError;
 use super::inputs::{Event, Input, Shared, Stream};
 use crate::config::{BridgeConfig, Go2LinkConfig, LinkKind, RcCommandConfig};
 use crate::convert;
-use crate::go2link::{Go2Sequencer, SequencerConfig, SportCall};
 use crate::msgs::{self, LcmMessage};
 use crate::process::clock::Clock;
 use crate::process::sync::lock;
@@ -34,6 +35,7 @@ use crate::transport::go2::{
     SportModeState, resolve_networks,
 };
 use crate::transport::lcm::Publisher;
+use go2_sequencer::{Go2Sequencer, SequencerConfig, SportCall};
 
 /// A command handed to the robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
