@@ -257,7 +257,7 @@ impl Default for RuntimeConfig {
     }
 }
 
-/// `[foxglove]`: a live Foxglove WebSocket server on the bridge ([`crate::live`]): the
+/// `[foxglove]`: a live Foxglove WebSocket server on the bridge ([`crate::foxglove::live`]): the
 /// camera images, the obstacle set, the trajectories, the pose, telemetry and commands as
 /// they happen, in the topics and schemas of `semgeonav-bridge export --mcap`. Bound to
 /// loopback by default: operators reach it through an SSH tunnel
@@ -290,7 +290,7 @@ impl Default for FoxgloveConfig {
 }
 
 /// `[log]`: the field log (LCM log files: every input as received, every output, the
-/// geometric loop's steps; see [`crate::eventlog`] and `semgeonav-bridge replay`).
+/// geometric loop's steps; see [`crate::fieldlog::file`] and `semgeonav-bridge replay`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LogConfig {

@@ -20,10 +20,11 @@
 //!   pickle) and the live recorder (`semgeonav-bridge record`).
 //! - [`route`]: routes for topological navigation (numbered node images, `route.toml`), and
 //!   recording one while the robot is driven (`semgeonav-bridge record-route`).
-//! - [`eventlog`]: field logs in the LCM log file format (writer thread, reader).
-//! - [`export`]: a field log as an MCAP file in Foxglove's schemas (`semgeonav-bridge export`).
-//! - [`live`]: the same topics live, on a Foxglove WebSocket server (`[foxglove]`).
-//! - [`replay_plot`]: the PNG plots of a replayed field log (`semgeonav-bridge replay --plot`).
+//! - [`fieldlog`]: field logs in the LCM log file format (writer thread, reader), and the
+//!   plots of a replayed one.
+//! - [`foxglove`]: a field log as an MCAP file in Foxglove's schemas
+//!   (`semgeonav-bridge export`), and the same topics live on a Foxglove WebSocket server
+//!   (`[foxglove]`).
 //!
 //! Data flow: depth / RGB / odometry / goal / operator packets -> bus thread (size check,
 //! decode, count malformed) -> geometric queue or latest-value slots -> semantic loop
@@ -35,16 +36,14 @@ pub mod cli;
 pub mod config;
 pub mod convert;
 pub mod dataset;
-pub mod eventlog;
-pub mod export;
+pub mod fieldlog;
+pub mod foxglove;
 pub mod image_codec;
-pub mod live;
 pub mod model_dir;
 pub mod msgs;
 pub mod plan;
 pub mod png_io;
 pub mod process;
-pub mod replay_plot;
 pub mod route;
 pub mod runtime;
 pub mod safety;

@@ -513,7 +513,7 @@ fn replay(args: &ReplayArgs) -> Result<ExitCode> {
 }
 
 fn export(args: &ExportArgs) -> Result<ExitCode> {
-    use semgeonav_bridge::export::{ChannelNames, export_mcap};
+    use semgeonav_bridge::foxglove::mcap::{ChannelNames, export_mcap};
     let started = Instant::now();
     let s = export_mcap(&args.log, &args.mcap)?;
     println!(

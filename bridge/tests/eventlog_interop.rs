@@ -11,7 +11,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use semgeonav_bridge::eventlog::{EventLog, EventLogReader, LogSettings, rotated_path};
+use semgeonav_bridge::fieldlog::file::{EventLog, EventLogReader, LogSettings, rotated_path};
 use semgeonav_bridge::msgs::{LcmMessage, RobotState, VelocityCommand};
 
 fn scratch(name: &str) -> PathBuf {

@@ -16,8 +16,9 @@ use std::path::Path;
 use std::time::Duration;
 
 use semgeonav_bridge::config::BridgeConfig;
-use semgeonav_bridge::eventlog::{EventLog, LogSettings, rotated_path};
-use semgeonav_bridge::export::{
+use semgeonav_bridge::fieldlog::file::{EventLog, LogSettings, rotated_path};
+use semgeonav_bridge::fieldlog::{INFO_CHANNEL, LOOP_CHANNEL};
+use semgeonav_bridge::foxglove::mcap::{
     CANDIDATES_TOPIC, COMMAND_TOPIC, ChannelNames, DEPTH_TOPIC, ExportError, OBSTACLES_TOPIC,
     REFINED_TOPIC, RGB_JPEG_TOPIC, RGB_TOPIC, SELECTED_TOPIC, TELEMETRY_TOPIC, TF_TOPIC,
     export_mcap,
@@ -25,7 +26,6 @@ use semgeonav_bridge::export::{
 use semgeonav_bridge::msgs::{
     Candidate, DepthImage, LcmMessage, LogInfo, RgbImage, RobotState, Telemetry, VelocityCommand,
 };
-use semgeonav_bridge::runtime::{INFO_CHANNEL, LOOP_CHANNEL};
 use serde_json::Value;
 
 const T0: i64 = 1_800_000_000_000_000;

@@ -332,7 +332,7 @@ fn the_runtime_plans_on_ros2_sensors_and_drives_a_ros2_robot() {
     // The field log holds every frame the loop saw, and replays to the same commands.
     let log = summary.log.as_ref().unwrap();
     assert_eq!(log.dropped, 0, "{log:?}");
-    let events: Vec<_> = semgeonav_bridge::eventlog::EventLogReader::open(&log.path)
+    let events: Vec<_> = semgeonav_bridge::fieldlog::file::EventLogReader::open(&log.path)
         .unwrap()
         .map(Result::unwrap)
         .collect();

@@ -497,11 +497,12 @@ fn run(
     let log_stats = if log {
         // The first file and any rotated ones, removed once measured (tens of MB a second).
         let (mut files, mut bytes) = (0u32, 0u64);
-        while let Ok(m) =
-            std::fs::metadata(semgeonav_bridge::eventlog::rotated_path(&log_file, files))
-        {
-            let _ =
-                std::fs::remove_file(semgeonav_bridge::eventlog::rotated_path(&log_file, files));
+        while let Ok(m) = std::fs::metadata(semgeonav_bridge::fieldlog::file::rotated_path(
+            &log_file, files,
+        )) {
+            let _ = std::fs::remove_file(semgeonav_bridge::fieldlog::file::rotated_path(
+                &log_file, files,
+            ));
             files += 1;
             bytes += m.len();
         }

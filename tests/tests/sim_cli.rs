@@ -515,10 +515,10 @@ fn the_main_jobs_log_replays_with_no_difference_and_raw_mode_differs() {
 /// The configuration a field log recorded (its `log_info_t`).
 fn recorded_config(log: &Path) -> semgeonav_bridge::config::BridgeConfig {
     use semgeonav_bridge::msgs::LcmMessage;
-    let info = semgeonav_bridge::eventlog::EventLogReader::open(log)
+    let info = semgeonav_bridge::fieldlog::file::EventLogReader::open(log)
         .unwrap()
         .map(Result::unwrap)
-        .find(|e| e.channel == semgeonav_bridge::runtime::INFO_CHANNEL)
+        .find(|e| e.channel == semgeonav_bridge::fieldlog::INFO_CHANNEL)
         .unwrap();
     let info = semgeonav_bridge::msgs::LogInfo::decode(&info.data).unwrap();
     semgeonav_bridge::config::BridgeConfig::from_toml_str(&info.config).unwrap()

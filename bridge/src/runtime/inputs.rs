@@ -310,7 +310,7 @@ pub(super) struct Shared {
     /// operations.
     pub(super) log: Option<super::journal::InputLog>,
     /// The live Foxglove view (`[foxglove]`), for the same inputs.
-    pub(super) live: Option<Arc<crate::live::LiveView>>,
+    pub(super) live: Option<Arc<crate::foxglove::live::LiveView>>,
 }
 
 impl Shared {

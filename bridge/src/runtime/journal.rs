@@ -15,21 +15,14 @@ use semgeonav_core::semantic::topomap::TopoStep;
 
 use super::CandidateSet;
 use super::inputs::{Event, Input};
-use crate::eventlog::EventLog;
+use crate::fieldlog::file::EventLog;
+use crate::fieldlog::{LINK_CHANNEL, LOOP_CHANNEL, SEMANTIC_CHANNEL};
 use crate::msgs::{LcmMessage, LogInfo, LoopEvent, LoopStep, SemanticOp};
 use crate::process::clock::{Clock, TapeClock, at_ns, ns_since};
 use crate::safety::monitor::OperatorInput;
 use crate::safety::robot_health::Health;
 use crate::transport::estop::{EstopEvent, Trip};
 
-/// Channel of the log's first message (`log_info_t`).
-pub const INFO_CHANNEL: &str = "SEMGEONAV_LOG_INFO";
-/// Channel of the geometric loop's steps (`loop_step_t`).
-pub const LOOP_CHANNEL: &str = "SEMGEONAV_LOOP";
-/// Channel of the requests written to the robot over DDS or ROS 2 (`link_request_t`).
-pub const LINK_CHANNEL: &str = "SEMGEONAV_LINK";
-/// Channel of what the semantic loop did with its candidate source (`semantic_op_t`).
-pub const SEMANTIC_CHANNEL: &str = "SEMGEONAV_SEMANTIC";
 /// The telemetry stream of the field log: records written (`received`) and dropped.
 pub const LOG_STREAM: &str = "field_log";
 

@@ -55,16 +55,14 @@ use serde::Serialize;
 use thiserror::Error;
 
 pub use inputs::{LINK_STREAM, Stream};
-pub use journal::{
-    EventError, INFO_CHANNEL, LINK_CHANNEL, LOG_STREAM, LOOP_CHANNEL, SEMANTIC_CHANNEL,
-};
+pub use journal::{EventError, LOG_STREAM};
 pub use link::{Commanded, Go2Link, LcmCommandLink, RcCommandLink, RobotLink, Ros2TwistLink};
 pub use recompute::{RecomputeError, RecomputeReport};
 pub use replay::{FrameDiff, ReplayError, ReplayOptions, ReplayReport, replay};
 pub use semantic::RGB_MAX_AGE_S;
 
 use crate::config::BridgeConfig;
-use crate::eventlog::{EventLog, LogSettings};
+use crate::fieldlog::file::{EventLog, LogSettings};
 use crate::msgs::{self, LcmMessage};
 use crate::process::clock::{Clock, SystemClock, TapeClock};
 use crate::safety::auth::{OperatorKey, Verifier};
@@ -111,7 +109,7 @@ pub enum RuntimeError {
     Ros2(#[from] crate::transport::ros2::node::Ros2Error),
     /// The live Foxglove view (`[foxglove]`) could not start.
     #[error("the live Foxglove view ([foxglove])")]
-    Live(#[from] crate::live::LiveError),
+    Live(#[from] crate::foxglove::live::LiveError),
 }
 
 /// Candidates from the semantic loop.
@@ -217,7 +215,7 @@ pub struct RunSummary {
 /// and the live view, stamped with `clock`'s wall time.
 fn tap(
     log: &Option<Arc<EventLog>>,
-    live: &Option<Arc<crate::live::LiveView>>,
+    live: &Option<Arc<crate::foxglove::live::LiveView>>,
     clock: &Arc<dyn Clock>,
 ) -> impl Fn(&str, &[u8]) + Send + Sync + 'static {
     let (log, live, clock) = (log.clone(), live.clone(), Arc::clone(clock));
@@ -293,7 +291,7 @@ pub struct Runtime {
     clock: Arc<dyn Clock>,
     epoch: Instant,
     log: Option<Arc<EventLog>>,
-    live: Option<Arc<crate::live::LiveView>>,
+    live: Option<Arc<crate::foxglove::live::LiveView>>,
 }
 
 /// The loops of a runtime, built but not running: what [`Runtime::run`] starts threads for,
@@ -336,7 +334,7 @@ impl Runtime {
         // Before the field log: a server that cannot listen (a port in use, a restart loop)
         // must not cost an old run's log to `log.max_runs`.
         let live = if cfg.foxglove.enabled {
-            Some(Arc::new(crate::live::LiveView::start(
+            Some(Arc::new(crate::foxglove::live::LiveView::start(
                 &cfg.foxglove,
                 &cfg.lcm.channels,
             )?))
@@ -359,7 +357,7 @@ impl Runtime {
             .map_err(|e| RuntimeError::Thread(std::io::Error::other(e.to_string())))?;
             let info = journal::info(started, &cfg, source.name(), source.needs_goal_image());
             match info.encode() {
-                Ok(bytes) => log.record(INFO_CHANNEL, started, &bytes),
+                Ok(bytes) => log.record(crate::fieldlog::INFO_CHANNEL, started, &bytes),
                 Err(source) => {
                     return Err(RuntimeError::Encode {
                         what: "field log header",

@@ -4,7 +4,7 @@
 //!
 //! The semantic loop logs what it did with its candidate source, in order
 //! ([`super::journal::SemanticRecord`], `semantic_op_t` on
-//! [`super::journal::SEMANTIC_CHANNEL`]): each reset and its seed, each route it was told to
+//! [`crate::fieldlog::SEMANTIC_CHANNEL`]): each reset and its seed, each route it was told to
 //! follow (with the node images), each new goal (with its image), and each proposal with
 //! the observation's time, pose and RGB frame (by its message's utime and seq on the RGB
 //! channel, where the field log holds it as received). A [`Recompute`] gives the same calls
@@ -27,8 +27,9 @@ use serde::Serialize;
 
 use super::CandidateSet;
 use super::inputs::{Event, Input};
-use super::journal::{SEMANTIC_CHANNEL, pose2};
+use super::journal::pose2;
 use crate::config::BridgeConfig;
+use crate::fieldlog::SEMANTIC_CHANNEL;
 use crate::msgs::{self, LcmMessage, LoopEvent, SemanticOp};
 use crate::process::clock::at_ns;
 

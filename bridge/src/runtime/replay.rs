@@ -23,11 +23,12 @@ use thiserror::Error;
 
 use super::geometric::Geometric;
 use super::inputs::Shared;
-use super::journal::{self, EventError, INFO_CHANNEL, LOOP_CHANNEL};
+use super::journal::{self, EventError};
 use super::link::{Commanded, Delivery, LinkState, RobotLink};
 use super::{Hooks, RuntimeError};
 use crate::config::{BridgeConfig, ConfigError};
-use crate::eventlog::{self, EventLogError, LogFiles};
+use crate::fieldlog::file::{self, EventLogError, LogFiles};
+use crate::fieldlog::{INFO_CHANNEL, LOOP_CHANNEL};
 use crate::msgs::{self, CodecError, LcmMessage, LogInfo, LoopStep, VelocityCommand};
 use crate::process::clock::{Clock, TapeClock};
 use crate::process::sync::lock;
@@ -52,7 +53,7 @@ pub struct ReplayOptions {
     /// Write the replayed run here: a field log of the same layout (the recorded inputs,
     /// the replayed steps and outputs).
     pub out: Option<PathBuf>,
-    /// Draw the run into this folder ([`crate::replay_plot`]).
+    /// Draw the run into this folder ([`crate::fieldlog::plot`]).
     pub plot: Option<PathBuf>,
     /// Recompute the semantic candidates with the model in this folder instead of taking
     /// them from the log ([`super::recompute`]).
@@ -109,7 +110,7 @@ pub enum ReplayError {
     Key(#[source] KeyError),
     /// A plot.
     #[error(transparent)]
-    Plot(#[from] crate::replay_plot::PlotError),
+    Plot(#[from] crate::fieldlog::plot::PlotError),
     /// Recomputing the candidates.
     #[error(transparent)]
     Recompute(#[from] super::recompute::RecomputeError),
@@ -294,13 +295,13 @@ impl OutLog {
 
     fn write(&mut self, utime: i64, channel: &str, data: &[u8]) -> Result<(), ReplayError> {
         self.buf.clear();
-        let event = eventlog::Event {
+        let event = file::Event {
             number: self.number,
             utime,
             channel: channel.to_owned(),
             data: data.to_vec(),
         };
-        eventlog::encode(&event, &mut self.buf)?;
+        file::encode(&event, &mut self.buf)?;
         self.number += 1;
         self.file
             .write_all(&self.buf)
@@ -381,7 +382,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
         ch.telemetry.as_str(),
         recorded.robot.rc_command.channel.as_str(),
         INFO_CHANNEL,
-        super::journal::LINK_CHANNEL,
+        crate::fieldlog::LINK_CHANNEL,
     ];
 
     let key = OperatorKey::generate().map_err(ReplayError::Key)?;
@@ -584,7 +585,7 @@ pub fn replay(path: &Path, options: &ReplayOptions) -> Result<ReplayReport, Repl
         o.finish()?;
     }
     if let (Some(p), Some(dir)) = (plot, &options.plot) {
-        report.plots = crate::replay_plot::write(dir, &p.data)?;
+        report.plots = crate::fieldlog::plot::write(dir, &p.data)?;
     }
     report.recompute = recompute.map(|r| r.report);
     report.wall_s = wall.elapsed().as_secs_f64();
@@ -599,7 +600,7 @@ const POINTS_EVERY: usize = 5;
 /// Collects what the plots show, frame by frame.
 #[derive(Default)]
 struct Plotter {
-    data: crate::replay_plot::PlotData,
+    data: crate::fieldlog::plot::PlotData,
     frames: usize,
     last_moment: Option<f64>,
     was_stopped: bool,
@@ -607,7 +608,7 @@ struct Plotter {
 
 impl Plotter {
     fn add(&mut self, g: &Geometric, d: &FrameDiff, recorded_stop: bool) {
-        use crate::replay_plot::{Moment, Sample};
+        use crate::fieldlog::plot::{Moment, Sample};
         let [x, y, yaw] = d.pose;
         let (s, c) = yaw.sin_cos();
         let world = |px: f64, py: f64| (x + c * px - s * py, y + s * px + c * py);
@@ -680,13 +681,13 @@ mod tests {
                 .into_iter()
                 .enumerate()
         {
-            let event = eventlog::Event {
+            let event = file::Event {
                 number: number as i64,
                 utime: 1 + number as i64,
                 channel: channel.to_owned(),
                 data,
             };
-            eventlog::encode(&event, &mut bytes).unwrap();
+            file::encode(&event, &mut bytes).unwrap();
         }
         std::fs::write(&path, &bytes).unwrap();
         let e = replay(&path, &ReplayOptions::default()).unwrap_err();

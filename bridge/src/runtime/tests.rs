@@ -744,7 +744,7 @@ fn the_go2_link_damps_on_an_estop_and_turns_states_into_odometry() {
 
 #[test]
 fn the_go2_link_logs_each_state_as_the_robot_state_it_stands_for() {
-    use crate::eventlog::{EventLog, EventLogReader, LogSettings};
+    use crate::fieldlog::file::{EventLog, EventLogReader, LogSettings};
     use crate::transport::go2::SportModeState;
     let dir = std::env::temp_dir().join(format!("semgeonav-go2-state-log-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -5,7 +5,7 @@ use super::*;
 /// Every event of the LCM log `path` (rotated files too), read with the bridge's reader:
 /// (channel, utime, data), and the bytes of a cut-off last event.
 fn read_log(path: &Path) -> (Vec<(String, i64, Vec<u8>)>, u64) {
-    let mut files = semgeonav_bridge::eventlog::LogFiles::open(path).unwrap();
+    let mut files = semgeonav_bridge::fieldlog::file::LogFiles::open(path).unwrap();
     let mut events = Vec::new();
     while let Some(e) = files.next_event().unwrap() {
         events.push((e.channel, e.utime, e.data));
@@ -78,11 +78,11 @@ fn a_logged_run_killed_with_sigkill_reads_back_to_its_last_flush() {
     );
     assert_eq!(
         events[0].0,
-        semgeonav_bridge::runtime::INFO_CHANNEL,
+        semgeonav_bridge::fieldlog::INFO_CHANNEL,
         "the log's first message says what ran"
     );
     let depth = count(&events, "SEMGEONAV_DEPTH");
-    let steps = count(&events, semgeonav_bridge::runtime::LOOP_CHANNEL);
+    let steps = count(&events, semgeonav_bridge::fieldlog::LOOP_CHANNEL);
     assert!(depth > 40 && steps > depth, "{depth} frames, {steps} steps");
     assert!(count(&events, "SEMGEONAV_COMMAND") > 40);
     // The official reader agrees on every event.
@@ -203,7 +203,7 @@ fn lcm_logger_records_a_run_and_lcm_logplayer_feeds_it_to_a_fresh_bridge() {
     use semgeonav_bridge::msgs::{LcmMessage, LoopEvent, LoopStep, SemanticOp};
     let (mut seen_candidates, mut planned, mut unplanned) = (false, 0, 0);
     for (channel, _, data) in &mine {
-        if channel != semgeonav_bridge::runtime::LOOP_CHANNEL {
+        if channel != semgeonav_bridge::fieldlog::LOOP_CHANNEL {
             continue;
         }
         let step = LoopStep::decode(data).unwrap();
@@ -234,7 +234,7 @@ fn lcm_logger_records_a_run_and_lcm_logplayer_feeds_it_to_a_fresh_bridge() {
     .len();
     let routes: Vec<SemanticOp> = mine
         .iter()
-        .filter(|(channel, ..)| channel == semgeonav_bridge::runtime::SEMANTIC_CHANNEL)
+        .filter(|(channel, ..)| channel == semgeonav_bridge::fieldlog::SEMANTIC_CHANNEL)
         .map(|(_, _, data)| SemanticOp::decode(data).unwrap())
         .filter(|op| op.kind == SemanticOp::ROUTE)
         .collect();

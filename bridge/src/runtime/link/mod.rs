@@ -814,7 +814,7 @@ mod tests {
     use std::sync::Arc;
 
     use super::*;
-    use crate::eventlog::{EventLog, EventLogReader, LogSettings};
+    use crate::fieldlog::file::{EventLog, EventLogReader, LogSettings};
     use crate::msgs::{LcmMessage, LinkRequest};
 
     /// A sport service that takes every request.
@@ -862,7 +862,7 @@ mod tests {
             .map(Result::unwrap)
             .collect();
         assert_eq!(events.len(), 1);
-        assert_eq!(events[0].channel, super::super::journal::LINK_CHANNEL);
+        assert_eq!(events[0].channel, crate::fieldlog::LINK_CHANNEL);
         let r = LinkRequest::decode(&events[0].data).unwrap();
         assert_eq!(
             (r.link.as_str(), r.id, r.api_id),

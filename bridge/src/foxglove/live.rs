@@ -1,6 +1,6 @@
 //! `[foxglove]`: a live Foxglove WebSocket server on the bridge (the Foxglove SDK's server,
 //! `foxglove.sdk.v1`), showing a run as it happens in the topics and schemas of
-//! `semgeonav-bridge export --mcap` ([`crate::export`]): the camera images, the obstacle set
+//! `semgeonav-bridge export --mcap` ([`crate::foxglove::mcap`]): the camera images, the obstacle set
 //! P_t, the candidate, refined and selected trajectories, `odom` -> `base_link`, and the
 //! plottable telemetry and commands.
 //!
@@ -27,7 +27,7 @@ use foxglove::{Context, PartialMetadata, RawChannel, WebSocketServer, WebSocketS
 use semgeonav_core::geometry::DepthFrame;
 
 use crate::config::{Channels, FoxgloveConfig};
-use crate::export::{self, ExportError, Kind, TopicSink};
+use crate::foxglove::mcap::{self, ExportError, Kind, TopicSink};
 use crate::msgs;
 
 /// How often the conversion thread looks at which topics clients subscribe to, at least.
@@ -162,7 +162,7 @@ impl LiveView {
         };
         Ok(Self {
             tx,
-            kinds: export::kinds(channels),
+            kinds: mcap::kinds(channels),
             last_image: std::array::from_fn(|_| AtomicI64::new(i64::MIN)),
             image_every_us,
             watch,
@@ -303,16 +303,16 @@ impl LiveSink {
 /// The topics a message of `kind` becomes.
 fn topics_of(kind: Kind) -> &'static [&'static str] {
     match kind {
-        Kind::Depth => &[export::DEPTH_TOPIC],
-        Kind::Rgb => &[export::RGB_TOPIC, export::RGB_JPEG_TOPIC],
-        Kind::State => &[export::TF_TOPIC],
-        Kind::Command => &[export::COMMAND_TOPIC],
+        Kind::Depth => &[mcap::DEPTH_TOPIC],
+        Kind::Rgb => &[mcap::RGB_TOPIC, mcap::RGB_JPEG_TOPIC],
+        Kind::State => &[mcap::TF_TOPIC],
+        Kind::Command => &[mcap::COMMAND_TOPIC],
         Kind::Telemetry => &[
-            export::OBSTACLES_TOPIC,
-            export::CANDIDATES_TOPIC,
-            export::REFINED_TOPIC,
-            export::SELECTED_TOPIC,
-            export::TELEMETRY_TOPIC,
+            mcap::OBSTACLES_TOPIC,
+            mcap::CANDIDATES_TOPIC,
+            mcap::REFINED_TOPIC,
+            mcap::SELECTED_TOPIC,
+            mcap::TELEMETRY_TOPIC,
         ],
     }
 }
@@ -391,16 +391,14 @@ fn convert_loop(rx: &Receiver<Item>, sink: &mut LiveSink, watch: &[AtomicU8; 5])
         let result = match item {
             Item::Stop => break,
             Item::Lcm(kind, utime, bytes) => {
-                export::convert(sink, kind, &bytes, export::utime_ns(utime))
+                mcap::convert(sink, kind, &bytes, mcap::utime_ns(utime))
             }
             Item::Depth(frame, utime) => {
                 let m = crate::convert::depth_message(&frame, utime, 0);
-                export::write_depth(sink, m, export::utime_ns(utime))
+                mcap::write_depth(sink, m, mcap::utime_ns(utime))
             }
-            Item::Rgb(msg, utime) => {
-                export::write_rgb(sink, (*msg).clone(), export::utime_ns(utime))
-            }
-            Item::State(msg, utime) => export::write_state(sink, &msg, export::utime_ns(utime)),
+            Item::Rgb(msg, utime) => mcap::write_rgb(sink, (*msg).clone(), mcap::utime_ns(utime)),
+            Item::State(msg, utime) => mcap::write_state(sink, &msg, mcap::utime_ns(utime)),
         };
         let why = match result {
             Ok(None) => continue,

@@ -56,11 +56,11 @@ use serde::Serialize;
 use serde_json::{Value, json};
 
 use crate::config::{BridgeConfig, Channels};
-use crate::eventlog::{Event, EventLogError, LogFiles, rotated_path};
+use crate::fieldlog::INFO_CHANNEL;
+use crate::fieldlog::file::{Event, EventLogError, LogFiles, rotated_path};
 use crate::msgs::{
     Candidate, DepthImage, LcmMessage, LogInfo, RgbImage, RobotState, Telemetry, VelocityCommand,
 };
-use crate::runtime::INFO_CHANNEL;
 
 /// RGB8 colour frames.
 pub const RGB_TOPIC: &str = "/camera/rgb";
@@ -298,7 +298,7 @@ pub(crate) fn kinds(channels: &Channels) -> HashMap<String, Kind> {
 }
 
 /// Where the Foxglove messages of a log go: an MCAP file ([`export_mcap`]) or a live
-/// Foxglove WebSocket server ([`crate::live`]).
+/// Foxglove WebSocket server ([`crate::foxglove::live`]).
 pub(crate) trait TopicSink {
     /// One message of `topic` in `schema` and `message_encoding`, at `log_time` (ns).
     fn write(
