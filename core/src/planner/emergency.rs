@@ -73,7 +73,7 @@
 //!   and the turning direction.
 
 use crate::Vec2;
-use crate::control::{Command, ControlConfig, bound};
+use crate::control::{Command, ControlConfig, pd_control};
 use crate::geometry::RiskEstimate;
 
 /// Effect 4: the tracked waypoint `waypoint` of the selected (refined) trajectory with its
@@ -116,14 +116,8 @@ impl TurnDirection {
         let side = *self
             .side
             .get_or_insert_with(|| first_side(waypoint.y, risk));
-        // The PD rule's turn in place (eq. 14 for dx < eps), the held way.
-        bound(
-            Command {
-                v: 0.0,
-                w: side * std::f64::consts::PI / (2.0 * cfg.dt_s),
-            },
-            cfg,
-        )
+        // The PD rule's own turn in place (dx < eps), toward the held side.
+        pd_control(Vec2::new(waypoint.x, side), cfg)
     }
 
     /// The held direction: +1 left, -1 right, none while not turning in place.
