@@ -58,6 +58,20 @@ fn bridge_drives_the_simulated_robot_to_the_goal_and_survives_malformed_packets(
     assert!(status.success(), "{status:?}\n{}", rig.logs());
 }
 
+/// The seconds from the simulated robot's fault (`--blind-after`, `--wrong-mount-after`) to
+/// the first stop command after it, which must name `bit`.
+fn stop_after_fault(out: &Value, bit: i32, after: &str, logs: &str) -> f64 {
+    let from = out["fault_from_s"]
+        .as_f64()
+        .expect("the fault was injected");
+    let stop = out["stop_after_fault_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no stop after {after}\n{out:#}\n{logs}"));
+    let reasons = out["stop_after_fault_reasons"].as_i64().unwrap();
+    assert!(reasons & stop_bit(bit) != 0, "reasons {reasons}\n{logs}");
+    stop - from
+}
+
 #[test]
 fn a_covered_camera_stops_the_robot_within_one_deadline_naming_depth_blind() {
     let rig = Rig::new("blind", 13, "");
@@ -78,16 +92,12 @@ fn a_covered_camera_stops_the_robot_within_one_deadline_naming_depth_blind() {
         out["max_abs_v"].as_f64().unwrap() > 0.3,
         "the robot was walking in open space before the camera was covered: {out:#}\n{logs}"
     );
-    let covered = out["fault_from_s"].as_f64().expect("covered");
-    let stop = out["stop_after_fault_s"]
-        .as_f64()
-        .unwrap_or_else(|| panic!("no stop after the camera was covered\n{out:#}\n{logs}"));
-    let reasons = out["stop_after_fault_reasons"].as_i64().unwrap();
-    assert!(
-        reasons & stop_bit(Telemetry::STOP_DEPTH_BLIND) != 0,
-        "reasons {reasons}\n{logs}"
+    let delay = stop_after_fault(
+        &out,
+        Telemetry::STOP_DEPTH_BLIND,
+        "the camera was covered",
+        &logs,
     );
-    let delay = stop - covered;
     eprintln!("first covered frame -> stop command: {:.1} ms", delay * 1e3);
     // Within one depth deadline (200 ms): the first covered frame is itself the stop.
     assert!(
@@ -127,17 +137,8 @@ fn a_frame_claiming_a_wrong_mount_is_refused_and_the_robot_stops() {
         out["max_abs_v"].as_f64().unwrap() > 0.3,
         "the robot was walking before the calibration changed: {out:#}\n{logs}"
     );
-    let from = out["fault_from_s"].as_f64().expect("wrong mount sent");
-    let stop = out["stop_after_fault_s"]
-        .as_f64()
-        .unwrap_or_else(|| panic!("no stop after the wrong mount\n{out:#}\n{logs}"));
-    let reasons = out["stop_after_fault_reasons"].as_i64().unwrap();
     // Refused frames are no depth: the depth deadline stops the robot.
-    assert!(
-        reasons & stop_bit(Telemetry::STOP_DEPTH_STALE) != 0,
-        "reasons {reasons}\n{logs}"
-    );
-    let delay = stop - from;
+    let delay = stop_after_fault(&out, Telemetry::STOP_DEPTH_STALE, "the wrong mount", &logs);
     eprintln!(
         "first wrong-mount frame -> stop command: {:.1} ms",
         delay * 1e3

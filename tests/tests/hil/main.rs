@@ -78,6 +78,14 @@ impl Rig {
         Self { dir, config }
     }
 
+    /// The bridge of this rig moves only after an operator START (`runtime.require_start`).
+    fn require_start(&self) {
+        let text = std::fs::read_to_string(&self.config)
+            .unwrap()
+            .replace("require_start = false", "require_start = true");
+        std::fs::write(&self.config, text).unwrap();
+    }
+
     fn bridge(&self) -> Child {
         let log = std::fs::File::create(self.dir.join("bridge.log")).unwrap();
         Command::new(common::bridge_binary())

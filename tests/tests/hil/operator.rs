@@ -5,10 +5,7 @@ use super::*;
 #[test]
 fn operator_start_and_a_latched_estop_over_lcm() {
     let rig = Rig::new("operator", 5, "");
-    let text = std::fs::read_to_string(&rig.config)
-        .unwrap()
-        .replace("require_start = false", "require_start = true");
-    std::fs::write(&rig.config, text).unwrap();
+    rig.require_start();
     let mut bridge = Kill(rig.bridge());
     let mut sim = rig.sim_robot(&[
         "--scenario",
@@ -54,10 +51,7 @@ fn operator_start_and_a_latched_estop_over_lcm() {
 #[test]
 fn only_a_signed_start_moves_the_robot_and_an_unsigned_stop_stops_it() {
     let rig = Rig::new("signed", 15, "");
-    let text = std::fs::read_to_string(&rig.config)
-        .unwrap()
-        .replace("require_start = false", "require_start = true");
-    std::fs::write(&rig.config, text).unwrap();
+    rig.require_start();
     let mut bridge = Kill(rig.bridge());
     // The goal is signed; the operator commands are signed or, with `unsigned-`, sent by
     // someone else on the bus.
