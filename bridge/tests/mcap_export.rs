@@ -18,10 +18,10 @@ use std::time::Duration;
 use semgeonav_bridge::config::BridgeConfig;
 use semgeonav_bridge::fieldlog::file::{EventLog, LogSettings, rotated_path};
 use semgeonav_bridge::fieldlog::{INFO_CHANNEL, LOOP_CHANNEL};
-use semgeonav_bridge::foxglove::mcap::{
-    CANDIDATES_TOPIC, COMMAND_TOPIC, ChannelNames, DEPTH_TOPIC, ExportError, OBSTACLES_TOPIC,
-    REFINED_TOPIC, RGB_JPEG_TOPIC, RGB_TOPIC, SELECTED_TOPIC, TELEMETRY_TOPIC, TF_TOPIC,
-    export_mcap,
+use semgeonav_bridge::foxglove::mcap::{ChannelNames, ExportError, export_mcap};
+use semgeonav_bridge::foxglove::topics::{
+    CANDIDATES_TOPIC, COMMAND_TOPIC, DEPTH_TOPIC, OBSTACLES_TOPIC, REFINED_TOPIC, RGB_JPEG_TOPIC,
+    RGB_TOPIC, SELECTED_TOPIC, TELEMETRY_TOPIC, TF_TOPIC,
 };
 use semgeonav_bridge::msgs::{
     Candidate, DepthImage, LcmMessage, LogInfo, RgbImage, RobotState, Telemetry, VelocityCommand,

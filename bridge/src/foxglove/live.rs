@@ -1,7 +1,7 @@
 //! `[foxglove]`: a live Foxglove WebSocket server on the bridge (the Foxglove SDK's server,
 //! `foxglove.sdk.v1`), showing a run as it happens in the topics and schemas of
-//! `semgeonav-bridge export --mcap` ([`crate::foxglove::mcap`]): the camera images, the obstacle set
-//! P_t, the candidate, refined and selected trajectories, `odom` -> `base_link`, and the
+//! `semgeonav-bridge export --mcap` ([`crate::foxglove::topics`]): the camera images, the
+//! obstacle set P_t, the candidate, refined and selected trajectories, `odom` -> `base_link`, and the
 //! plottable telemetry and commands.
 //!
 //! The bridge's threads hand their messages over as they pass (the inputs as received, the
@@ -27,7 +27,7 @@ use foxglove::{Context, PartialMetadata, RawChannel, WebSocketServer, WebSocketS
 use semgeonav_core::geometry::DepthFrame;
 
 use crate::config::{Channels, FoxgloveConfig};
-use crate::foxglove::mcap::{self, ExportError, Kind, TopicSink};
+use crate::foxglove::topics::{self, EncodeError, Kind, TopicSink};
 use crate::msgs;
 
 /// How often the conversion thread looks at which topics clients subscribe to, at least.
@@ -162,7 +162,7 @@ impl LiveView {
         };
         Ok(Self {
             tx,
-            kinds: mcap::kinds(channels),
+            kinds: topics::kinds(channels),
             last_image: std::array::from_fn(|_| AtomicI64::new(i64::MIN)),
             image_every_us,
             watch,
@@ -303,21 +303,23 @@ impl LiveSink {
 /// The topics a message of `kind` becomes.
 fn topics_of(kind: Kind) -> &'static [&'static str] {
     match kind {
-        Kind::Depth => &[mcap::DEPTH_TOPIC],
-        Kind::Rgb => &[mcap::RGB_TOPIC, mcap::RGB_JPEG_TOPIC],
-        Kind::State => &[mcap::TF_TOPIC],
-        Kind::Command => &[mcap::COMMAND_TOPIC],
+        Kind::Depth => &[topics::DEPTH_TOPIC],
+        Kind::Rgb => &[topics::RGB_TOPIC, topics::RGB_JPEG_TOPIC],
+        Kind::State => &[topics::TF_TOPIC],
+        Kind::Command => &[topics::COMMAND_TOPIC],
         Kind::Telemetry => &[
-            mcap::OBSTACLES_TOPIC,
-            mcap::CANDIDATES_TOPIC,
-            mcap::REFINED_TOPIC,
-            mcap::SELECTED_TOPIC,
-            mcap::TELEMETRY_TOPIC,
+            topics::OBSTACLES_TOPIC,
+            topics::CANDIDATES_TOPIC,
+            topics::REFINED_TOPIC,
+            topics::SELECTED_TOPIC,
+            topics::TELEMETRY_TOPIC,
         ],
     }
 }
 
 impl TopicSink for LiveSink {
+    type Error = EncodeError;
+
     fn write(
         &mut self,
         topic: &'static str,
@@ -325,7 +327,7 @@ impl TopicSink for LiveSink {
         message_encoding: &str,
         log_time: u64,
         data: &[u8],
-    ) -> Result<(), ExportError> {
+    ) -> Result<(), EncodeError> {
         let channel = match self.channels.get(topic) {
             Some(c) => Arc::clone(c),
             None => {
@@ -391,14 +393,16 @@ fn convert_loop(rx: &Receiver<Item>, sink: &mut LiveSink, watch: &[AtomicU8; 5])
         let result = match item {
             Item::Stop => break,
             Item::Lcm(kind, utime, bytes) => {
-                mcap::convert(sink, kind, &bytes, mcap::utime_ns(utime))
+                topics::convert(sink, kind, &bytes, topics::utime_ns(utime))
             }
             Item::Depth(frame, utime) => {
                 let m = crate::convert::depth_message(&frame, utime, 0);
-                mcap::write_depth(sink, m, mcap::utime_ns(utime))
+                topics::write_depth(sink, m, topics::utime_ns(utime))
             }
-            Item::Rgb(msg, utime) => mcap::write_rgb(sink, (*msg).clone(), mcap::utime_ns(utime)),
-            Item::State(msg, utime) => mcap::write_state(sink, &msg, mcap::utime_ns(utime)),
+            Item::Rgb(msg, utime) => {
+                topics::write_rgb(sink, (*msg).clone(), topics::utime_ns(utime))
+            }
+            Item::State(msg, utime) => topics::write_state(sink, &msg, topics::utime_ns(utime)),
         };
         let why = match result {
             Ok(None) => continue,

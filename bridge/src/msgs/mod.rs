@@ -5,39 +5,41 @@
 //! over LCM. The transports ([`crate::transport`]) move opaque bytes; this module turns them
 //! into typed messages and back:
 //!
-//! - one struct per `.lcm` type ([`DepthImage`], [`RgbImage`], [`RobotState`],
+//! - `types` (generated from the `.lcm` files at build time by `bridge/build.rs`): one
+//!   struct per `.lcm` type ([`DepthImage`], [`RgbImage`], [`RobotState`],
 //!   [`VelocityCommand`], [`GoalSelection`], [`OperatorCommand`], [`Candidate`],
-//!   [`StreamStat`], [`Telemetry`], and the field log's [`LogInfo`], [`LoopStep`],
-//!   [`LoopEvent`], [`LinkRequest`], [`SemanticOp`]) with the `.lcm` constants as associated constants. The
-//!   length members (`data_size`, `num_waypoints`, ...) are not stored: they are the lengths
-//!   of the `Vec`s, written on encode, and arrays that share one must have equal lengths;
+//!   [`StreamStat`], [`Telemetry`], the field log's [`LogInfo`], [`LoopStep`],
+//!   [`LoopEvent`], [`LinkRequest`], [`SemanticOp`], and the walk-these-ways
+//!   [`RcCommand`]) with the `.lcm` constants as associated constants, its schema and its
+//!   codec. The length members (`data_size`, `num_waypoints`, ...) are not stored: they are
+//!   the lengths of the `Vec`s, written on encode, and arrays that share one must have
+//!   equal lengths;
 //! - the [`LcmMessage`] trait: [`LcmMessage::encode`] writes the 8-byte fingerprint and the
 //!   body, [`LcmMessage::decode`] checks the fingerprint, decodes and refuses trailing bytes;
 //! - [`schema`]: the members of each type and `lcm-gen`'s fingerprint algorithm over them
 //!   (the fingerprints are computed at compile time from these descriptions);
-//! - [`wire`]: the primitive encodings, a bounds-checked [`Reader`] and `put_*` writers.
+//! - [`wire`]: the primitive encodings, a bounds-checked [`Reader`] and `put_*` writers;
+//! - `error`: [`CodecError`].
 //!
 //! Decoding never panics and never allocates from an unchecked length: every length is
 //! checked against the bytes left first. `byte` arrays (the 614,400-byte depth frames) are
 //! copied in one `memcpy` each way.
 
-mod commands;
 mod error;
-mod fieldlog;
 pub mod schema;
-mod sensors;
-mod telemetry;
+mod types;
 pub mod wire;
 
 #[cfg(test)]
 mod tests;
 
-pub use commands::{GoalSelection, MAC_LEN, OperatorCommand, RcCommand, VelocityCommand};
 pub use error::CodecError;
-pub use fieldlog::{LinkRequest, LogInfo, LoopEvent, LoopStep, SemanticOp};
 pub use schema::Schema;
-pub use sensors::{DepthImage, RgbImage, RobotState};
-pub use telemetry::{Candidate, StreamStat, Telemetry};
+pub use types::{
+    Candidate, DepthImage, GoalSelection, LinkRequest, LogInfo, LoopEvent, LoopStep, MAC_LEN,
+    OperatorCommand, RcCommand, RgbImage, RobotState, SemanticOp, StreamStat, Telemetry,
+    VelocityCommand,
+};
 pub use wire::Reader;
 
 /// An LCM message type: its fingerprint and its body encoding.

@@ -111,6 +111,8 @@ pub struct Member {
     pub ty: MemberType,
     /// Its array dimensions, outermost first (empty for a scalar).
     pub dims: &'static [Dim],
+    /// Its documentation, from the comments of its `.lcm` file (not hashed).
+    pub doc: &'static str,
 }
 
 impl Member {
@@ -120,12 +122,18 @@ impl Member {
             name,
             ty: MemberType::Primitive(ty),
             dims: &[],
+            doc: "",
         }
     }
 
     /// An array member (`dims` outermost first).
     pub const fn array(name: &'static str, ty: MemberType, dims: &'static [Dim]) -> Self {
-        Self { name, ty, dims }
+        Self {
+            name,
+            ty,
+            dims,
+            doc: "",
+        }
     }
 
     /// A scalar member of a nested struct type.
@@ -134,6 +142,7 @@ impl Member {
             name,
             ty: MemberType::Struct(ty),
             dims: &[],
+            doc: "",
         }
     }
 }

@@ -1210,7 +1210,16 @@ fn rc_command_sticks_carry_forward_speed_and_negated_yaw_rate() {
     let c = RcCommand::velocity(0.3, 0.4, 1.0, 2.0);
     assert_eq!(c.left_stick, [0.0, 0.3]);
     assert_eq!(c.right_stick, [-0.2, 0.0]);
-    assert_eq!((c.mode, c.knobs, c.switches), (0, [0.0; 2], [0; 6]));
+    assert_eq!((c.mode, c.knobs), (0, [0.0; 2]));
+    let switches = [
+        c.left_upper_switch,
+        c.left_lower_left_switch,
+        c.left_lower_right_switch,
+        c.right_upper_switch,
+        c.right_lower_left_switch,
+        c.right_lower_right_switch,
+    ];
+    assert_eq!(switches, [0; 6]);
     // Clamped to the stick's range; non-finite is a stop.
     assert_eq!(RcCommand::velocity(5.0, -5.0, 1.0, 1.0).left_stick[1], 1.0);
     assert_eq!(RcCommand::velocity(5.0, -5.0, 1.0, 1.0).right_stick[0], 1.0);
@@ -1227,7 +1236,8 @@ fn rc_command_bytes_worked_by_hand() {
         left_stick: [0.0, 0.5],
         right_stick: [-0.25, 0.0],
         knobs: [0.0, 0.0],
-        switches: [0, 0, 0, 0, 0, -1],
+        right_lower_right_switch: -1,
+        ..RcCommand::default()
     };
     let bytes = c.encode().unwrap();
     let mut want = vec![0x8e, 0xe4, 0xd6, 0x05, 0xd8, 0x7c, 0xfb, 0xc5, 0x00, 0x01];

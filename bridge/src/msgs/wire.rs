@@ -192,6 +192,17 @@ impl<'a> Reader<'a> {
             .collect())
     }
 
+    /// One number.
+    pub fn read_number<T: Number>(&mut self) -> Result<T, CodecError> {
+        self.take(T::SIZE).map(T::from_be_slice)
+    }
+
+    /// `len` numbers, from one bounds check.
+    pub fn read_numbers<T: Number>(&mut self, len: usize) -> Result<Vec<T>, CodecError> {
+        let bytes = self.take(len.saturating_mul(T::SIZE))?;
+        Ok(bytes.chunks_exact(T::SIZE).map(T::from_be_slice).collect())
+    }
+
     /// `len` `string`s.
     pub fn read_strings(
         &mut self,
@@ -311,4 +322,43 @@ pub fn put_strings(
         put_string(out, field, s)?;
     }
     Ok(())
+}
+
+/// A number of the LCM type language (`int8_t` to `int64_t`, `float`, `double`): its size
+/// on the wire and its big-endian encoding.
+pub trait Number: Copy {
+    /// Bytes per value.
+    const SIZE: usize;
+    /// Appends the value.
+    fn put(self, out: &mut Vec<u8>);
+    /// The value of `bytes` (exactly [`SIZE`](Self::SIZE) of them).
+    fn from_be_slice(bytes: &[u8]) -> Self;
+}
+
+macro_rules! number {
+    ($($t:ty),*) => {$(
+        impl Number for $t {
+            const SIZE: usize = std::mem::size_of::<$t>();
+
+            fn put(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_be_bytes());
+            }
+
+            fn from_be_slice(bytes: &[u8]) -> Self {
+                let mut be = [0u8; std::mem::size_of::<$t>()];
+                be.copy_from_slice(bytes);
+                <$t>::from_be_bytes(be)
+            }
+        }
+    )*};
+}
+
+number!(i8, i16, i32, i64, f32, f64);
+
+/// Appends numbers back to back.
+pub fn put_numbers<T: Number>(out: &mut Vec<u8>, values: &[T]) {
+    out.reserve(values.len().saturating_mul(T::SIZE));
+    for v in values {
+        v.put(out);
+    }
 }
