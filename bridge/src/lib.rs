@@ -20,7 +20,8 @@
 //!   pickle) and the live recorder (`semgeonav-bridge record`).
 //! - [`route`]: routes for topological navigation (numbered node images, `route.toml`), and
 //!   recording one while the robot is driven (`semgeonav-bridge record-route`).
-//! - [`fieldlog`]: field logs in the LCM log file format (writer thread, reader), and the
+//! - [`fieldlog`]: field logs in the LCM log file format (writer thread, reader), their file
+//!   names and retention, and the
 //!   plots of a replayed one.
 //! - [`foxglove`]: a field log as an MCAP file in Foxglove's schemas
 //!   (`semgeonav-bridge export`), and the same topics live on a Foxglove WebSocket server

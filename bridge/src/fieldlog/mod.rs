@@ -3,6 +3,8 @@
 //! - [`file`]: the log file, in the LCM log file format (what `lcm-logger` writes,
 //!   `lcm-logplayer` replays and Python's `lcm.EventLog` reads): the writer thread, rotation,
 //!   the reader.
+//! - [`naming`]: the file of each run (`bridge-YYYYMMDD-HHMMSS.lcmlog`, its UTC start) and
+//!   the retention of `log.max_runs`.
 //! - [`plot`]: the PNG plots of a replayed log (`semgeonav-bridge replay --plot DIR`).
 //! - The channels of the bridge's own records: [`INFO_CHANNEL`], [`LOOP_CHANNEL`],
 //!   [`LINK_CHANNEL`], [`SEMANTIC_CHANNEL`].
@@ -12,6 +14,7 @@
 //! [`crate::config`], [`crate::image_codec`] and [`crate::process`].
 
 pub mod file;
+pub mod naming;
 pub mod plot;
 
 // The channels of a field log beside the LCM inputs and outputs it records.

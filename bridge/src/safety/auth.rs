@@ -38,8 +38,6 @@ use crate::msgs::{CodecError, GoalSelection, LcmMessage, MAC_LEN, OperatorComman
 
 /// Bytes of an operator key.
 pub const KEY_LEN: usize = 32;
-/// Where the installed bridge and console look for the key.
-pub const DEFAULT_KEY_FILE: &str = "/etc/semgeonav/operator.key";
 /// The domain of the MAC: what a key signs for SemGeoNav and nothing else.
 const DOMAIN: &[u8] = b"semgeonav-auth-v1";
 /// Senders whose counters are remembered; past it the least recent is forgotten (only a

@@ -15,9 +15,7 @@
 //! motor at -5 degrees C is not at 251). Only the 12 leg motors count (the state has 20
 //! slots). Foot forces are raw sensor counts, passed on as they are.
 
-use serde::{Deserialize, Serialize};
-
-use crate::config::ConfigError;
+use crate::config::HealthConfig;
 use crate::transport::go2::LowState;
 
 /// The leg motors of a Go2 (the state carries 20 slots).
@@ -26,78 +24,6 @@ pub const LEG_MOTORS: usize = 12;
 pub const HYSTERESIS_PCT: f64 = 3.0;
 /// How far below the critical temperature a motor must be to release its stop, degrees C.
 pub const HYSTERESIS_C: f64 = 5.0;
-
-/// `[robot.health]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct HealthConfig {
-    /// Low-battery warning at or below this state of charge, percent.
-    pub battery_low_pct: f64,
-    /// The robot is stopped at or below this state of charge, percent.
-    pub battery_critical_pct: f64,
-    /// Warm-motor warning at or above this temperature, degrees C.
-    pub motor_warn_c: f64,
-    /// The robot is stopped at or above this temperature, degrees C.
-    pub motor_critical_c: f64,
-}
-
-impl Default for HealthConfig {
-    fn default() -> Self {
-        Self {
-            battery_low_pct: 25.0,
-            battery_critical_pct: 10.0,
-            motor_warn_c: 70.0,
-            motor_critical_c: 85.0,
-        }
-    }
-}
-
-impl HealthConfig {
-    /// Checks the thresholds' ranges and order.
-    ///
-    /// # Errors
-    /// [`ConfigError::Invalid`] naming the key.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let bad = |key: &str, message: String| {
-            ConfigError::invalid(&format!("robot.health.{key}"), message)
-        };
-        for (key, v) in [
-            ("battery_low_pct", self.battery_low_pct),
-            ("battery_critical_pct", self.battery_critical_pct),
-        ] {
-            if !(0.0..=100.0).contains(&v) {
-                return Err(bad(key, format!("must be within 0 and 100 %, got {v}")));
-            }
-        }
-        if self.battery_critical_pct > self.battery_low_pct {
-            return Err(bad(
-                "battery_critical_pct",
-                format!(
-                    "must not exceed battery_low_pct ({}), got {}",
-                    self.battery_low_pct, self.battery_critical_pct
-                ),
-            ));
-        }
-        for (key, v) in [
-            ("motor_warn_c", self.motor_warn_c),
-            ("motor_critical_c", self.motor_critical_c),
-        ] {
-            if !(20.0..=150.0).contains(&v) {
-                return Err(bad(key, format!("must be within 20 and 150 C, got {v}")));
-            }
-        }
-        if self.motor_warn_c > self.motor_critical_c {
-            return Err(bad(
-                "motor_warn_c",
-                format!(
-                    "must not exceed motor_critical_c ({}), got {}",
-                    self.motor_critical_c, self.motor_warn_c
-                ),
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// What one low-level state says about the robot's health.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -353,26 +279,5 @@ mod tests {
         assert!(!v.motor_overheat);
         assert_eq!(v.level, Level::Warn);
         assert_eq!(m.update(&health(80.0, 64.0)).level, Level::Ok);
-    }
-
-    #[test]
-    fn thresholds_are_validated_naming_the_key() {
-        assert!(HealthConfig::default().validate().is_ok());
-        let bad = HealthConfig {
-            battery_critical_pct: 30.0,
-            ..HealthConfig::default()
-        };
-        let e = bad.validate().unwrap_err().to_string();
-        assert!(e.contains("robot.health.battery_critical_pct"), "{e}");
-        let bad = HealthConfig {
-            motor_critical_c: 500.0,
-            ..HealthConfig::default()
-        };
-        assert!(
-            bad.validate()
-                .unwrap_err()
-                .to_string()
-                .contains("motor_critical_c")
-        );
     }
 }
