@@ -13,8 +13,7 @@ use semgeonav_core::geometry::{DepthFrame, Pose2};
 use semgeonav_core::semantic::source::{RouteStatus, SourceError};
 use semgeonav_core::semantic::topomap::TopoStep;
 
-use super::CandidateSet;
-use super::inputs::{Event, Input};
+use super::event::{CandidateSet, Event, Input};
 use crate::fieldlog::file::EventLog;
 use crate::fieldlog::{LINK_CHANNEL, LOOP_CHANNEL, SEMANTIC_CHANNEL};
 use crate::msgs::{LcmMessage, LogInfo, LoopEvent, LoopStep, SemanticOp};

@@ -4,16 +4,20 @@
 //!
 //! | module | concern |
 //! |---|---|
-//! | [`inputs`] | the LCM bus handlers (size limits, decoding, malformed counters), stream accounting, the state shared between the threads |
+//! | [`event`] | what the loops hand each other: `Event` (depth frames and every other `Input`), `CandidateSet`, the operator's `Goal` |
+//! | [`inputs`] | the LCM bus handlers (size limits, decoding, malformed counters), stream accounting, the state shared between the threads; `inputs::ros2`: the streams `[inputs]` takes from ROS 2, a reader thread per stream; `inputs::go2_video`: the Go2's front camera through its video service, as the RGB stream |
 //! | [`semantic`] | the semantic loop: the candidate source at `semantic.rate_hz` on the latest RGB frame |
 //! | [`geometric`] | the geometric loop: safety monitor, planner, command re-sends, deadlines, exit stops |
 //! | [`telemetry`] | the loop's state as `telemetry_t` |
 //! | [`link`] | the [`RobotLink`] of `[robot] link`: `velocity_command_t` only, `rc_command_lcmt`, the Go2 over DDS (sequenced by `link::go2_sequencer`), or ROS 2 twists |
-//! | [`ros2_inputs`] | the streams `[inputs]` takes from ROS 2: a reader thread per stream |
-//! | [`go2_video`] | the Go2's front camera through its video service, as the RGB stream |
 //! | [`journal`] | the field log's record of every loop step, input and output |
 //! | [`replay`] | a field log through the same geometric loop on its recorded clock |
 //! | [`recompute`] | candidates recomputed by a model on a log's observations |
+//!
+//! Replay and recompute stay here rather than in [`crate::fieldlog`]: they drive the loop's
+//! private state (`geometric::Geometric`, the journal's records) step by step, which no other
+//! module may reach. May import every other module of the crate but [`crate::foxglove::mcap`]
+//! and the binaries' commands.
 //!
 //! Threads: the LCM bus thread ([`crate::transport::lcm::LcmBus`]) runs the handlers; the
 //! semantic loop and (with `link = "go2"`) the Go2 link have a thread each; the geometric
@@ -28,14 +32,13 @@
 //! On shutdown (the flag given to [`Runtime::run`], set by SIGINT / SIGTERM) the loop sends
 //! `runtime.exit_stop_repeats` explicit stop commands and a last telemetry message.
 
+mod event;
 mod geometric;
-mod go2_video;
 mod inputs;
 mod journal;
 mod link;
 mod recompute;
 mod replay;
-mod ros2_inputs;
 mod semantic;
 mod telemetry;
 
@@ -69,7 +72,8 @@ use crate::safety::auth::{OperatorKey, Verifier};
 use crate::transport::estop;
 use crate::transport::lcm::{Publisher, Subscription, TransportError};
 use geometric::Geometric;
-use inputs::{Event, Shared};
+use event::Event;
+use inputs::Shared;
 use semantic::SemanticLoop;
 
 /// Depth of the geometric loop's queue.
@@ -110,52 +114,6 @@ pub enum RuntimeError {
     /// The live Foxglove view (`[foxglove]`) could not start.
     #[error("the live Foxglove view ([foxglove])")]
     Live(#[from] crate::foxglove::live::LiveError),
-}
-
-/// Candidates from the semantic loop.
-#[derive(Debug, Clone)]
-struct CandidateSet {
-    trajectories: Vec<Trajectory>,
-    /// Odometry pose the candidates' frame is at (the pose when their RGB frame arrived).
-    pose: Pose2,
-    /// The goal they head for (-1: a source without goal images).
-    goal_id: i64,
-    distance: Option<f64>,
-    /// The source declared its destination reached (a route's last node).
-    reached: bool,
-    /// The route followed (its name) and where the source stands on it.
-    route: Option<(String, semgeonav_core::semantic::source::RouteStatus)>,
-    cycle_ms: f64,
-    /// The semantic cycle that made them (-1: not known).
-    cycle: i64,
-}
-
-impl CandidateSet {
-    /// The `trajectories` `source` has just proposed at `pose` in `cycle` (which took
-    /// `cycle_ms`), heading for goal `goal_id`, with what the source now says of its goal and
-    /// of the route `route_name`.
-    fn proposed(
-        source: &dyn CandidateSource,
-        trajectories: Vec<Trajectory>,
-        route_name: &str,
-        pose: Pose2,
-        goal_id: i64,
-        cycle_ms: f64,
-        cycle: i64,
-    ) -> Self {
-        Self {
-            trajectories,
-            pose,
-            goal_id,
-            distance: source.goal_distance(),
-            reached: source.goal_reached(),
-            route: source
-                .route_status()
-                .map(|status| (route_name.to_owned(), status)),
-            cycle_ms,
-            cycle,
-        }
-    }
 }
 
 /// What a run did.
@@ -300,9 +258,9 @@ struct Loops {
     geometric: Geometric,
     semantic: SemanticLoop,
     /// The threads of the streams that come from ROS 2.
-    ros2: Option<ros2_inputs::Ros2Inputs>,
+    ros2: Option<inputs::ros2::Ros2Inputs>,
     /// The Go2 video thread (`[inputs] rgb = "go2"`).
-    video: Option<go2_video::Go2VideoInput>,
+    video: Option<inputs::go2_video::Go2VideoInput>,
 }
 
 impl Runtime {
@@ -462,8 +420,8 @@ impl Runtime {
             tx.clone(),
             Arc::clone(clock),
         );
-        let ros2 = ros2_inputs::start(cfg, shared, tx, clock)?;
-        let video = go2_video::start(cfg, shared, tx, clock)?;
+        let ros2 = inputs::ros2::start(cfg, shared, tx, clock)?;
+        let video = inputs::go2_video::start(cfg, shared, tx, clock)?;
         Ok(Loops {
             geometric,
             semantic,

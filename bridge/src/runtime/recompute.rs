@@ -25,8 +25,7 @@ use semgeonav_core::semantic::source::{
 };
 use serde::Serialize;
 
-use super::CandidateSet;
-use super::inputs::{Event, Input};
+use super::event::{CandidateSet, Event, Input};
 use super::journal::pose2;
 use crate::config::BridgeConfig;
 use crate::fieldlog::SEMANTIC_CHANNEL;

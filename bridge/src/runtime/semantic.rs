@@ -21,9 +21,9 @@ use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
 use semgeonav_core::semantic::source::{CandidateSource, Observation, RouteGoal};
 
-use super::CandidateSet;
+use super::event::{CandidateSet, Event, Goal, Input};
 use super::inputs::{
-    Event, Goal, Input, Malformed, Refused, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream, label,
+    Malformed, Refused, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream, label,
     verify,
 };
 use super::journal::SemanticRecord;

@@ -20,7 +20,7 @@ use crate::safety::auth::{OperatorKey, Signer, Verifier};
 use crate::safety::monitor::reason;
 use crate::transport::estop::{EstopEvent, Trip};
 use crate::transport::lcm::Outgoing;
-use inputs::Input;
+use event::Input;
 
 /// Eight straight candidates, no RGB needed.
 struct Straight;
@@ -50,7 +50,7 @@ const FRAME: Duration = Duration::from_micros(33_333);
 const KEY: OperatorKey = OperatorKey::from_bytes([0x5a; crate::safety::auth::KEY_LEN]);
 
 /// The small depth camera of the test frames.
-const TEST_CAMERA: Intrinsics = semgeonav_hil::render::SMALL_CAMERA;
+const TEST_CAMERA: Intrinsics = semgeonav_hil::sim::render::SMALL_CAMERA;
 
 /// The runtime's loops, stepped by hand on a manual clock.
 struct Harness {
@@ -732,7 +732,7 @@ fn the_go2_link_damps_on_an_estop_and_turns_states_into_odometry() {
     assert_eq!((pose.x, pose.y), (1.0, 2.0));
     assert!(matches!(
         rx.try_recv(),
-        Ok(Event::Input(inputs::Input::State(..)))
+        Ok(Event::Input(event::Input::State(..)))
     ));
     assert_eq!(
         shared.streams[Stream::State as usize]

@@ -12,8 +12,9 @@ use std::sync::mpsc::SyncSender;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::RuntimeError;
-use super::inputs::{Event, Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream};
+use crate::runtime::RuntimeError;
+use crate::runtime::event::{Event};
+use super::{Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream};
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert::{self, InputError};
 use crate::process::clock::Clock;
@@ -32,13 +33,13 @@ const POLL: Duration = Duration::from_millis(5);
 const MATCH_CHECK: Duration = Duration::from_millis(100);
 
 /// The running video thread.
-pub(super) struct Go2VideoInput {
+pub(in crate::runtime) struct Go2VideoInput {
     thread: JoinHandle<()>,
 }
 
 impl Go2VideoInput {
     /// Waits for the thread (it ends once `shared.stop` is set).
-    pub(super) fn join(self) {
+    pub(in crate::runtime) fn join(self) {
         let _ = self.thread.join();
     }
 }
@@ -47,7 +48,7 @@ impl Go2VideoInput {
 ///
 /// # Errors
 /// [`RuntimeError::Go2`] for a network not on this computer; [`RuntimeError::Thread`].
-pub(super) fn start(
+pub(in crate::runtime) fn start(
     cfg: &BridgeConfig,
     shared: &Arc<Shared>,
     tx: &SyncSender<Event>,

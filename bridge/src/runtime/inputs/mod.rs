@@ -18,6 +18,14 @@
 //! calibration is not the configured camera's, or a START or goal without a valid signature,
 //! [`crate::safety::auth`]); a received one can later be counted once more as dropped (a full queue,
 //! a newer packet in its slot), or as malformed or refused by the semantic loop.
+//!
+//! The streams that do not come from LCM have their own modules, with the same accounting:
+//! [`ros2`] (a reader thread per ROS 2 stream of `[inputs]`; depth waits for its camera
+//! info) and [`go2_video`] (`[inputs] rgb = "go2"`: the Go2's front camera, one
+//! GetImageSample at the semantic rate).
+
+pub(super) mod go2_video;
+pub(super) mod ros2;
 
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -31,7 +39,7 @@ use semgeonav_core::image::RgbImage;
 use semgeonav_core::semantic::source::SourceError;
 use thiserror::Error;
 
-use super::CandidateSet;
+use super::event::{Event, Goal, Input};
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert;
 use crate::msgs::{self, LcmMessage};
@@ -246,15 +254,6 @@ impl StreamCounters {
     }
 }
 
-/// The operator's goal: a goal image, or a route (handed to the candidate source when it
-/// came, so nothing of it is kept here).
-#[derive(Debug, Clone)]
-pub(super) struct Goal {
-    pub(super) id: i64,
-    /// The goal image (`None`: a route is the goal).
-    pub(super) image: Option<RgbImage>,
-}
-
 /// The latest RGB frame as it arrived (a JPEG is decoded only by the semantic loop, and only
 /// the frame it uses), the odometry pose when it arrived, and its arrival time.
 #[derive(Debug, Clone)]
@@ -412,43 +411,6 @@ impl Shared {
         // Rare and never to be lost: wait for room in the queue.
         let _ = tx.send(Input::Estop(e, n).into());
     }
-}
-
-/// What reaches the geometric loop: depth frames, which it plans on (only the newest of a
-/// batch), and every other input, which it handles in order.
-pub(super) enum Event {
-    /// A depth frame, its capture time (µs) and its arrival.
-    Depth(Box<DepthFrame>, i64, Instant),
-    /// Anything else.
-    Input(Input),
-}
-
-impl From<Input> for Event {
-    fn from(i: Input) -> Self {
-        Self::Input(i)
-    }
-}
-
-/// The geometric loop's inputs other than depth frames.
-pub(super) enum Input {
-    /// Odometry and its arrival.
-    State(Pose2, Instant),
-    /// Operator input, who sent it (with `(unverified: why)` after the name of a STOP or
-    /// e-stop whose signature did not check out); e-stops carry their number in
-    /// `Shared::estops`.
-    Operator(OperatorInput, String, u64),
-    /// A new goal: id and name.
-    Goal(i64, String),
-    /// Candidates and when their input was taken.
-    Candidates(Box<CandidateSet>, Instant),
-    /// The semantic module failed on a cycle: its number, when its input was taken.
-    SemanticError(SourceError, i64, Instant),
-    /// The serial e-stop; trips carry their number in `Shared::serial_trips`.
-    Estop(EstopEvent, u64),
-    /// Something for the log and telemetry's events (a route recorded, a recording refused).
-    Note(String),
-    /// The robot's health (the Go2's low-level state) and its arrival.
-    Health(crate::safety::robot_health::Health, Instant),
 }
 
 /// `text`, cut to [`MAX_LABEL`] bytes on a character boundary.

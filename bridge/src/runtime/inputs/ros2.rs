@@ -19,8 +19,9 @@ use std::time::{Duration, Instant};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use semgeonav_core::geometry::health::check_calibration;
 
-use super::RuntimeError;
-use super::inputs::{Event, Input, Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream};
+use crate::runtime::RuntimeError;
+use crate::runtime::event::{Event, Input};
+use super::{Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream};
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert;
 use crate::process::clock::Clock;
@@ -36,7 +37,7 @@ const WAKE: Duration = Duration::from_millis(50);
 const TAKE: usize = 64;
 
 /// The running ROS 2 input threads.
-pub(super) struct Ros2Inputs {
+pub(in crate::runtime) struct Ros2Inputs {
     threads: Vec<JoinHandle<()>>,
     // Dropped after the threads have ended: their readers belong to it.
     _node: Ros2Node,
@@ -44,7 +45,7 @@ pub(super) struct Ros2Inputs {
 
 impl Ros2Inputs {
     /// Waits for the threads (they end once `shared.stop` is set).
-    pub(super) fn join(self) {
+    pub(in crate::runtime) fn join(self) {
         for t in self.threads {
             let _ = t.join();
         }
@@ -60,7 +61,7 @@ fn create(e: Ros2Error) -> RuntimeError {
 /// # Errors
 /// [`RuntimeError::Ros2`] for a network not on this computer or an entity rustdds cannot
 /// create; [`RuntimeError::Thread`].
-pub(super) fn start(
+pub(in crate::runtime) fn start(
     cfg: &BridgeConfig,
     shared: &Arc<Shared>,
     tx: &SyncSender<Event>,
@@ -461,7 +462,7 @@ mod tests {
         )
     }
 
-    fn count(shared: &Shared, f: impl Fn(&super::super::inputs::StreamCounters) -> u64) -> u64 {
+    fn count(shared: &Shared, f: impl Fn(&super::super::StreamCounters) -> u64) -> u64 {
         f(&shared.streams[Stream::Depth as usize])
     }
 
@@ -473,7 +474,7 @@ mod tests {
             d.sample(0, &depth(mm), t0);
         }
         assert!(rx.try_recv().is_err(), "nothing before the camera info");
-        let dropped = |s: &super::super::inputs::StreamCounters| s.dropped.load(Ordering::Relaxed);
+        let dropped = |s: &super::super::StreamCounters| s.dropped.load(Ordering::Relaxed);
         assert_eq!(count(&shared, dropped), 2);
         d.sample(1, &info(3.0), t0 + Duration::from_millis(5));
         let Ok(Event::Depth(frame, _, at)) = rx.try_recv() else {
@@ -486,7 +487,7 @@ mod tests {
         d.sample(0, &depth(4000), t0 + Duration::from_millis(33));
         assert!(matches!(rx.try_recv(), Ok(Event::Depth(..))));
         let received =
-            |s: &super::super::inputs::StreamCounters| s.received.load(Ordering::Relaxed);
+            |s: &super::super::StreamCounters| s.received.load(Ordering::Relaxed);
         // The two replaced ones were received and dropped; the held one and the next planned.
         assert_eq!(count(&shared, received), 4);
     }
@@ -497,13 +498,13 @@ mod tests {
         let t0 = Instant::now();
         d.sample(1, &RawSample(vec![0, 1, 0, 0, 1]), t0);
         let malformed =
-            |s: &super::super::inputs::StreamCounters| s.malformed.load(Ordering::Relaxed);
+            |s: &super::super::StreamCounters| s.malformed.load(Ordering::Relaxed);
         assert_eq!(count(&shared, malformed), 1);
         // Intrinsics that are not the configured camera's: refused, never planned on.
         d.sample(1, &info(9.0), t0);
         d.sample(0, &depth(1000), t0);
         assert!(rx.try_recv().is_err());
-        let refused = |s: &super::super::inputs::StreamCounters| s.refused.load(Ordering::Relaxed);
+        let refused = |s: &super::super::StreamCounters| s.refused.load(Ordering::Relaxed);
         assert_eq!(count(&shared, refused), 1);
     }
 }
