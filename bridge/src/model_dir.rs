@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use semgeonav_core::semantic::SemanticError;
-use semgeonav_core::semantic::runtime::NomadModel;
+use semgeonav_core::semantic::nomad::NomadModel;
 use thiserror::Error;
 
 /// Why a model directory could not be loaded.
@@ -101,7 +101,7 @@ pub enum SourceSetupError {
 /// The model of `[semantic]` (`model_dir`, `samples`, `threads`), loaded and checked.
 pub fn learned_model(
     cfg: &crate::config::SemanticConfig,
-) -> Result<semgeonav_core::semantic::runtime::NomadModel, SourceSetupError> {
+) -> Result<semgeonav_core::semantic::nomad::NomadModel, SourceSetupError> {
     let dir = &cfg.model_dir;
     let mut model = load_model_dir(dir, cfg.samples).map_err(|source| SourceSetupError::Load {
         dir: dir.clone(),

@@ -21,7 +21,7 @@ use semgeonav_bridge::transport::go2::types::encode_cdr_le;
 use semgeonav_bridge::transport::go2::{
     Go2Dds, LOOPBACK, REQUEST_TYPE_NAME, Request, RequestIds, SportModeState, api_id,
 };
-use semgeonav_hil::go2_endpoint::Go2Endpoint;
+use semgeonav_hil::go2::endpoint::Go2Endpoint;
 
 /// Each test must be over by then (the whole file must take < 30 s).
 const DEADLINE: Duration = Duration::from_secs(25);

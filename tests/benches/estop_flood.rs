@@ -35,8 +35,8 @@ use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
 use semgeonav_bridge::transport::lcm::{LcmBus, Publisher, Subscription, URL_ENV};
 use semgeonav_core::geometry::{DepthFrame, Pose2};
-use semgeonav_hil::render::Renderer;
-use semgeonav_hil::scenario::Scenario;
+use semgeonav_hil::sim::render::Renderer;
+use semgeonav_hil::sim::scenario::Scenario;
 
 const URL: &str = "udpm://239.255.76.67:7703?ttl=0&recv_buf_size=4194304";
 /// The flood's frame side, pixels.

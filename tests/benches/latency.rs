@@ -50,8 +50,8 @@ use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
 use semgeonav_bridge::transport::lcm::{LcmBus, Subscription, URL_ENV};
 use semgeonav_core::geometry::Pose2;
-use semgeonav_hil::render::Renderer;
-use semgeonav_hil::scenario::Scenario;
+use semgeonav_hil::sim::render::Renderer;
+use semgeonav_hil::sim::scenario::Scenario;
 
 const URL: &str = "udpm://239.255.76.67:7701?ttl=0&recv_buf_size=4194304";
 
@@ -338,7 +338,7 @@ fn run(
             networks: vec!["lo".into()],
             ..Default::default()
         };
-        Some(semgeonav_hil::sim_ros2::SimRos2::new(&cfg)?)
+        Some(semgeonav_hil::sim::ros2::SimRos2::new(&cfg)?)
     } else {
         None
     };

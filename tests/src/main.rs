@@ -8,17 +8,15 @@
 //! - `sim`: the main job (the bridge's runtime driving the simulated robot in this process).
 //! - `sim-robot`, `mock-go2`: the simulated robot over LCM and the mocked Go2 over DDS, as
 //!   their own processes for the hardware-in-the-loop tests.
+//!
+//! Each subcommand's arguments and `run` are in [`cli`].
 
-mod cli_args;
-mod datagen_cli;
-mod eval_cli;
-mod model_cli;
-mod route_cli;
-mod sim_cli;
+mod cli;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use cli::{datagen, endpoints, eval, model, route, sim};
 use semgeonav_bridge::plan;
 
 /// SemGeoNav offline tools.
@@ -34,22 +32,22 @@ enum Command {
     /// Run the geometric planner on one depth frame and a set of candidate trajectories.
     Plan(plan::PlanArgs),
     /// Closed-loop evaluation in simulation (the paper's Tables 1-4).
-    Eval(eval_cli::EvalArgs),
+    Eval(eval::EvalArgs),
     /// Expert trajectories in randomized worlds, for training the semantic module.
-    Datagen(datagen_cli::DatagenArgs),
+    Datagen(datagen::DatagenArgs),
     /// Candidates and distance from a model directory for given images.
-    Infer(model_cli::InferArgs),
+    Infer(model::InferArgs),
     /// Per-stage latency of a model directory.
-    BenchModel(model_cli::BenchArgs),
+    BenchModel(model::BenchArgs),
     /// Record a route (numbered node images) from a scenario's start to its goal.
-    Route(route_cli::RouteArgs),
+    Route(route::RouteArgs),
     /// The main job: the bridge's runtime drives the simulated robot (in-process LCM).
-    Sim(sim_cli::SimArgs),
+    Sim(sim::SimArgs),
     /// Serve the simulated robot and cameras over LCM (hardware-in-the-loop tests).
-    SimRobot(sim_cli::SimRobotArgs),
+    SimRobot(endpoints::SimRobotArgs),
     /// The mocked Go2: the sport service over DDS ([robot.go2] of the configuration) driving
     /// the simulated robot, with the simulated camera over LCM (hardware-in-the-loop tests).
-    MockGo2(sim_cli::MockGo2Args),
+    MockGo2(endpoints::MockGo2Args),
 }
 
 fn main() -> ExitCode {
@@ -63,14 +61,14 @@ fn main() -> ExitCode {
     let done = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
         Command::Plan(args) => done(plan::run(&args)),
-        Command::Eval(args) => done(eval_cli::run(&args)),
-        Command::Datagen(args) => done(datagen_cli::run(&args)),
-        Command::Infer(args) => done(model_cli::infer(&args)),
-        Command::BenchModel(args) => done(model_cli::bench(&args)),
-        Command::Route(args) => done(route_cli::run(&args)),
-        Command::Sim(args) => sim_cli::sim_main(args),
-        Command::SimRobot(args) => sim_cli::sim_robot(args),
-        Command::MockGo2(args) => sim_cli::mock_go2(args),
+        Command::Eval(args) => done(eval::run(&args)),
+        Command::Datagen(args) => done(datagen::run(&args)),
+        Command::Infer(args) => done(model::infer(&args)),
+        Command::BenchModel(args) => done(model::bench(&args)),
+        Command::Route(args) => done(route::run(&args)),
+        Command::Sim(args) => sim::sim_main(args),
+        Command::SimRobot(args) => endpoints::sim_robot(args),
+        Command::MockGo2(args) => endpoints::mock_go2(args),
     };
     match result {
         Ok(code) => code,

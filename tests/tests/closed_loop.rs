@@ -6,7 +6,7 @@ mod common;
 use common::hil;
 use semgeonav_core::{Config, Mode};
 use semgeonav_hil::eval::{CandidateKind, EvalConfig, run_trial};
-use semgeonav_hil::scenario::Scenario;
+use semgeonav_hil::sim::scenario::Scenario;
 
 fn trial(s: Scenario, mode: Mode, seed: u64) -> semgeonav_hil::eval::TrialResult {
     run_trial(
@@ -143,7 +143,7 @@ fn eval_cli_json_table_plots_and_errors() {
 #[test]
 fn the_learned_model_follows_a_route_to_the_goal() {
     use semgeonav_core::semantic::topomap::TopoConfig;
-    use semgeonav_hil::route_rec::RouteOptions;
+    use semgeonav_hil::eval::route_rec::RouteOptions;
     let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad");
     let kind = CandidateKind::Route(
         model,

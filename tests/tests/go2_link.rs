@@ -18,10 +18,10 @@ use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime, RuntimeError};
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
 use semgeonav_bridge::transport::lcm::{Outgoing, Publisher, Subscription};
 use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
-use semgeonav_hil::candidates::OracleSource;
+use semgeonav_hil::sim::oracle::OracleSource;
 
 /// The small depth camera of the test frames (and of the runtime's configuration).
-const TEST_CAMERA: Intrinsics = semgeonav_hil::render::SMALL_CAMERA;
+const TEST_CAMERA: Intrinsics = semgeonav_hil::sim::render::SMALL_CAMERA;
 
 /// The runtime on its own thread, fed through its bus handlers.
 struct Harness {
@@ -107,7 +107,7 @@ impl Harness {
 #[test]
 fn the_go2_link_stands_moves_stops_and_damps_over_dds() {
     use semgeonav_bridge::transport::go2::{LOOPBACK, SportModeState, api_id};
-    use semgeonav_hil::go2_endpoint::Go2Endpoint;
+    use semgeonav_hil::go2::endpoint::Go2Endpoint;
     let domain = 71;
     let mut endpoint = Go2Endpoint::new(domain, &LOOPBACK).unwrap();
     let mut cfg = BridgeConfig::default();
@@ -191,7 +191,7 @@ fn a_go2_whose_request_reader_announces_another_type_is_never_running_and_gets_n
         LOOPBACK, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, SPORT_MODE_STATE_TOPIC,
         SPORT_MODE_STATE_TYPE_NAME, SportModeState, api_id, dds,
     };
-    use semgeonav_hil::go2_endpoint::Go2Endpoint;
+    use semgeonav_hil::go2::endpoint::Go2Endpoint;
     let domain = 72;
     const MISTYPED: &str = "unitree_api::msg::Request_";
     // A robot whose sport service announces another type name; its state is fine.

@@ -1,14 +1,14 @@
 //! The shipped simulator model (`models/sim-nomad`) drives the closed loop: a short `free`
 //! episode with the learned policy's candidates and the full planner reaches the goal within
 //! the time limit. This is the learned model's end-to-end check in CI (the tiny fixture
-//! model in `model_cli.rs` only checks the plumbing).
+//! model in `src/cli/model.rs` only checks the plumbing).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::PathBuf;
 
 use semgeonav_core::{Config, Mode};
 use semgeonav_hil::eval::{CandidateKind, EvalConfig, run_trial};
-use semgeonav_hil::scenario::Scenario;
+use semgeonav_hil::sim::scenario::Scenario;
 
 fn shipped_model() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/sim-nomad")
@@ -65,7 +65,7 @@ fn shipped_model_stays_under_30_mb_and_keeps_its_weights() {
 fn route_return_starts_beside_the_route_and_reports_where_it_came_to_rest() {
     use semgeonav_core::semantic::topomap::TopoConfig;
     use semgeonav_hil::eval::{evaluate_return, return_starts};
-    use semgeonav_hil::route_rec::RouteOptions;
+    use semgeonav_hil::eval::route_rec::RouteOptions;
 
     // Trial i alternates left and right and walks through the headings every two trials.
     let h = [0.0, 0.3, -0.3];
@@ -135,8 +135,8 @@ fn route_return_starts_beside_the_route_and_reports_where_it_came_to_rest() {
 
 #[test]
 fn relabelling_forks_the_policys_drive_and_labels_it_with_the_route_expert() {
-    use semgeonav_hil::dagger::{DaggerConfig, relabel_episode, write_fork};
-    use semgeonav_hil::datagen::{DatagenConfig, Expert};
+    use semgeonav_hil::eval::dagger::{DaggerConfig, relabel_episode, write_fork};
+    use semgeonav_hil::eval::datagen::{DatagenConfig, Expert};
 
     let cfg = DatagenConfig {
         expert: Expert::Route,

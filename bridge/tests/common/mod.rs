@@ -276,7 +276,7 @@ pub const KEY: semgeonav_bridge::safety::auth::OperatorKey =
     semgeonav_bridge::safety::auth::OperatorKey::from_bytes([0x5a; 32]);
 
 /// The small depth camera of the ROS 2 runtime tests and their peers (ros2_cyclone.py too).
-pub use semgeonav_hil::render::SMALL_CAMERA;
+pub use semgeonav_hil::sim::render::SMALL_CAMERA;
 
 /// A bridge on `memq://` that needs no START, with [`SMALL_CAMERA`], every sensor stream
 /// from ROS 2 and Twist commands out, on DDS domain `domain` over loopback.

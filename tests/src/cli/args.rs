@@ -6,7 +6,7 @@
 use clap::ValueEnum;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use semgeonav_core::Mode;
-use semgeonav_hil::scenario::Scenario;
+use semgeonav_hil::sim::scenario::Scenario;
 
 /// The generated scenarios (`--scenario`); a world file comes with `--world`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -10,7 +10,7 @@
 //!
 //! With `--dagger`, N is the number of policy episodes: the model drives training worlds
 //! along their routes through the full planner and the route expert relabels its states
-//! (`semgeonav_hil::dagger`).
+//! (`semgeonav_hil::eval::dagger`).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -19,8 +19,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use semgeonav_hil::dagger::{DaggerConfig, generate_dagger};
-use semgeonav_hil::datagen::{DatagenConfig, Expert, generate};
+use semgeonav_hil::eval::dagger::{DaggerConfig, generate_dagger};
+use semgeonav_hil::eval::datagen::{DatagenConfig, Expert, generate};
 
 /// Arguments of `datagen`.
 #[derive(Debug, Args)]
@@ -140,7 +140,7 @@ fn run_dagger(args: &DatagenArgs, model: &std::path::Path, cfg: &DatagenConfig) 
     bar.finish_and_clear();
     let e = &summary.episodes;
     let count =
-        |f: fn(&semgeonav_hil::dagger::EpisodeStats) -> bool| e.iter().filter(|x| f(x)).count();
+        |f: fn(&semgeonav_hil::eval::dagger::EpisodeStats) -> bool| e.iter().filter(|x| f(x)).count();
     println!(
         "relabelled {} episodes of {} in {:.1} s: {} forks ({} dropped), {} frames, to {}; \
          the policy: {} succeeded, {} stopped short, {} timed out, {} collided; {} worlds skipped",

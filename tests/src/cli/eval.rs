@@ -24,10 +24,10 @@ use semgeonav_core::Config;
 use semgeonav_hil::eval::{
     CandidateKind, EvalConfig, evaluate, evaluate_return, explore_table, return_table, table,
 };
-use semgeonav_hil::plot;
-use semgeonav_hil::scenario::Scenario;
+use semgeonav_hil::eval::plot;
+use semgeonav_hil::sim::scenario::Scenario;
 
-use crate::cli_args::{Methods, ScenarioName, methods_parser};
+use crate::cli::args::{Methods, ScenarioName, methods_parser};
 
 /// `eval --goal`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -166,7 +166,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
                         .map_err(|e| anyhow::anyhow!("{}: {}", e.key, e.message))?;
                     CandidateKind::Route(
                         dir,
-                        semgeonav_hil::route_rec::RouteOptions {
+                        semgeonav_hil::eval::route_rec::RouteOptions {
                             spacing_m: args.route_spacing,
                             with_obstacles: args.route_with_obstacles,
                             return_start: None,

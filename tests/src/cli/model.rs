@@ -19,7 +19,7 @@ use serde_json::json;
 
 use semgeonav_bridge::model_dir::load_model_dir;
 use semgeonav_core::semantic::source::model_input;
-use semgeonav_hil::render::RgbImage;
+use semgeonav_hil::sim::render::RgbImage;
 
 /// Arguments of `infer`.
 #[derive(Debug, Args)]
@@ -186,7 +186,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         }
         let nodes: Vec<Vec<f32>> = (0..n).map(|k| pseudo(1000 + k, frame)).collect();
         let goals: Vec<&[f32]> = nodes.iter().map(Vec::as_slice).collect();
-        let mut time = |model: &mut semgeonav_core::semantic::runtime::NomadModel| -> Result<f64> {
+        let mut time = |model: &mut semgeonav_core::semantic::nomad::NomadModel| -> Result<f64> {
             let mut v = Vec::new();
             for r in 0..args.runs {
                 let stack: Vec<f32> = (0..p1).flat_map(|k| pseudo(r + k + 500, frame)).collect();

@@ -1,4 +1,4 @@
-//! `semgeonav-hil route`: records a route in simulation ([`semgeonav_hil::route_rec`]).
+//! `semgeonav-hil route`: records a route in simulation ([`semgeonav_hil::eval::route_rec`]).
 //!
 //! ```text
 //! semgeonav-hil route --scenario multi --seed 1000 --out DIR [--spacing-m 0.5] [--with-obstacles]
@@ -10,10 +10,10 @@ use anyhow::{Context, Result};
 use clap::Args;
 use semgeonav_bridge::route::Route;
 use semgeonav_hil::eval::EvalConfig;
-use semgeonav_hil::route_rec::{RouteOptions, record_route};
-use semgeonav_hil::scenario::Scenario;
+use semgeonav_hil::eval::route_rec::{RouteOptions, record_route};
+use semgeonav_hil::sim::scenario::Scenario;
 
-use crate::cli_args::ScenarioName;
+use crate::cli::args::ScenarioName;
 
 /// Arguments of `route`.
 #[derive(Debug, Args)]

@@ -1,13 +1,13 @@
 //! On-policy relabelling (DAgger) for the semantic module: the current system drives, the
 //! expert labels what it saw.
 //!
-//! One episode per training world ([`crate::datagen::training_world`]): the world's reference
-//! route ([`crate::datagen::reference_route`]) is recorded as a route of node images
-//! ([`crate::route_rec::record_route`], under the world's own lighting), and the learned
+//! One episode per training world ([`crate::eval::datagen::training_world`]): the world's reference
+//! route ([`crate::eval::datagen::reference_route`]) is recorded as a route of node images
+//! ([`crate::eval::route_rec::record_route`], under the world's own lighting), and the learned
 //! model follows it through the full planner ([`crate::eval::run_episode_observed`]) among
 //! the world's obstacles, exactly as `eval --goal route` runs it. Every `fork_every`-th
 //! semantic cycle the world is forked: from the robot as it is then (pose, velocity, clock)
-//! the route expert ([`crate::datagen::route_field`]: back onto the route's line, around the
+//! the route expert ([`crate::eval::datagen::route_field`]: back onto the route's line, around the
 //! obstacles) drives on, without noise or perturbations, for up to `fork_frames` frames.
 //!
 //! Each fork is written as one trajectory folder, `dag_SEED_CYCLE`: the policy's own last
@@ -40,14 +40,14 @@ use semgeonav_core::semantic::source::RouteSource;
 use semgeonav_core::semantic::topomap::TopoConfig;
 use serde::{Deserialize, Serialize};
 
-use crate::datagen::{
+use crate::eval::datagen::{
     DATASET_NAME, DatagenConfig, DriveSpec, ExpertRun, drive, reference_route, route_field,
     training_world, world_render, write_run,
 };
 use crate::eval::{EvalConfig, run_episode_observed};
-use crate::render::{Renderer, RgbImage};
-use crate::robot::Robot;
-use crate::route_rec::{RouteOptions, record_route};
+use crate::sim::render::{Renderer, RgbImage};
+use crate::sim::robot::Robot;
+use crate::eval::route_rec::{RouteOptions, record_route};
 use semgeonav_bridge::dataset::writer::write_data_config;
 
 /// Settings of the relabelling.

@@ -11,11 +11,16 @@
 //! the true goal) and the robot then came to rest within the goal tolerance; a declaration
 //! elsewhere is `stopped_short`, a run through the tolerance without one is `passed`. It also
 //! ends on a collision (footprint overlapping an obstacle or wall) or at the time limit; that
-//! bookkeeping is [`crate::episode::Episode`]'s, shared with the real-time [`crate::sim`].
+//! bookkeeping is [`crate::sim::episode::Episode`]'s, shared with the real-time [`crate::sim::endpoint`].
 //! `reach_rate` keeps the older measure, the share of trials that entered the tolerance at
 //! all. In exploration (`--goal explore`) nothing is declared; a trial runs until a
 //! collision or the time limit, and what counts is the collision-free time and the distance
 //! walked.
+//!
+//! Training data and plots live beside the evaluation: [`datagen`] (expert trajectories in
+//! randomized worlds), [`dagger`] (on-policy relabelling by the route expert),
+//! [`route_rec`] (routes recorded by the expert's steady drive) and [`plot`] (top-down maps
+//! of trials).
 //!
 //! # Configuration (`EvalConfig`)
 //! | key | default | why |
@@ -26,6 +31,11 @@
 //! | `time_limit_s` | 60 | twice the paper's ~30 s runs |
 //! | `substeps` | 2 | robot integration steps per camera frame |
 
+pub mod dagger;
+pub mod datagen;
+pub mod plot;
+pub mod route_rec;
+
 use anyhow::{Context, Result};
 use semgeonav_core::control::Command;
 use semgeonav_core::geometry::{Pose2, reframe};
@@ -35,12 +45,12 @@ use serde::{Deserialize, Serialize};
 
 use semgeonav_core::semantic::source::{CandidateSource, ModelSource, Observation};
 
-use crate::candidates::{OracleConfig, OracleSource};
-use crate::episode::Episode;
-use crate::render::{RenderConfig, Renderer};
-use crate::robot::RobotConfig;
-use crate::scenario::Scenario;
-use crate::world::World;
+use crate::sim::oracle::{OracleConfig, OracleSource};
+use crate::sim::episode::Episode;
+use crate::sim::render::{RenderConfig, Renderer};
+use crate::sim::robot::RobotConfig;
+use crate::sim::scenario::Scenario;
+use crate::sim::world::World;
 
 /// Evaluation settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -149,7 +159,7 @@ pub fn run_episode_observed(
     source: &mut dyn CandidateSource,
     seed: u64,
     cfg: &EvalConfig,
-    observe: &mut dyn FnMut(&crate::robot::Robot, Option<&crate::render::RgbImage>),
+    observe: &mut dyn FnMut(&crate::sim::robot::Robot, Option<&crate::sim::render::RgbImage>),
 ) -> Result<TrialResult> {
     let mut renderer = Renderer::new(cfg.render.clone(), seed ^ 0xde97_4000)?;
     let mut planner = Planner::new(planner_config.clone())?;
@@ -250,11 +260,11 @@ pub enum CandidateKind {
     Explore(std::path::PathBuf),
     /// The learned policy in this model directory following a route
     /// ([`semgeonav_core::semantic::source::RouteSource`]) recorded per trial by
-    /// [`crate::route_rec`] in the trial's world (without obstacles unless the options say
+    /// [`crate::eval::route_rec`] in the trial's world (without obstacles unless the options say
     /// so), with these localization settings.
     Route(
         std::path::PathBuf,
-        crate::route_rec::RouteOptions,
+        crate::eval::route_rec::RouteOptions,
         semgeonav_core::semantic::topomap::TopoConfig,
     ),
 }
@@ -384,7 +394,7 @@ pub fn run_trial(
                 Some(r) => {
                     let route_world = r.route_world(&world);
                     let recorded =
-                        crate::route_rec::record_route(&route_world, seed, options, cfg)?;
+                        crate::eval::route_rec::record_route(&route_world, seed, options, cfg)?;
                     world = route_world;
                     world.start = r.robot_start(&world);
                     world
@@ -392,7 +402,7 @@ pub fn run_trial(
                         .map_err(|e| anyhow::anyhow!("{e}"))?;
                     recorded
                 }
-                None => crate::route_rec::record_route(&world, seed, options, cfg)?,
+                None => crate::eval::route_rec::record_route(&world, seed, options, cfg)?,
             };
             nodes = Some(route.len());
             Box::new(semgeonav_core::semantic::source::RouteSource::new(
@@ -450,7 +460,7 @@ pub fn evaluate(
 }
 
 /// Route return, one lateral offset: trials started beside a clear route
-/// ([`crate::route_rec::ReturnStart`]).
+/// ([`crate::eval::route_rec::ReturnStart`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReturnSummary {
     /// Lateral offset from the route, metres (trials alternate left and right).
@@ -458,7 +468,7 @@ pub struct ReturnSummary {
     /// Planner mode.
     pub method: String,
     /// Every trial with where it started.
-    pub trials: Vec<(crate::route_rec::ReturnStart, TrialResult)>,
+    pub trials: Vec<(crate::eval::route_rec::ReturnStart, TrialResult)>,
 }
 
 impl ReturnSummary {
@@ -526,14 +536,14 @@ pub fn return_starts(
     headings_rad: &[f64],
     length_m: f64,
     trials: usize,
-) -> Vec<crate::route_rec::ReturnStart> {
+) -> Vec<crate::eval::route_rec::ReturnStart> {
     let headings = if headings_rad.is_empty() {
         &[0.0][..]
     } else {
         headings_rad
     };
     (0..trials)
-        .map(|i| crate::route_rec::ReturnStart {
+        .map(|i| crate::eval::route_rec::ReturnStart {
             length_m,
             offset_m: if i % 2 == 0 { offset_m } else { -offset_m },
             heading_rad: headings[(i / 2) % headings.len()],
@@ -562,7 +572,7 @@ pub fn evaluate_return(
     let CandidateKind::Route(dir, options, topo) = kind else {
         anyhow::bail!("route return needs the model following a route");
     };
-    let jobs: Vec<(usize, u64, crate::route_rec::ReturnStart)> = offsets_m
+    let jobs: Vec<(usize, u64, crate::eval::route_rec::ReturnStart)> = offsets_m
         .iter()
         .enumerate()
         .flat_map(|(oi, &o)| {
@@ -576,7 +586,7 @@ pub fn evaluate_return(
         let (_, trial_seed, start) = jobs[j];
         let kind = CandidateKind::Route(
             dir.clone(),
-            crate::route_rec::RouteOptions {
+            crate::eval::route_rec::RouteOptions {
                 return_start: Some(start),
                 ..options.clone()
             },

@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use semgeonav_core::Vec2;
 
 use crate::eval::{MethodSummary, TrialResult};
-use crate::world::{Shape, World};
+use crate::sim::world::{Shape, World};
 
 fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
     anyhow!("plot: {e:?}")

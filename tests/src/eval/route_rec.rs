@@ -1,4 +1,4 @@
-//! Routes recorded in simulation: the expert of [`crate::datagen`] drives from the world's
+//! Routes recorded in simulation: the expert of [`crate::eval::datagen`] drives from the world's
 //! start to its goal (by default with the obstacles removed, as a route is recorded once on a
 //! clear run), and a node is kept every `spacing_m` metres of odometry, plus the last pose,
 //! where the robot stopped at the goal. Node images are rendered as the evaluation's camera
@@ -9,10 +9,10 @@ use semgeonav_bridge::route::RouteMeta;
 use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
 
-use crate::datagen::{DatagenConfig, Discard, goal_drive};
+use crate::eval::datagen::{DatagenConfig, Discard, goal_drive};
 use crate::eval::EvalConfig;
-use crate::render::Renderer;
-use crate::world::World;
+use crate::sim::render::Renderer;
+use crate::sim::world::World;
 
 /// How a route is recorded.
 #[derive(Debug, Clone, PartialEq)]
@@ -158,7 +158,7 @@ mod tests {
 
     #[test]
     fn a_route_through_the_multi_world_without_obstacles_reaches_its_goal() {
-        let world = crate::scenario::Scenario::Multi.world(1000).unwrap();
+        let world = crate::sim::scenario::Scenario::Multi.world(1000).unwrap();
         let (nodes, meta) = record_route(
             &world,
             1000,
@@ -185,7 +185,7 @@ mod tests {
 
     #[test]
     fn a_return_start_is_beside_the_first_node_of_the_last_metres_before_the_goal() {
-        let world = crate::scenario::Scenario::Free.world(0).unwrap();
+        let world = crate::sim::scenario::Scenario::Free.world(0).unwrap();
         // The free room: start (0, 0), goal (11, 0). A 5 m route begins at (6, 0) facing +x.
         let r = ReturnStart {
             length_m: 5.0,

@@ -2,7 +2,7 @@
 //! hardware-in-the-loop tests (`semgeonav-hil mock-go2`). It takes `rt/api/sport/request`
 //! through [`Go2Endpoint`] (the same DDS types and QoS the bridge's link uses against the
 //! real robot), runs each request through the sport service's state machine
-//! ([`crate::go2_sport::SportService`]), hands the resulting velocity to the
+//! ([`crate::go2::sport::SportService`]), hands the resulting velocity to the
 //! simulator's robot, and publishes `rt/sportmodestate` from the robot's pose at `state_hz`.
 //! Every request is logged with its arrival time, what the service did with it and the mode
 //! before and after. The simulator (`sim::run`) can serve the camera over LCM beside it.
@@ -29,11 +29,11 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::go2_sport::{SportConfig, SportMode, SportService, Verdict};
+use crate::go2::sport::{SportConfig, SportMode, SportService, Verdict};
 use semgeonav_core::control::Command;
 use serde::Serialize;
 
-use crate::go2_endpoint::Go2Endpoint;
+use crate::go2::endpoint::Go2Endpoint;
 use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::transport::go2::{
     Go2Error, LowState, Request, Response, ResponseHeader, ResponseStatus, SportCall,

@@ -25,17 +25,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::{Duration, Instant};
 
-use crate::episode::{End, Episode};
+use crate::sim::episode::{End, Episode};
 use crate::eval::EvalConfig;
-use crate::render::Renderer;
-use crate::world::World;
+use crate::sim::render::Renderer;
+use crate::sim::world::World;
 use anyhow::{Context, Result};
 use semgeonav_core::control::Command;
 use semgeonav_core::geometry::DepthFrame;
 use serde::Serialize;
 
-use crate::mock_go2::{Body, MockGo2};
-use crate::sim_ros2::SimRos2;
+use crate::go2::mock::{Body, MockGo2};
+use crate::sim::ros2::SimRos2;
 use semgeonav_bridge::config::Channels;
 use semgeonav_bridge::convert;
 use semgeonav_bridge::msgs::{self, LcmMessage};

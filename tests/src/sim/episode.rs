@@ -1,5 +1,5 @@
 //! One episode's bookkeeping, the same in simulated time ([`crate::eval::run_episode`]) and
-//! in real time ([`crate::sim::run`]): the simulated robot in its world, the end conditions
+//! in real time ([`crate::sim::endpoint::run`]): the simulated robot in its world, the end conditions
 //! and what is measured on the way.
 //!
 //! On a real robot nothing tells the robot it has arrived but its own model, so the robot
@@ -36,8 +36,8 @@ use semgeonav_core::control::Command;
 use semgeonav_core::geometry::Pose2;
 
 use crate::eval::EvalConfig;
-use crate::robot::Robot;
-use crate::world::World;
+use crate::sim::robot::Robot;
+use crate::sim::world::World;
 
 /// Below this speed (m/s) a robot that declared its goal is at rest.
 pub const REST_MPS: f64 = 0.02;
@@ -257,7 +257,7 @@ impl<'w> Episode<'w> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::RobotConfig;
+    use crate::sim::robot::RobotConfig;
 
     /// A 5 m x 4 m room, start at the origin heading +x; `extra` adds the goal and obstacles.
     fn world(extra: &str) -> World {

@@ -29,7 +29,7 @@ use semgeonav_core::Vec2;
 use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics, Pose2};
 use serde::{Deserialize, Serialize};
 
-use crate::world::{Hit, Texture, World};
+use crate::sim::world::{Hit, Texture, World};
 
 /// The small depth camera of the runtime tests (80 x 60, the default camera's field of view):
 /// frames cheap enough to plan on by the hundred; the one camera of the bridge's runtime

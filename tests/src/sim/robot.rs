@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use semgeonav_core::planner::footprint::{GO2_LENGTH_M, GO2_WIDTH_M};
 
-use crate::world::Rect;
+use crate::sim::world::Rect;
 
 /// Robot settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

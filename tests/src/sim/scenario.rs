@@ -21,7 +21,7 @@ use rand_pcg::Pcg64Mcg;
 use semgeonav_core::Vec2;
 use semgeonav_core::geometry::Pose2;
 
-use crate::world::{Obstacle, Shape, Texture, World};
+use crate::sim::world::{Obstacle, Shape, Texture, World};
 
 /// Inflation used by the feasibility check, metres.
 pub const FEASIBILITY_INFLATION_M: f64 = 0.40;

@@ -3,8 +3,8 @@
 //!
 //! | topic | type name on the wire | who writes | QoS here |
 //! | --- | --- | --- | --- |
-//! | `rt/api/sport/request` | `unitree_api::msg::dds_::Request_` | the bridge ([`Go2Dds`]) | writer Reliable, Volatile, KeepLast(8); the mocked Go2's (`semgeonav_hil::go2_endpoint`) reader Reliable, Volatile, KeepLast(64) |
-//! | `rt/sportmodestate` | `unitree_go::msg::dds_::SportModeState_` | the robot (`semgeonav_hil::go2_endpoint` in tests) | reader BestEffort, Volatile, KeepLast(4); the mock's writer Reliable, Volatile, KeepLast(1) |
+//! | `rt/api/sport/request` | `unitree_api::msg::dds_::Request_` | the bridge ([`Go2Dds`]) | writer Reliable, Volatile, KeepLast(8); the mocked Go2's (`semgeonav_hil::go2::endpoint`) reader Reliable, Volatile, KeepLast(64) |
+//! | `rt/sportmodestate` | `unitree_go::msg::dds_::SportModeState_` | the robot (`semgeonav_hil::go2::endpoint` in tests) | reader BestEffort, Volatile, KeepLast(4); the mock's writer Reliable, Volatile, KeepLast(1) |
 //!
 //! Both types are keyless and `@final`: plain XCDR1 (encapsulation `CDR_LE`, `00 01 00 00`),
 //! no name mangling, the type names exactly as above (Cyclone matches endpoints by topic and
@@ -19,6 +19,8 @@
 //!   by the bridge's link and the mocked Go2.
 //! - [`dds`]: [`Go2Dds`] (the bridge's side: requests out, state in) and the DDS building
 //!   blocks the mocked Go2's endpoint (in `semgeonav-hil`) is made of.
+//! - [`video`]: the Go2's video service client (`rt/api/videohub`): one JPEG of the front
+//!   camera per request.
 //!
 //! Volatile durability means a request written before the robot's reader is matched is lost:
 //! call [`Go2Dds::wait_matched`] before the first command. Discovery and data use the networks
