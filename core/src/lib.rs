@@ -16,6 +16,16 @@
 //!
 //! Entry point: [`planner::Planner`], configured by [`config::Config`] (TOML, see
 //! [`config`] for every key and its default).
+//!
+//! - [`config`]: `Config` (every section, TOML, validation naming the key) and `Mode`.
+//! - [`geometry`]: depth frames, back-projection, the obstacle set and memory, TTC, depth
+//!   health, poses.
+//! - [`planner`]: one call per frame: reshaping, refinement under C(q), selection,
+//!   smoothing.
+//! - [`control`]: NoMaD's PD rule and the hard (v, w) bounds.
+//! - [`semantic`]: the semantic module's model-independent parts and NoMaD on tract.
+//! - [`image`]: `RgbImage`.
+//! - [`error`]: the crate's errors.
 
 pub mod config;
 pub mod control;

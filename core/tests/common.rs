@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use semgeonav_core::Vec2;
 use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
 use semgeonav_core::semantic::SemanticError;
-use semgeonav_core::semantic::runtime::NomadModel;
+use semgeonav_core::semantic::nomad::NomadModel;
 
 /// An axis-aligned box face seen by the default camera: the face is at camera depth
 /// `depth_m`, spans robot-frame lateral `[y0, y1]` (relative to the camera) and heights

@@ -12,7 +12,7 @@
 mod common;
 
 use semgeonav_core::semantic::SemanticError;
-use semgeonav_core::semantic::runtime::NomadModel;
+use semgeonav_core::semantic::nomad::NomadModel;
 use semgeonav_core::semantic::sampler::NoiseSource;
 
 use common::fixture_dir;

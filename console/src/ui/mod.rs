@@ -5,6 +5,11 @@
 //! with key hints or the latest notice. Overlays (help, quit confirmation) are drawn last.
 //! Below [`MIN_WIDTH`] x [`MIN_HEIGHT`] the console shows a compact summary instead, which
 //! still carries the state, the telemetry age and the e-stop key.
+//!
+//! One panel per module: `status` (the header and the alarm banner), `risk` (TTC, centre
+//! depth, emergency), `candidates` (the table of scores and the map), `command` (v, w and
+//! the stop reasons), `log`, `goals` (the goal picker and preview), `routes` (the route
+//! picker and its nodes), `help`.
 
 mod candidates;
 mod command;

@@ -1,12 +1,12 @@
 //! The semantic reasoning module's model-independent parts (paper section 3.1): the DDPM
 //! schedule and reverse process (eq. 4), NoMaD's action decoding, image preprocessing and the
 //! observation context queue. The ONNX graphs that compute the encodings (eq. 1), the
-//! context (eq. 2) and the noise run in [`runtime`], the noise behind
+//! context (eq. 2) and the noise run in [`nomad`], the noise behind
 //! [`sampler::NoisePredictor`]. The training objective (eq. 5) is Python only:
 //! `models/training/train.py`.
 //!
 //! - [`model_config`]: `model.toml`, the contract of a model directory.
-//! - [`runtime`]: the ONNX graphs on tract (both layouts), the context (eq. 1-2), distance
+//! - [`nomad`]: the ONNX graphs on tract (both layouts), the context (eq. 1-2), distance
 //!   and candidates (samples of eq. 3).
 //! - [`schedule`]: `squaredcos_cap_v2` constants and one reverse step (eq. 4).
 //! - [`sampler`]: the K-step loop of eq. 4 over N batched samples and the action decoding.
@@ -19,7 +19,7 @@
 
 pub mod model_config;
 pub mod preprocess;
-pub mod runtime;
+pub mod nomad;
 pub mod sampler;
 pub mod schedule;
 pub mod source;

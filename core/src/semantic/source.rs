@@ -21,7 +21,7 @@ use thiserror::Error;
 
 use super::SemanticError;
 use super::preprocess::{ContextQueue, preprocess};
-use super::runtime::NomadModel;
+use super::nomad::NomadModel;
 use super::sampler::SeededNoise;
 use super::topomap::{Arrival, TopoConfig, TopoError, TopoNav, TopoStep};
 use crate::geometry::Pose2;

@@ -6,6 +6,12 @@
 //! test; each is enabled and weighted by configuration, and [`Objective`] sums whatever is
 //! enabled. Ablations are configurations, not code forks.
 //!
+//! - [`collision`]: J_c (eq. 12) on the clearance profile delta_i.
+//! - [`smoothness`]: J_s (eq. 11), second differences of the waypoints.
+//! - [`deviation`]: J_d, the distance from the semantic candidate.
+//! - [`progress`]: R_p, the end point's progress along the goal direction.
+//! - [`clearance`]: R_c, the clearance earned up to its cap.
+//!
 //! # Configuration (`[cost.*]`)
 //! | key | default | why |
 //! |---|---|---|
