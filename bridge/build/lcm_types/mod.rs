@@ -17,6 +17,9 @@
 //!
 //! Rust names: `candidate_t` becomes `Candidate` (the `_t` or `_lcmt` suffix dropped, the
 //! rest in camel case); members and constants keep their names.
+//!
+//! `parse` turns a file into [`Struct`]s (the lexer, the declarations, the doc rule);
+//! `write` turns them into Rust (the struct, its constants, its schema, its codec).
 
 mod parse;
 mod write;
