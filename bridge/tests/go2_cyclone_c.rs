@@ -38,8 +38,8 @@ use semgeonav_bridge::transport::go2::{
     TimeSpec, api_id, mode,
 };
 use semgeonav_core::control::Command as Velocity;
-use semgeonav_hil::go2::sport::SportMode;
 use semgeonav_hil::go2::mock::{Body, LoggedRequest, MockGo2, MockGo2Config, sport_state};
+use semgeonav_hil::go2::sport::SportMode;
 
 /// Each test must be over by then (the whole file must take well under a minute).
 const DEADLINE: Duration = Duration::from_secs(25);

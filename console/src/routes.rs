@@ -21,7 +21,7 @@ use crate::goals::{GoalImage, fit};
 pub fn name_at(utime: i64) -> String {
     format!(
         "route-{}",
-        semgeonav_bridge::config::utc_stamp(utime.div_euclid(1_000_000))
+        semgeonav_bridge::process::clock::utc_stamp(utime.div_euclid(1_000_000))
     )
 }
 

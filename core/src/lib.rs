@@ -24,7 +24,7 @@
 //!   smoothing.
 //! - [`control`]: NoMaD's PD rule and the hard (v, w) bounds.
 //! - [`semantic`]: the semantic module's model-independent parts and NoMaD on tract.
-//! - [`image`]: `RgbImage`.
+//! - [`image`]: the RGB image type, `RgbImage`.
 //! - [`error`]: the crate's errors.
 
 pub mod config;

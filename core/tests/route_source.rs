@@ -8,8 +8,8 @@ mod common;
 
 use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
-use semgeonav_core::semantic::preprocess::ContextQueue;
 use semgeonav_core::semantic::nomad::NomadModel;
+use semgeonav_core::semantic::preprocess::ContextQueue;
 use semgeonav_core::semantic::source::{
     CandidateSource, Observation, RouteSource, SourceError, model_input,
 };

@@ -64,8 +64,8 @@ fn shipped_model_stays_under_30_mb_and_keeps_its_weights() {
 #[test]
 fn route_return_starts_beside_the_route_and_reports_where_it_came_to_rest() {
     use semgeonav_core::semantic::topomap::TopoConfig;
-    use semgeonav_hil::eval::{evaluate_return, return_starts};
     use semgeonav_hil::eval::route_rec::RouteOptions;
+    use semgeonav_hil::eval::{evaluate_return, return_starts};
 
     // Trial i alternates left and right and walks through the headings every two trials.
     let h = [0.0, 0.3, -0.3];

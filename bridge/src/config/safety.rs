@@ -109,7 +109,10 @@ impl SafetyConfig {
         if !(1..=1000).contains(&self.planner_error_latch) {
             return Err(ConfigError::invalid(
                 "safety.planner_error_latch",
-                format!("must be within 1 and 1000, got {}", self.planner_error_latch),
+                format!(
+                    "must be within 1 and 1000, got {}",
+                    self.planner_error_latch
+                ),
             ));
         }
         Ok(())

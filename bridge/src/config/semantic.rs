@@ -108,7 +108,10 @@ impl SemanticConfig {
         if self.route_destination < -1 {
             return Err(ConfigError::invalid(
                 "semantic.route_destination",
-                format!("must be a node number or -1, got {}", self.route_destination),
+                format!(
+                    "must be a node number or -1, got {}",
+                    self.route_destination
+                ),
             ));
         }
         self.topomap

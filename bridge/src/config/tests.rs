@@ -48,50 +48,6 @@ fn a_depth_check_switched_off_is_said_loudly() {
 
 #[test]
 fn log_and_foxglove_values_are_checked() {
-    std::fs::create_dir_all(&dir).unwrap();
-    for name in [
-        "bridge-20261220-090000.lcmlog",
-        "bridge-20261220-090000.1.lcmlog",
-        "bridge-20261221-090000.lcmlog",
-        "bridge-20261222-090000.lcmlog",
-        "bridge-notes.lcmlog",
-        "other.lcmlog",
-    ] {
-        std::fs::write(dir.join(name), b"x").unwrap();
-    }
-    let runs = LogConfig {
-        dir: dir.clone(),
-        max_runs: 2,
-        ..LogConfig::default()
-    };
-    let mut removed: Vec<String> = runs
-        .prune_runs()
-        .iter()
-        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
-        .collect();
-    removed.sort();
-    assert_eq!(
-        removed,
-        [
-            "bridge-20261220-090000.1.lcmlog",
-            "bridge-20261220-090000.lcmlog",
-            "bridge-20261221-090000.lcmlog"
-        ]
-    );
-    let mut left: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    left.sort();
-    assert_eq!(
-        left,
-        [
-            "bridge-20261222-090000.lcmlog",
-            "bridge-notes.lcmlog",
-            "other.lcmlog"
-        ]
-    );
-    let _ = std::fs::remove_dir_all(&dir);
     for (text, key) in [
         ("[log]\nflush_s = 0.0\n", "log.flush_s"),
         ("[log]\nqueue_mb = 0\n", "log.queue_mb"),
@@ -140,8 +96,7 @@ fn lcm_urls_are_checked_before_liblcm_sees_them() {
         ("udpm://239.255.76.67:0", "not a port"),
         ("udpm://239.255.76.67:7667?ttl=300", "ttl"),
     ] {
-        let err =
-            BridgeConfig::from_toml_str(&format!("[lcm]\nurl = \"{url}\"\n")).unwrap_err();
+        let err = BridgeConfig::from_toml_str(&format!("[lcm]\nurl = \"{url}\"\n")).unwrap_err();
         let text = chain(&err);
         assert!(
             text.contains("lcm.url") && text.contains(says),

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use crate::config::LogConfig;
+use crate::process::clock::utc_stamp;
 
 impl LogConfig {
     /// The first file of a run that starts at `utime` (µs since the Unix epoch).
@@ -68,38 +69,12 @@ impl LogConfig {
     }
 }
 
-/// `YYYYMMDD-HHMMSS` in UTC for `secs` since the Unix epoch (proleptic Gregorian).
-pub fn utc_stamp(secs: i64) -> String {
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Howard Hinnant's civil_from_days.
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn field_log_files_are_named_by_their_utc_start() {
-        // 2026-12-22 04:31:36 UTC.
-        assert_eq!(utc_stamp(1_797_913_896), "20261222-043136");
-        assert_eq!(utc_stamp(0), "19700101-000000");
-        // 2024-02-29, a leap day.
-        assert_eq!(utc_stamp(1_709_210_096), "20240229-123456");
         let log = LogConfig {
             dir: "/var/log/semgeonav".into(),
             ..LogConfig::default()
@@ -115,6 +90,50 @@ mod tests {
         assert_eq!(fixed.path_at(0), PathBuf::from("/tmp/run.lcmlog"));
         // The oldest runs go, whole (rotated files too); nothing else in the folder.
         let dir = std::env::temp_dir().join(format!("semgeonav-prune-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for name in [
+            "bridge-20261220-090000.lcmlog",
+            "bridge-20261220-090000.1.lcmlog",
+            "bridge-20261221-090000.lcmlog",
+            "bridge-20261222-090000.lcmlog",
+            "bridge-notes.lcmlog",
+            "other.lcmlog",
+        ] {
+            std::fs::write(dir.join(name), b"x").unwrap();
+        }
+        let runs = LogConfig {
+            dir: dir.clone(),
+            max_runs: 2,
+            ..LogConfig::default()
+        };
+        let mut removed: Vec<String> = runs
+            .prune_runs()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        removed.sort();
+        assert_eq!(
+            removed,
+            [
+                "bridge-20261220-090000.1.lcmlog",
+                "bridge-20261220-090000.lcmlog",
+                "bridge-20261221-090000.lcmlog"
+            ]
+        );
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(
+            left,
+            [
+                "bridge-20261222-090000.lcmlog",
+                "bridge-notes.lcmlog",
+                "other.lcmlog"
+            ]
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

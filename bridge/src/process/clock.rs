@@ -237,6 +237,27 @@ impl Clock for TapeClock {
     }
 }
 
+/// `YYYYMMDD-HHMMSS` in UTC for `secs` since the Unix epoch (proleptic Gregorian).
+pub fn utc_stamp(secs: i64) -> String {
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Howard Hinnant's civil_from_days.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -286,5 +307,14 @@ mod tests {
         assert_eq!(play.utime(), ua);
         assert_eq!(ns_since(epoch, at_ns(epoch, 42)), 42);
         assert_eq!(ns_since(b, a), -7);
+    }
+
+    #[test]
+    fn utc_stamps_are_calendar_dates() {
+        // 2026-12-22 04:31:36 UTC.
+        assert_eq!(utc_stamp(1_797_913_896), "20261222-043136");
+        assert_eq!(utc_stamp(0), "19700101-000000");
+        // 2024-02-29, a leap day.
+        assert_eq!(utc_stamp(1_709_210_096), "20240229-123456");
     }
 }

@@ -51,8 +51,7 @@ use std::sync::mpsc::{self, Receiver, SyncSender};
 use std::time::Instant;
 
 use semgeonav_core::control::Command;
-use semgeonav_core::geometry::Pose2;
-use semgeonav_core::planner::{Planner, Trajectory};
+use semgeonav_core::planner::Planner;
 use semgeonav_core::semantic::source::CandidateSource;
 use serde::Serialize;
 use thiserror::Error;
@@ -71,8 +70,8 @@ use crate::process::clock::{Clock, SystemClock, TapeClock};
 use crate::safety::auth::{OperatorKey, Verifier};
 use crate::transport::estop;
 use crate::transport::lcm::{Publisher, Subscription, TransportError};
-use geometric::Geometric;
 use event::Event;
+use geometric::Geometric;
 use inputs::Shared;
 use semantic::SemanticLoop;
 

@@ -23,8 +23,7 @@ use semgeonav_core::semantic::source::{CandidateSource, Observation, RouteGoal};
 
 use super::event::{CandidateSet, Event, Goal, Input};
 use super::inputs::{
-    Malformed, Refused, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream, label,
-    verify,
+    Malformed, Refused, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream, label, verify,
 };
 use super::journal::SemanticRecord;
 use crate::config::BridgeConfig;

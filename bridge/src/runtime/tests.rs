@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use semgeonav_core::Vec2;
 use semgeonav_core::geometry::{CameraMount, DepthFrame, Intrinsics};
+use semgeonav_core::planner::Trajectory;
 use semgeonav_core::semantic::source::{Observation, SourceError};
 
 use super::*;

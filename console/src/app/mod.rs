@@ -22,8 +22,7 @@ use std::time::{Duration, Instant};
 use semgeonav_bridge::msgs::{GoalSelection, OperatorCommand, Telemetry};
 
 use crate::action::{Action, KeyContext, View, key_action};
-use crate::goals::{self, GoalEntry, GoalImage};
-use crate::routes::{self, RoutePreview};
+use crate::goals::GoalImage;
 use crate::theme::Palette;
 
 mod picking;
@@ -599,6 +598,7 @@ impl App {
         })
     }
 
+    /// The latest telemetry if it is fresh (`settings.stale_after`).
     pub fn fresh(&self) -> Option<&Telemetry> {
         self.latest
             .as_ref()

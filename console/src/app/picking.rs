@@ -4,12 +4,12 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use semgeonav_bridge::msgs::GoalSelection;
+use semgeonav_bridge::msgs::OperatorCommand;
 
 use super::{App, Effect, SentGoal, Severity};
+use crate::app::Clock;
 use crate::goals::{self, GoalEntry, GoalImage};
 use crate::routes::{self, RoutePreview};
-use crate::app::Clock;
 
 /// The goal image picker.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -295,6 +295,4 @@ impl App {
         });
         vec![Effect::Goal(msg)]
     }
-
-    /// The latest telemetry if it is fresh (`settings.stale_after`).
 }

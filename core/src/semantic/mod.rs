@@ -18,8 +18,8 @@
 //!   destination reached), as NoMaD deploys it.
 
 pub mod model_config;
-pub mod preprocess;
 pub mod nomad;
+pub mod preprocess;
 pub mod sampler;
 pub mod schedule;
 pub mod source;

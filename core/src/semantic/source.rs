@@ -20,8 +20,8 @@
 use thiserror::Error;
 
 use super::SemanticError;
-use super::preprocess::{ContextQueue, preprocess};
 use super::nomad::NomadModel;
+use super::preprocess::{ContextQueue, preprocess};
 use super::sampler::SeededNoise;
 use super::topomap::{Arrival, TopoConfig, TopoError, TopoNav, TopoStep};
 use crate::geometry::Pose2;

@@ -139,8 +139,9 @@ fn run_dagger(args: &DatagenArgs, model: &std::path::Path, cfg: &DatagenConfig) 
     )?;
     bar.finish_and_clear();
     let e = &summary.episodes;
-    let count =
-        |f: fn(&semgeonav_hil::eval::dagger::EpisodeStats) -> bool| e.iter().filter(|x| f(x)).count();
+    let count = |f: fn(&semgeonav_hil::eval::dagger::EpisodeStats) -> bool| {
+        e.iter().filter(|x| f(x)).count()
+    };
     println!(
         "relabelled {} episodes of {} in {:.1} s: {} forks ({} dropped), {} frames, to {}; \
          the policy: {} succeeded, {} stopped short, {} timed out, {} collided; {} worlds skipped",

@@ -3,38 +3,24 @@
 //! start where a robot could hear them ([`semgeonav_hil::network`]) unless
 //! `--allow-network` is given.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use semgeonav_bridge::config::{BridgeConfig, SourceKind};
-use semgeonav_bridge::model_dir::learned_source;
-use semgeonav_bridge::msgs::Telemetry;
-use semgeonav_bridge::process::sync::lock;
-use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime};
+use semgeonav_bridge::config::BridgeConfig;
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
-use semgeonav_bridge::safety::monitor::reason;
 use semgeonav_bridge::transport::go2::{host_interfaces, resolve_networks};
-use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
-use semgeonav_core::Mode;
-use semgeonav_core::semantic::source::CandidateSource;
-use semgeonav_hil::sim::oracle::OracleSource;
+use semgeonav_bridge::transport::lcm::LcmBus;
 use semgeonav_hil::eval::EvalConfig;
-use semgeonav_hil::go2::sport::{SportConfig, SportMode};
 use semgeonav_hil::go2::mock::{Go2Faults, MockGo2, MockGo2Config};
+use semgeonav_hil::go2::sport::{SportConfig, SportMode};
 use semgeonav_hil::network;
-use semgeonav_hil::sim::render::RenderConfig;
-use semgeonav_hil::sim::scenario::Scenario;
 use semgeonav_hil::sim::endpoint::{self, OperatorStep, SimConfig, SimOutcome};
 use semgeonav_hil::sim::ros2::SimRos2;
-use semgeonav_hil::sim::world::World;
 
-use crate::cli::args::ScenarioName;
-use super::sim::{WorldArgs, set_lcm_url, shipped_config, shutdown_flag, world_of};
+use super::sim::{WorldArgs, set_lcm_url, shutdown_flag, world_of};
 
 /// The sport service's mode at power-on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -349,7 +335,7 @@ fn sim_robot_with(
     } else {
         None
     };
-    let (subs, cmd_rx) = sim::subscriptions(&cfg.lcm.channels, true);
+    let (subs, cmd_rx) = endpoint::subscriptions(&cfg.lcm.channels, true);
     let bus = LcmBus::start(Some(&cfg.lcm.url), subs).context("opening LCM")?;
     let sim_cfg = SimConfig {
         eval: EvalConfig {
@@ -393,7 +379,7 @@ fn sim_robot_with(
         ros2 = args.ros2,
         "simulated robot serving"
     );
-    let out = sim::run(
+    let out = endpoint::run(
         &world,
         &sim_cfg,
         &cfg.lcm.channels,

@@ -21,10 +21,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use semgeonav_bridge::config::SourceKind;
 use semgeonav_core::Config;
 
+use semgeonav_hil::eval::plot;
 use semgeonav_hil::eval::{
     CandidateKind, EvalConfig, evaluate, evaluate_return, explore_table, return_table, table,
 };
-use semgeonav_hil::eval::plot;
 use semgeonav_hil::sim::scenario::Scenario;
 
 use crate::cli::args::{Methods, ScenarioName, methods_parser};

@@ -23,7 +23,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use semgeonav_bridge::config::{BridgeConfig, SourceKind};
 use semgeonav_bridge::model_dir::learned_source;
 use semgeonav_bridge::msgs::Telemetry;
@@ -31,19 +31,16 @@ use semgeonav_bridge::process::sync::lock;
 use semgeonav_bridge::runtime::{Hooks, RunSummary, Runtime};
 use semgeonav_bridge::safety::auth::{OperatorKey, Signer};
 use semgeonav_bridge::safety::monitor::reason;
-use semgeonav_bridge::transport::go2::{host_interfaces, resolve_networks};
+use semgeonav_bridge::transport::go2::host_interfaces;
 use semgeonav_bridge::transport::lcm::{LcmBus, set_provider_url};
 use semgeonav_core::Mode;
 use semgeonav_core::semantic::source::CandidateSource;
-use semgeonav_hil::sim::oracle::OracleSource;
 use semgeonav_hil::eval::EvalConfig;
-use semgeonav_hil::go2::sport::{SportConfig, SportMode};
-use semgeonav_hil::go2::mock::{Go2Faults, MockGo2, MockGo2Config};
 use semgeonav_hil::network;
+use semgeonav_hil::sim::endpoint::{self, SimConfig, SimOutcome};
+use semgeonav_hil::sim::oracle::OracleSource;
 use semgeonav_hil::sim::render::RenderConfig;
 use semgeonav_hil::sim::scenario::Scenario;
-use semgeonav_hil::sim::endpoint::{self, OperatorStep, SimConfig, SimOutcome};
-use semgeonav_hil::sim::ros2::SimRos2;
 use semgeonav_hil::sim::world::World;
 
 use crate::cli::args::ScenarioName;
@@ -52,26 +49,26 @@ use crate::cli::args::ScenarioName;
 pub(super) struct WorldArgs {
     /// Scenario.
     #[arg(long, value_enum, default_value_t = ScenarioName::Multi)]
-    scenario: ScenarioName,
+    pub(super) scenario: ScenarioName,
     /// A world file instead of a generated scenario.
     #[arg(long, value_name = "FILE", conflicts_with = "scenario")]
-    world: Option<PathBuf>,
+    pub(super) world: Option<PathBuf>,
     /// Seed of the world and the sensor noise.
     #[arg(long, default_value_t = 1000)]
-    seed: u64,
+    pub(super) seed: u64,
     /// Time limit, seconds.
     #[arg(long, default_value_t = 60.0)]
-    time_limit: f64,
+    pub(super) time_limit: f64,
     /// Depth noise: the standard deviation of a return at z metres is K z^2 metres. 0.004 is
     /// a RealSense D435's at 848 x 480 by Intel's RMS formula, z^2 x 0.08 px subpixel /
     /// (421 px focal x 0.05 m baseline): 1.4 mm at 0.6 m.
     #[arg(long, value_name = "K", default_value_t = RenderConfig::default().noise_per_m2)]
-    depth_noise: f64,
+    pub(super) depth_noise: f64,
 }
 
 impl WorldArgs {
     /// The evaluation settings these arguments choose (time limit, depth noise).
-    fn eval(&self) -> Result<EvalConfig> {
+    pub(super) fn eval(&self) -> Result<EvalConfig> {
         if !(self.depth_noise.is_finite() && self.depth_noise >= 0.0) {
             bail!(
                 "--depth-noise must be finite and >= 0, got {}",
@@ -196,7 +193,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
     }
     let world = world_of(&args.world)?;
     if let Some(dir) = &args.goal_dir {
-        let path = sim::write_goal_image(&world, &Default::default(), args.world.seed, dir)?;
+        let path = endpoint::write_goal_image(&world, &Default::default(), args.world.seed, dir)?;
         eprintln!("goal image: {}", path.display());
     }
     set_lcm_url(&cfg.lcm.url);
@@ -301,7 +298,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
     if let Some(port) = runtime.foxglove_port() {
         eprintln!("foxglove live view: ws://{}:{port}", cfg.foxglove.host);
     }
-    let (sim_subs, cmd_rx) = sim::subscriptions(&cfg.lcm.channels, false);
+    let (sim_subs, cmd_rx) = endpoint::subscriptions(&cfg.lcm.channels, false);
     let mut subs = runtime.subscriptions();
     subs.extend(sim_subs);
     let bus = LcmBus::start(Some(&cfg.lcm.url), subs).context("opening LCM")?;
@@ -328,7 +325,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
             .name("simulator".into())
             .spawn(move || {
                 let mut last_print = None::<Instant>;
-                let out = sim::run(
+                let out = endpoint::run(
                     &world,
                     &sim_cfg,
                     &channels,
@@ -375,7 +372,7 @@ pub fn sim_main(args: SimArgs) -> Result<ExitCode> {
     })
 }
 
-fn status_line(s: &sim::SimStatus, t: Option<&Telemetry>, terminal: bool) {
+fn status_line(s: &endpoint::SimStatus, t: Option<&Telemetry>, terminal: bool) {
     use std::io::Write;
     let (state, ttc) = match t {
         Some(t) => (

@@ -44,10 +44,10 @@ use crate::eval::datagen::{
     DATASET_NAME, DatagenConfig, DriveSpec, ExpertRun, drive, reference_route, route_field,
     training_world, world_render, write_run,
 };
+use crate::eval::route_rec::{RouteOptions, record_route};
 use crate::eval::{EvalConfig, run_episode_observed};
 use crate::sim::render::{Renderer, RgbImage};
 use crate::sim::robot::Robot;
-use crate::eval::route_rec::{RouteOptions, record_route};
 use semgeonav_bridge::dataset::writer::write_data_config;
 
 /// Settings of the relabelling.

@@ -45,8 +45,8 @@ use serde::{Deserialize, Serialize};
 
 use semgeonav_core::semantic::source::{CandidateSource, ModelSource, Observation};
 
-use crate::sim::oracle::{OracleConfig, OracleSource};
 use crate::sim::episode::Episode;
+use crate::sim::oracle::{OracleConfig, OracleSource};
 use crate::sim::render::{RenderConfig, Renderer};
 use crate::sim::robot::RobotConfig;
 use crate::sim::scenario::Scenario;

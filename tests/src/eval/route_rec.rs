@@ -9,8 +9,8 @@ use semgeonav_bridge::route::RouteMeta;
 use semgeonav_core::geometry::Pose2;
 use semgeonav_core::image::RgbImage;
 
-use crate::eval::datagen::{DatagenConfig, Discard, goal_drive};
 use crate::eval::EvalConfig;
+use crate::eval::datagen::{DatagenConfig, Discard, goal_drive};
 use crate::sim::render::Renderer;
 use crate::sim::world::World;
 

@@ -42,7 +42,9 @@ fn the_recorder_writes_live_rgb_and_odometry_as_a_dataset() {
     }
     assert!(!traj.join(format!("{frames}.jpg")).exists());
     // The pickle is the writer's, with the robot's (standing) odometry pose in every row.
-    let world = semgeonav_hil::sim::scenario::Scenario::Free.world(1000).unwrap();
+    let world = semgeonav_hil::sim::scenario::Scenario::Free
+        .world(1000)
+        .unwrap();
     let pickle = std::fs::read(traj.join("traj_data.pkl")).unwrap();
     let expected = semgeonav_bridge::dataset::writer::traj_data_pickle(
         &vec![[world.start.x, world.start.y]; frames],

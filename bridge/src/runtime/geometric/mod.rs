@@ -18,6 +18,7 @@
 
 mod output;
 
+use output::subsample;
 pub(super) use output::{percentile, publish_velocity};
 
 use std::collections::VecDeque;
@@ -30,14 +31,14 @@ use semgeonav_core::control::Command;
 use semgeonav_core::geometry::{DepthFrame, ObstacleSet, Pose2, RiskEstimate, reframe};
 use semgeonav_core::planner::{PlanOutput, Planner, Trajectory};
 
+use super::event::CandidateSet;
 use super::event::{Event, Input};
 use super::inputs::{Shared, Stream};
 use super::journal::{self, FrameOutcome, Journal};
-use super::link::{Commanded, Delivery, LinkState, RobotLink};
-use super::event::CandidateSet;
+use super::link::{Delivery, LinkState, RobotLink};
 use super::{Hooks, RunSummary, RuntimeError, STOPS_KEPT};
 use crate::config::BridgeConfig;
-use crate::msgs::{self, LcmMessage, LoopEvent, LoopStep};
+use crate::msgs::{LoopEvent, LoopStep};
 use crate::process::clock::Clock;
 use crate::process::logging::LogLimit;
 use crate::safety::monitor::{OperatorInput, SafetyMonitor, reason};

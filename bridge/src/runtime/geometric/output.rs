@@ -10,8 +10,11 @@ use semgeonav_core::geometry::ObstacleSet;
 use super::{Geometric, TELEMETRY_POINTS};
 use crate::config::BridgeConfig;
 use crate::msgs::{self, LcmMessage};
-use crate::runtime::link::{Commanded, LinkState};
+use crate::runtime::Hooks;
+use crate::runtime::journal::FrameOutcome;
+use crate::runtime::link::Commanded;
 use crate::runtime::{RunSummary, RuntimeError};
+use crate::safety::monitor::OperatorInput;
 use crate::safety::monitor::reason;
 use crate::transport::lcm::Publisher;
 
@@ -77,7 +80,11 @@ impl Geometric {
         Ok(())
     }
 
-    pub(super) fn publish_telemetry(&mut self, now: Instant, hooks: &mut Hooks) -> Result<(), RuntimeError> {
+    pub(super) fn publish_telemetry(
+        &mut self,
+        now: Instant,
+        hooks: &mut Hooks,
+    ) -> Result<(), RuntimeError> {
         let msg = self.telemetry(now);
         let bytes = msg.encode().map_err(|source| RuntimeError::Encode {
             what: "telemetry",
@@ -159,7 +166,7 @@ pub(in crate::runtime) fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 /// At most [`TELEMETRY_POINTS`] evenly strided obstacle points.
-fn subsample(obstacles: &ObstacleSet) -> Vec<[f64; 2]> {
+pub(super) fn subsample(obstacles: &ObstacleSet) -> Vec<[f64; 2]> {
     let pts = obstacles.points();
     let stride = pts.len().div_ceil(TELEMETRY_POINTS).max(1);
     pts.iter().step_by(stride).copied().collect()

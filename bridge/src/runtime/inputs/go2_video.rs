@@ -12,14 +12,14 @@ use std::sync::mpsc::SyncSender;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::runtime::RuntimeError;
-use crate::runtime::event::{Event};
 use super::{Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream};
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert::{self, InputError};
 use crate::process::clock::Clock;
 use crate::process::logging::LogLimit;
 use crate::process::sync::lock;
+use crate::runtime::RuntimeError;
+use crate::runtime::event::Event;
 use crate::transport::go2::video::VideoReply;
 use crate::transport::go2::{Go2Video, RequestIds, resolve_networks};
 use crate::transport::ros2::convert::compressed_rgb_message;

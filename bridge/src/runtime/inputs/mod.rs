@@ -35,8 +35,6 @@ use std::time::{Duration, Instant};
 
 use semgeonav_core::geometry::health::check_calibration;
 use semgeonav_core::geometry::{CalibrationMismatch, DepthFrame, Pose2};
-use semgeonav_core::image::RgbImage;
-use semgeonav_core::semantic::source::SourceError;
 use thiserror::Error;
 
 use super::event::{Event, Goal, Input};

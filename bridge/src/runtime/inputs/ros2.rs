@@ -19,14 +19,14 @@ use std::time::{Duration, Instant};
 use rustdds::mio1::{Events, Interest, Poll, Token};
 use semgeonav_core::geometry::health::check_calibration;
 
-use crate::runtime::RuntimeError;
-use crate::runtime::event::{Event, Input};
 use super::{Malformed, Rejected, RgbSlot, STREAM_NAMES, Shared, Stream};
 use crate::config::{BridgeConfig, InputSource};
 use crate::convert;
 use crate::process::clock::Clock;
 use crate::process::logging::LogLimit;
 use crate::process::sync::lock;
+use crate::runtime::RuntimeError;
+use crate::runtime::event::{Event, Input};
 use crate::transport::ros2::convert as ros2_convert;
 use crate::transport::ros2::msg::{CameraInfo, CompressedImage, Image, Odometry, Ros2Message};
 use crate::transport::ros2::node::{self, RawReader, RawSample, Ros2Error, Ros2Node};
@@ -486,8 +486,7 @@ mod tests {
         // From now on every frame goes straight through.
         d.sample(0, &depth(4000), t0 + Duration::from_millis(33));
         assert!(matches!(rx.try_recv(), Ok(Event::Depth(..))));
-        let received =
-            |s: &super::super::StreamCounters| s.received.load(Ordering::Relaxed);
+        let received = |s: &super::super::StreamCounters| s.received.load(Ordering::Relaxed);
         // The two replaced ones were received and dropped; the held one and the next planned.
         assert_eq!(count(&shared, received), 4);
     }
@@ -497,8 +496,7 @@ mod tests {
         let (mut d, shared, rx) = stream();
         let t0 = Instant::now();
         d.sample(1, &RawSample(vec![0, 1, 0, 0, 1]), t0);
-        let malformed =
-            |s: &super::super::StreamCounters| s.malformed.load(Ordering::Relaxed);
+        let malformed = |s: &super::super::StreamCounters| s.malformed.load(Ordering::Relaxed);
         assert_eq!(count(&shared, malformed), 1);
         // Intrinsics that are not the configured camera's: refused, never planned on.
         d.sample(1, &info(9.0), t0);

@@ -12,9 +12,8 @@ use semgeonav_core::control::Command;
 
 use super::go2_sequencer::{Go2Sequencer, SequencerConfig, SportCall};
 use super::{Commanded, Delivery, LinkState, RobotLink};
-use crate::config::{BridgeConfig, Go2LinkConfig, LinkKind, RcCommandConfig};
+use crate::config::Go2LinkConfig;
 use crate::convert;
-use crate::msgs::{self, LcmMessage};
 use crate::process::clock::Clock;
 use crate::process::sync::lock;
 use crate::runtime::RuntimeError;
@@ -26,7 +25,6 @@ use crate::transport::go2::{
     Go2Dds, Go2Error, LowState, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, RequestIds,
     SportModeState, resolve_networks,
 };
-use crate::transport::lcm::Publisher;
 
 /// The latest command for the Go2 thread, and a wake-up for every new one.
 #[derive(Debug, Default)]
@@ -143,9 +141,9 @@ impl SportTransport for Go2Dds {
 }
 
 /// A transport whose every request written is also logged (`link_request_t`).
-struct LoggedRequests<'a> {
-    inner: &'a mut dyn SportTransport,
-    log: &'a super::journal::InputLog,
+pub(super) struct LoggedRequests<'a> {
+    pub(super) inner: &'a mut dyn SportTransport,
+    pub(super) log: &'a crate::runtime::journal::InputLog,
 }
 
 impl SportTransport for LoggedRequests<'_> {

@@ -20,33 +20,25 @@ pub(crate) mod go2_sequencer;
 mod ros2;
 
 pub use go2::Go2Link;
+#[cfg(test)]
 pub(in crate::runtime) use go2::{Go2Cycle, SportTransport};
 pub use ros2::Ros2TwistLink;
+use ros2::STOP_MATCH_WAIT;
 
-use std::sync::atomic::Ordering;
+use std::sync::Arc;
 use std::sync::mpsc::SyncSender;
-use std::sync::{Arc, Condvar, Mutex};
-use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use semgeonav_core::control::Command;
 
 use super::RuntimeError;
-use super::event::{Event, Input};
-use super::inputs::{Shared, Stream};
-use crate::config::{BridgeConfig, Go2LinkConfig, LinkKind, RcCommandConfig};
-use crate::convert;
+use super::event::Event;
+use super::inputs::Shared;
+use crate::config::{BridgeConfig, LinkKind, RcCommandConfig};
 use crate::msgs::{self, LcmMessage};
 use crate::process::clock::Clock;
-use crate::process::sync::lock;
-use crate::safety::monitor::reason;
 use crate::transport::go2::dds::{Destinations, Peers};
-use crate::transport::go2::{
-    Go2Dds, Go2Error, LowState, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, RequestIds,
-    SportModeState, resolve_networks,
-};
 use crate::transport::lcm::Publisher;
-use go2_sequencer::{Go2Sequencer, SequencerConfig, SportCall};
 
 /// A command handed to the robot.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -302,9 +294,11 @@ mod tests {
 
     use std::sync::Arc;
 
+    use super::go2::LoggedRequests;
     use super::*;
     use crate::fieldlog::file::{EventLog, EventLogReader, LogSettings};
     use crate::msgs::{LcmMessage, LinkRequest};
+    use crate::transport::go2::{Go2Error, LowState, Request, SportModeState};
 
     /// A sport service that takes every request.
     #[derive(Default)]

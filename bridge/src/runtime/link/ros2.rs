@@ -1,34 +1,20 @@
 //! `[robot] link = "ros2"`: every command also as a ROS 2 twist on `ros2.cmd_vel_topic`,
 //! delivering only while a subscriber of the twist type written is matched.
 
+use std::sync::Arc;
 use std::sync::atomic::Ordering;
-use std::sync::mpsc::SyncSender;
-use std::sync::{Arc, Condvar, Mutex};
-use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use semgeonav_core::control::Command;
 
-use super::go2_sequencer::{Go2Sequencer, SequencerConfig, SportCall};
-use super::{Commanded, Delivery, LinkState, RobotLink};
-use crate::config::{BridgeConfig, Go2LinkConfig, LinkKind, RcCommandConfig};
-use crate::convert;
-use crate::msgs::{self, LcmMessage};
+use super::{Commanded, Delivery, RobotLink};
 use crate::process::clock::Clock;
-use crate::process::sync::lock;
 use crate::runtime::RuntimeError;
-use crate::runtime::event::{Event, Input};
-use crate::runtime::inputs::{Shared, Stream};
-use crate::safety::monitor::reason;
+use crate::runtime::inputs::Shared;
 use crate::transport::go2::dds::{Destinations, Peers};
-use crate::transport::go2::{
-    Go2Dds, Go2Error, LowState, REQUEST_TOPIC, REQUEST_TYPE_NAME, Request, RequestIds,
-    SportModeState, resolve_networks,
-};
-use crate::transport::lcm::Publisher;
 
 /// How long the stop-only ROS 2 link waits for the robot's subscriber.
-const STOP_MATCH_WAIT: Duration = Duration::from_secs(1);
+pub(super) const STOP_MATCH_WAIT: Duration = Duration::from_secs(1);
 /// How long closing the ROS 2 link waits for the robot to acknowledge the last stops.
 const CLOSE_ACK_WAIT: Duration = Duration::from_millis(300);
 

@@ -2,8 +2,6 @@
 //! model, with heading noise and perturbations, the goal expert's and the route expert's
 //! runs, and the reference route.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use anyhow::{Context, Result, bail};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -13,13 +11,10 @@ use semgeonav_core::control::Command;
 use semgeonav_core::geometry::{Pose2, wrap_angle};
 use serde::{Deserialize, Serialize};
 
+use super::{CostField, DatagenConfig, Expert, RouteExpertConfig};
 use crate::sim::render::{RenderConfig, Renderer};
-use crate::sim::robot::{Robot, RobotConfig};
-use crate::sim::scenario::{FEASIBILITY_INFLATION_M, feasible, random_obstacle};
-use crate::sim::world::{Obstacle, Shape, World};
-use semgeonav_bridge::dataset::writer::{DatasetError, TrajectoryWriter, write_data_config};
-
-use super::*;
+use crate::sim::robot::Robot;
+use crate::sim::world::World;
 
 /// What one expert run produced.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

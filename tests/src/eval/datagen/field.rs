@@ -1,24 +1,11 @@
 //! The experts' global planner: a cost-to-goal field on a 0.1 m grid over the known map
 //! that prefers clearance (and, for the route expert, the reference route).
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::collections::BinaryHeap;
 
-use anyhow::{Context, Result, bail};
-use rand::{RngExt, SeedableRng};
-use rand_distr::{Distribution, Normal};
-use rand_pcg::Pcg64Mcg;
 use semgeonav_core::Vec2;
-use semgeonav_core::control::Command;
-use semgeonav_core::geometry::{Pose2, wrap_angle};
-use serde::{Deserialize, Serialize};
 
-use crate::sim::render::{RenderConfig, Renderer};
-use crate::sim::robot::{Robot, RobotConfig};
-use crate::sim::scenario::{FEASIBILITY_INFLATION_M, feasible, random_obstacle};
-use crate::sim::world::{Obstacle, Shape, World};
-use semgeonav_bridge::dataset::writer::{DatasetError, TrajectoryWriter, write_data_config};
-
-use super::*;
+use crate::sim::world::World;
 
 /// Cost-to-goal over a grid of the known map: the expert's global planner.
 #[derive(Debug, Clone)]

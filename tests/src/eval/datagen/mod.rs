@@ -58,24 +58,15 @@
 //! sight, labelled with the expert's merging actions and the time it takes to get there,
 //! is common in the data instead of absent.
 
-use std::collections::BinaryHeap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
-use rand::{RngExt, SeedableRng};
-use rand_distr::{Distribution, Normal};
-use rand_pcg::Pcg64Mcg;
-use semgeonav_core::Vec2;
-use semgeonav_core::control::Command;
-use semgeonav_core::geometry::{Pose2, wrap_angle};
 use serde::{Deserialize, Serialize};
 
-use crate::sim::render::{RenderConfig, Renderer};
-use crate::sim::robot::{Robot, RobotConfig};
-use crate::sim::scenario::{FEASIBILITY_INFLATION_M, feasible, random_obstacle};
-use crate::sim::world::{Obstacle, Shape, World};
+use crate::sim::render::RenderConfig;
+use crate::sim::robot::RobotConfig;
 use semgeonav_bridge::dataset::writer::{DatasetError, TrajectoryWriter, write_data_config};
 
 mod expert;
@@ -398,7 +389,14 @@ pub fn generate(
 
 #[cfg(test)]
 mod tests {
+    use semgeonav_core::Vec2;
+    use semgeonav_core::geometry::Pose2;
+
     use super::*;
+    use crate::sim::render::Renderer;
+    use crate::sim::robot::Robot;
+    use crate::sim::scenario::{FEASIBILITY_INFLATION_M, feasible};
+    use crate::sim::world::{Obstacle, Shape, World};
 
     #[test]
     fn the_route_recipe_of_the_shipped_model_parses() {

@@ -1,24 +1,14 @@
 //! The randomized training worlds: their own generator and seed stream, so no evaluation
 //! world is ever in the training set.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use rand::{RngExt, SeedableRng};
-use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 use semgeonav_core::Vec2;
-use semgeonav_core::control::Command;
 use semgeonav_core::geometry::{Pose2, wrap_angle};
-use serde::{Deserialize, Serialize};
 
-use crate::sim::render::{RenderConfig, Renderer};
-use crate::sim::robot::{Robot, RobotConfig};
 use crate::sim::scenario::{FEASIBILITY_INFLATION_M, feasible, random_obstacle};
 use crate::sim::world::{Obstacle, Shape, World};
-use semgeonav_bridge::dataset::writer::{DatasetError, TrajectoryWriter, write_data_config};
-
-use super::*;
 
 fn obstacle_center(o: &Obstacle) -> Vec2 {
     match o.shape {
