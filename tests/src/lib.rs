@@ -16,8 +16,8 @@
 //! - [`bins`]: where the workspace's binaries are, for tests that run them.
 //!
 //! The command line (`semgeonav-hil`, `src/main.rs` and `src/cli/`) is the binary's own.
-//! `sim` may import `go2` (the endpoint drives the mocked Go2's body) and `eval`'s
-//! configuration; `eval` imports `sim`; `go2` imports no other module of this crate.
+//! `sim` may import `go2` (the endpoint drives the mocked Go2's body) and `network`; `eval`
+//! imports `sim`; `go2` imports no other module of this crate.
 
 pub mod bins;
 pub mod eval;

@@ -46,48 +46,11 @@ use serde::{Deserialize, Serialize};
 use semgeonav_core::semantic::source::{CandidateSource, ModelSource, Observation};
 
 use crate::sim::episode::Episode;
-use crate::sim::oracle::{OracleConfig, OracleSource};
-use crate::sim::render::{RenderConfig, Renderer};
-use crate::sim::robot::RobotConfig;
+pub use crate::sim::episode::EvalConfig;
+use crate::sim::oracle::OracleSource;
+use crate::sim::render::Renderer;
 use crate::sim::scenario::Scenario;
 use crate::sim::world::World;
-
-/// Evaluation settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct EvalConfig {
-    /// Depth frame rate, Hz.
-    pub camera_hz: f64,
-    /// Candidate rate, Hz.
-    pub semantic_hz: f64,
-    /// Goal tolerance, metres.
-    pub goal_tolerance_m: f64,
-    /// Time limit, seconds.
-    pub time_limit_s: f64,
-    /// Robot substeps per frame.
-    pub substeps: usize,
-    /// Renderer.
-    pub render: RenderConfig,
-    /// Robot.
-    pub robot: RobotConfig,
-    /// Oracle candidates.
-    pub oracle: OracleConfig,
-}
-
-impl Default for EvalConfig {
-    fn default() -> Self {
-        Self {
-            camera_hz: 30.0,
-            semantic_hz: 4.0,
-            goal_tolerance_m: 0.5,
-            time_limit_s: 60.0,
-            substeps: 2,
-            render: RenderConfig::default(),
-            robot: RobotConfig::default(),
-            oracle: OracleConfig::default(),
-        }
-    }
-}
 
 /// One trial.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

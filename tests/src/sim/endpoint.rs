@@ -25,7 +25,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::{Duration, Instant};
 
-use crate::eval::EvalConfig;
+use crate::sim::episode::EvalConfig;
 use crate::sim::episode::{End, Episode};
 use crate::sim::render::Renderer;
 use crate::sim::world::World;

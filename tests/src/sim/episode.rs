@@ -35,8 +35,11 @@
 use semgeonav_core::control::Command;
 use semgeonav_core::geometry::Pose2;
 
-use crate::eval::EvalConfig;
-use crate::sim::robot::Robot;
+use serde::{Deserialize, Serialize};
+
+use crate::sim::oracle::OracleConfig;
+use crate::sim::render::RenderConfig;
+use crate::sim::robot::{Robot, RobotConfig};
 use crate::sim::world::World;
 
 /// Below this speed (m/s) a robot that declared its goal is at rest.
@@ -45,6 +48,44 @@ pub const REST_MPS: f64 = 0.02;
 pub const REST_RADPS: f64 = 0.05;
 /// A declared episode ends this long after the declaration even if the robot still moves.
 pub const SETTLE_S: f64 = 2.0;
+
+/// The settings of an episode, simulated ([`crate::eval`]) or in real time
+/// ([`crate::sim::endpoint`]): rates, goal tolerance, time limit, renderer, robot, oracle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EvalConfig {
+    /// Depth frame rate, Hz.
+    pub camera_hz: f64,
+    /// Candidate rate, Hz.
+    pub semantic_hz: f64,
+    /// Goal tolerance, metres.
+    pub goal_tolerance_m: f64,
+    /// Time limit, seconds.
+    pub time_limit_s: f64,
+    /// Robot substeps per frame.
+    pub substeps: usize,
+    /// Renderer.
+    pub render: RenderConfig,
+    /// Robot.
+    pub robot: RobotConfig,
+    /// Oracle candidates.
+    pub oracle: OracleConfig,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            camera_hz: 30.0,
+            semantic_hz: 4.0,
+            goal_tolerance_m: 0.5,
+            time_limit_s: 60.0,
+            substeps: 2,
+            render: RenderConfig::default(),
+            robot: RobotConfig::default(),
+            oracle: OracleConfig::default(),
+        }
+    }
+}
 
 /// How an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
