@@ -68,6 +68,8 @@ fn lcm_event_log_reads_the_bridge_log_event_for_event() {
         queue: 64,
         queue_bytes: 0,
         flush_interval: Duration::from_millis(10),
+        budget_bytes: 0,
+        min_free_bytes: 0,
     })
     .unwrap();
     for (utime, channel, data) in &sent {

@@ -39,6 +39,8 @@ fn write_log(first: &Path, events: &[(i64, String, Vec<u8>)]) {
         queue: 256,
         queue_bytes: 0,
         flush_interval: Duration::from_millis(10),
+        budget_bytes: 0,
+        min_free_bytes: 0,
     })
     .unwrap();
     for (utime, channel, data) in events {

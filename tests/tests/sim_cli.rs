@@ -555,6 +555,38 @@ fn a_log_location_that_cannot_be_written_leaves_the_bridge_commanding() {
     );
 }
 
+/// A run past its log budget (`log.max_run_mb = 2`, about a tenth of a second of depth)
+/// stops logging, says so once and counts every later record, and drives on.
+#[test]
+fn a_run_past_its_log_budget_stops_logging_and_drives_on() {
+    let dir = common::scratch("log-budget");
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../bridge/config/default.toml");
+    let mut cfg = semgeonav_bridge::config::BridgeConfig::load(&shipped).unwrap();
+    cfg.log.max_run_mb = 2;
+    let cfg_path = dir.join("budget.toml");
+    std::fs::write(&cfg_path, toml::to_string(&cfg).unwrap()).unwrap();
+    let log_path = dir.join("run.lcmlog");
+    let (v, stderr) = sim([
+        OsStr::new("--scenario"),
+        OsStr::new("single"),
+        OsStr::new("--time-limit"),
+        OsStr::new("4"),
+        OsStr::new("--config"),
+        cfg_path.as_os_str(),
+        OsStr::new("--log"),
+        log_path.as_os_str(),
+    ]);
+    let bridge = &v["bridge"];
+    assert!(bridge["frames_planned"].as_u64().unwrap() > 30, "{v:#}");
+    assert!(v["sim"]["path_length_m"].as_f64().unwrap() > 0.5, "{v:#}");
+    let log = &bridge["log"];
+    assert!(log["written"].as_u64().unwrap() > 0, "{v:#}");
+    assert!(log["dropped"].as_u64().unwrap() > 0, "{v:#}");
+    let size = std::fs::metadata(&log_path).unwrap().len();
+    assert!(size <= 2 << 20, "{size} bytes for a 2 MiB budget");
+    assert_eq!(stderr.matches("log.max_run_mb").count(), 1, "{stderr}");
+}
+
 /// A Foxglove WebSocket client (the `websockets` package, speaking `foxglove.sdk.v1` as
 /// Foxglove's spec gives it): subscribes to every channel advertised, for `argv[2]` seconds,
 /// decodes each message with the published schemas (protobuf: `foxglove-schemas-protobuf`;

@@ -29,6 +29,12 @@ pub struct LogConfig {
     pub queue_mb: u64,
     /// Written records reach the file at least this often, seconds (what survives a crash).
     pub flush_s: f64,
+    /// Bytes one run may write, all its files together, MiB; past it the log stops for the
+    /// run, counted and said (0: no limit).
+    pub max_run_mb: u64,
+    /// Free space the log leaves on its disk, MiB: a record that would leave less stops the
+    /// log for the run, counted and said (0: not checked).
+    pub min_free_mb: u64,
 }
 
 impl Default for LogConfig {
@@ -42,6 +48,8 @@ impl Default for LogConfig {
             max_runs: 20,
             queue_mb: 64,
             flush_s: 0.5,
+            max_run_mb: 0,
+            min_free_mb: 512,
         }
     }
 }
@@ -65,6 +73,21 @@ impl LogConfig {
             return Err(ConfigError::invalid(
                 "log.queue_mb",
                 format!("must be within 1 and 4096 MiB, got {}", self.queue_mb),
+            ));
+        }
+        if self.min_free_mb > 1 << 20 {
+            return Err(ConfigError::invalid(
+                "log.min_free_mb",
+                format!("must be within 0 and 1048576 MiB, got {}", self.min_free_mb),
+            ));
+        }
+        if self.max_run_mb > 1 << 30 {
+            return Err(ConfigError::invalid(
+                "log.max_run_mb",
+                format!(
+                    "must be within 0 and 1073741824 MiB, got {}",
+                    self.max_run_mb
+                ),
             ));
         }
         if !(self.flush_s > 0.0 && self.flush_s <= 60.0) {

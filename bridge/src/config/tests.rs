@@ -52,6 +52,8 @@ fn log_and_foxglove_values_are_checked() {
         ("[log]\nflush_s = 0.0\n", "log.flush_s"),
         ("[log]\nqueue_mb = 0\n", "log.queue_mb"),
         ("[log]\nmax_file_mb = 0\n", "log.max_file_mb"),
+        ("[log]\nmin_free_mb = 2000000\n", "log.min_free_mb"),
+        ("[log]\nmax_run_mb = 2000000000\n", "log.max_run_mb"),
         ("[log]\nenabled = true\ndir = \"\"\n", "log.dir"),
         ("[foxglove]\nhost = \"localhost\"\n", "foxglove.host"),
         ("[foxglove]\nimage_hz = -1.0\n", "foxglove.image_hz"),

@@ -20,6 +20,12 @@
 //! `max_file_bytes` (`NAME.lcmlog`, `NAME.1.lcmlog`, `NAME.2.lcmlog`, ...; the oldest beyond
 //! `max_files` are removed). After a crash (`kill -9`) the file reads back cleanly up to the
 //! last flush: [`EventLogReader`] stops at a partial last event and reports its size.
+//!
+//! A run's log never fills its disk: past `budget_bytes` (all files of the run together),
+//! or where a record would leave less than `min_free_bytes` free on the log's file system
+//! (checked with `statvfs` when a file begins and every [`FREE_CHECK_BYTES`] written), the
+//! writer stops for the rest of the run: it says why once, and every later record is
+//! dropped and counted.
 
 use std::fs::File;
 use std::io::{BufWriter, Read, Write};
@@ -36,6 +42,8 @@ pub const SYNC: u32 = 0xEDA1_DA01;
 pub const HEADER_LEN: usize = 4 + 8 + 8 + 4 + 4;
 /// Longest channel name accepted (LCM's own limit is 63 bytes).
 pub const MAX_CHANNEL: usize = 255;
+/// The free space of the log's file system is asked again after this many bytes written.
+pub const FREE_CHECK_BYTES: u64 = 8 << 20;
 
 /// Failures of the log files.
 #[derive(Debug, thiserror::Error)]
@@ -298,6 +306,11 @@ pub struct LogSettings {
     pub queue_bytes: u64,
     /// Written data reaches the file at least this often.
     pub flush_interval: Duration,
+    /// Bytes the run may write, all files together; past it the writer stops (0: no limit).
+    pub budget_bytes: u64,
+    /// Free space the log leaves on its file system: a record that would leave less stops
+    /// the writer (0: not checked).
+    pub min_free_bytes: u64,
 }
 
 #[cfg(test)]
@@ -312,6 +325,8 @@ impl LogSettings {
             queue: 16,
             queue_bytes: 0,
             flush_interval: Duration::from_millis(10),
+            budget_bytes: 0,
+            min_free_bytes: 0,
         }
     }
 }
@@ -485,6 +500,12 @@ struct Writer {
     /// The index the next try begins (after an I/O failure, the next file: one that holds
     /// data is never truncated).
     retry_index: u32,
+    /// The run's budget or the disk's reserve is reached: nothing more is written.
+    stopped: bool,
+    /// The file system's free bytes when last asked (`None`: not known), and the bytes
+    /// written since.
+    free: Option<u64>,
+    since_free: u64,
 }
 
 impl Writer {
@@ -501,6 +522,9 @@ impl Writer {
             last_try: Instant::now(),
             pending: 0,
             retry_index: 0,
+            stopped: false,
+            free: None,
+            since_free: 0,
         };
         if let Err(e) = w.begin(0) {
             w.fail(&e);
@@ -522,6 +546,7 @@ impl Writer {
         self.number = 0;
         self.size = 0;
         self.stats.files.fetch_add(1, Ordering::Relaxed);
+        self.free = None;
         let keep = self.settings.max_files;
         if keep > 0 && index >= keep {
             let _ = std::fs::remove_file(self.path_of(index - keep));
@@ -574,6 +599,21 @@ impl Writer {
 
     /// Writes one record; one that cannot be written is counted as dropped.
     fn write(&mut self, utime: i64, channel: &str, data: &[u8]) {
+        let n = (HEADER_LEN + channel.len() + data.len()) as u64;
+        if !self.stopped
+            && let Some(why) = self.past_limit(n)
+        {
+            self.stopped = true;
+            self.flush();
+            tracing::error!(
+                "field log: {why}; the log stops here for this run, later records are \
+                 dropped and counted"
+            );
+        }
+        if self.stopped {
+            self.stats.dropped.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
         if self.file.is_none() && self.last_try.elapsed() >= RETRY {
             // The file could not be begun: try again now and then.
             if self.begin(self.retry_index).is_ok() {
@@ -632,10 +672,46 @@ impl Writer {
         }
         self.number += 1;
         self.size += n;
+        self.since_free += n;
         self.pending += 1;
         self.stats.written.fetch_add(1, Ordering::Relaxed);
         self.stats.bytes.fetch_add(n, Ordering::Relaxed);
         Ok(())
+    }
+
+    /// Why a record of `n` bytes would pass the run's budget or the disk's reserve, if it
+    /// would.
+    fn past_limit(&mut self, n: u64) -> Option<String> {
+        const MIB: u64 = 1 << 20;
+        let budget = self.settings.budget_bytes;
+        let written = self.stats.bytes.load(Ordering::Relaxed);
+        if budget > 0 && written + n > budget {
+            return Some(format!(
+                "the run's budget of {} MiB (log.max_run_mb) is used",
+                budget / MIB
+            ));
+        }
+        let reserve = self.settings.min_free_bytes;
+        if reserve == 0 {
+            return None;
+        }
+        let dir = match self.settings.path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if self.free.is_none() || self.since_free + n > FREE_CHECK_BYTES {
+            self.free = free_bytes(&dir);
+            self.since_free = 0;
+        }
+        let free = self.free?.saturating_sub(self.since_free);
+        (free < reserve.saturating_add(n)).then(|| {
+            format!(
+                "{} has {} MiB free, and the log leaves {} MiB (log.min_free_mb)",
+                dir.display(),
+                free / MIB,
+                reserve / MIB
+            )
+        })
     }
 
     fn flush(&mut self) {
@@ -662,6 +738,13 @@ impl Writer {
             );
         }
     }
+}
+
+/// Bytes an unprivileged writer may still use on the file system holding `dir` (`None`:
+/// not known).
+fn free_bytes(dir: &Path) -> Option<u64> {
+    let s = rustix::fs::statvfs(dir).ok()?;
+    Some(s.f_bavail.saturating_mul(s.f_frsize))
 }
 
 /// `NAME.lcmlog` for index 0, `NAME.K.lcmlog` after (the extension kept last, so every file
@@ -719,6 +802,8 @@ mod tests {
             queue: 1024,
             queue_bytes: 0,
             flush_interval: Duration::from_millis(20),
+            budget_bytes: 0,
+            min_free_bytes: 0,
         }
     }
 
@@ -858,6 +943,8 @@ mod tests {
             queue: 4,
             queue_bytes: 0,
             flush_interval: Duration::from_millis(1),
+            budget_bytes: 0,
+            min_free_bytes: 0,
         })
         .unwrap();
         // 8 MiB of records through a 1 MiB buffer: the writes reach the device and fail.
@@ -873,6 +960,54 @@ mod tests {
         // Nothing reached the device: every record is dropped, none counted as written
         // (those that sat in the buffer when it failed included).
         assert_eq!((written, dropped), (0, 64));
+    }
+
+    /// A record is 28 + 5 + 1000 bytes here: a budget of 10,000 bytes holds 9 of them; the
+    /// rest are dropped and counted, and the file holds exactly the 9.
+    #[test]
+    fn a_run_past_its_budget_stops_logging_and_counts_the_rest() {
+        let dir = Scratch::new();
+        let log = EventLog::start(LogSettings {
+            budget_bytes: 10_000,
+            ..settings(dir.path(), u64::MAX)
+        })
+        .unwrap();
+        for i in 0..50 {
+            log.record("DEPTH", i, &[7; 1000]);
+        }
+        let stats = log.stats();
+        log.close();
+        let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        assert_eq!((load(&stats.written), load(&stats.dropped)), (9, 41));
+        assert_eq!(load(&stats.bytes), 9 * 1033);
+        let (events, truncated) = read_all(&dir.path().join("run.lcmlog"));
+        assert_eq!((events.len(), truncated), (9, 0));
+    }
+
+    /// The reserve against the real file system of the scratch folder: one larger than any
+    /// disk stops the log at the first record; a reserve of one byte writes everything.
+    #[test]
+    fn a_record_that_would_leave_less_than_the_reserve_free_is_not_written() {
+        let dir = Scratch::new();
+        assert!(free_bytes(dir.path()).is_some_and(|f| f > 0));
+        for (reserve, written) in [(u64::MAX / 2, 0), (1, 20)] {
+            let log = EventLog::start(LogSettings {
+                min_free_bytes: reserve,
+                ..settings(dir.path(), u64::MAX)
+            })
+            .unwrap();
+            for i in 0..20 {
+                log.record("DEPTH", i, &[1; 4096]);
+            }
+            let stats = log.stats();
+            log.close();
+            let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
+            assert_eq!(
+                (load(&stats.written), load(&stats.dropped)),
+                (written, 20 - written),
+                "reserve {reserve}"
+            );
+        }
     }
 
     #[test]

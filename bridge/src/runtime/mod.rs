@@ -310,6 +310,8 @@ impl Runtime {
                 queue: LOG_QUEUE,
                 queue_bytes: l.queue_mb.saturating_mul(1 << 20),
                 flush_interval: std::time::Duration::from_secs_f64(l.flush_s),
+                budget_bytes: l.max_run_mb.saturating_mul(1 << 20),
+                min_free_bytes: l.min_free_mb.saturating_mul(1 << 20),
             })
             .map_err(|e| RuntimeError::Thread(std::io::Error::other(e.to_string())))?;
             let info = journal::info(started, &cfg, source.name(), source.needs_goal_image());
