@@ -3,6 +3,8 @@
 //!
 //! - [`frame`]: depth frames (u16 millimetres, 0 = invalid), pinhole intrinsics, camera mount.
 //! - [`backproject`]: pixels -> robot-frame ground-plane obstacle points P_t (eq. 6-7).
+//! - [`floor`]: the camera's height, pitch and roll measured from the floor plane in a frame
+//!   (beyond the paper).
 //! - [`health`]: whether a frame shows the world (blind, one depth, beyond range) and carries
 //!   the configured camera's calibration (beyond the paper).
 //! - [`memory`]: short-term obstacle memory in the odometry frame (beyond the paper).
@@ -12,6 +14,7 @@
 //!   suppression.
 
 pub mod backproject;
+pub mod floor;
 pub mod frame;
 pub mod health;
 pub mod memory;
@@ -20,6 +23,7 @@ pub mod pose;
 pub mod ttc;
 
 pub use backproject::{BackProjectionConfig, RobotPoint, back_project, back_project_pixel};
+pub use floor::{FloorFit, FloorFitConfig, FloorFitError, fit_floor};
 pub use frame::{CameraMount, DepthFrame, Intrinsics};
 pub use health::{CalibrationMismatch, CalibrationTolerance, DepthCheckConfig, DepthFault};
 pub use memory::{MemoryConfig, ObstacleMemory, View};
