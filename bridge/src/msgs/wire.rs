@@ -72,44 +72,14 @@ impl<'a> Reader<'a> {
         }
     }
 
-    /// An `int8_t`.
-    pub fn read_i8(&mut self) -> Result<i8, CodecError> {
-        self.array::<1>().map(i8::from_be_bytes)
-    }
-
-    /// An `int16_t`.
-    pub fn read_i16(&mut self) -> Result<i16, CodecError> {
-        self.array::<2>().map(i16::from_be_bytes)
-    }
-
-    /// An `int32_t`.
-    pub fn read_i32(&mut self) -> Result<i32, CodecError> {
-        self.array::<4>().map(i32::from_be_bytes)
-    }
-
-    /// An `int64_t`.
-    pub fn read_i64(&mut self) -> Result<i64, CodecError> {
-        self.array::<8>().map(i64::from_be_bytes)
-    }
-
     /// 8 bytes as an unsigned number (a fingerprint).
     pub fn read_u64(&mut self) -> Result<u64, CodecError> {
         self.array::<8>().map(u64::from_be_bytes)
     }
 
-    /// A `float`.
-    pub fn read_f32(&mut self) -> Result<f32, CodecError> {
-        self.array::<4>().map(f32::from_be_bytes)
-    }
-
-    /// A `double`.
-    pub fn read_f64(&mut self) -> Result<f64, CodecError> {
-        self.array::<8>().map(f64::from_be_bytes)
-    }
-
     /// A `boolean`: 0 or 1, anything else is [`CodecError::InvalidBool`].
     pub fn read_bool(&mut self, field: &'static str) -> Result<bool, CodecError> {
-        match self.read_i8()? {
+        match self.read_number::<i8>()? {
             0 => Ok(false),
             1 => Ok(true),
             value => Err(CodecError::InvalidBool { field, value }),
@@ -124,7 +94,7 @@ impl<'a> Reader<'a> {
         field: &'static str,
         min_elem_len: usize,
     ) -> Result<usize, CodecError> {
-        let value = self.read_i32()?;
+        let value = self.read_number::<i32>()?;
         let invalid = CodecError::InvalidLength {
             field,
             value: i64::from(value),
@@ -141,7 +111,7 @@ impl<'a> Reader<'a> {
     /// A `string`. Its length must count a NUL that ends it, and the bytes before must be
     /// UTF-8 without NUL (C readers would cut the string at an inner NUL).
     pub fn read_string(&mut self, field: &'static str) -> Result<String, CodecError> {
-        let value = self.read_i32()?;
+        let value = self.read_number::<i32>()?;
         let len = match usize::try_from(value) {
             Ok(len) if len >= 1 && len <= self.remaining() => len,
             _ => {
@@ -183,15 +153,6 @@ impl<'a> Reader<'a> {
         self.take(len).map(<[u8]>::to_vec)
     }
 
-    /// `len` `float`s.
-    pub fn read_f32s(&mut self, len: usize) -> Result<Vec<f32>, CodecError> {
-        let bytes = self.take(len.saturating_mul(4))?;
-        Ok(bytes
-            .chunks_exact(4)
-            .map(|c| f32::from_be_bytes([c[0], c[1], c[2], c[3]]))
-            .collect())
-    }
-
     /// One number.
     pub fn read_number<T: Number>(&mut self) -> Result<T, CodecError> {
         self.take(T::SIZE).map(T::from_be_slice)
@@ -218,38 +179,8 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// Appends an `int8_t`.
-pub fn put_i8(out: &mut Vec<u8>, v: i8) {
-    out.extend_from_slice(&v.to_be_bytes());
-}
-
-/// Appends an `int16_t`.
-pub fn put_i16(out: &mut Vec<u8>, v: i16) {
-    out.extend_from_slice(&v.to_be_bytes());
-}
-
-/// Appends an `int32_t`.
-pub fn put_i32(out: &mut Vec<u8>, v: i32) {
-    out.extend_from_slice(&v.to_be_bytes());
-}
-
-/// Appends an `int64_t`.
-pub fn put_i64(out: &mut Vec<u8>, v: i64) {
-    out.extend_from_slice(&v.to_be_bytes());
-}
-
 /// Appends 8 bytes of an unsigned number (a fingerprint).
 pub fn put_u64(out: &mut Vec<u8>, v: u64) {
-    out.extend_from_slice(&v.to_be_bytes());
-}
-
-/// Appends a `float`.
-pub fn put_f32(out: &mut Vec<u8>, v: f32) {
-    out.extend_from_slice(&v.to_be_bytes());
-}
-
-/// Appends a `double`.
-pub fn put_f64(out: &mut Vec<u8>, v: f64) {
     out.extend_from_slice(&v.to_be_bytes());
 }
 
@@ -265,7 +196,7 @@ pub fn len_i32(field: &'static str, len: usize) -> Result<i32, CodecError> {
 
 /// Appends a length member.
 pub fn put_len(out: &mut Vec<u8>, field: &'static str, len: usize) -> Result<(), CodecError> {
-    put_i32(out, len_i32(field, len)?);
+    len_i32(field, len)?.put(out);
     Ok(())
 }
 
@@ -292,7 +223,7 @@ pub fn put_string(out: &mut Vec<u8>, field: &'static str, s: &str) -> Result<(),
         });
     }
     let len = s.len().saturating_add(1);
-    put_i32(out, len_i32(field, len)?);
+    len_i32(field, len)?.put(out);
     out.reserve(len);
     out.extend_from_slice(s.as_bytes());
     out.push(0);
@@ -302,14 +233,6 @@ pub fn put_string(out: &mut Vec<u8>, field: &'static str, s: &str) -> Result<(),
 /// Appends raw bytes (a `byte` array) in one copy.
 pub fn put_bytes(out: &mut Vec<u8>, bytes: &[u8]) {
     out.extend_from_slice(bytes);
-}
-
-/// Appends `float`s.
-pub fn put_f32s(out: &mut Vec<u8>, values: &[f32]) {
-    out.reserve(values.len().saturating_mul(4));
-    for v in values {
-        out.extend_from_slice(&v.to_be_bytes());
-    }
 }
 
 /// Appends `string`s.
