@@ -695,23 +695,27 @@ impl Writer {
         if reserve == 0 {
             return None;
         }
-        let dir = match self.settings.path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
         if self.free.is_none() || self.since_free + n > FREE_CHECK_BYTES {
-            self.free = free_bytes(&dir);
+            self.free = free_bytes(self.log_dir());
             self.since_free = 0;
         }
         let free = self.free?.saturating_sub(self.since_free);
         (free < reserve.saturating_add(n)).then(|| {
             format!(
                 "{} has {} MiB free, and the log leaves {} MiB (log.min_free_mb)",
-                dir.display(),
+                self.log_dir().display(),
                 free / MIB,
                 reserve / MIB
             )
         })
+    }
+
+    /// The folder of the log's files.
+    fn log_dir(&self) -> &Path {
+        match self.settings.path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        }
     }
 
     fn flush(&mut self) {
